@@ -1,0 +1,61 @@
+cmake_minimum_required(VERSION 3.25)
+project(glove VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(GLOVE_NATIVE "Optimize for the building machine's CPU (-march=native)" ON)
+option(GLOVE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(GLOVE_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(GLOVE_BUILD_BENCH "Build the Google Benchmark programs" ON)
+set(GLOVE_HAND_GLB "${CMAKE_SOURCE_DIR}/.deps/webxr-generic-hand/right.glb"
+    CACHE FILEPATH "right.glb of @webxr-input-profiles/assets@1.0.20 (installed by scripts/setup)")
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(TinyGLTF REQUIRED)
+find_package(PNG REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(OpenMP REQUIRED)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+# GCC 12 reports false positives inside Eigen's AVX-512 paths.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-Wno-maybe-uninitialized)
+endif()
+if(GLOVE_NATIVE AND NOT GLOVE_SANITIZE)
+  add_compile_options(-march=native)
+endif()
+if(GLOVE_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+if(NOT EXISTS "${GLOVE_HAND_GLB}")
+  message(FATAL_ERROR "Hand template not found at ${GLOVE_HAND_GLB}. Run scripts/setup first "
+                      "(it installs @webxr-input-profiles/assets@1.0.20), or set GLOVE_HAND_GLB.")
+endif()
+
+# One library per layer; each layer links only the layers below it.
+#   model <- render <- energy <- solve <- calibrate <- track;  io and report sit beside them.
+include(cmake/GloveLayer.cmake)
+include_directories(${CMAKE_SOURCE_DIR})
+add_subdirectory(common)
+add_subdirectory(model)
+add_subdirectory(render)
+add_subdirectory(io)
+add_subdirectory(energy)
+add_subdirectory(solve)
+add_subdirectory(calibrate)
+add_subdirectory(report)
+add_subdirectory(apps)
+
+if(GLOVE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(GLOVE_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,1 @@
+glove_layer(energy DEPS glove_model glove_render)

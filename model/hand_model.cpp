@@ -1,0 +1,90 @@
+#include "model/hand_model.h"
+
+#include <omp.h>
+
+#include "common/error.h"
+
+namespace glove {
+
+HandModel::HandModel(HandTemplate t, int num_shape)
+    : template_(std::move(t)),
+      basis_(template_, num_shape),
+      skinning_(template_),
+      subdivision_(template_.triangles, static_cast<int>(template_.vertices.cols())) {
+  // A fine triangle shows the part most of its coarse parent's corners belong to.
+  const auto& parent = subdivision_.fine_triangle_parent();
+  triangle_parts_.resize(parent.size());
+  for (size_t f = 0; f < parent.size(); ++f) {
+    const auto c = template_.triangles.col(parent[f]);
+    const auto a = template_.vertex_parts[c[0]], b = template_.vertex_parts[c[1]],
+               d = template_.vertex_parts[c[2]];
+    triangle_parts_[f] = (b == d) ? b : a;
+  }
+}
+
+HandModel HandModel::load_default(int num_shape, Handedness hand) {
+  HandTemplate t = default_hand_template();
+  if (hand == Handedness::kLeft) t = mirror_hand(t);
+  return HandModel(std::move(t), num_shape);
+}
+
+HandModel HandModel::load_glb(const std::string& path, int num_shape, Handedness hand) {
+  HandTemplate t = load_hand_glb(path);
+  if (hand != t.handedness) t = mirror_hand(t);
+  return HandModel(std::move(t), num_shape);
+}
+
+Eigen::VectorXd HandModel::mean_shape() const {
+  Eigen::VectorXd b = Eigen::VectorXd::Zero(num_shape_params());
+  b[0] = 1.0;
+  return b;
+}
+
+void HandModel::upsilon(const Pose& theta, const Eigen::VectorXd& beta, UpsilonWorkspace& ws,
+                        float* out) const {
+  basis_.shape(beta, ws.rest_vertices, ws.rest_joints);
+  skinning_.joint_transforms(theta, ws.rest_joints, ws.transforms);
+  skinning_.skin(ws.transforms, ws.rest_vertices, ws.rest_joints, ws.posed_coarse);
+  subdivision_.apply(ws.posed_coarse, out);
+}
+
+Eigen::Matrix3Xf HandModel::upsilon(const Pose& theta, const Eigen::VectorXd& beta) const {
+  UpsilonWorkspace ws;
+  Eigen::Matrix3Xf out(3, num_vertices());
+  upsilon(theta, beta, ws, out.data());
+  return out;
+}
+
+void HandModel::upsilon_batch(std::span<const Pose> thetas, std::span<const Eigen::VectorXd> betas,
+                              std::span<float* const> out, Batch& batch) const {
+  const int n = static_cast<int>(thetas.size());
+  if (betas.size() != thetas.size() && betas.size() != 1)
+    throw Error("upsilon_batch", "need one beta per pose or a single shared beta");
+  if (out.size() != thetas.size()) throw Error("upsilon_batch", "need one output per pose");
+  const int threads = omp_get_max_threads();
+  if (static_cast<int>(batch.workspaces.size()) < threads) batch.workspaces.resize(threads);
+#pragma omp parallel for schedule(static)
+  for (int i = 0; i < n; ++i) {
+    auto& ws = batch.workspaces[omp_get_thread_num()];
+    upsilon(thetas[i], betas.size() == 1 ? betas[0] : betas[i], ws, out[i]);
+  }
+}
+
+Eigen::Matrix3Xd HandModel::posed_coarse(const Pose& theta, const Eigen::VectorXd& beta) const {
+  UpsilonWorkspace ws;
+  basis_.shape(beta, ws.rest_vertices, ws.rest_joints);
+  skinning_.joint_transforms(theta, ws.rest_joints, ws.transforms);
+  skinning_.skin(ws.transforms, ws.rest_vertices, ws.rest_joints, ws.posed_coarse);
+  return ws.posed_coarse.cast<double>();
+}
+
+Eigen::Matrix3Xd HandModel::posed_joints(const Pose& theta, const Eigen::VectorXd& beta) const {
+  UpsilonWorkspace ws;
+  basis_.shape(beta, ws.rest_vertices, ws.rest_joints);
+  skinning_.joint_transforms(theta, ws.rest_joints, ws.transforms);
+  Eigen::Matrix3Xd J(3, kNumJoints);
+  for (int j = 0; j < kNumJoints; ++j) J.col(j) = ws.transforms.position[j];
+  return J;
+}
+
+}  // namespace glove

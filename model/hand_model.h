@@ -1,0 +1,76 @@
+#pragma once
+// Υ(θ, β) = Γ(P(θ; V(β), L(β))) of paper eq. (2): the shape basis, linear blend skinning and
+// one step of Loop subdivision, bundled. This is what the renderer and the energies consume.
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "model/hand_template.h"
+#include "model/pose.h"
+#include "model/shape_basis.h"
+#include "model/skinning.h"
+#include "model/subdivision.h"
+
+namespace glove {
+
+// Scratch memory for one evaluation of Υ; reuse it across calls so the hot path never allocates.
+struct UpsilonWorkspace {
+  Eigen::Matrix3Xd rest_vertices;  // V(β)
+  Eigen::Matrix3Xd rest_joints;    // L(β)
+  Eigen::Matrix3Xf posed_coarse;   // P(θ; V(β), L(β))
+  JointTransforms transforms;
+};
+
+class HandModel {
+ public:
+  // The right hand compiled into the library (from @webxr-input-profiles/assets), K in 1..5.
+  static HandModel load_default(int num_shape = 5, Handedness hand = Handedness::kRight);
+  // A hand from a glb file with the same skeleton naming (the WebXR generic hand layout).
+  static HandModel load_glb(const std::string& path, int num_shape = 5,
+                            Handedness hand = Handedness::kRight);
+
+  int num_shape_params() const { return basis_.num_components(); }
+  Handedness handedness() const { return template_.handedness; }
+  const HandTemplate& hand_template() const { return template_; }
+  const ShapeBasis& shape_basis() const { return basis_; }
+  const LoopSubdivision& subdivision() const { return subdivision_; }
+
+  // The subdivided mesh: M' = 4630 vertices, 9256 triangles for the right hand.
+  int num_vertices() const { return subdivision_.num_fine_vertices(); }
+  const Eigen::Matrix3Xi& triangles() const { return subdivision_.fine_triangles(); }
+  // Part label (HandPart) of every subdivided triangle, for part-label renders.
+  const std::vector<std::uint8_t>& triangle_parts() const { return triangle_parts_; }
+
+  // β_mean = [1, 0, ..., 0] of length K.
+  Eigen::VectorXd mean_shape() const;
+
+  // Υ(θ, β) written to out (3 x M' floats, column-major, metres). β must have K entries.
+  void upsilon(const Pose& theta, const Eigen::VectorXd& beta, UpsilonWorkspace& ws,
+               float* out) const;
+  Eigen::Matrix3Xf upsilon(const Pose& theta, const Eigen::VectorXd& beta) const;
+  // Υ for many (θ_i, β_i) at once, in parallel; out[i] points at 3 x M' floats each.
+  // Workspaces are kept per thread inside `batch`, so repeated calls do not allocate.
+  struct Batch {
+    std::vector<UpsilonWorkspace> workspaces;
+  };
+  void upsilon_batch(std::span<const Pose> thetas, std::span<const Eigen::VectorXd> betas,
+                     std::span<float* const> out, Batch& batch) const;
+
+  // The coarse posed mesh P(θ; V(β), L(β)) (M = 1159 vertices), and posed joint positions.
+  Eigen::Matrix3Xd posed_coarse(const Pose& theta, const Eigen::VectorXd& beta) const;
+  Eigen::Matrix3Xd posed_joints(const Pose& theta, const Eigen::VectorXd& beta) const;
+
+ private:
+  HandModel(HandTemplate t, int num_shape);
+  HandTemplate template_;
+  ShapeBasis basis_;
+  LinearBlendSkinning skinning_;
+  LoopSubdivision subdivision_;
+  std::vector<std::uint8_t> triangle_parts_;
+};
+
+}  // namespace glove

@@ -1,0 +1,106 @@
+#include "model/skinning.h"
+
+#include <cmath>
+
+namespace glove {
+namespace {
+
+Eigen::Vector3d unit(const Eigen::Vector3d& v) { return v.normalized(); }
+
+Eigen::Matrix3d axis_angle(const Eigen::Vector3d& axis, double angle) {
+  return Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+}
+
+}  // namespace
+
+LinearBlendSkinning::LinearBlendSkinning(const HandTemplate& t)
+    : skin_joints_(t.skin_joints), skin_weights_(t.skin_weights) {
+  const auto& L = t.joints;
+  // Radial direction across the palm (towards the thumb side) and the palm's volar normal.
+  const Eigen::Vector3d index_mcp = L.col(digit_joint(kIndex, 1));
+  const Eigen::Vector3d pinky_mcp = L.col(digit_joint(kPinky, 1));
+  const Eigen::Vector3d radial = unit(index_mcp - pinky_mcp);
+  for (int j = 0; j < kNumJoints; ++j) {
+    flex_axis_[j] = Eigen::Vector3d::UnitX();
+    abd_axis_[j] = Eigen::Vector3d::UnitY();
+    int c = joint_child(j);
+    // The wrist bends the palm: its "bone" points to the middle finger's MCP.
+    if (j == kWristJoint) c = digit_joint(kMiddle, 1);
+    if (c < 0) continue;  // tips carry no parameters
+    const Eigen::Vector3d d = unit(L.col(c) - L.col(j));
+    // Dorsal direction of the joint frame, made orthogonal to the bone.
+    Eigen::Vector3d dorsal = t.dorsal.col(j) - t.dorsal.col(j).dot(d) * d;
+    if (dorsal.norm() < 1e-6) dorsal = d.unitOrthogonal();
+    dorsal.normalize();
+    const Eigen::Vector3d volar = -dorsal;
+    // Positive flexion turns the bone towards the volar side: axis e with e x d = volar.
+    flex_axis_[j] = d.cross(volar);
+    // Abduction turns about the dorsal axis; positive moves the bone towards the thumb side
+    // (radial) for the fingers and the wrist, and towards the palm's volar side for the thumb.
+    const Eigen::Vector3d moves = dorsal.cross(d);  // where +angle about `dorsal` moves d
+    const bool thumb = j >= 1 && j <= 4;
+    const Eigen::Vector3d target = thumb ? Eigen::Vector3d(-t.dorsal.col(kWristJoint)) : radial;
+    abd_axis_[j] = moves.dot(target) >= 0 ? dorsal : Eigen::Vector3d(-dorsal);
+  }
+}
+
+void LinearBlendSkinning::joint_transforms(const Pose& theta, const Eigen::Matrix3Xd& L,
+                                           JointTransforms& out) const {
+  // Root: global rotation R = Rz Ry Rx about the wrist, then translation to the wrist position.
+  const Eigen::Matrix3d global =
+      (Eigen::AngleAxisd(theta[kRotZ], Eigen::Vector3d::UnitZ()) *
+       Eigen::AngleAxisd(theta[kRotY], Eigen::Vector3d::UnitY()) *
+       Eigen::AngleAxisd(theta[kRotX], Eigen::Vector3d::UnitX()))
+          .toRotationMatrix();
+  out.rotation[kWristJoint] = global;
+  out.position[kWristJoint] = theta.head<3>() + global * L.col(kWristJoint);
+  // The palm hangs off the wrist through wrist flexion and deviation, pivoting at the wrist.
+  const Eigen::Matrix3d palm =
+      global * axis_angle(abd_axis_[kWristJoint], theta[kWristDeviation]) *
+      axis_angle(flex_axis_[kWristJoint], theta[kWristFlexion]);
+  const auto& parents = joint_parents();
+  for (int j = 1; j < kNumJoints; ++j) {
+    const int p = parents[j];
+    const Eigen::Matrix3d& parent_rot = p == kWristJoint ? palm : out.rotation[p];
+    Eigen::Matrix3d local = Eigen::Matrix3d::Identity();
+    const int digit = j <= 4 ? 0 : (j - 5) / 5 + 1;
+    const int k = j <= 4 ? j - 1 : (j - 5) % 5;  // position along the chain
+    // Fingers: metacarpal rigid (k=0), MCP k=1 (flexion + abduction), PIP k=2, DIP k=3.
+    // Thumb:   CMC k=0 (flexion + abduction), MCP k=1, IP k=2.
+    const int proximal = digit == 0 ? 0 : 1;
+    const int base = digit_param(digit, 0);
+    if (k == proximal) {
+      local = axis_angle(abd_axis_[j], theta[base + kSlotAbduction]) *
+              axis_angle(flex_axis_[j], theta[base + kSlotProximalFlexion]);
+    } else if (k == proximal + 1) {
+      local = axis_angle(flex_axis_[j], theta[base + kSlotMiddleFlexion]);
+    } else if (k == proximal + 2) {
+      local = axis_angle(flex_axis_[j], theta[base + kSlotDistalFlexion]);
+    }
+    out.rotation[j] = parent_rot * local;
+    out.position[j] = out.position[p] + parent_rot * (L.col(j) - L.col(p));
+  }
+}
+
+void LinearBlendSkinning::skin(const JointTransforms& tf, const Eigen::Matrix3Xd& V,
+                               const Eigen::Matrix3Xd& L, Eigen::Matrix3Xf& out) const {
+  // x' = Σ_i w_i (R_j (x - l_j) + t_j) = (Σ w_i R_j) x + Σ w_i (t_j - R_j l_j).
+  std::array<Eigen::Vector3d, kNumJoints> offset;
+  for (int j = 0; j < kNumJoints; ++j) offset[j] = tf.position[j] - tf.rotation[j] * L.col(j);
+  const int m = static_cast<int>(V.cols());
+  out.resize(3, m);
+  for (int v = 0; v < m; ++v) {
+    Eigen::Matrix3d R = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d t = Eigen::Vector3d::Zero();
+    for (int i = 0; i < kMaxInfluences; ++i) {
+      const double w = skin_weights_(i, v);
+      if (w == 0) continue;
+      const int j = skin_joints_(i, v);
+      R.noalias() += w * tf.rotation[j];
+      t.noalias() += w * offset[j];
+    }
+    out.col(v) = (R * V.col(v) + t).cast<float>();
+  }
+}
+
+}  // namespace glove

@@ -1,0 +1,38 @@
+#pragma once
+// One step of Loop subdivision Γ (Loop 1987) as a precomputed sparse stencil matrix S:
+// fine vertices = S * coarse vertices, M' = M + #edges; each triangle splits into four.
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+
+namespace glove {
+
+class LoopSubdivision {
+ public:
+  LoopSubdivision() = default;
+  // The mesh must be a closed 2-manifold (no boundary rules are needed).
+  LoopSubdivision(const Eigen::Matrix3Xi& coarse_triangles, int num_coarse_vertices);
+
+  int num_coarse_vertices() const { return num_coarse_; }
+  int num_fine_vertices() const { return static_cast<int>(stencil_.rows()); }
+  const Eigen::Matrix3Xi& fine_triangles() const { return fine_triangles_; }
+  // Which coarse triangle each fine triangle came from.
+  const std::vector<int>& fine_triangle_parent() const { return fine_parent_; }
+  const Eigen::SparseMatrix<double, Eigen::RowMajor>& stencil() const { return stencil_; }
+
+  // fine (3 x M') = coarse (3 x M) * Sᵀ, for float and double.
+  void apply(const Eigen::Matrix3Xf& coarse, float* fine) const;
+  Eigen::Matrix3Xd apply(const Eigen::Matrix3Xd& coarse) const;
+
+ private:
+  int num_coarse_ = 0;
+  Eigen::SparseMatrix<double, Eigen::RowMajor> stencil_;
+  // The same stencil flattened for the float hot path.
+  std::vector<int> row_start_, col_;
+  std::vector<float> weight_;
+  Eigen::Matrix3Xi fine_triangles_;
+  std::vector<int> fine_parent_;
+};
+
+}  // namespace glove

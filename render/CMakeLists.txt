@@ -1,0 +1,1 @@
+glove_layer(render DEPS glove_model OpenMP::OpenMP_CXX)

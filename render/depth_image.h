@@ -1,0 +1,34 @@
+#pragma once
+// Depth images and tiles as float metres along the optical axis.
+// Conventions shared by renderer, energy and io:
+//   observed depth: > 0 a measurement; 0 missing (ignored by the golden energy);
+//                   kBackgroundDepth free space known to be empty (outside the hand).
+//   rendered depth: > 0 the model surface; kBackgroundDepth where no triangle is hit.
+#include <cstdint>
+#include <vector>
+
+namespace glove {
+
+// Far value standing for "nothing here": every depth of a real hand is within the truncation
+// distance of nothing, so model-vs-background always costs the full truncated residual.
+inline constexpr float kBackgroundDepth = 100.0f;  // metres
+
+struct DepthImage {
+  int width = 0;
+  int height = 0;
+  std::vector<float> depth;  // row-major, width * height
+  DepthImage() = default;
+  DepthImage(int w, int h, float fill = 0.0f) : width(w), height(h), depth(size_t(w) * h, fill) {}
+  float& at(int u, int v) { return depth[size_t(v) * width + u]; }
+  float at(int u, int v) const { return depth[size_t(v) * width + u]; }
+};
+
+struct LabelImage {
+  int width = 0;
+  int height = 0;
+  std::vector<std::uint8_t> label;  // row-major; HandPart values, 0 = background
+  LabelImage() = default;
+  LabelImage(int w, int h) : width(w), height(h), label(size_t(w) * h, 0) {}
+};
+
+}  // namespace glove

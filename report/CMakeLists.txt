@@ -1,0 +1,1 @@
+glove_layer(report DEPS glove_io glove_calibrate)

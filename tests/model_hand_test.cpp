@@ -1,0 +1,362 @@
+// Hand template loading, skeleton, pose table, skinning and shape basis.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <set>
+
+#include <gtest/gtest.h>
+#include <tiny_gltf.h>
+
+#include "common/error.h"
+#include "model/hand_model.h"
+
+namespace glove {
+namespace {
+
+const HandModel& model5() {
+  static const HandModel m = HandModel::load_default(5);
+  return m;
+}
+
+// Generalized winding number of a closed mesh around p: 1 inside, 0 outside.
+double winding_number(const Eigen::Matrix3Xd& V, const Eigen::Matrix3Xi& T,
+                      const Eigen::Vector3d& p) {
+  double total = 0;
+  for (int t = 0; t < T.cols(); ++t) {
+    const Eigen::Vector3d a = V.col(T(0, t)) - p, b = V.col(T(1, t)) - p, c = V.col(T(2, t)) - p;
+    const double la = a.norm(), lb = b.norm(), lc = c.norm();
+    const double det = a.dot(b.cross(c));
+    const double den = la * lb * lc + a.dot(b) * lc + b.dot(c) * la + c.dot(a) * lb;
+    total += 2 * std::atan2(det, den);
+  }
+  return total / (4 * std::numbers::pi);
+}
+
+double signed_volume(const Eigen::Matrix3Xd& V, const Eigen::Matrix3Xi& T) {
+  double vol = 0;
+  for (int t = 0; t < T.cols(); ++t)
+    vol += V.col(T(0, t)).dot(V.col(T(1, t)).cross(V.col(T(2, t)))) / 6.0;
+  return vol;
+}
+
+TEST(HandTemplate, RightHandIsTheDocumentedClosedManifold) {
+  const HandTemplate& t = model5().hand_template();
+  EXPECT_EQ(t.vertices.cols(), 1159);
+  EXPECT_EQ(t.triangles.cols(), 2314);
+  EXPECT_EQ(check_closed_manifold(t.triangles, 1159), "");
+  EXPECT_GT(signed_volume(t.vertices, t.triangles), 0) << "triangles must face outwards";
+  EXPECT_NEAR(t.joints.col(kWristJoint).norm(), 0.0, 1e-12) << "wrist at the origin";
+  for (int v = 0; v < t.vertices.cols(); ++v) {
+    EXPECT_NEAR(t.skin_weights.col(v).sum(), 1.0, 1e-9);
+    EXPECT_GE(t.skin_weights.col(v).minCoeff(), 0.0);
+  }
+  // A plausible adult hand: wrist to middle fingertip 15-22 cm.
+  const double length = t.joints.col(digit_joint(kMiddle, 4)).norm();
+  EXPECT_GT(length, 0.15);
+  EXPECT_LT(length, 0.22);
+}
+
+TEST(HandTemplate, SkeletonNamesAndParents) {
+  EXPECT_EQ(joint_names().size(), 25u);
+  EXPECT_STREQ(joint_names()[0], "wrist");
+  EXPECT_EQ(joint_parents()[kWristJoint], -1);
+  EXPECT_EQ(joint_parents()[digit_joint(kIndex, 2)], digit_joint(kIndex, 1));
+  EXPECT_EQ(joint_child(digit_joint(kThumb, 2)), digit_joint(kThumb, 3));
+  EXPECT_EQ(joint_child(digit_joint(kPinky, 4)), -1);
+  std::set<std::string> names(joint_names().begin(), joint_names().end());
+  EXPECT_EQ(names.size(), 25u);
+}
+
+TEST(HandTemplate, MirroredLeftHandIsOutwardOriented) {
+  const HandModel left = HandModel::load_default(5, Handedness::kLeft);
+  const HandTemplate& t = left.hand_template();
+  EXPECT_EQ(t.handedness, Handedness::kLeft);
+  EXPECT_EQ(check_closed_manifold(t.triangles, static_cast<int>(t.vertices.cols())), "");
+  EXPECT_GT(signed_volume(t.vertices, t.triangles), 0);
+  // Flexing the index finger bends it to the palm side in both hands: mirror images.
+  Pose th = rest_pose();
+  th[digit_param(kIndex, kSlotProximalFlexion)] = 1.0;
+  const Eigen::Matrix3Xd jr = model5().posed_joints(th, model5().mean_shape());
+  const Eigen::Matrix3Xd jl = left.posed_joints(th, left.mean_shape());
+  Eigen::Matrix3Xd mirrored = jr;
+  mirrored.row(0) *= -1;
+  EXPECT_LT((mirrored - jl).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(PoseTable, NamesLimitsAndPaperSteps) {
+  const auto& table = pose_params();
+  std::set<std::string_view> names;
+  for (const auto& p : table) {
+    names.insert(p.name);
+    EXPECT_LT(p.min, p.max) << p.name;
+    EXPECT_GT(p.fd_step, 0) << p.name;
+    EXPECT_LE(p.fd_step, p.max - p.min) << p.name;
+  }
+  EXPECT_EQ(names.size(), 28u);
+  const double deg = std::numbers::pi / 180;
+  EXPECT_DOUBLE_EQ(table[kTransX].fd_step, 0.010);  // Table 1: 10 mm
+  EXPECT_DOUBLE_EQ(table[kRotX].fd_step, 5 * deg);
+  EXPECT_DOUBLE_EQ(table[kRotY].fd_step, 2.5 * deg);
+  EXPECT_DOUBLE_EQ(table[kRotZ].fd_step, 2.5 * deg);
+  EXPECT_DOUBLE_EQ(table[*pose_param_index("ring_mcp_flexion")].fd_step, 5 * deg);
+  EXPECT_DOUBLE_EQ(table[*pose_param_index("ring_mcp_abduction")].fd_step, 5 * deg);
+  EXPECT_DOUBLE_EQ(table[*pose_param_index("ring_pip_flexion")].fd_step, 10 * deg);
+  EXPECT_DOUBLE_EQ(table[*pose_param_index("ring_dip_flexion")].fd_step, 15 * deg);
+  EXPECT_EQ(*pose_param_index("index_mcp_flexion"), digit_param(kIndex, kSlotProximalFlexion));
+  EXPECT_EQ(*pose_param_index("thumb_ip_flexion"), digit_param(kThumb, kSlotDistalFlexion));
+  EXPECT_FALSE(pose_param_index("elbow").has_value());
+  Pose wild = Pose::Constant(100.0);
+  EXPECT_FALSE(pose_within_limits(wild));
+  const Pose proj = project_pose(wild);
+  EXPECT_TRUE(pose_within_limits(proj));
+  EXPECT_DOUBLE_EQ(proj[digit_param(kIndex, kSlotProximalFlexion)], 90 * deg);
+  Pose nan_pose = rest_pose();
+  nan_pose[3] = std::nan("");
+  EXPECT_FALSE(pose_within_limits(nan_pose));
+}
+
+TEST(Skinning, RestPoseReturnsRestMesh) {
+  const HandModel& m = model5();
+  const Eigen::Matrix3Xd posed = m.posed_coarse(rest_pose(), m.mean_shape());
+  EXPECT_LT((posed - m.hand_template().vertices).cwiseAbs().maxCoeff(), 1e-6);
+  // Translation moves everything rigidly.
+  const Eigen::Matrix3Xd moved = m.posed_coarse(rest_pose(0.1, -0.2, 0.5), m.mean_shape());
+  const Eigen::Matrix3Xd diff = moved - posed;
+  EXPECT_LT((diff.colwise() - Eigen::Vector3d(0.1, -0.2, 0.5)).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+TEST(Skinning, JointsFollowTheirBones) {
+  const HandModel& m = model5();
+  std::mt19937 rng(7);
+  const Pose lo = pose_lower_bounds(), hi = pose_upper_bounds();
+  const Eigen::Matrix3Xd rest = m.hand_template().joints;
+  for (int trial = 0; trial < 20; ++trial) {
+    Pose th = rest_pose(0.01, 0.02, 0.4);
+    for (int i = kRotX; i < kPoseDims; ++i) {
+      const double a = i < kWristFlexion ? -3.0 : lo[i], b = i < kWristFlexion ? 3.0 : hi[i];
+      th[i] = std::uniform_real_distribution<double>(a, b)(rng);
+    }
+    const Eigen::Matrix3Xd J = m.posed_joints(th, m.mean_shape());
+    for (int j = 1; j < kNumJoints; ++j) {
+      const int p = joint_parents()[j];
+      EXPECT_NEAR((J.col(j) - J.col(p)).norm(), (rest.col(j) - rest.col(p)).norm(), 1e-9)
+          << "bone " << joint_names()[j];
+    }
+  }
+}
+
+TEST(Skinning, FlexionCurlsTowardsThePalm) {
+  const HandModel& m = model5();
+  const HandTemplate& t = m.hand_template();
+  const Eigen::Vector3d volar = -t.dorsal.col(kWristJoint);
+  for (int d = kIndex; d <= kPinky; ++d) {
+    Pose th = rest_pose();
+    th[digit_param(d, kSlotProximalFlexion)] = 0.5;
+    const Eigen::Matrix3Xd J = m.posed_joints(th, m.mean_shape());
+    const Eigen::Vector3d tip_move = J.col(digit_joint(d, 4)) - t.joints.col(digit_joint(d, 4));
+    EXPECT_GT(tip_move.dot(volar), 0.02) << "digit " << d;
+    // Positive abduction moves the tip towards the thumb side.
+    Pose ab = rest_pose();
+    ab[digit_param(d, kSlotAbduction)] = 0.3;
+    const Eigen::Matrix3Xd Ja = m.posed_joints(ab, m.mean_shape());
+    const Eigen::Vector3d radial =
+        (t.joints.col(digit_joint(kIndex, 1)) - t.joints.col(digit_joint(kPinky, 1))).normalized();
+    EXPECT_GT((Ja.col(digit_joint(d, 4)) - t.joints.col(digit_joint(d, 4))).dot(radial), 0.01);
+  }
+  // The whole fist: every fingertip ends up on the palm side and near the palm.
+  Pose fist = rest_pose();
+  for (int d = kIndex; d <= kPinky; ++d) {
+    fist[digit_param(d, kSlotProximalFlexion)] = 80 * std::numbers::pi / 180;
+    fist[digit_param(d, kSlotMiddleFlexion)] = 95 * std::numbers::pi / 180;
+    fist[digit_param(d, kSlotDistalFlexion)] = 60 * std::numbers::pi / 180;
+  }
+  const Eigen::Matrix3Xd J = m.posed_joints(fist, m.mean_shape());
+  for (int d = kIndex; d <= kPinky; ++d) {
+    EXPECT_LT((J.col(digit_joint(d, 4)) - t.joints.col(digit_joint(d, 1))).norm(),
+              (t.joints.col(digit_joint(d, 4)) - t.joints.col(digit_joint(d, 1))).norm() * 0.6);
+  }
+}
+
+TEST(ShapeBasis, MeanShapeIsTheTemplateAndBeta1Scales) {
+  const HandModel& m = model5();
+  const auto& basis = m.shape_basis();
+  EXPECT_EQ(basis.num_components(), 5);
+  EXPECT_LT((basis.vertices(m.mean_shape()) - m.hand_template().vertices).cwiseAbs().maxCoeff(),
+            1e-12);
+  Eigen::VectorXd b = m.mean_shape();
+  b[0] = 1.1;
+  EXPECT_LT((basis.vertices(b) - 1.1 * m.hand_template().vertices).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((basis.joints(b) - 1.1 * m.hand_template().joints).cwiseAbs().maxCoeff(), 1e-12);
+  for (int k = 1; k <= 5; ++k) EXPECT_EQ(HandModel::load_default(k).num_shape_params(), k);
+  EXPECT_THROW(HandModel::load_default(6), Error);
+  EXPECT_THROW(HandModel::load_default(0), Error);
+  EXPECT_THROW(basis.vertices(Eigen::VectorXd::Ones(6)), Error);
+}
+
+TEST(ShapeBasis, ComponentsChangeTheDocumentedMeasurements) {
+  const HandModel& m = model5();
+  const auto& L0 = m.hand_template().joints;
+  auto measure = [&](const Eigen::VectorXd& beta) {
+    const Eigen::Matrix3Xd L = m.shape_basis().joints(beta);
+    const Eigen::Vector3d axis = L0.col(digit_joint(kMiddle, 1)).normalized();
+    struct {
+      double length, breadth, finger;
+    } r{L.col(digit_joint(kMiddle, 4)).dot(axis),
+        (L.col(digit_joint(kIndex, 1)) - L.col(digit_joint(kPinky, 1))).norm(),
+        (L.col(digit_joint(kMiddle, 4)) - L.col(digit_joint(kMiddle, 1))).norm()};
+    return r;
+  };
+  const auto base = measure(m.mean_shape());
+  Eigen::VectorXd b = m.mean_shape();
+  b[1] = 1;  // elongation: length up 2.3 %, breadth down
+  auto e = measure(b);
+  EXPECT_NEAR(e.length / base.length, 1.0232, 0.003);
+  EXPECT_LT(e.breadth, base.breadth);
+  b = m.mean_shape();
+  b[2] = 1;  // finger/palm ratio: fingers longer, total length about the same
+  e = measure(b);
+  EXPECT_GT(e.finger / base.finger, 1.03);
+  EXPECT_NEAR(e.length / base.length, 1.0, 0.01);
+  b = m.mean_shape();
+  b[4] = 1;  // palm breadth: knuckles spread by about 4 %
+  e = measure(b);
+  EXPECT_NEAR(e.breadth / base.breadth, 1.04, 0.01);
+  EXPECT_NEAR(e.length / base.length, 1.0, 0.005);
+  // Thickness moves flesh, not bones.
+  EXPECT_LT(m.shape_basis().joint_component(3).cwiseAbs().maxCoeff(), 1e-15);
+  EXPECT_GT(m.shape_basis().vertex_component(3).cwiseAbs().maxCoeff(), 1e-4);
+}
+
+TEST(ShapeBasis, BonesStayInsideTheFleshForPopulationShapes) {
+  const HandModel& m = model5();
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n01(0, 1);
+  for (int trial = 0; trial < 6; ++trial) {
+    Eigen::VectorXd b(5);
+    b << 1 + 0.087 * 2 * n01(rng), 2 * n01(rng), 2 * n01(rng), 2 * n01(rng), 2 * n01(rng);
+    b = b.cwiseMax(-2.5).cwiseMin(2.5);
+    if (trial == 0) b << 1, -2.5, -2.5, -2.5, -2.5;  // the thinnest extreme
+    Eigen::Matrix3Xd V, L;
+    m.shape_basis().shape(b, V, L);
+    for (int j = 0; j < kNumJoints; ++j) {
+      if (joint_child(j) < 0 && j != kWristJoint) continue;  // tips lie on the surface
+      if (j == kWristJoint) continue;  // the wrist joint sits at the open end of the stub
+      EXPECT_GT(winding_number(V, m.hand_template().triangles, L.col(j)), 0.5)
+          << joint_names()[j] << " outside the flesh at beta " << b.transpose();
+    }
+  }
+}
+
+TEST(Upsilon, SubdividedCountsAndBatchAgree) {
+  const HandModel& m = model5();
+  EXPECT_EQ(m.num_vertices(), 4630);
+  EXPECT_EQ(m.triangles().cols(), 9256);
+  EXPECT_EQ(check_closed_manifold(m.triangles(), 4630), "");
+  EXPECT_EQ(m.triangle_parts().size(), 9256u);
+  std::vector<Pose> poses(5, rest_pose(0, 0, 0.5));
+  for (int i = 0; i < 5; ++i) poses[i][digit_param(kIndex, kSlotMiddleFlexion)] = 0.2 * i;
+  std::vector<Eigen::VectorXd> betas = {m.mean_shape()};
+  std::vector<Eigen::Matrix3Xf> out(5, Eigen::Matrix3Xf(3, m.num_vertices()));
+  std::vector<float*> ptrs;
+  for (auto& o : out) ptrs.push_back(o.data());
+  HandModel::Batch batch;
+  m.upsilon_batch(poses, betas, ptrs, batch);
+  for (int i = 0; i < 5; ++i)
+    EXPECT_LT((out[i] - m.upsilon(poses[i], m.mean_shape())).cwiseAbs().maxCoeff(), 1e-7);
+}
+
+TEST(Subdivision, TetrahedronStencil) {
+  Eigen::Matrix3Xi T(3, 4);
+  T << 0, 0, 0, 1,  //
+      1, 2, 3, 3,   //
+      2, 3, 1, 2;
+  ASSERT_EQ(check_closed_manifold(T, 4), "");
+  const LoopSubdivision s(T, 4);
+  EXPECT_EQ(s.num_fine_vertices(), 4 + 6);
+  EXPECT_EQ(s.fine_triangles().cols(), 16);
+  EXPECT_EQ(check_closed_manifold(s.fine_triangles(), 10), "");
+  const auto S = Eigen::MatrixXd(s.stencil());
+  // Valence 3: Loop's weight is 3/16 per neighbour, 7/16 for the vertex itself.
+  for (int v = 0; v < 4; ++v)
+    for (int u = 0; u < 4; ++u) EXPECT_NEAR(S(v, u), u == v ? 7.0 / 16 : 3.0 / 16, 1e-12);
+  // Edge vertices: 3/8 per end, 1/8 per opposite vertex (on a tetrahedron: the other two).
+  for (int e = 4; e < 10; ++e) {
+    std::multiset<double> w;
+    for (int u = 0; u < 4; ++u) w.insert(S(e, u));
+    EXPECT_EQ(w, (std::multiset<double>{1.0 / 8, 1.0 / 8, 3.0 / 8, 3.0 / 8}));
+  }
+  for (int r = 0; r < 10; ++r) EXPECT_NEAR(S.row(r).sum(), 1.0, 1e-12);
+}
+
+TEST(ManifoldCheck, RejectsHolesFinsAndFlips) {
+  const Eigen::Matrix3Xi& T = model5().hand_template().triangles;
+  Eigen::Matrix3Xi hole = T.leftCols(T.cols() - 1);
+  EXPECT_NE(check_closed_manifold(hole, 1159).find("hole"), std::string::npos);
+  Eigen::Matrix3Xi flipped = T;
+  std::swap(flipped(1, 10), flipped(2, 10));
+  EXPECT_NE(check_closed_manifold(flipped, 1159), "");
+  Eigen::Matrix3Xi fin(3, T.cols() + 1);
+  fin << T, T.col(0);
+  EXPECT_NE(check_closed_manifold(fin, 1159), "");
+}
+
+// --- bad input ---------------------------------------------------------------------------
+
+std::string temp_path(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / ("glove_model_test_" + name)).string();
+}
+
+void write_bytes(const std::string& path, const std::vector<unsigned char>& bytes) {
+  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()),
+                                              static_cast<std::streamsize>(bytes.size()));
+}
+
+void expect_error(const std::string& path, const std::string& fragment) {
+  try {
+    HandModel::load_glb(path);
+    ADD_FAILURE() << "no error for " << path;
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+  }
+}
+
+TEST(HandTemplateErrors, MissingEmptyCorruptAndTruncated) {
+  expect_error(temp_path("does_not_exist.glb"), "cannot open");
+  const std::string empty = temp_path("empty.glb");
+  write_bytes(empty, {});
+  expect_error(empty, "empty");
+  const std::string text = temp_path("text.glb");
+  write_bytes(text, {'h', 'e', 'l', 'l', 'o', ' ', 'w', 'o', 'r', 'l', 'd', '!', '!'});
+  expect_error(text, "not a binary glTF");
+  auto glb = embedded_template_glb();
+  std::vector<unsigned char> truncated(glb.begin(), glb.begin() + glb.size() / 2);
+  const std::string trunc = temp_path("truncated.glb");
+  write_bytes(trunc, truncated);
+  expect_error(trunc, "corrupt glb");
+  std::vector<unsigned char> garbled(glb.begin(), glb.end());
+  for (size_t i = 20; i < 400; ++i) garbled[i] = static_cast<unsigned char>(i * 37);
+  const std::string garb = temp_path("garbled.glb");
+  write_bytes(garb, garbled);
+  expect_error(garb, "corrupt glb");
+}
+
+TEST(HandTemplateErrors, NonManifoldMeshIsRefused) {
+  // Rewrite the real template with one triangle dropped: a hole.
+  tinygltf::Model gm;
+  tinygltf::TinyGLTF io;
+  std::string err, warn;
+  auto glb = embedded_template_glb();
+  ASSERT_TRUE(io.LoadBinaryFromMemory(&gm, &err, &warn, glb.data(),
+                                      static_cast<unsigned>(glb.size())));
+  gm.accessors[gm.meshes[0].primitives[0].indices].count -= 3;
+  const std::string path = temp_path("holed.glb");
+  ASSERT_TRUE(io.WriteGltfSceneToFile(&gm, path, true, true, false, true));
+  expect_error(path, "not a closed, consistently oriented 2-manifold");
+}
+
+}  // namespace
+}  // namespace glove
