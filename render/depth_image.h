@@ -4,6 +4,7 @@
 //   observed depth: > 0 a measurement; 0 missing (ignored by the golden energy);
 //                   kBackgroundDepth free space known to be empty (outside the hand).
 //   rendered depth: > 0 the model surface; kBackgroundDepth where no triangle is hit.
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 

@@ -1,0 +1,31 @@
+// glove: hand shape personalization from depth images (Tan et al., CVPR 2016).
+#include <cstdio>
+#include <exception>
+
+#include <CLI/CLI.hpp>
+
+#include "apps/commands.h"
+#include "common/error.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"glove: a hand model that fits its user (Tan et al., Fits Like a Glove, CVPR 2016)"};
+  app.require_subcommand(1);
+  glove::cli::add_demo_command(app);
+  glove::cli::add_render_command(app);
+  glove::cli::add_synth_command(app);
+  glove::cli::add_calibrate_command(app);
+  glove::cli::add_prior_command(app);
+  glove::cli::add_bench_command(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const glove::Error& e) {
+    std::fprintf(stderr, "glove: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "glove: error: %s\n", e.what());
+    return 3;
+  }
+  return 0;
+}

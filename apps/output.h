@@ -1,0 +1,27 @@
+#pragma once
+// Shared output helpers of the CLI: progress lines, JSON files, the HTML report.
+#include <functional>
+#include <span>
+#include <string>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "calibrate/calibrator.h"
+
+namespace glove::cli {
+
+// An LM callback printing one line per iteration to stderr (a redrawn bar on a terminal).
+std::function<bool(const IterationRecord&)> progress_printer(const std::string& label,
+                                                             int max_iterations = 0);
+void finish_progress();
+
+std::string format_vector(const Eigen::VectorXd& v);
+void write_json(const std::string& path, const nlohmann::json& j);
+
+// report.html and its figures in dir.
+void write_report(const std::string& dir, const std::string& title, const HandModel& model,
+                  std::span<const CalibrationFrame> frames, const CalibrationResult& result,
+                  const Eigen::VectorXd& beta_gt, const nlohmann::json& metrics);
+
+}  // namespace glove::cli

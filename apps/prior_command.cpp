@@ -1,0 +1,102 @@
+// glove prior fit: fit the pose prior's μ and Σ (eq. 7) to a set of poses.
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/commands.h"
+#include "apps/output.h"
+#include "common/error.h"
+#include "energy/pose_prior.h"
+
+namespace glove::cli {
+namespace {
+
+struct PriorArgs {
+  std::string poses, out = "prior.json";
+  double regularization = PosePriorFitOptions{}.diagonal_regularization;
+};
+
+// poses.csv: one pose per line, 28 numbers in θ order (metres, degrees), comma separated; an
+// optional header line of parameter names; '#' starts a comment line.
+std::vector<Pose> read_pose_csv(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error(path, "cannot open the pose file");
+  std::vector<Pose> poses;
+  std::string line;
+  int lineno = 0;
+  constexpr double kDeg = 3.14159265358979323846 / 180.0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.empty() || line[0] == '#') continue;
+    if (lineno == 1 && line.find("global_tx") != std::string::npos) continue;  // header
+    std::stringstream ss(line);
+    std::string cell;
+    std::vector<double> v;
+    while (std::getline(ss, cell, ',')) {
+      try {
+        size_t used = 0;
+        const double d = std::stod(cell, &used);
+        if (cell.find_first_not_of(" \t\r", used) != std::string::npos) throw std::invalid_argument("");
+        v.push_back(d);
+      } catch (const std::exception&) {
+        throw Error(path, "line " + std::to_string(lineno) + ": '" + cell + "' is not a number");
+      }
+    }
+    if (v.size() != kPoseDims)
+      throw Error(path, "line " + std::to_string(lineno) + " has " + std::to_string(v.size()) +
+                            " values, a pose has " + std::to_string(kPoseDims));
+    Pose p;
+    for (int i = 0; i < kPoseDims; ++i) {
+      if (!std::isfinite(v[i]))
+        throw Error(path, "line " + std::to_string(lineno) + ": " +
+                              std::string(pose_params()[i].name) + " is not finite");
+      p[i] = pose_params()[i].kind == ParamKind::kTranslation ? v[i] : v[i] * kDeg;
+    }
+    poses.push_back(p);
+  }
+  if (poses.size() < 2) throw Error(path, "need at least two poses, found " + std::to_string(poses.size()));
+  return poses;
+}
+
+}  // namespace
+
+nlohmann::json prior_to_json(const PosePrior& p) {
+  nlohmann::json j;
+  std::vector<std::string> names;
+  for (int i = kGlobalPoseDims; i < kPoseDims; ++i) names.emplace_back(pose_params()[i].name);
+  j["parameters"] = names;
+  j["units"] = "radians";
+  j["mean"] = std::vector<double>(p.mean().data(), p.mean().data() + kArticulationDims);
+  std::vector<std::vector<double>> cov(kArticulationDims);
+  for (int r = 0; r < kArticulationDims; ++r)
+    for (int c = 0; c < kArticulationDims; ++c) cov[r].push_back(p.covariance()(r, c));
+  j["covariance"] = cov;
+  return j;
+}
+
+void add_prior_command(CLI::App& app) {
+  auto a = std::make_shared<PriorArgs>();
+  auto* prior = app.add_subcommand("prior", "Pose prior tools");
+  prior->require_subcommand(1);
+  auto* fit = prior->add_subcommand("fit", "Fit the Gaussian pose prior (eq. 7) to poses");
+  fit->add_option("--poses", a->poses, "CSV of poses: 28 values per line (metres, degrees)")->required();
+  fit->add_option("--out", a->out, "output prior JSON")->capture_default_str();
+  fit->add_option("--regularization", a->regularization, "added to diag(Sigma), rad^2")->capture_default_str();
+  fit->callback([a] {
+    const std::vector<Pose> poses = read_pose_csv(a->poses);
+    const PosePrior p = PosePrior::fit(poses, {.diagonal_regularization = a->regularization});
+    write_json(a->out, prior_to_json(p));
+    std::printf("fitted the pose prior to %zu poses; wrote %s\n", poses.size(), a->out.c_str());
+  });
+  auto* show = prior->add_subcommand("default", "Write Glove's default prior (fitted to the generated corpus)");
+  show->add_option("--out", a->out, "output prior JSON")->capture_default_str();
+  show->callback([a] {
+    write_json(a->out, prior_to_json(PosePrior::default_prior()));
+    std::printf("wrote %s\n", a->out.c_str());
+  });
+}
+
+}  // namespace glove::cli

@@ -1,0 +1,54 @@
+// glove render: pose and shape a hand, render it with given intrinsics, write depth and mesh.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "apps/commands.h"
+#include "io/depth_io.h"
+#include "io/intrinsics_io.h"
+#include "io/mesh_io.h"
+#include "io/pose_io.h"
+#include "model/hand_model.h"
+#include "render/tile_renderer.h"
+
+namespace glove::cli {
+namespace {
+
+struct RenderArgs {
+  std::string pose, beta, intrinsics, out = "render-out";
+  int K = 5;
+};
+
+void run_render(const RenderArgs& a) {
+  const Intrinsics K = read_intrinsics_json(a.intrinsics);
+  const Pose theta = read_pose_json(a.pose);
+  const HandModel model = HandModel::load_default(a.K, K.handedness);
+  const Eigen::VectorXd beta = a.beta.empty() ? model.mean_shape() : parse_beta(a.beta, a.K, "--beta");
+  const Eigen::Matrix3Xf mesh = model.upsilon(theta, beta);
+  const TileRenderer renderer(model.triangles(), model.triangle_parts(), K.width, K.height);
+  const DepthImage depth = renderer.render(mesh, K);
+  std::filesystem::create_directories(a.out);
+  write_depth_png_mm(a.out + "/depth.png", depth);
+  write_ply(a.out + "/mesh.ply", mesh, model.triangles());
+  int hits = 0;
+  for (float z : depth.depth) hits += z < kBackgroundDepth;
+  std::printf("rendered %dx%d, %d hand pixels; wrote %s/depth.png (16-bit mm) and %s/mesh.ply "
+              "(%d vertices, %d triangles)\n",
+              K.width, K.height, hits, a.out.c_str(), a.out.c_str(), model.num_vertices(),
+              static_cast<int>(model.triangles().cols()));
+}
+
+}  // namespace
+
+void add_render_command(CLI::App& app) {
+  auto a = std::make_shared<RenderArgs>();
+  auto* c = app.add_subcommand("render", "Render a posed, shaped hand to a 16-bit depth PNG and a PLY");
+  c->add_option("--pose", a->pose, "pose JSON (28 named parameters; metres and degrees)")->required();
+  c->add_option("--beta", a->beta, "shape coefficients, comma separated (default beta_mean)");
+  c->add_option("--K", a->K, "shape basis size")->check(CLI::Range(1, 5))->capture_default_str();
+  c->add_option("--intrinsics", a->intrinsics, "camera intrinsics JSON")->required();
+  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->callback([a] { run_render(*a); });
+}
+
+}  // namespace glove::cli

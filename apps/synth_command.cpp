@@ -1,0 +1,116 @@
+// glove synth / glove demo: the synthetic ground-truth experiment (paper Sec. 8, Fig. 6-7).
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/commands.h"
+#include "apps/output.h"
+#include "calibrate/synthetic.h"
+
+namespace glove::cli {
+namespace {
+
+struct SynthArgs {
+  int frames = 40;
+  int K = 5;
+  std::uint64_t seed = 1;
+  int tile = 256;
+  bool noise = false;
+  int max_iterations = CalibrationOptions::default_solver_options().max_iterations;
+  std::string out = "synth-out";
+};
+
+nlohmann::json vec(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+
+int run_synth(const SynthArgs& a, bool is_demo) {
+  const HandModel model = HandModel::load_default(a.K);
+  const PosePrior& prior = PosePrior::default_prior();
+  SyntheticOptions so;
+  so.frames = a.frames;
+  so.shape_dims = a.K;
+  so.seed = a.seed;
+  so.tile_size = a.tile;
+  so.noise.enabled = a.noise;
+  CalibrationOptions co;
+  co.solver.max_iterations = a.max_iterations;
+  co.solver.callback = progress_printer("calibrate");
+  std::fprintf(stderr, "%s: %d synthetic frames, K = %d, seed %llu, %dx%d tiles%s\n",
+               is_demo ? "demo" : "synth", a.frames, a.K, (unsigned long long)a.seed, a.tile,
+               a.tile, a.noise ? ", sensor noise" : "");
+  const SyntheticRun run = run_synthetic_experiment(model, prior, so, co);
+  finish_progress();
+  const auto& r = run.result;
+  nlohmann::json m;
+  m["frames"] = a.frames;
+  m["K"] = a.K;
+  m["seed"] = a.seed;
+  m["tile_size"] = a.tile;
+  m["sensor_noise"] = a.noise;
+  m["beta_gt"] = vec(run.subject.beta_gt);
+  m["beta_init"] = vec(r.beta_initial);
+  m["beta_est"] = vec(r.beta);
+  m["beta1_abs_err"] = run.beta1_abs_err;
+  m["vertex_err_mm"] = {{"initial_mean", 1e3 * run.vertex_err_initial_mean},
+                        {"final_mean", 1e3 * run.vertex_err_final_mean},
+                        {"final_max", 1e3 * run.vertex_err_final_max}};
+  m["energy_initial"] = r.summary.initial_energy;
+  m["energy_final"] = r.summary.final_energy;
+  m["iterations"] = r.summary.iterations;
+  m["accepted_steps"] = r.summary.accepted_steps;
+  m["rejected_steps"] = r.summary.rejected_steps;
+  m["seconds"] = run.seconds;
+  m["seconds_per_iteration"] = run.seconds / std::max(1, r.summary.iterations);
+  m["tiles_rendered"] = r.tiles_rendered;
+  m["tiles_per_second"] = r.tiles_rendered / std::max(1e-9, run.seconds);
+  nlohmann::json per_frame = nlohmann::json::array();
+  for (size_t f = 0; f < r.energies_final.size(); ++f)
+    per_frame.push_back({{"golden_initial", r.energies_initial[f].golden},
+                         {"prior_initial", r.energies_initial[f].prior},
+                         {"golden_final", r.energies_final[f].golden},
+                         {"prior_final", r.energies_final[f].prior}});
+  m["per_frame"] = per_frame;
+  m["stop_reason"] = to_string(r.summary.termination);
+  m["stop_message"] = r.summary.message;
+  std::filesystem::create_directories(a.out);
+  write_json(a.out + "/metrics.json", m);
+  write_report(a.out, is_demo ? "Glove demo: synthetic calibration" : "Synthetic calibration",
+               model, run.subject.frames, r, run.subject.beta_gt, m);
+  std::printf("%s\n", r.summary.brief_report().c_str());
+  std::printf("beta_gt   %s\nbeta_est  %s\n|beta1 - gt| = %.4f, rest-pose vertex error mean %.2f mm "
+              "(initial %.2f mm), max %.2f mm, %.3f s\n",
+              format_vector(run.subject.beta_gt).c_str(), format_vector(r.beta).c_str(),
+              run.beta1_abs_err, 1e3 * run.vertex_err_final_mean,
+              1e3 * run.vertex_err_initial_mean, 1e3 * run.vertex_err_final_max, run.seconds);
+  std::printf("wrote %s/metrics.json and %s/report.html\n", a.out.c_str(), a.out.c_str());
+  return 0;
+}
+
+}  // namespace
+
+void add_synth_command(CLI::App& app) {
+  auto a = std::make_shared<SynthArgs>();
+  auto* c = app.add_subcommand("synth", "Synthetic ground-truth calibration experiment (Sec. 8)");
+  c->add_option("--frames", a->frames, "number of frames F")->check(CLI::Range(1, 1000))->capture_default_str();
+  c->add_option("--K", a->K, "shape basis size K")->check(CLI::Range(1, 5))->capture_default_str();
+  c->add_option("--seed", a->seed, "random seed (same seed, same result)")->capture_default_str();
+  c->add_option("--tile", a->tile, "tile size W = H")->check(CLI::Range(16, 1024))->capture_default_str();
+  c->add_flag("--noise", a->noise, "apply the sensor-noise model");
+  c->add_option("--max-iterations", a->max_iterations, "LM iteration cap")->capture_default_str();
+  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->callback([a] { run_synth(*a, false); });
+}
+
+void add_demo_command(CLI::App& app) {
+  auto a = std::make_shared<SynthArgs>();
+  a->frames = 5;
+  a->out = "demo-out";
+  auto* c = app.add_subcommand(
+      "demo", "Calibrate the embedded hand to 5 synthetic frames and write a report (no data needed)");
+  c->add_option("--seed", a->seed, "random seed")->capture_default_str();
+  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->callback([a] { run_synth(*a, true); });
+}
+
+}  // namespace glove::cli

@@ -1,0 +1,53 @@
+#include "calibrate/calibrator.h"
+
+#include "common/error.h"
+
+namespace glove {
+
+LevenbergMarquardtOptions CalibrationOptions::default_solver_options() {
+  LevenbergMarquardtOptions o;
+  o.initial_damping = 1e-2;
+  o.max_iterations = 40;
+  // The energy is piecewise constant at the pixel scale: below ~1e-4 relative decrease the
+  // steps only shuffle silhouette pixels.
+  o.function_tolerance = 1e-4;
+  o.max_consecutive_rejections = 6;
+  // E_gold is a per-pixel mean (≈1e-6 at a good fit), so the solver's absolute scales shrink
+  // with it: a damping floor far below the prior's diagonal, and no absolute gradient stop.
+  o.damping.min_diagonal = 1e-12;
+  o.gradient_tolerance = 0;
+  // A frame's linearization renders 2(28 + K) + 1 tiles, an evaluation one: lengthening a good
+  // step costs ~1/67 of another iteration, and the large-step Jacobian makes steps short.
+  o.max_step_expansions = 3;
+  return o;
+}
+
+CalibrationResult calibrate(const HandModel& model, std::span<const CalibrationFrame> frames,
+                            const PosePrior& prior, const CalibrationOptions& options,
+                            const Eigen::VectorXd& beta_init) {
+  if (frames.empty()) throw Error("calibration", "no frames to calibrate on");
+  const int w = frames[0].observed.width, h = frames[0].observed.height;
+  for (const auto& f : frames)
+    if (f.observed.width != w || f.observed.height != h)
+      throw Error(f.name, "all frames must have the same tile size");
+  const TileRenderer renderer(model.triangles(), model.triangle_parts(), w, h);
+  LiftedEnergy energy(model, renderer, frames, prior, options.energy);
+  CalibrationResult out;
+  out.beta_initial = beta_init.size() ? beta_init : model.mean_shape();
+  if (out.beta_initial.size() != model.num_shape_params())
+    throw Error("calibration", "initial beta has " + std::to_string(out.beta_initial.size()) +
+                                   " entries, the model has K = " +
+                                   std::to_string(model.num_shape_params()));
+  energy.set_fixed_shape(out.beta_initial);
+  for (const auto& f : frames) out.poses_initial.push_back(f.initial_pose);
+  Eigen::VectorXd x = energy.pack(out.poses_initial, out.beta_initial);
+  out.energies_initial = energy.frame_energies(x);
+  out.summary = solve_projected_lm(energy, x, options.solver);
+  out.beta = energy.beta(x);
+  for (int f = 0; f < energy.num_frames(); ++f) out.poses.push_back(energy.pose(x, f));
+  out.energies_final = energy.frame_energies(x);
+  out.tiles_rendered = energy.tiles_rendered();
+  return out;
+}
+
+}  // namespace glove

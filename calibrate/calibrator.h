@@ -1,0 +1,33 @@
+#pragma once
+// Shape calibration (paper Sec. 5-6): one shared β and a pose per frame, minimizing the lifted
+// energy with the projected Levenberg-Marquardt.
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "calibrate/lifted_energy.h"
+
+namespace glove {
+
+struct CalibrationOptions {
+  LiftedEnergyOptions energy;          // energy terms, finite-difference steps, β box
+  LevenbergMarquardtOptions solver = default_solver_options();
+  static LevenbergMarquardtOptions default_solver_options();
+};
+
+struct CalibrationResult {
+  Eigen::VectorXd beta_initial, beta;   // K entries
+  std::vector<Pose> poses_initial, poses;
+  std::vector<LiftedEnergy::FrameEnergy> energies_initial, energies_final;
+  LevenbergMarquardtSummary summary;
+  long long tiles_rendered = 0;
+};
+
+// Calibrates `model` (its K) to `frames`, starting from β = beta_init (β_mean when empty) and
+// each frame's initial_pose. The frames' tiles set the renderer's tile size.
+CalibrationResult calibrate(const HandModel& model, std::span<const CalibrationFrame> frames,
+                            const PosePrior& prior, const CalibrationOptions& options = {},
+                            const Eigen::VectorXd& beta_init = {});
+
+}  // namespace glove

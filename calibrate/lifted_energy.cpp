@@ -1,0 +1,227 @@
+#include "calibrate/lifted_energy.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <omp.h>
+
+#include "common/error.h"
+
+namespace glove {
+
+LiftedEnergy::LiftedEnergy(const HandModel& model, const TileRenderer& renderer,
+                           std::span<const CalibrationFrame> frames, const PosePrior& prior,
+                           const LiftedEnergyOptions& options)
+    : model_(model),
+      renderer_(renderer),
+      frames_(frames),
+      prior_(prior),
+      options_(options),
+      fixed_shape_(model.mean_shape()),
+      lower_(pose_lower_bounds()),
+      upper_(pose_upper_bounds()),
+      tile_pixels_(renderer.tile_width() * renderer.tile_height()),
+      upsilon_ws_(omp_get_max_threads()),
+      render_ws_(omp_get_max_threads()) {
+  if (frames.empty()) throw Error("calibration", "no frames");
+  for (const auto& fr : frames) {
+    if (fr.observed.width != renderer.tile_width() || fr.observed.height != renderer.tile_height())
+      throw Error(fr.name, "observed tile is " + std::to_string(fr.observed.width) + "x" +
+                               std::to_string(fr.observed.height) + ", the renderer draws " +
+                               std::to_string(renderer.tile_width()) + "x" +
+                               std::to_string(renderer.tile_height()));
+    if (fr.camera.width != fr.observed.width || fr.camera.height != fr.observed.height)
+      throw Error(fr.name, "tile camera size differs from the observed tile");
+  }
+}
+
+Eigen::VectorXd LiftedEnergy::lower_bounds() const {
+  Eigen::VectorXd lo(num_parameters());
+  for (int f = 0; f < num_frames(); ++f) lo.segment<kPoseDims>(f * kPoseDims) = lower_;
+  if (shape_dims() > 0) {
+    lo.tail(shape_dims()).setConstant(-options_.beta_sd_limit);
+    lo[num_frames() * kPoseDims] = options_.beta1_min;
+  }
+  return lo;
+}
+
+Eigen::VectorXd LiftedEnergy::upper_bounds() const {
+  Eigen::VectorXd hi(num_parameters());
+  for (int f = 0; f < num_frames(); ++f) hi.segment<kPoseDims>(f * kPoseDims) = upper_;
+  if (shape_dims() > 0) {
+    hi.tail(shape_dims()).setConstant(options_.beta_sd_limit);
+    hi[num_frames() * kPoseDims] = options_.beta1_max;
+  }
+  return hi;
+}
+
+Eigen::VectorXd LiftedEnergy::pack(std::span<const Pose> poses, const Eigen::VectorXd& beta) const {
+  Eigen::VectorXd x(num_parameters());
+  for (int f = 0; f < num_frames(); ++f) x.segment<kPoseDims>(f * kPoseDims) = poses[f];
+  if (shape_dims() > 0) x.tail(shape_dims()) = beta;
+  return x;
+}
+
+Pose LiftedEnergy::pose(const Eigen::VectorXd& x, int f) const {
+  return x.segment<kPoseDims>(f * kPoseDims);
+}
+
+Eigen::VectorXd LiftedEnergy::beta(const Eigen::VectorXd& x) const {
+  return shape_dims() > 0 ? Eigen::VectorXd(x.tail(shape_dims())) : fixed_shape_;
+}
+
+double LiftedEnergy::evaluate(const Eigen::VectorXd& x) {
+  double total = 0;
+  for (const auto& e : frame_energies(x)) total += e.golden + e.prior;
+  return total;
+}
+
+std::vector<LiftedEnergy::FrameEnergy> LiftedEnergy::frame_energies(const Eigen::VectorXd& x) {
+  const int F = num_frames();
+  const int m = model_.num_vertices();
+  thetas_.resize(F);
+  for (int f = 0; f < F; ++f) thetas_[f] = pose(x, f);
+  const Eigen::VectorXd b = beta(x);
+  if (static_cast<int>(meshes_.size()) < F) meshes_.resize(F, Eigen::Matrix3Xf(3, m));
+  mesh_ptrs_.resize(F);
+  for (int f = 0; f < F; ++f) mesh_ptrs_[f] = meshes_[f].data();
+  model_.upsilon_batch(std::span(thetas_.data(), F), std::span(&b, 1), mesh_ptrs_, upsilon_batch_);
+  depth_.resize(size_t(F) * tile_pixels_);
+  depth_ptrs_.resize(F);
+  std::vector<Intrinsics> cams(F);
+  for (int f = 0; f < F; ++f) {
+    depth_ptrs_[f] = depth_.data() + size_t(f) * tile_pixels_;
+    cams[f] = frames_[f].camera;
+  }
+  std::vector<const float*> in(mesh_ptrs_.begin(), mesh_ptrs_.end());
+  renderer_.render(in, cams, depth_ptrs_, {}, render_ws_[0]);
+  tiles_rendered_ += F;
+  std::vector<FrameEnergy> out(F);
+  for (int f = 0; f < F; ++f) {
+    out[f].golden =
+        golden_energy(frames_[f].observed.depth.data(), depth_ptrs_[f], tile_pixels_, options_.golden);
+    out[f].prior = options_.prior_weight * prior_.energy(thetas_[f]);
+  }
+  return out;
+}
+
+void LiftedEnergy::stencil(const Pose& theta, const Eigen::VectorXd& b) {
+  const int K = shape_dims();
+  const int cols = kPoseDims + K;
+  thetas_.assign(2 * cols + 1, theta);
+  betas_.assign(2 * cols + 1, b);
+  widths_.resize(cols);
+  const Eigen::VectorXd lo = lower_bounds(), hi = upper_bounds();
+  const auto& params = pose_params();
+  for (int k = 0; k < cols; ++k) {
+    const bool shape = k >= kPoseDims;
+    const double v = shape ? b[k - kPoseDims] : theta[k];
+    const double eps = shape ? options_.shape_steps[k - kPoseDims] : params[k].fd_step;
+    const double pmin = shape ? lo[num_frames() * kPoseDims + k - kPoseDims] : params[k].min;
+    const double pmax = shape ? hi[num_frames() * kPoseDims + k - kPoseDims] : params[k].max;
+    // Both points stay inside the box: near a limit the stencil slides inwards, keeping its
+    // width, so the renderer never draws an impossible pose.
+    double a = v - eps / 2, c = v + eps / 2;
+    if (c > pmax) c = pmax, a = std::max(pmin, pmax - eps);
+    if (a < pmin) a = pmin, c = std::min(pmax, pmin + eps);
+    widths_[k] = c - a;
+    if (shape) {
+      betas_[1 + 2 * k][k - kPoseDims] = a;
+      betas_[2 + 2 * k][k - kPoseDims] = c;
+    } else {
+      thetas_[1 + 2 * k][k] = a;
+      thetas_[2 + 2 * k][k] = c;
+    }
+  }
+}
+
+double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquations& neq) {
+  const int K = shape_dims();
+  const int cols = kPoseDims + K;
+  const int n_tiles = 2 * cols + 1;
+  const int m = model_.num_vertices();
+  const int P = tile_pixels_;
+  const float scale = 1.0f / std::sqrt(static_cast<float>(P));  // E_gold = (1/WH) Σ r²
+  const float trunc = static_cast<float>(options_.golden.truncation);
+  const Eigen::VectorXd b = beta(x);
+  if (static_cast<int>(meshes_.size()) < n_tiles) meshes_.resize(n_tiles, Eigen::Matrix3Xf(3, m));
+  mesh_ptrs_.resize(n_tiles);
+  for (int i = 0; i < n_tiles; ++i) mesh_ptrs_[i] = meshes_[i].data();
+  depth_.resize(size_t(n_tiles) * P);
+  residual_.resize(size_t(n_tiles) * P);
+  depth_ptrs_.resize(n_tiles);
+  for (int i = 0; i < n_tiles; ++i) depth_ptrs_[i] = depth_.data() + size_t(i) * P;
+  active_.resize(P);
+  double total = 0;
+  const double sqrt_lambda = std::sqrt(options_.prior_weight);
+  for (int f = 0; f < num_frames(); ++f) {
+    const Pose theta = pose(x, f);
+    stencil(theta, b);
+    const Intrinsics& cam = frames_[f].camera;
+    const float* obs = frames_[f].observed.depth.data();
+    const float* r0 = residual_.data();
+    // One parallel region per frame: each thread poses, renders and scores whole tiles with its
+    // own workspaces, then the threads mark informative pixels over disjoint pixel ranges.
+#pragma omp parallel
+    {
+      const int t = omp_get_thread_num();
+#pragma omp for schedule(dynamic)
+      for (int i = 0; i < n_tiles; ++i) {
+        model_.upsilon(thetas_[i], K > 0 ? betas_[i] : b, upsilon_ws_[t], mesh_ptrs_[i]);
+        const float* mesh = mesh_ptrs_[i];
+        renderer_.render(std::span(&mesh, 1), std::span(&cam, 1), std::span(&depth_ptrs_[i], 1),
+                         {}, render_ws_[t]);
+        // Signed truncated residuals: the same energy as eq. (5) (r² = min(τ, e²)), but a
+        // central difference across the fit (e changing sign) keeps its slope.
+        golden_residuals_signed(obs, depth_ptrs_[i], P, trunc, residual_.data() + size_t(i) * P);
+      }
+      // Pixel rows: only pixels where the residual or one of its differences is non-zero carry
+      // information (mostly the hand and its surroundings).
+#pragma omp for schedule(static)
+      for (int c = 0; c < P; c += 4096) {
+        const int end = std::min(P, c + 4096);
+        float* act = active_.data();
+        for (int p = c; p < end; ++p) act[p] = r0[p];
+        for (int k = 0; k < cols; ++k) {
+          const float* lo = residual_.data() + size_t(1 + 2 * k) * P;
+          const float* hi = residual_.data() + size_t(2 + 2 * k) * P;
+          for (int p = c; p < end; ++p) act[p] = (act[p] != 0.0f || lo[p] != hi[p]) ? 1.0f : 0.0f;
+        }
+      }
+    }
+    tiles_rendered_ += n_tiles;
+    rows_.clear();
+    for (int p = 0; p < P; ++p)
+      if (active_[p] != 0.0f) rows_.push_back(p);
+    const int rows = static_cast<int>(rows_.size());
+    jacobian_.resize(rows, cols);
+    pixel_residual_.resize(rows);
+    for (int i = 0; i < rows; ++i) pixel_residual_[i] = r0[rows_[i]] * scale;
+#pragma omp parallel for schedule(static)
+    for (int k = 0; k < cols; ++k) {
+      const float* lo = residual_.data() + size_t(1 + 2 * k) * P;
+      const float* hi = residual_.data() + size_t(2 + 2 * k) * P;
+      const float s = scale / static_cast<float>(widths_[k]);
+      for (int i = 0; i < rows; ++i) jacobian_(i, k) = (hi[rows_[i]] - lo[rows_[i]]) * s;
+    }
+    neq.add_rows(f, jacobian_, pixel_residual_);
+    double frame_energy = 0;
+    for (int p = 0; p < rows; ++p) frame_energy += double(pixel_residual_[p]) * pixel_residual_[p];
+    // Pose prior rows: sqrt(λ) Lᵀ (θ_a − μ), Jacobian sqrt(λ) Lᵀ on the articulation columns.
+    if (options_.prior_weight > 0) {
+      Eigen::MatrixXd Jp = Eigen::MatrixXd::Zero(kArticulationDims, kPoseDims);
+      Jp.rightCols<kArticulationDims>() = sqrt_lambda * prior_.sqrt_information();
+      const Eigen::VectorXd rp = sqrt_lambda * prior_.residuals(theta);
+      neq.add_pose_only_rows(f, Jp, rp);
+      frame_energy += rp.squaredNorm();
+    }
+    total += frame_energy;
+  }
+  return total;
+}
+
+DepthImage LiftedEnergy::render_frame(const Eigen::VectorXd& x, int f) const {
+  return renderer_.render(model_.upsilon(pose(x, f), beta(x)), frames_[f].camera);
+}
+
+}  // namespace glove

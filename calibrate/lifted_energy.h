@@ -1,0 +1,110 @@
+#pragma once
+// The lifted energy of paper eq. (8) as a LeastSquaresProblem over x = [θ_1; …; θ_F; β]:
+//   E'(Θ, β) = Σ_f E_gold(θ_f, β; I_f) + λ_prior E_prior(θ_f),
+// with the golden-energy Jacobian from central differences with large fixed steps (eq. 12,
+// Table 1): all 2(28 + K) perturbed meshes of a frame, and the unperturbed one, are drawn by one
+// tiled render call. See docs/calibrate.md.
+#include <array>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "energy/golden_energy.h"
+#include "energy/pose_prior.h"
+#include "model/hand_model.h"
+#include "render/tile_renderer.h"
+#include "solve/levenberg_marquardt.h"
+
+namespace glove {
+
+// One depth frame as the energy sees it: a W x H observed tile and the tile's camera.
+struct CalibrationFrame {
+  std::string name;
+  Intrinsics camera;    // tile intrinsics (see tile_intrinsics)
+  DepthImage observed;  // W x H, conventions of render/depth_image.h
+  Pose initial_pose;    // where the optimization starts for this frame
+};
+
+struct LiftedEnergyOptions {
+  GoldenEnergyOptions golden;  // √τ = 10 cm (paper Sec. 8)
+  // λ_prior of eq. (8). E_gold is a per-pixel mean of squared metres (a good fit: ~1e-6), and
+  // E_prior a squared Mahalanobis distance (~22 for a typical pose), so λ = 1e-7 makes the
+  // prior decide only what the image cannot (occluded joints, Sec. 6).
+  double prior_weight = 1e-7;
+  // Central-difference widths for β_k. β_1 (scale): 0.04, which moves a fingertip ~7 mm, like
+  // the 10 mm translation step; β_2..β_5 are in population SDs: 1 SD moves surfaces 2-5 mm.
+  std::array<double, 5> shape_steps = {0.04, 1.0, 1.0, 1.0, 1.0};
+  // Box for β: scale within ±50 %, the other components within ±4 SD.
+  double beta1_min = 0.5, beta1_max = 1.5, beta_sd_limit = 4.0;
+  bool optimize_shape = true;  // false: poses only (β held at its initial value)
+};
+
+class LiftedEnergy : public LeastSquaresProblem {
+ public:
+  // model, renderer, frames and prior must outlive this object. The renderer's tiles must be
+  // the frames' size.
+  LiftedEnergy(const HandModel& model, const TileRenderer& renderer,
+               std::span<const CalibrationFrame> frames, const PosePrior& prior,
+               const LiftedEnergyOptions& options = {});
+
+  int num_frames() const override { return static_cast<int>(frames_.size()); }
+  int pose_dims() const override { return kPoseDims; }
+  int shape_dims() const override { return options_.optimize_shape ? model_.num_shape_params() : 0; }
+  Eigen::VectorXd lower_bounds() const override;
+  Eigen::VectorXd upper_bounds() const override;
+  double evaluate(const Eigen::VectorXd& x) override;
+  double linearize(const Eigen::VectorXd& x, BlockArrowNormalEquations& neq) override;
+
+  // x from poses and β, and back. When the shape is not optimized, β is `fixed_shape`.
+  Eigen::VectorXd pack(std::span<const Pose> poses, const Eigen::VectorXd& beta) const;
+  Pose pose(const Eigen::VectorXd& x, int f) const;
+  Eigen::VectorXd beta(const Eigen::VectorXd& x) const;
+  void set_fixed_shape(const Eigen::VectorXd& beta) { fixed_shape_ = beta; }
+
+  // Per-frame parts of E' at x: golden energy and λ·prior.
+  struct FrameEnergy {
+    double golden = 0;
+    double prior = 0;
+  };
+  std::vector<FrameEnergy> frame_energies(const Eigen::VectorXd& x);
+  // The rendered tile of frame f at x.
+  DepthImage render_frame(const Eigen::VectorXd& x, int f) const;
+
+  // Counters for benchmarks.
+  long long tiles_rendered() const { return tiles_rendered_; }
+
+ private:
+  // The 2(P + K) + 1 parameter vectors of one frame's central differences, box-respecting.
+  void stencil(const Pose& theta, const Eigen::VectorXd& beta);
+
+  const HandModel& model_;
+  const TileRenderer& renderer_;
+  std::span<const CalibrationFrame> frames_;
+  const PosePrior& prior_;
+  LiftedEnergyOptions options_;
+  Eigen::VectorXd fixed_shape_;
+  Pose lower_, upper_;
+  int tile_pixels_;
+  long long tiles_rendered_ = 0;
+
+  // Scratch reused across calls (no allocation after the first linearization).
+  std::vector<Pose> thetas_;
+  std::vector<Eigen::VectorXd> betas_;
+  std::vector<double> widths_;  // actual central-difference width of each column
+  std::vector<Eigen::Matrix3Xf> meshes_;
+  std::vector<float*> mesh_ptrs_;
+  std::vector<float> depth_;  // tiles, one after another
+  std::vector<float*> depth_ptrs_;
+  std::vector<float> residual_;
+  std::vector<float> active_;
+  std::vector<int> rows_;
+  RowMatrixXf jacobian_;
+  Eigen::VectorXf pixel_residual_;
+  HandModel::Batch upsilon_batch_;
+  std::vector<UpsilonWorkspace> upsilon_ws_;         // one per thread
+  std::vector<TileRenderer::Workspace> render_ws_;  // one per thread
+};
+
+}  // namespace glove

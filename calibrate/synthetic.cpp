@@ -1,0 +1,147 @@
+#include "calibrate/synthetic.h"
+
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include <Eigen/Geometry>
+
+#include "common/error.h"
+#include "model/shape_basis.h"
+#include "render/tile_renderer.h"
+
+namespace glove {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+Eigen::Vector3d euler_zyx(const Eigen::Matrix3d& R) {
+  // R = Rz(c) Ry(b) Rx(a); returns (a, b, c).
+  const Eigen::Vector3d cba = R.eulerAngles(2, 1, 0);
+  return {cba[2], cba[1], cba[0]};
+}
+
+Eigen::Matrix3d random_rotation(std::mt19937_64& rng, double sd_rad) {
+  std::normal_distribution<double> n01;
+  Eigen::Vector3d axis(n01(rng), n01(rng), n01(rng));
+  return Eigen::AngleAxisd(sd_rad * n01(rng), axis.normalized()).toRotationMatrix();
+}
+
+}  // namespace
+
+SyntheticSubject make_synthetic_subject(const HandModel& model, const PosePrior& prior,
+                                        const SyntheticOptions& o) {
+  if (o.frames < 1) throw Error("synthetic experiment", "need at least one frame");
+  if (o.shape_dims != model.num_shape_params())
+    throw Error("synthetic experiment", "model K differs from the requested K");
+  std::mt19937_64 rng(o.seed);
+  std::normal_distribution<double> n01;
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  SyntheticSubject s;
+  s.beta_gt = model.mean_shape();
+  for (int k = 0; k < o.shape_dims; ++k)
+    s.beta_gt[k] += shape_components()[k].population_sd * n01(rng);
+
+  // The hand's own axes: fingers along `length`, palm facing `volar`.
+  const HandTemplate& t = model.hand_template();
+  const Eigen::Vector3d length = t.joints.col(digit_joint(kMiddle, 1)).normalized();
+  Eigen::Vector3d volar = -t.dorsal.col(kWristJoint);
+  volar = (volar - volar.dot(length) * length).normalized();
+  // Base orientation: fingers up in the image (−y), palm towards the camera (−z).
+  Eigen::Matrix3d hand_axes, cam_axes;
+  hand_axes << length, volar, length.cross(volar);
+  cam_axes << Eigen::Vector3d(0, -1, 0), Eigen::Vector3d(0, 0, -1),
+      Eigen::Vector3d(0, -1, 0).cross(Eigen::Vector3d(0, 0, -1));
+  const Eigen::Matrix3d base = cam_axes * hand_axes.transpose();
+
+  const TileRenderer renderer(model.triangles(), model.triangle_parts(), o.tile_size, o.tile_size);
+  for (int f = 0; f < o.frames; ++f) {
+    // Placement: up to ±40° about the view axis, ±30° out of plane, a third of frames show the
+    // back of the hand; 0.45-0.6 m from the camera.
+    Eigen::Matrix3d R = Eigen::AngleAxisd(40 * kDeg * uni(rng), Eigen::Vector3d::UnitZ()) *
+                        Eigen::AngleAxisd(30 * kDeg * uni(rng), Eigen::Vector3d::UnitX()) *
+                        Eigen::AngleAxisd(30 * kDeg * uni(rng), Eigen::Vector3d::UnitY()) * base;
+    if (std::uniform_real_distribution<double>(0, 1)(rng) < 1.0 / 3.0)
+      R = R * Eigen::AngleAxisd(std::numbers::pi, length).toRotationMatrix();
+    Pose global = Pose::Zero();
+    global.head<3>() = Eigen::Vector3d(0.03 * uni(rng), 0.03 * uni(rng) + 0.05,
+                                       0.525 + 0.075 * uni(rng));
+    global.segment<3>(kRotX) = euler_zyx(R);
+    const Pose gt = prior.sample(global, rng);
+    s.poses_gt.push_back(gt);
+
+    // Crop around the hand's joint centroid, as a segmentation would.
+    const Eigen::Matrix3Xd J = model.posed_joints(gt, s.beta_gt);
+    const Eigen::Vector3d centre = J.rowwise().mean();
+    const CropWindow win = crop_window_around(o.sensor, centre, o.window_radius_m);
+    CalibrationFrame fr;
+    fr.name = "synthetic frame " + std::to_string(f);
+    fr.camera = tile_intrinsics(o.sensor, win, o.tile_size, o.tile_size);
+    fr.observed = renderer.render(model.upsilon(gt, s.beta_gt), fr.camera);
+    if (o.noise.enabled) {
+      DepthImage noisy = fr.observed;
+      std::uniform_real_distribution<double> u01(0, 1);
+      const int W = noisy.width, H = noisy.height;
+      for (int v = 0; v < H; ++v)
+        for (int u = 0; u < W; ++u) {
+          const float z = fr.observed.at(u, v);
+          if (z >= kBackgroundDepth) continue;
+          bool edge = false;
+          for (auto [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+            const int uu = u + du, vv = v + dv;
+            if (uu >= 0 && uu < W && vv >= 0 && vv < H && fr.observed.at(uu, vv) >= kBackgroundDepth)
+              edge = true;
+          }
+          if (edge && u01(rng) < o.noise.silhouette_dropout) {
+            noisy.at(u, v) = 0;  // missing
+            continue;
+          }
+          noisy.at(u, v) = z + static_cast<float>(o.noise.depth_sd_at_1m * z * z * n01(rng));
+        }
+      fr.observed = std::move(noisy);
+    }
+    // The initial pose: ground truth plus the documented perturbation.
+    Pose init = gt;
+    init.head<3>() += o.perturbation.translation_m * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
+    const Eigen::Matrix3d Rg =
+        random_rotation(rng, o.perturbation.global_rotation_deg * kDeg) *
+        (Eigen::AngleAxisd(gt[kRotZ], Eigen::Vector3d::UnitZ()) *
+         Eigen::AngleAxisd(gt[kRotY], Eigen::Vector3d::UnitY()) *
+         Eigen::AngleAxisd(gt[kRotX], Eigen::Vector3d::UnitX()))
+            .toRotationMatrix();
+    init.segment<3>(kRotX) = euler_zyx(Rg);
+    for (int i = kWristFlexion; i < kPoseDims; ++i)
+      init[i] += o.perturbation.joint_deg * kDeg * n01(rng);
+    fr.initial_pose = project_pose(init);
+    s.frames.push_back(std::move(fr));
+  }
+  return s;
+}
+
+SyntheticRun run_synthetic_experiment(const HandModel& model, const PosePrior& prior,
+                                      const SyntheticOptions& synthetic,
+                                      const CalibrationOptions& calibration) {
+  SyntheticRun run;
+  run.subject = make_synthetic_subject(model, prior, synthetic);
+  const auto start = std::chrono::steady_clock::now();
+  run.result = calibrate(model, run.subject.frames, prior, calibration);
+  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const Eigen::VectorXd& gt = run.subject.beta_gt;
+  run.beta1_abs_err = std::abs(run.result.beta[0] - gt[0]);
+  const Eigen::VectorXd e0 = rest_vertex_errors(model, run.result.beta_initial, gt);
+  const Eigen::VectorXd e1 = rest_vertex_errors(model, run.result.beta, gt);
+  run.vertex_err_initial_mean = e0.mean();
+  run.vertex_err_final_mean = e1.mean();
+  run.vertex_err_final_max = e1.maxCoeff();
+  return run;
+}
+
+Eigen::VectorXd rest_vertex_errors(const HandModel& model, const Eigen::VectorXd& beta,
+                                   const Eigen::VectorXd& beta_gt) {
+  const Eigen::Matrix3Xd a = model.shape_basis().vertices(beta);
+  const Eigen::Matrix3Xd b = model.shape_basis().vertices(beta_gt);
+  return (a - b).colwise().norm().transpose();
+}
+
+}  // namespace glove

@@ -1,0 +1,68 @@
+#pragma once
+// The synthetic ground-truth experiment of paper Sec. 8 (Fig. 6, 7): a subject with known β and
+// poses, rendered depth frames, and a calibration from β_mean and perturbed poses.
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "calibrate/calibrator.h"
+
+namespace glove {
+
+// An optional sensor-noise model (docs/calibrate.md): Gaussian depth noise growing with depth
+// squared (structured-light sensors), and missing pixels along silhouettes.
+struct SensorNoiseOptions {
+  bool enabled = false;
+  double depth_sd_at_1m = 0.0025;  // m; σ(z) = depth_sd_at_1m · z², ≈0.6 mm at 0.5 m
+  double silhouette_dropout = 0.5;  // probability that a hand pixel next to background is missing
+};
+
+struct PosePerturbation {
+  double translation_m = 0.010 / 1.7320508;  // per-axis SD (10 mm RMS in 3D)
+  double global_rotation_deg = 5.0;          // SD of the rotation angle about a random axis
+  double joint_deg = 10.0;                   // per-joint SD
+};
+
+struct SyntheticOptions {
+  int frames = 40;
+  int shape_dims = 5;  // K
+  std::uint64_t seed = 1;
+  int tile_size = 256;
+  // The sensor the frames are seen by (a 640 x 480 depth camera); frames are cropped to a
+  // window of `window_radius_m` around the hand and resampled to tiles.
+  Intrinsics sensor{640, 480, 475.0, 475.0, 319.5, 239.5, 0.001, Handedness::kRight};
+  double window_radius_m = 0.13;
+  SensorNoiseOptions noise;
+  PosePerturbation perturbation;
+};
+
+struct SyntheticSubject {
+  Eigen::VectorXd beta_gt;
+  std::vector<Pose> poses_gt;
+  std::vector<CalibrationFrame> frames;  // observed tiles; initial poses perturbed from gt
+};
+
+// β_gt from the population model (β_1 ~ N(1, 0.087²), others ~ N(0, 1)), poses from the prior
+// with a random hand placement facing the camera, depth rendered (and noised).
+SyntheticSubject make_synthetic_subject(const HandModel& model, const PosePrior& prior,
+                                        const SyntheticOptions& options);
+
+struct SyntheticRun {
+  SyntheticSubject subject;
+  CalibrationResult result;
+  double beta1_abs_err = 0;           // |β_1 − β_1^gt|
+  double vertex_err_initial_mean = 0;  // metres, V(β_mean) vs V(β_gt), rest pose
+  double vertex_err_final_mean = 0;
+  double vertex_err_final_max = 0;
+  double seconds = 0;  // calibration wall time (not counting data generation)
+};
+SyntheticRun run_synthetic_experiment(const HandModel& model, const PosePrior& prior,
+                                      const SyntheticOptions& synthetic,
+                                      const CalibrationOptions& calibration = {});
+
+// Per-vertex distance between V(β) and V(β_gt) in the rest pose (Fig. 7), metres.
+Eigen::VectorXd rest_vertex_errors(const HandModel& model, const Eigen::VectorXd& beta,
+                                   const Eigen::VectorXd& beta_gt);
+
+}  // namespace glove

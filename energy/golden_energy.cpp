@@ -1,0 +1,87 @@
+#include "energy/golden_energy.h"
+
+#include <cmath>
+#include <string>
+
+#include "common/error.h"
+
+namespace glove {
+namespace {
+
+// ρ(I − R) with the missing-depth rule. Written with selects rather than branches so the loops
+// below vectorize. `d < t ? d : t` (not std::min) sends a NaN difference to t: full penalty.
+inline float residual(float observed, float rendered, float t) {
+  const float d = std::fabs(observed - rendered);
+  const float r = d < t ? d : t;
+  return observed > 0.0f ? r : 0.0f;  // 0 = missing: ignored; !(NaN > 0) also ignores NaN
+}
+
+void check_same_size(const DepthImage& observed, const DepthImage& rendered) {
+  const auto text = [](const DepthImage& d) {
+    return std::to_string(d.width) + "x" + std::to_string(d.height);
+  };
+  if (observed.width != rendered.width || observed.height != rendered.height ||
+      observed.depth.size() != rendered.depth.size() ||
+      observed.depth.size() != size_t(observed.width) * observed.height)
+    throw Error("golden energy",
+                "observed tile is " + text(observed) + " but rendered tile is " + text(rendered));
+}
+
+}  // namespace
+
+void golden_residuals(const float* __restrict observed, const float* __restrict rendered, int n,
+                      float truncation, float* __restrict r_out) {
+#pragma omp simd
+  for (int i = 0; i < n; ++i) r_out[i] = residual(observed[i], rendered[i], truncation);
+}
+
+void golden_residuals_signed(const float* __restrict observed, const float* __restrict rendered,
+                             int n, float truncation, float* __restrict r_out) {
+#pragma omp simd
+  for (int i = 0; i < n; ++i) {
+    const float o = observed[i];
+    const float e = o - rendered[i];
+    const float c = e < -truncation ? -truncation : (e > truncation ? truncation : e);
+    r_out[i] = o > 0.0f ? c : 0.0f;
+  }
+}
+
+double golden_energy(const float* __restrict observed, const float* __restrict rendered, int n,
+                     const GoldenEnergyOptions& options) {
+  if (n <= 0) return 0.0;
+  const float t = static_cast<float>(options.truncation);
+  double sum = 0.0;
+  // Squared and summed in double: W H = 65536 float terms would lose digits that the
+  // finite differences of the solver need, and the result equals the mean of the squared
+  // residuals golden_residuals returns (a full residual costs exactly double(√τ)² = τ).
+#pragma omp simd reduction(+ : sum)
+  for (int i = 0; i < n; ++i) {
+    const double r = residual(observed[i], rendered[i], t);
+    sum += r * r;
+  }
+  return sum / n;
+}
+
+double golden_energy(const DepthImage& observed, const DepthImage& rendered,
+                     const GoldenEnergyOptions& options) {
+  check_same_size(observed, rendered);
+  return golden_energy(observed.depth.data(), rendered.depth.data(),
+                       static_cast<int>(observed.depth.size()), options);
+}
+
+void golden_residuals(const DepthImage& observed, const DepthImage& rendered,
+                      const GoldenEnergyOptions& options, std::vector<float>& r_out) {
+  check_same_size(observed, rendered);
+  r_out.resize(observed.depth.size());
+  golden_residuals(observed.depth.data(), rendered.depth.data(),
+                   static_cast<int>(observed.depth.size()), static_cast<float>(options.truncation),
+                   r_out.data());
+}
+
+GoldenEnergy::GoldenEnergy(const GoldenEnergyOptions& options) : options_(options) {
+  if (!(options.truncation > 0) || !std::isfinite(options.truncation))
+    throw Error("golden energy", "truncation √τ must be a positive number of metres, got " +
+                                     std::to_string(options.truncation));
+}
+
+}  // namespace glove

@@ -1,0 +1,147 @@
+#include "io/mesh_io.h"
+
+#include <charconv>
+#include <sstream>
+
+#include "common/error.h"
+#include "io/file.h"
+
+namespace glove {
+namespace {
+
+template <typename T>
+void append_number(std::string& s, T x) {
+  char buf[32];
+  const auto res = std::to_chars(buf, buf + sizeof buf, x);  // shortest round-trip text
+  s.append(buf, res.ptr);
+}
+
+void check_mesh(const std::string& path, Eigen::Index num_vertices,
+                const Eigen::Matrix3Xi& triangles, size_t rgb_size) {
+  if (rgb_size != 0 && rgb_size != size_t(3 * num_vertices))
+    throw Error(path, "colour array has " + std::to_string(rgb_size) + " bytes, expected 3 x " +
+                          std::to_string(num_vertices) + " vertices");
+  for (Eigen::Index t = 0; t < triangles.cols(); ++t)
+    for (int k = 0; k < 3; ++k)
+      if (triangles(k, t) < 0 || triangles(k, t) >= num_vertices)
+        throw Error(path, "triangle " + std::to_string(t) + " refers to vertex " +
+                              std::to_string(triangles(k, t)) + " but the mesh has " +
+                              std::to_string(num_vertices) + " vertices");
+}
+
+// Floats are written as floats so their shortest text stays short.
+template <typename Scalar>
+void write_ply_impl(const std::string& path,
+                    const Eigen::Matrix<Scalar, 3, Eigen::Dynamic>& vertices,
+                    const Eigen::Matrix3Xi& triangles, std::span<const std::uint8_t> rgb) {
+  check_mesh(path, vertices.cols(), triangles, rgb.size());
+  std::string s = "ply\nformat ascii 1.0\ncomment glove hand mesh, metres\nelement vertex " +
+                  std::to_string(vertices.cols()) +
+                  "\nproperty float x\nproperty float y\n"
+                  "property float z\n";
+  if (!rgb.empty()) s += "property uchar red\nproperty uchar green\nproperty uchar blue\n";
+  s += "element face " + std::to_string(triangles.cols()) +
+       "\nproperty list uchar int vertex_indices\nend_header\n";
+  for (Eigen::Index i = 0; i < vertices.cols(); ++i) {
+    for (int k = 0; k < 3; ++k) {
+      if (k) s += ' ';
+      append_number(s, vertices(k, i));
+    }
+    for (size_t k = 0; !rgb.empty() && k < 3; ++k) s += ' ' + std::to_string(rgb[3 * i + k]);
+    s += '\n';
+  }
+  for (Eigen::Index t = 0; t < triangles.cols(); ++t)
+    s += "3 " + std::to_string(triangles(0, t)) + ' ' + std::to_string(triangles(1, t)) + ' ' +
+         std::to_string(triangles(2, t)) + '\n';
+  write_file_atomic(path, s);
+}
+
+template <typename Scalar>
+void write_obj_impl(const std::string& path,
+                    const Eigen::Matrix<Scalar, 3, Eigen::Dynamic>& vertices,
+                    const Eigen::Matrix3Xi& triangles) {
+  check_mesh(path, vertices.cols(), triangles, 0);
+  std::string s = "# glove hand mesh, metres\n";
+  for (Eigen::Index i = 0; i < vertices.cols(); ++i) {
+    s += 'v';
+    for (int k = 0; k < 3; ++k) {
+      s += ' ';
+      append_number(s, vertices(k, i));
+    }
+    s += '\n';
+  }
+  for (Eigen::Index t = 0; t < triangles.cols(); ++t)  // OBJ indices are 1-based
+    s += "f " + std::to_string(triangles(0, t) + 1) + ' ' + std::to_string(triangles(1, t) + 1) +
+         ' ' + std::to_string(triangles(2, t) + 1) + '\n';
+  write_file_atomic(path, s);
+}
+
+}  // namespace
+
+void write_ply(const std::string& path, const Eigen::Matrix3Xd& vertices,
+               const Eigen::Matrix3Xi& triangles, std::span<const std::uint8_t> rgb) {
+  write_ply_impl(path, vertices, triangles, rgb);
+}
+void write_ply(const std::string& path, const Eigen::Matrix3Xf& vertices,
+               const Eigen::Matrix3Xi& triangles, std::span<const std::uint8_t> rgb) {
+  write_ply_impl(path, vertices, triangles, rgb);
+}
+void write_obj(const std::string& path, const Eigen::Matrix3Xd& vertices,
+               const Eigen::Matrix3Xi& triangles) {
+  write_obj_impl(path, vertices, triangles);
+}
+void write_obj(const std::string& path, const Eigen::Matrix3Xf& vertices,
+               const Eigen::Matrix3Xi& triangles) {
+  write_obj_impl(path, vertices, triangles);
+}
+
+PlyMesh read_ply(const std::string& path) {
+  std::istringstream in(read_file(path));
+  std::string line, word;
+  if (!std::getline(in, line) || line != "ply") throw Error(path, "not a PLY file");
+  long num_vertices = -1, num_faces = -1;
+  int vertex_props = 0;
+  bool in_vertex = false;
+  while (std::getline(in, line) && line != "end_header") {
+    std::istringstream h(line);
+    h >> word;
+    if (word == "format") {
+      h >> word;
+      if (word != "ascii") throw Error(path, "only ASCII PLY is supported, got " + word);
+    } else if (word == "element") {
+      std::string name;
+      long count = -1;
+      h >> name >> count;
+      in_vertex = name == "vertex";
+      (in_vertex ? num_vertices : num_faces) = count;
+    } else if (word == "property" && in_vertex) {
+      ++vertex_props;
+    }
+  }
+  if (line != "end_header" || num_vertices < 0 || num_faces < 0)
+    throw Error(path, "malformed PLY header");
+  if (vertex_props != 3 && vertex_props != 6)
+    throw Error(path, "expected 3 or 6 vertex properties, got " + std::to_string(vertex_props));
+  PlyMesh mesh;
+  mesh.vertices.resize(3, num_vertices);
+  mesh.triangles.resize(3, num_faces);
+  if (vertex_props == 6) mesh.rgb.resize(3 * num_vertices);
+  for (long i = 0; i < num_vertices; ++i) {
+    in >> mesh.vertices(0, i) >> mesh.vertices(1, i) >> mesh.vertices(2, i);
+    for (int k = 0; k < 3 && vertex_props == 6; ++k) {
+      int c = 0;
+      in >> c;
+      mesh.rgb[3 * i + k] = static_cast<std::uint8_t>(c);
+    }
+  }
+  for (long t = 0; t < num_faces; ++t) {
+    int n = 0;
+    in >> n;
+    if (n != 3) throw Error(path, "face " + std::to_string(t) + " is not a triangle");
+    in >> mesh.triangles(0, t) >> mesh.triangles(1, t) >> mesh.triangles(2, t);
+  }
+  if (!in) throw Error(path, "PLY body is truncated or malformed");
+  return mesh;
+}
+
+}  // namespace glove

@@ -1,0 +1,33 @@
+#pragma once
+// Triangle meshes to PLY (ASCII, optional per-vertex RGB) and Wavefront OBJ, for viewing the
+// fitted hand in MeshLab/Blender. Vertices in metres, as in the model. Writes are atomic.
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace glove {
+
+// `rgb` is empty or 3 bytes per vertex. Throws glove::Error(path, ...) on a triangle index out
+// of range, a colour array of the wrong size, or a failed write.
+void write_ply(const std::string& path, const Eigen::Matrix3Xd& vertices,
+               const Eigen::Matrix3Xi& triangles, std::span<const std::uint8_t> rgb = {});
+void write_ply(const std::string& path, const Eigen::Matrix3Xf& vertices,
+               const Eigen::Matrix3Xi& triangles, std::span<const std::uint8_t> rgb = {});
+void write_obj(const std::string& path, const Eigen::Matrix3Xd& vertices,
+               const Eigen::Matrix3Xi& triangles);
+void write_obj(const std::string& path, const Eigen::Matrix3Xf& vertices,
+               const Eigen::Matrix3Xi& triangles);
+
+// Reads back the ASCII PLY files write_ply makes (vertex x y z [red green blue], triangle faces);
+// not a general PLY reader.
+struct PlyMesh {
+  Eigen::Matrix3Xd vertices;
+  Eigen::Matrix3Xi triangles;
+  std::vector<std::uint8_t> rgb;  // empty or 3 per vertex
+};
+PlyMesh read_ply(const std::string& path);
+
+}  // namespace glove

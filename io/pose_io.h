@@ -1,0 +1,33 @@
+#pragma once
+// Poses θ and shape coefficients β as text.
+//
+// Pose JSON. In the file translations are in metres and ALL ANGLES IN DEGREES (readable and
+// editable by hand); in memory (model/pose.h) angles are radians. Either form is accepted:
+//   {"pose": {"global_tx": 0.0, "global_ty": 0.0, ..., "pinky_dip_flexion": 10.0}}
+//     every one of the 28 names of pose_params(), each exactly once;
+//   {"theta": [28 numbers]}  in θ order (pose_params()).
+// An optional "units": {"translation": "m", "angle": "deg"} is checked if present (the writer
+// emits it). Values must be finite and inside the parameter's limits.
+#include <string>
+
+#include <Eigen/Core>
+
+#include "model/pose.h"
+
+namespace glove {
+
+Pose read_pose_json(const std::string& path);
+// `what` names the source in errors.
+Pose parse_pose_json(const std::string& text, const std::string& what);
+// The named form, with "units".
+std::string pose_to_json(const Pose& theta);
+void write_pose_json(const std::string& path, const Pose& theta);
+
+// β from a comma-separated list such as "1,0.5,-0.2" (spaces around entries allowed). At most K
+// entries; missing trailing entries take β_mean's values (1 for β_1, 0 for the rest).
+// `what` names the source (e.g. "--beta") in errors.
+Eigen::VectorXd parse_beta(const std::string& csv, int K, const std::string& what);
+// "1,0.5,-0.2": shortest text that parses back to the same doubles.
+std::string format_beta(const Eigen::VectorXd& beta);
+
+}  // namespace glove

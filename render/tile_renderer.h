@@ -1,0 +1,90 @@
+#pragma once
+// CPU z-buffer rasterizer for the golden energy: renders many posed meshes into small depth tiles
+// (256 x 256 by default) in one call, in parallel over tiles. See docs/render.md for the rules:
+// samples at integer pixel centres, top-left fill rule on 1/256-pixel fixed point, perspective-
+// correct depth (1/z interpolated in screen space), back faces and triangles with a vertex nearer
+// than `near_m` dropped, kBackgroundDepth where nothing is hit.
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <span>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "render/camera.h"
+#include "render/depth_image.h"
+
+namespace glove {
+
+class TileRenderer {
+ public:
+  // Per-thread buffers (projected vertices, a padded 1/z buffer, a label buffer). A workspace
+  // serves one render call at a time; give each concurrent caller its own.
+  class Workspace {
+   public:
+    Workspace();
+    ~Workspace();
+    Workspace(Workspace&&) noexcept;
+    Workspace& operator=(Workspace&&) noexcept;
+    struct Thread;  // defined in tile_renderer.cpp
+
+   private:
+    friend class TileRenderer;
+    std::vector<std::unique_ptr<Thread>> threads_;
+  };
+
+  // triangles: 3 x T vertex indices, counter-clockwise seen from outside. triangle_labels: empty
+  // or one HandPart value per triangle, written by label renders. Throws glove::Error.
+  explicit TileRenderer(const Eigen::Matrix3Xi& triangles,
+                        std::vector<std::uint8_t> triangle_labels = {}, int tile_width = 256,
+                        int tile_height = 256, float near_m = 0.01f);
+
+  int tile_width() const { return width_; }
+  int tile_height() const { return height_; }
+  int num_triangles() const { return int(tris_.size() / 3); }
+  // Vertices each mesh must have: 1 + the largest index in the triangles.
+  int num_vertices() const { return num_vertices_; }
+  float near_plane() const { return near_; }
+  bool has_labels() const { return !labels_.empty(); }
+
+  // Renders N meshes into N tiles. vertices[i]: 3 x num_vertices() floats, column-major xyz in
+  // camera coordinates (metres). cams: one shared camera or one per mesh, each tile-sized.
+  // depth_out[i]: width x height floats, row-major, metres along the optical axis or
+  // kBackgroundDepth. labels_out: empty, or N row-major uint8 buffers of triangle labels (0 where
+  // nothing is hit; needs triangle labels). Allocates only on a workspace's first use.
+  // Thread-safe: the overload without a workspace uses an internal one behind a mutex (a
+  // concurrent caller that finds it busy uses a temporary one).
+  void render(std::span<const float* const> vertices, std::span<const Intrinsics> cams,
+              std::span<float* const> depth_out,
+              std::span<std::uint8_t* const> labels_out = {}) const;
+  void render(std::span<const float* const> vertices, std::span<const Intrinsics> cams,
+              std::span<float* const> depth_out, std::span<std::uint8_t* const> labels_out,
+              Workspace& ws) const;
+
+  // Convenience: one mesh, freshly allocated results.
+  DepthImage render(const Eigen::Matrix3Xf& vertices, const Intrinsics& cam) const;
+  DepthImage render(const float* vertices, const Intrinsics& cam) const;
+  LabelImage render_labels(const Eigen::Matrix3Xf& vertices, const Intrinsics& cam,
+                           DepthImage* depth = nullptr) const;
+  // Convenience: N meshes with one camera each (or one shared camera).
+  std::vector<DepthImage> render(std::span<const Eigen::Matrix3Xf> vertices,
+                                 std::span<const Intrinsics> cams) const;
+
+ private:
+  void check(std::span<const float* const> vertices, std::span<const Intrinsics> cams,
+             std::span<float* const> depth_out, std::span<std::uint8_t* const> labels_out) const;
+
+  std::vector<std::int32_t> tris_;    // 3 T indices
+  std::vector<std::int32_t> labels_;  // T labels (int32: written straight into the label buffer)
+  int num_vertices_ = 0;
+  int width_ = 0, height_ = 0;
+  float near_ = 0.01f;
+  mutable std::mutex mutex_;  // guards workspace_
+  mutable Workspace workspace_;
+};
+
+// 1 where a rendered tile hits the model (depth < kBackgroundDepth), else 0.
+LabelImage coverage_mask(const DepthImage& rendered);
+
+}  // namespace glove

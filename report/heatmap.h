@@ -1,0 +1,23 @@
+#pragma once
+// Per-vertex heat maps on the rest-pose mesh V(β) (paper Fig. 7).
+#include <string>
+
+#include <Eigen/Core>
+
+#include "model/hand_model.h"
+
+namespace glove {
+
+// Draws V(β) from the palm side and from the back, side by side (orthographic, z-buffered,
+// Lambert-shaded, supersampled), coloured by `per_vertex_error_m` (one value per coarse vertex,
+// metres; Loop-subdivided with the mesh so the colours vary smoothly) on Turbo from 0 to
+// `vmax_m` (<= 0: the largest error), with a colour bar in millimetres and the mean and maximum
+// below; `value_name` names the quantity on the colour bar ("<value_name> [mm]").
+// Throws glove::Error on size mismatches or write failures.
+void write_vertex_heatmap_png(const std::string& path, const HandModel& model,
+                              const Eigen::VectorXd& beta,
+                              const Eigen::VectorXd& per_vertex_error_m, double vmax_m,
+                              const std::string& title,
+                              const std::string& value_name = "vertex error");
+
+}  // namespace glove

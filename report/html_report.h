@@ -1,0 +1,41 @@
+#pragma once
+// The calibration report: a folder with the figures (convergence, shape heat maps, per-frame
+// fits) and a self-contained report.html that shows them with the numbers. See docs/report.md.
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "calibrate/calibrator.h"
+
+namespace glove {
+
+struct CalibrationReportInputs {
+  std::string title = "Shape calibration";
+  const HandModel* model = nullptr;           // required
+  std::span<const CalibrationFrame> frames;   // the calibration's frames, in its order
+  const CalibrationResult* result = nullptr;  // required
+  std::optional<Eigen::VectorXd> beta_gt;     // known ground truth (synthetic runs)
+  nlohmann::json metrics;   // extra key/values shown as a table (objects are flattened)
+  int max_overlays = 4;     // per-frame figures, for frames spread evenly over the sequence
+  double truncation = 0.1;  // √τ of the golden energy the calibration used, metres
+};
+
+// Writes into `dir` (created if missing): convergence.png, heatmap_initial.png,
+// heatmap_final.png, overlay_<f>.png for the chosen frames (f = frame index), and report.html,
+// each atomically. Heat maps show |V(β) − V(β_gt)| when beta_gt is given, else how far the shape
+// is from the template, |V(β) − V(β_mean)|; initial and final share one colour scale. Returns
+// the written file names, relative to dir. Throws glove::Error.
+std::vector<std::string> write_calibration_report(const std::string& dir,
+                                                  const CalibrationReportInputs& in);
+
+// Up to `max` frame indices spread evenly over 0..num_frames-1, first and last included.
+std::vector<int> evenly_spaced_frames(int num_frames, int max);
+
+// HTML-escapes &, <, >, " and '.
+std::string html_escape(const std::string& s);
+
+}  // namespace glove

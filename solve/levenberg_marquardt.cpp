@@ -1,0 +1,278 @@
+#include "solve/levenberg_marquardt.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+#include "common/error.h"
+
+namespace glove {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+}  // namespace
+
+Eigen::VectorXd LeastSquaresProblem::lower_bounds() const {
+  return Eigen::VectorXd::Constant(num_parameters(), -std::numeric_limits<double>::infinity());
+}
+
+Eigen::VectorXd LeastSquaresProblem::upper_bounds() const {
+  return Eigen::VectorXd::Constant(num_parameters(), std::numeric_limits<double>::infinity());
+}
+
+const char* to_string(TerminationReason reason) {
+  switch (reason) {
+    case TerminationReason::kFunctionTolerance:
+      return "function tolerance reached";
+    case TerminationReason::kParameterTolerance:
+      return "parameter tolerance reached";
+    case TerminationReason::kGradientTolerance:
+      return "gradient tolerance reached";
+    case TerminationReason::kMaxIterations:
+      return "maximum iterations reached";
+    case TerminationReason::kTimeBudget:
+      return "time budget exceeded";
+    case TerminationReason::kDampingTooLarge:
+      return "no progress: damping too large";
+    case TerminationReason::kTooManyRejections:
+      return "no progress: too many rejected steps";
+    case TerminationReason::kUserAbort:
+      return "aborted by callback";
+    case TerminationReason::kLinearSolverFailure:
+      return "linear solver failure";
+    case TerminationReason::kNonFiniteEnergy:
+      return "non-finite initial energy";
+  }
+  return "unknown";
+}
+
+bool LevenbergMarquardtSummary::converged() const {
+  return termination == TerminationReason::kFunctionTolerance ||
+         termination == TerminationReason::kParameterTolerance ||
+         termination == TerminationReason::kGradientTolerance;
+}
+
+std::string LevenbergMarquardtSummary::brief_report() const {
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "Projected LM: %s. E %.6e -> %.6e, %d iterations (%d accepted, %d rejected), "
+                "%.3f s",
+                to_string(termination), initial_energy, final_energy, iterations, accepted_steps,
+                rejected_steps, seconds_total);
+  return buf;
+}
+
+std::string LevenbergMarquardtSummary::full_report() const {
+  std::ostringstream os;
+  char buf[256];
+  os << "Projected Levenberg-Marquardt report\n";
+  if (!history.empty()) {
+    os << " iter      energy    proposed  acc      damping   step_norm     time\n";
+    for (const IterationRecord& h : history) {
+      std::snprintf(buf, sizeof buf, "%5d %11.5e %11.5e  %s %11.3e %11.3e %8.3f\n", h.iteration,
+                    h.energy, h.proposed_energy, h.accepted ? "yes" : " no", h.damping, h.step_norm,
+                    h.seconds);
+      os << buf;
+    }
+  }
+  std::snprintf(buf, sizeof buf,
+                "Initial energy     %.10e\nFinal energy       %.10e\nChange             %.10e\n",
+                initial_energy, final_energy, initial_energy - final_energy);
+  os << buf;
+  std::snprintf(buf, sizeof buf,
+                "Iterations         %d (accepted %d, rejected %d)\n"
+                "Linearizations     %d\nEvaluations        %d\nLinear failures    %d\n"
+                "Final damping      %.3e\n",
+                iterations, accepted_steps, rejected_steps, linearizations, evaluations,
+                linear_solver_failures, final_damping);
+  os << buf;
+  std::snprintf(buf, sizeof buf,
+                "Time linearize     %.4f s\nTime evaluate      %.4f s\nTime linear solve  %.4f s\n"
+                "Time total         %.4f s\n",
+                seconds_linearize, seconds_evaluate, seconds_solve, seconds_total);
+  os << buf;
+  os << "Termination        " << to_string(termination);
+  if (!message.empty()) os << " (" << message << ")";
+  os << "\n";
+  return os.str();
+}
+
+LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen::VectorXd& x,
+                                             const LevenbergMarquardtOptions& options) {
+  const Clock::time_point t0 = Clock::now();
+  const BlockArrowLayout layout = problem.layout();
+  const int n = layout.size();
+  if (x.size() != n) {
+    throw Error("solve_projected_lm", "x has " + std::to_string(x.size()) +
+                                          " entries, the problem has " + std::to_string(n));
+  }
+  const Eigen::VectorXd lo = problem.lower_bounds(), hi = problem.upper_bounds();
+  if (lo.size() != n || hi.size() != n) throw Error("solve_projected_lm", "bounds size != x size");
+  if ((lo.array() > hi.array()).any()) throw Error("solve_projected_lm", "lower bound > upper");
+  auto project = [&](const Eigen::VectorXd& v) -> Eigen::VectorXd {
+    return v.cwiseMax(lo).cwiseMin(hi);
+  };
+
+  LevenbergMarquardtSummary sum;
+  BlockArrowNormalEquations neq(layout);
+  auto linearize = [&](const Eigen::VectorXd& at) {
+    const Clock::time_point t = Clock::now();
+    neq.set_zero();
+    const double e = problem.linearize(at, neq);
+    ++sum.linearizations;
+    sum.seconds_linearize += seconds_since(t);
+    return e;
+  };
+  // After each linearization: gradient direction g = Jᵀr (½∇E), the active bound set, and the
+  // projected-gradient convergence test.
+  Eigen::VectorXd g;
+  std::vector<bool> fixed(n, false);
+  auto after_linearize = [&] {
+    g = neq.dense_rhs();
+    sum.active_bounds = 0;
+    for (int i = 0; i < n; ++i) {
+      fixed[i] =
+          options.fix_active_bounds && ((x(i) <= lo(i) && g(i) > 0) || (x(i) >= hi(i) && g(i) < 0));
+      sum.active_bounds += fixed[i];
+    }
+    return (x - project(x - g)).lpNorm<Eigen::Infinity>() <= options.gradient_tolerance;
+  };
+  auto evaluate = [&](const Eigen::VectorXd& at) {
+    const Clock::time_point t = Clock::now();
+    const double e = problem.evaluate(at);
+    ++sum.evaluations;
+    sum.seconds_evaluate += seconds_since(t);
+    return e;
+  };
+
+  double gamma = std::max(options.initial_damping, options.min_damping);
+  // Returns false when the callback asks to stop.
+  auto record = [&](IterationRecord rec) {
+    rec.shape = x.tail(layout.shape_dims);
+    rec.seconds = seconds_since(t0);
+    const bool go_on = !options.callback || options.callback(rec);
+    if (options.record_history) sum.history.push_back(std::move(rec));
+    return go_on;
+  };
+  auto finish = [&](TerminationReason why, double energy, std::string message = {}) {
+    sum.termination = why;
+    sum.message = std::move(message);
+    sum.final_energy = energy;
+    sum.final_damping = gamma;
+    sum.seconds_total = seconds_since(t0);
+    return sum;
+  };
+
+  x = project(x);
+  double energy = linearize(x);
+  sum.initial_energy = energy;
+  if (!std::isfinite(energy)) return finish(TerminationReason::kNonFiniteEnergy, energy);
+  {
+    IterationRecord rec;
+    rec.energy = energy;
+    rec.proposed_energy = std::numeric_limits<double>::quiet_NaN();
+    rec.accepted = true;
+    rec.damping = gamma;
+    if (!record(rec)) return finish(TerminationReason::kUserAbort, energy);
+  }
+  if (energy == 0) return finish(TerminationReason::kFunctionTolerance, energy, "E(x0) = 0");
+  if (after_linearize()) return finish(TerminationReason::kGradientTolerance, energy);
+
+  Eigen::VectorXd delta, x_prop;
+  int consecutive_rejections = 0;
+  while (true) {
+    if (sum.iterations >= options.max_iterations) {
+      return finish(TerminationReason::kMaxIterations, energy);
+    }
+    if (options.time_budget_seconds > 0 && seconds_since(t0) >= options.time_budget_seconds) {
+      return finish(TerminationReason::kTimeBudget, energy);
+    }
+    ++sum.iterations;
+    IterationRecord rec;
+    rec.iteration = sum.iterations;
+    rec.damping = gamma;
+    rec.proposed_energy = std::numeric_limits<double>::quiet_NaN();
+
+    const Clock::time_point ts = Clock::now();
+    LinearSolveStats stats;
+    const bool solved =
+        neq.solve(gamma, delta, options.damping, &stats, sum.active_bounds > 0 ? &fixed : nullptr);
+    sum.seconds_solve += seconds_since(ts);
+
+    bool accepted = false;
+    double rel_decrease = 0;
+    if (solved) {
+      x_prop = project(x - delta);
+      rec.step_norm = (x_prop - x).norm();
+      if (rec.step_norm <= options.parameter_tolerance * (x.norm() + options.parameter_tolerance)) {
+        rec.energy = energy;
+        ++sum.rejected_steps;  // a proposal not taken, so accepted + rejected = iterations
+        record(rec);
+        return finish(TerminationReason::kParameterTolerance, energy);
+      }
+      const double e_prop = evaluate(x_prop);
+      rec.proposed_energy = e_prop;
+      if (e_prop < energy) {  // false for NaN too
+        accepted = true;
+        rel_decrease = (energy - e_prop) / energy;
+        // Step expansion: evaluations are far cheaper than linearizations for render-and-compare
+        // energies, so try the same direction 2x, 4x, ... further while the energy keeps falling.
+        double best = e_prop;
+        for (int e = 0; e < options.max_step_expansions; ++e) {
+          const double scale = double(2 << e);
+          Eigen::VectorXd x_far = project(x - scale * delta);
+          const double e_far = evaluate(x_far);
+          if (!(e_far < best)) break;
+          best = e_far;
+          x_prop = std::move(x_far);
+          ++sum.step_expansions;
+        }
+        rec.proposed_energy = best;
+        rel_decrease = (energy - best) / energy;
+        x = x_prop;
+        energy = best;
+      }
+    } else {
+      ++sum.linear_solver_failures;
+    }
+    rec.accepted = accepted;
+    rec.energy = energy;
+
+    if (accepted) {
+      ++sum.accepted_steps;
+      consecutive_rejections = 0;
+      gamma = std::max(gamma * options.damping_decrease, options.min_damping);
+      if (!record(rec)) return finish(TerminationReason::kUserAbort, energy);
+      if (rel_decrease < options.function_tolerance || energy == 0) {
+        return finish(TerminationReason::kFunctionTolerance, energy);
+      }
+      linearize(x);  // its energy equals `energy` by contract; keep evaluate()'s for consistency
+      if (after_linearize()) return finish(TerminationReason::kGradientTolerance, energy);
+    } else {
+      // Rejection reuses the current linearization: only γ changes (cheap, no relinearize).
+      ++sum.rejected_steps;
+      ++consecutive_rejections;
+      gamma *= options.damping_increase;
+      if (!record(rec)) return finish(TerminationReason::kUserAbort, energy);
+      if (gamma > options.max_damping) {
+        if (!solved) {
+          return finish(TerminationReason::kLinearSolverFailure, energy,
+                        "block " + std::to_string(stats.failed_block) + " not positive definite");
+        }
+        return finish(TerminationReason::kDampingTooLarge, energy);
+      }
+      if (consecutive_rejections >= options.max_consecutive_rejections) {
+        return finish(TerminationReason::kTooManyRejections, energy);
+      }
+    }
+  }
+}
+
+}  // namespace glove

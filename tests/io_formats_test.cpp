@@ -1,0 +1,310 @@
+// Intrinsics and pose JSON, β lists, meshes, and the real hadjust frames.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/error.h"
+#include "io/depth_io.h"
+#include "io/file.h"
+#include "io/intrinsics_io.h"
+#include "io/mesh_io.h"
+#include "io/pose_io.h"
+
+namespace glove {
+namespace {
+
+namespace fs = std::filesystem;
+
+class IoFormats : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("glove_io_formats_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string write_text(const std::string& name, const std::string& text) const {
+    std::ofstream(path(name), std::ios::binary) << text;
+    return path(name);
+  }
+  fs::path dir_;
+};
+
+template <typename F>
+void expect_error(F&& f, const std::string& subject, std::vector<std::string> parts) {
+  try {
+    f();
+    ADD_FAILURE() << "no glove::Error thrown; expected one about " << subject;
+  } catch (const Error& e) {
+    EXPECT_EQ(e.subject(), subject) << e.what();
+    for (const auto& part : parts)
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos)
+          << "message \"" << e.what() << "\" lacks \"" << part << "\"";
+  }
+}
+
+const std::string kGoodIntrinsics =
+    R"({"width": 320, "height": 240, "fx": 287.26, "fy": 287.0, "cx": 159.0, "cy": 119.5,
+        "depth_unit": 0.001, "handedness": "left"})";
+
+// kGoodIntrinsics with `key` replaced by `value` (or removed if value is empty).
+std::string intrinsics_with(const std::string& key, const std::string& value) {
+  nlohmann::json j = nlohmann::json::parse(kGoodIntrinsics);
+  if (value.empty()) {
+    j.erase(key);
+    return j.dump();
+  }
+  std::string text = j.dump();
+  const std::string needle = "\"" + key + "\":";
+  const size_t at = text.find(needle);
+  if (at == std::string::npos) return text.substr(0, text.size() - 1) + "," + needle + value + "}";
+  const size_t end = text.find_first_of(",}", at);
+  return text.substr(0, at + needle.size()) + value + text.substr(end);
+}
+
+TEST_F(IoFormats, IntrinsicsRead) {
+  const Intrinsics K = read_intrinsics_json(write_text("k.json", kGoodIntrinsics));
+  EXPECT_EQ(K.width, 320);
+  EXPECT_EQ(K.height, 240);
+  EXPECT_DOUBLE_EQ(K.fx, 287.26);
+  EXPECT_DOUBLE_EQ(K.fy, 287.0);
+  EXPECT_DOUBLE_EQ(K.cx, 159.0);
+  EXPECT_DOUBLE_EQ(K.cy, 119.5);
+  EXPECT_DOUBLE_EQ(K.depth_unit, 0.001);
+  EXPECT_EQ(K.handedness, Handedness::kLeft);
+}
+
+TEST_F(IoFormats, IntrinsicsDefaultsAndRoundTrip) {
+  const Intrinsics K = read_intrinsics_json(
+      write_text("k.json", R"({"width":64,"height":48,"fx":50,"fy":51,"cx":31.5,"cy":23.5})"));
+  EXPECT_DOUBLE_EQ(K.depth_unit, 0.001);
+  EXPECT_EQ(K.handedness, Handedness::kRight);
+  Intrinsics L = K;
+  L.depth_unit = 0.000125;
+  L.handedness = Handedness::kLeft;
+  write_intrinsics_json(path("out.json"), L);
+  const Intrinsics B = read_intrinsics_json(path("out.json"));
+  EXPECT_EQ(B.width, L.width);
+  EXPECT_EQ(B.height, L.height);
+  EXPECT_EQ(B.fx, L.fx);
+  EXPECT_EQ(B.fy, L.fy);
+  EXPECT_EQ(B.cx, L.cx);
+  EXPECT_EQ(B.cy, L.cy);
+  EXPECT_EQ(B.depth_unit, L.depth_unit);
+  EXPECT_EQ(B.handedness, L.handedness);
+  Intrinsics bad = L;
+  bad.fx = -1;
+  expect_error([&] { write_intrinsics_json(path("bad.json"), bad); }, path("bad.json"), {"fx"});
+  EXPECT_FALSE(fs::exists(path("bad.json")));
+}
+
+TEST_F(IoFormats, IntrinsicsMissingFile) {
+  expect_error([&] { read_intrinsics_json(path("nope.json")); }, path("nope.json"),
+               {"cannot open"});
+}
+
+TEST_F(IoFormats, IntrinsicsBadFields) {
+  struct Case {
+    std::string key, value, expect;
+  };
+  const std::vector<Case> cases = {
+      {"fx", "", "missing required field 'fx'"},
+      {"width", "", "missing required field 'width'"},
+      {"cy", "", "missing required field 'cy'"},
+      {"fx", "\"287\"", "'fx' must be a number"},
+      {"fx", "null", "'fx' must be a number, got null"},
+      {"fy", "\"NaN\"", "'fy' must be a number"},
+      {"fx", "0", "'fx' must be positive"},
+      {"fy", "-287", "'fy' must be positive"},
+      {"width", "-320", "'width' must be positive"},
+      {"height", "0", "'height' must be positive"},
+      {"width", "320.5", "'width' must be a whole number"},
+      {"depth_unit", "0", "'depth_unit' must be positive"},
+      {"handedness", "\"both\"", "'handedness'"},
+      {"fxx", "1", "unknown field 'fxx'"},
+      {"depth_unit_m", "0.001", "not both"},
+      {"pixel_origin", "\"1-based\"", "pixel_origin"},
+      {"cx", "1e400", "invalid JSON"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.key + " = " + c.value);
+    const std::string p = write_text("k.json", intrinsics_with(c.key, c.value));
+    expect_error([&] { read_intrinsics_json(p); }, p, {c.expect});
+  }
+  const std::string p = write_text("broken.json", R"({"width": 320, "height": )");
+  expect_error([&] { read_intrinsics_json(p); }, p, {"invalid JSON"});
+  const std::string q = write_text("array.json", "[1, 2]");
+  expect_error([&] { read_intrinsics_json(q); }, q, {"must be a JSON object"});
+}
+
+TEST_F(IoFormats, PoseRoundTripNamedDegrees) {
+  Pose theta = rest_pose(0.01, -0.02, 0.45);
+  theta[kRotY] = 0.3;
+  theta[digit_param(kIndex, kSlotProximalFlexion)] = 0.5;
+  theta[digit_param(kThumb, kSlotAbduction)] = -0.2;
+  write_pose_json(path("p.json"), theta);
+  const Pose back = read_pose_json(path("p.json"));
+  for (int i = 0; i < kPoseDims; ++i) EXPECT_NEAR(back[i], theta[i], 1e-12) << i;
+  // Angles are degrees in the file, translations metres.
+  const nlohmann::json j = nlohmann::json::parse(read_file(path("p.json")));
+  EXPECT_NEAR(j["pose"]["index_mcp_flexion"].get<double>(), 0.5 * 180 / std::numbers::pi, 1e-9);
+  EXPECT_DOUBLE_EQ(j["pose"]["global_tz"].get<double>(), 0.45);
+  EXPECT_EQ(j["units"]["angle"], "deg");
+}
+
+TEST_F(IoFormats, PoseLimitsRoundTrip) {
+  // Values exactly at the limits survive rad -> deg -> rad.
+  write_pose_json(path("lo.json"), pose_lower_bounds());
+  write_pose_json(path("hi.json"), pose_upper_bounds());
+  EXPECT_TRUE(pose_within_limits(read_pose_json(path("lo.json"))));
+  EXPECT_TRUE(pose_within_limits(read_pose_json(path("hi.json"))));
+}
+
+std::string theta_json(const std::vector<std::string>& values) {
+  std::string s = R"({"theta": [)";
+  for (size_t i = 0; i < values.size(); ++i) s += (i ? ", " : "") + values[i];
+  return s + "]}";
+}
+
+TEST_F(IoFormats, PoseThetaArray) {
+  std::vector<std::string> v(kPoseDims, "0");
+  v[kTransZ] = "0.5";
+  v[digit_param(kMiddle, kSlotMiddleFlexion)] = "90";
+  const Pose theta = read_pose_json(write_text("t.json", theta_json(v)));
+  EXPECT_DOUBLE_EQ(theta[kTransZ], 0.5);
+  EXPECT_NEAR(theta[digit_param(kMiddle, kSlotMiddleFlexion)], std::numbers::pi / 2, 1e-12);
+}
+
+TEST_F(IoFormats, PoseBadFiles) {
+  std::vector<std::string> v(kPoseDims, "0");
+  auto with = [&](int i, const std::string& x) {
+    auto w = v;
+    w[i] = x;
+    return theta_json(w);
+  };
+  struct Case {
+    std::string text;
+    std::vector<std::string> expect;
+  };
+  const int pip = digit_param(kIndex, kSlotMiddleFlexion);
+  std::vector<std::string> short_v(27, "0"), long_v(29, "0");
+  const std::vector<Case> cases = {
+      {theta_json(short_v), {"27 entries", "expected 28"}},
+      {theta_json(long_v), {"29 entries", "expected 28"}},
+      {with(3, "\"NaN\""), {"theta[3]", "global_rx", "must be a number"}},
+      {with(5, "null"), {"theta[5]", "got null"}},
+      {with(7, "1e400"), {"invalid JSON"}},
+      {with(pip, "120"), {"index_pip_flexion", "120", "deg", "outside its limits", "[-5", "110]"}},
+      {with(kTransX, "11"), {"global_tx", "11 m", "[-10, 10] m"}},
+      {R"({"theta": 3})", {"'theta' must be an array"}},
+      {R"({"pose": {"global_tx": 0}})", {"missing pose parameters", "global_ty", "pinky_dip"}},
+      {R"({"pose": {"index_mcp_flex": 0}})", {"unknown pose parameter 'index_mcp_flex'"}},
+      {R"({"angles": []})", {"unknown field 'angles'"}},
+      {R"({})", {"missing field"}},
+      {R"({"pose": {}, "theta": []})", {"not both"}},
+      {R"({"units": {"translation": "m", "angle": "rad"}, "theta": []})", {"'units'", "degrees"}},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.text);
+    const std::string p = write_text("p.json", c.text);
+    expect_error([&] { read_pose_json(p); }, p, c.expect);
+  }
+  Pose nan_pose = rest_pose();
+  nan_pose[kRotZ] = std::nan("");
+  expect_error([&] { write_pose_json(path("nan.json"), nan_pose); }, path("nan.json"),
+               {"global_rz"});
+  EXPECT_FALSE(fs::exists(path("nan.json")));
+}
+
+TEST(IoBeta, ParseAndPad) {
+  Eigen::VectorXd b = parse_beta("1.1, -0.5 ,0.25", 5, "--beta");
+  ASSERT_EQ(b.size(), 5);
+  EXPECT_DOUBLE_EQ(b[0], 1.1);
+  EXPECT_DOUBLE_EQ(b[1], -0.5);
+  EXPECT_DOUBLE_EQ(b[2], 0.25);
+  EXPECT_EQ(b[3], 0.0);
+  EXPECT_EQ(b[4], 0.0);
+  EXPECT_DOUBLE_EQ(parse_beta("+2", 1, "x")[0], 2.0);
+  EXPECT_EQ(format_beta(b), "1.1,-0.5,0.25,0,0");
+  EXPECT_EQ(parse_beta(format_beta(b), 5, "x"), b);
+}
+
+TEST(IoBeta, Errors) {
+  expect_error([] { parse_beta("", 5, "--beta"); }, "--beta", {"empty"});
+  expect_error([] { parse_beta("  ", 5, "--beta"); }, "--beta", {"empty"});
+  expect_error([] { parse_beta("1,,0", 5, "--beta"); }, "--beta", {"entry 2 is empty"});
+  expect_error([] { parse_beta("1,abc", 5, "--beta"); }, "--beta", {"entry 2", "not a number"});
+  expect_error([] { parse_beta("1,0.5x", 5, "--beta"); }, "--beta", {"not a number"});
+  expect_error([] { parse_beta("nan", 5, "--beta"); }, "--beta", {"not finite"});
+  expect_error([] { parse_beta("1,inf", 5, "--beta"); }, "--beta", {"not finite"});
+  expect_error([] { parse_beta("1e400", 5, "--beta"); }, "--beta", {"out of range"});
+  expect_error([] { parse_beta("1,0,0,0,0,0", 5, "--beta"); }, "--beta", {"6 entries", "K = 5"});
+}
+
+TEST_F(IoFormats, PlyAndObj) {
+  Eigen::Matrix3Xf V(3, 4);
+  V << 0, 1, 0, 0.1f, 0, 0, 1, 0.2f, 0, 0, 0, 1.0f / 3;
+  Eigen::Matrix3Xi F(3, 2);
+  F << 0, 0, 1, 1, 2, 3;
+  const std::vector<std::uint8_t> rgb = {255, 0, 0, 0, 255, 0, 0, 0, 255, 9, 8, 7};
+  write_ply(path("m.ply"), V, F, rgb);
+  const PlyMesh m = read_ply(path("m.ply"));
+  EXPECT_TRUE(m.vertices.isApprox(V.cast<double>(), 1e-7));
+  EXPECT_EQ(m.triangles, F);
+  EXPECT_EQ(m.rgb, rgb);
+  write_ply(path("plain.ply"), Eigen::Matrix3Xd(V.cast<double>()), F);
+  EXPECT_TRUE(read_ply(path("plain.ply")).rgb.empty());
+  write_obj(path("m.obj"), V, F);
+  const std::string obj = read_file(path("m.obj"));
+  EXPECT_NE(obj.find("\nf 1 2 3\n"), std::string::npos) << obj;  // 1-based indices
+  EXPECT_NE(obj.find("\nv 1 0 0\n"), std::string::npos) << obj;
+  Eigen::Matrix3Xi bad = F;
+  bad(2, 1) = 4;
+  expect_error([&] { write_ply(path("bad.ply"), V, bad); }, path("bad.ply"),
+               {"triangle 1", "vertex 4", "4 vertices"});
+  expect_error([&] { write_ply(path("bad.ply"), V, F, std::span(rgb).first(5)); }, path("bad.ply"),
+               {"5 bytes"});
+  EXPECT_FALSE(fs::exists(path("bad.ply")));
+}
+
+// The real frames of /work/shared/data/hadjust-user1 (third-party data, not in the repository).
+TEST(IoHadjust, ReadsFrameOne) {
+  const std::string dir = GLOVE_SOURCE_DIR "/../shared/data/hadjust-user1";
+  if (!fs::exists(dir + "/intrinsics.json")) GTEST_SKIP() << dir << " absent";
+  const Intrinsics K = read_intrinsics_json(dir + "/intrinsics.json");
+  EXPECT_EQ(K.width, 320);
+  EXPECT_EQ(K.height, 240);
+  EXPECT_DOUBLE_EQ(K.fx, 287.26);
+  EXPECT_DOUBLE_EQ(K.cx, 159.0);
+  EXPECT_DOUBLE_EQ(K.depth_unit, 0.001);
+  EXPECT_EQ(K.handedness, Handedness::kRight);
+  const DepthImage d = read_depth_png(dir + "/1/depth.png", K);
+  const LabelImage m = read_mask_png(dir + "/1/mask.png", K.width, K.height);
+  EXPECT_EQ(d.width, 320);
+  EXPECT_EQ(d.height, 240);
+  int hand = 0, hand_valid = 0;
+  for (size_t i = 0; i < d.depth.size(); ++i) {
+    if (!m.label[i]) continue;
+    ++hand;
+    if (d.depth[i] == 0) continue;  // missing measurement
+    ++hand_valid;
+    EXPECT_GE(d.depth[i], 0.3f) << i;
+    EXPECT_LE(d.depth[i], 0.7f) << i;
+  }
+  EXPECT_GT(hand, 1000);
+  EXPECT_GT(hand_valid, hand * 9 / 10);
+}
+
+}  // namespace
+}  // namespace glove

@@ -1,0 +1,269 @@
+// PNG, depth, mask and colour-map io: round trips and every kind of bad file.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "common/error.h"
+#include "io/colormap.h"
+#include "io/depth_io.h"
+#include "io/file.h"
+#include "io/png.h"
+
+namespace glove {
+namespace {
+
+namespace fs = std::filesystem;
+
+class IoPng : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("glove_io_png_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  void write_bytes(const std::string& p, const std::string& bytes) const {
+    std::ofstream(p, std::ios::binary) << bytes;
+  }
+  fs::path dir_;
+};
+
+// Asserts that f throws glove::Error whose subject is `subject` and whose message contains
+// every one of `parts`.
+template <typename F>
+void expect_error(F&& f, const std::string& subject, std::vector<std::string> parts) {
+  try {
+    f();
+    ADD_FAILURE() << "no glove::Error thrown; expected one about " << subject;
+  } catch (const Error& e) {
+    EXPECT_EQ(e.subject(), subject) << e.what();
+    for (const auto& part : parts)
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos)
+          << "message \"" << e.what() << "\" lacks \"" << part << "\"";
+  }
+}
+
+Intrinsics small_intrinsics(int w, int h) {
+  Intrinsics K;
+  K.width = w;
+  K.height = h;
+  K.fx = K.fy = 100;
+  K.cx = (w - 1) / 2.0;
+  K.cy = (h - 1) / 2.0;
+  return K;
+}
+
+TEST_F(IoPng, Grey16RoundTrip) {
+  const int w = 7, h = 3;  // odd width: no row padding assumptions
+  std::vector<std::uint16_t> px(w * h);
+  for (int i = 0; i < w * h; ++i) px[i] = static_cast<std::uint16_t>(i * 3001);
+  px[0] = 0;
+  px[1] = 65535;
+  write_png_grey16(path("a.png"), w, h, px.data());
+  const Png16 img = read_png_grey16(path("a.png"));
+  EXPECT_EQ(img.width, w);
+  EXPECT_EQ(img.height, h);
+  EXPECT_EQ(img.channels, 1);
+  EXPECT_EQ(img.pixels, px);
+  EXPECT_FALSE(fs::exists(path("a.png.tmp")));
+}
+
+TEST_F(IoPng, Grey8AndRgb8RoundTrip) {
+  const int w = 5, h = 4;
+  std::vector<std::uint8_t> grey(w * h), rgb(3 * w * h);
+  for (int i = 0; i < w * h; ++i) grey[i] = static_cast<std::uint8_t>(i * 13);
+  for (int i = 0; i < 3 * w * h; ++i) rgb[i] = static_cast<std::uint8_t>(255 - i * 4);
+  write_png_grey8(path("g.png"), w, h, grey.data());
+  write_png_rgb8(path("c.png"), w, h, rgb.data());
+  EXPECT_EQ(read_png_grey8(path("g.png")).pixels, grey);
+  const Png8 c = read_png_rgb8(path("c.png"));
+  EXPECT_EQ(c.channels, 3);
+  EXPECT_EQ(c.pixels, rgb);
+}
+
+TEST_F(IoPng, MissingFile) {
+  expect_error([&] { read_png_grey16(path("none.png")); }, path("none.png"),
+               {"cannot open", "No such file"});
+}
+
+TEST_F(IoPng, TextFileNamedPng) {
+  write_bytes(path("text.png"), "this is not an image\n");
+  expect_error([&] { read_png_grey16(path("text.png")); }, path("text.png"), {"not a PNG"});
+  write_bytes(path("empty.png"), "");
+  expect_error([&] { read_png_grey8(path("empty.png")); }, path("empty.png"), {"not a PNG"});
+}
+
+TEST_F(IoPng, GarbageAfterSignature) {
+  write_bytes(path("garbage.png"), std::string("\x89PNG\r\n\x1a\n", 8) + std::string(200, 'x'));
+  expect_error([&] { read_png_grey16(path("garbage.png")); }, path("garbage.png"), {"corrupt PNG"});
+}
+
+TEST_F(IoPng, TruncatedAndBitFlipped) {
+  std::vector<std::uint16_t> px(64 * 64);
+  for (size_t i = 0; i < px.size(); ++i) px[i] = static_cast<std::uint16_t>(i * 7919);
+  write_png_grey16(path("good.png"), 64, 64, px.data());
+  const std::string good = read_file(path("good.png"));
+  for (size_t keep : {size_t(12), size_t(40), good.size() / 2, good.size() - 5}) {
+    write_bytes(path("cut.png"), good.substr(0, keep));
+    expect_error([&] { read_png_grey16(path("cut.png")); }, path("cut.png"), {"corrupt PNG"});
+  }
+  write_bytes(path("cut.png"), good.substr(0, good.size() / 2));
+  expect_error([&] { read_png_grey16(path("cut.png")); }, path("cut.png"), {"truncated"});
+  std::string flipped = good;
+  flipped[good.size() / 2] ^= 0x55;  // inside IDAT: the chunk CRC no longer matches
+  write_bytes(path("flip.png"), flipped);
+  expect_error([&] { read_png_grey16(path("flip.png")); }, path("flip.png"), {"corrupt PNG"});
+}
+
+TEST_F(IoPng, WrongFormat) {
+  std::vector<std::uint8_t> px(4 * 4 * 3, 9);
+  write_png_grey8(path("g8.png"), 4, 4, px.data());
+  write_png_rgb8(path("rgb.png"), 4, 4, px.data());
+  std::vector<std::uint16_t> px16(16, 1000);
+  write_png_grey16(path("g16.png"), 4, 4, px16.data());
+  expect_error([&] { read_png_grey16(path("g8.png")); }, path("g8.png"),
+               {"expected a 16-bit greyscale PNG", "got 8-bit greyscale"});
+  expect_error([&] { read_png_grey16(path("rgb.png")); }, path("rgb.png"), {"got 8-bit RGB"});
+  expect_error([&] { read_png_grey8(path("g16.png")); }, path("g16.png"),
+               {"expected a 8-bit greyscale PNG", "got 16-bit greyscale"});
+  expect_error([&] { read_png_rgb8(path("g8.png")); }, path("g8.png"),
+               {"expected a 8-bit RGB PNG", "got 8-bit greyscale"});
+  std::vector<std::uint8_t> rgba(4 * 4 * 4, 200);
+  write_png_rgba8(path("rgba.png"), 4, 4, rgba.data());
+  expect_error([&] { read_png_rgb8(path("rgba.png")); }, path("rgba.png"), {"got 8-bit RGBA"});
+}
+
+TEST_F(IoPng, FailedWriteLeavesNothingBehind) {
+  std::vector<std::uint8_t> px(4, 1);
+  // Directory missing: cannot create the temporary.
+  const std::string missing = path("no/such/dir/x.png");
+  expect_error([&] { write_png_grey8(missing, 2, 2, px.data()); }, missing, {"cannot create"});
+  // Target is a directory: the rename fails, and the temporary is cleaned up.
+  fs::create_directories(path("taken.png"));
+  fs::create_directories(path("taken.png/inside"));
+  expect_error([&] { write_png_grey8(path("taken.png"), 2, 2, px.data()); }, path("taken.png"),
+               {"cannot rename"});
+  EXPECT_FALSE(fs::exists(path("taken.png.tmp")));
+  // An old file survives a failed overwrite.
+  write_png_grey8(path("old.png"), 2, 2, px.data());
+  expect_error([&] { write_png_grey8(path("old.png"), 0, 2, px.data()); }, path("old.png"),
+               {"0x2"});
+  EXPECT_EQ(read_png_grey8(path("old.png")).pixels, px);
+}
+
+TEST_F(IoPng, DepthPngToMetres) {
+  const Intrinsics K = small_intrinsics(4, 3);
+  std::vector<std::uint16_t> mm(12);
+  for (int i = 0; i < 12; ++i) mm[i] = static_cast<std::uint16_t>(300 + 25 * i);
+  mm[5] = 0;
+  write_png_grey16(path("d.png"), 4, 3, mm.data());
+  const DepthImage d = read_depth_png(path("d.png"), K);
+  ASSERT_EQ(d.width, 4);
+  ASSERT_EQ(d.height, 3);
+  EXPECT_FLOAT_EQ(d.at(0, 0), 0.300f);
+  EXPECT_FLOAT_EQ(d.at(3, 2), 0.575f);
+  EXPECT_EQ(d.at(1, 1), 0.0f);  // missing stays missing
+  Intrinsics K10 = K;
+  K10.depth_unit = 0.0001;  // 0.1 mm units
+  EXPECT_FLOAT_EQ(read_depth_png(path("d.png"), K10).at(0, 0), 0.0300f);
+}
+
+TEST_F(IoPng, DepthSizeMismatch) {
+  std::vector<std::uint16_t> mm(12, 500);
+  write_png_grey16(path("d.png"), 4, 3, mm.data());
+  expect_error([&] { read_depth_png(path("d.png"), small_intrinsics(320, 240)); }, path("d.png"),
+               {"4x3", "320x240"});
+}
+
+TEST_F(IoPng, DepthPngWrongBitDepth) {
+  std::vector<std::uint8_t> px(12, 50);
+  write_png_grey8(path("d8.png"), 4, 3, px.data());
+  expect_error([&] { read_depth_png(path("d8.png"), small_intrinsics(4, 3)); }, path("d8.png"),
+               {"16-bit", "8-bit"});
+}
+
+TEST_F(IoPng, WriteDepthMillimetres) {
+  DepthImage d(5, 1);
+  d.depth = {0.0f, kBackgroundDepth, 0.4567f, 70.0f, std::numeric_limits<float>::quiet_NaN()};
+  write_depth_png_mm(path("out.png"), d);
+  const Png16 png = read_png_grey16(path("out.png"));
+  EXPECT_EQ(png.pixels, (std::vector<std::uint16_t>{0, 0, 457, 65535, 0}));
+  const DepthImage back = read_depth_png(path("out.png"), small_intrinsics(5, 1));
+  EXPECT_FLOAT_EQ(back.depth[2], 0.457f);
+}
+
+TEST_F(IoPng, NyuDepth) {
+  const int w = 3, h = 2;
+  std::vector<std::uint8_t> rgb(3 * w * h, 0);
+  const int depth_mm[] = {0, 1, 255, 256, 1234, 65535};
+  for (int i = 0; i < w * h; ++i) {
+    rgb[3 * i] = 77;  // R carries nothing
+    rgb[3 * i + 1] = static_cast<std::uint8_t>(depth_mm[i] >> 8);
+    rgb[3 * i + 2] = static_cast<std::uint8_t>(depth_mm[i] & 0xff);
+  }
+  write_png_rgb8(path("nyu.png"), w, h, rgb.data());
+  const DepthImage d = read_depth_nyu_png(path("nyu.png"), small_intrinsics(w, h));
+  for (int i = 0; i < w * h; ++i) EXPECT_FLOAT_EQ(d.depth[i], depth_mm[i] * 0.001f) << i;
+  expect_error([&] { read_depth_nyu_png(path("nyu.png"), small_intrinsics(4, 2)); },
+               path("nyu.png"), {"3x2", "4x2"});
+}
+
+TEST_F(IoPng, MaskRoundTripAndChecks) {
+  LabelImage m(4, 2);
+  m.label = {0, 1, 255, 0, 7, 0, 0, 3};
+  write_mask_png(path("m.png"), m);
+  const LabelImage back = read_mask_png(path("m.png"), 4, 2);
+  EXPECT_EQ(back.label, (std::vector<std::uint8_t>{0, 255, 255, 0, 255, 0, 0, 255}));
+  expect_error([&] { read_mask_png(path("m.png"), 320, 240); }, path("m.png"), {"4x2", "320x240"});
+  std::vector<std::uint16_t> px16(8, 1);
+  write_png_grey16(path("m16.png"), 4, 2, px16.data());
+  expect_error([&] { read_mask_png(path("m16.png"), 4, 2); }, path("m16.png"), {"16-bit"});
+}
+
+TEST_F(IoPng, Colormaps) {
+  EXPECT_EQ(colormap(Colormap::kViridis, 0.0), (Rgb8{68, 1, 84}));
+  EXPECT_EQ(colormap(Colormap::kViridis, 1.0), (Rgb8{253, 231, 37}));
+  EXPECT_EQ(colormap(Colormap::kViridis, 7.0), colormap(Colormap::kViridis, 1.0));  // clamped
+  EXPECT_EQ(colormap(Colormap::kGrey, 0.5), (Rgb8{128, 128, 128}));
+  const Rgb8 lo = colormap(Colormap::kTurbo, 0.0), hi = colormap(Colormap::kTurbo, 1.0),
+             mid = colormap(Colormap::kTurbo, 0.5);
+  EXPECT_LT(lo.r + lo.g + lo.b, 120);  // dark blue-violet
+  EXPECT_GT(hi.r, 3 * hi.b);           // dark red
+  EXPECT_GT(mid.g, 200);               // bright green-yellow in the middle
+}
+
+TEST_F(IoPng, ColormappedPng) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  const float v[4] = {0.0f, 1.0f, nan, 0.5f};
+  const std::uint8_t valid[4] = {1, 1, 1, 0};
+  write_colormapped_png(path("c.png"), v, 2, 2, 0.0f, 1.0f, Colormap::kViridis, kInvalidGrey,
+                        valid);
+  const Png8 png = read_png_rgb8(path("c.png"));
+  ASSERT_EQ(png.pixels.size(), 12u);
+  EXPECT_EQ(png.pixels[0], 68);   // vmin -> viridis(0)
+  EXPECT_EQ(png.pixels[3], 253);  // vmax -> viridis(1)
+  EXPECT_EQ(png.pixels[6], 128);  // NaN -> grey
+  EXPECT_EQ(png.pixels[9], 128);  // masked out -> grey
+}
+
+TEST_F(IoPng, DepthVisualization) {
+  DepthImage d(3, 1);
+  d.depth = {0.0f, kBackgroundDepth, 0.5f};
+  const std::vector<std::uint8_t> rgb = depth_to_rgb(d);
+  for (int k = 0; k < 6; ++k) EXPECT_EQ(rgb[k], 0) << k;  // missing and background are black
+  EXPECT_GT(rgb[6] + rgb[7] + rgb[8], 0);
+  write_depth_visualization_png(path("v.png"), d);
+  EXPECT_EQ(read_png_rgb8(path("v.png")).pixels, rgb);
+}
+
+}  // namespace
+}  // namespace glove

@@ -1,0 +1,238 @@
+// The calibration report: every figure is written as a decodable PNG of plausible content, and
+// report.html links them and shows the numbers.
+#include <gtest/gtest.h>
+
+#include <cairo.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include "calibrate/calibrator.h"
+#include "calibrate/synthetic.h"
+#include "common/error.h"
+#include "io/file.h"
+#include "report/heatmap.h"
+#include "report/html_report.h"
+#include "report/overlay.h"
+#include "report/plots.h"
+
+namespace glove {
+namespace {
+
+namespace fs = std::filesystem;
+
+// GLOVE_REPORT_TEST_OUT=<dir> keeps the figures there for looking at.
+const char* keep_dir() { return std::getenv("GLOVE_REPORT_TEST_OUT"); }
+
+fs::path temp_dir(const std::string& name) {
+  const fs::path d = keep_dir() ? fs::path(keep_dir()) / name
+                                : fs::temp_directory_path() /
+                                      ("glove_report_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  return d;
+}
+
+void cleanup(const fs::path& d) {
+  if (!keep_dir()) fs::remove_all(d);
+}
+
+// Decodes the PNG with cairo (it writes RGBA, which io/png.h's RGB reader rejects) and checks
+// the signature, the size and that something other than the white background was drawn.
+void expect_png(const fs::path& path, int min_w = 100, int min_h = 100) {
+  SCOPED_TRACE(path.string());
+  ASSERT_TRUE(fs::exists(path));
+  const std::string bytes = read_file(path.string());
+  ASSERT_GT(bytes.size(), 8u);
+  EXPECT_EQ(bytes.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+  cairo_surface_t* s = cairo_image_surface_create_from_png(path.c_str());
+  ASSERT_EQ(cairo_surface_status(s), CAIRO_STATUS_SUCCESS);
+  const int w = cairo_image_surface_get_width(s), h = cairo_image_surface_get_height(s);
+  EXPECT_GE(w, min_w);
+  EXPECT_GE(h, min_h);
+  const unsigned char* data = cairo_image_surface_get_data(s);
+  const int stride = cairo_image_surface_get_stride(s);
+  long coloured = 0;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const std::uint32_t p = reinterpret_cast<const std::uint32_t*>(data + v * stride)[u];
+      const int r = (p >> 16) & 255, g = (p >> 8) & 255, b = p & 255;
+      coloured += (std::abs(r - g) > 40 || std::abs(g - b) > 40);
+    }
+  EXPECT_GT(coloured, 300) << "figure is (almost) colourless";
+  cairo_surface_destroy(s);
+}
+
+TEST(Report, SyntheticCalibrationReport) {
+  const HandModel model = HandModel::load_default(2);
+  const PosePrior& prior = PosePrior::default_prior();
+  SyntheticOptions so;
+  so.frames = 2;
+  so.shape_dims = 2;
+  so.tile_size = 64;
+  so.seed = 3;
+  const SyntheticSubject subject = make_synthetic_subject(model, prior, so);
+  CalibrationOptions co;
+  co.solver.max_iterations = 3;
+  const CalibrationResult res = calibrate(model, subject.frames, prior, co);
+  ASSERT_FALSE(res.summary.history.empty());
+
+  CalibrationReportInputs in;
+  in.title = "Synthetic <test> subject";
+  in.model = &model;
+  in.frames = subject.frames;
+  in.result = &res;
+  in.beta_gt = subject.beta_gt;
+  in.metrics = {{"vertex_error_mm", {{"mean", 1.25}, {"max", 3.5}}}, {"run", "unit-test"}};
+  const fs::path dir = temp_dir("synthetic");
+  const std::vector<std::string> files = write_calibration_report(dir.string(), in);
+
+  const std::vector<std::string> expected = {"convergence.png",   "heatmap_initial.png",
+                                             "heatmap_final.png", "overlay_0.png",
+                                             "overlay_1.png",     "report.html"};
+  EXPECT_EQ(files, expected);
+  for (const std::string& f : expected) {
+    EXPECT_TRUE(fs::exists(dir / f)) << f;
+    EXPECT_FALSE(fs::exists(dir / (f + ".tmp"))) << f;
+    if (f.ends_with(".png")) expect_png(dir / f);
+  }
+  const std::string html = read_file((dir / "report.html").string());
+  for (const std::string& f : expected) {
+    if (f.ends_with(".png")) {
+      EXPECT_NE(html.find("src=\"" + f + "\""), std::string::npos) << f;
+    }
+  }
+  char buf[64];
+  for (int k = 0; k < 2; ++k)
+    for (double v : {res.beta_initial[k], res.beta[k], subject.beta_gt[k]}) {
+      std::snprintf(buf, sizeof buf, "%.4f", v);
+      EXPECT_NE(html.find(buf), std::string::npos) << buf;
+    }
+  EXPECT_NE(html.find("Synthetic &lt;test&gt; subject"), std::string::npos);
+  EXPECT_NE(html.find("vertex_error_mm.mean"), std::string::npos);
+  EXPECT_NE(html.find("unit-test"), std::string::npos);
+  EXPECT_NE(html.find(to_string(res.summary.termination)), std::string::npos);
+  EXPECT_EQ(html.find("http://"), std::string::npos);  // self-contained
+  EXPECT_EQ(html.find("https://"), std::string::npos);
+  cleanup(dir);
+}
+
+// A hand-made result without ground truth: template-difference heat maps, no shape panel.
+TEST(Report, HandMadeResultWithoutGroundTruth) {
+  const HandModel model = HandModel::load_default(3);
+  CalibrationFrame frame;
+  frame.name = "hand-made";
+  frame.camera = {48, 40, 60.0, 60.0, 23.5, 19.5, 0.001, Handedness::kRight};
+  frame.initial_pose = rest_pose(0, 0, 0.5);
+  frame.initial_pose[kRotX] = -1.4;  // palm towards the camera
+  const TileRenderer r(model.triangles(), {}, 48, 40);
+  Eigen::VectorXd beta = model.mean_shape();
+  beta[0] = 1.1;
+  beta[1] = 0.7;
+  frame.observed = r.render(model.upsilon(frame.initial_pose, beta), frame.camera);
+
+  CalibrationResult res;
+  res.beta_initial = model.mean_shape();
+  res.beta = beta;
+  res.poses_initial = {frame.initial_pose};
+  res.poses = {frame.initial_pose};
+  res.energies_initial = {{1e-3, 1e-6}};
+  res.energies_final = {{1e-6, 1e-6}};
+  for (int i = 0; i < 6; ++i) {
+    IterationRecord rec;
+    rec.iteration = i;
+    rec.energy = 1e-3 * std::pow(0.25, i);
+    rec.accepted = i % 3 != 2;
+    rec.shape = res.beta_initial + (beta - res.beta_initial) * (i / 5.0);
+    res.summary.history.push_back(rec);
+  }
+  res.summary.iterations = 5;
+  res.summary.initial_energy = 1e-3;
+  res.summary.final_energy = res.summary.history.back().energy;
+
+  CalibrationReportInputs in;
+  in.model = &model;
+  std::vector<CalibrationFrame> frames{frame};
+  in.frames = frames;
+  in.result = &res;
+  const fs::path dir = temp_dir("handmade");
+  const std::vector<std::string> files = write_calibration_report(dir.string(), in);
+  EXPECT_EQ(files.size(), 5u);
+  for (const std::string& f : files)
+    if (f.ends_with(".png")) expect_png(dir / f);
+  const std::string html = read_file((dir / "report.html").string());
+  EXPECT_NE(html.find("to its template position"), std::string::npos);
+  EXPECT_NE(html.find("1.1000"), std::string::npos);
+  EXPECT_EQ(html.find("ground truth</th>"), std::string::npos);
+  cleanup(dir);
+}
+
+TEST(Report, LinePlotAndHeatmapDirect) {
+  const fs::path dir = temp_dir("direct");
+  fs::create_directories(dir);
+  // A marker-error style curve, and a log plot with a non-positive value (skipped).
+  Series a{"ours", {0, 10, 20, 30, 40}, {0, 0.3, 0.7, 0.9, 1.0}, true, true, {}, -1};
+  Series b{"template", {0, 10, 20, 30, 40}, {0, 0.1, 0.3, 0.6, 0.8}, true, false, {}, -1};
+  write_line_plot_png((dir / "curve.png").string(), "Marker error", "D [mm]", "fraction of frames",
+                      {a, b});
+  expect_png(dir / "curve.png");
+  Series c{"", {0, 1, 2, 3}, {1e-2, 0, 3e-4, 2e-4}, true, true, {}, 3};
+  write_line_plot_png((dir / "log.png").string(), "log", "x", "y", {c}, true);
+  expect_png(dir / "log.png");
+
+  const HandModel model = HandModel::load_default(2);
+  Eigen::VectorXd gt = model.mean_shape();
+  gt[0] = 1.1;
+  const Eigen::VectorXd err = rest_vertex_errors(model, model.mean_shape(), gt);
+  write_vertex_heatmap_png((dir / "heat.png").string(), model, model.mean_shape(), err, 0,
+                           "scale error");
+  expect_png(dir / "heat.png", 400, 400);
+  EXPECT_THROW(write_vertex_heatmap_png((dir / "bad.png").string(), model, model.mean_shape(),
+                                        Eigen::VectorXd::Zero(5), 0, "bad"),
+               Error);
+  LevenbergMarquardtSummary empty;
+  EXPECT_THROW(write_convergence_png((dir / "conv.png").string(), empty), Error);
+  cleanup(dir);
+}
+
+// A fuller synthetic experiment (K = 5, more frames and iterations) for looking at the figures:
+//   GLOVE_REPORT_TEST_OUT=/tmp/r report_output_test --gtest_also_run_disabled_tests
+//     --gtest_filter='*Showcase*'
+TEST(Report, DISABLED_Showcase) {
+  const HandModel model = HandModel::load_default(5);
+  const PosePrior& prior = PosePrior::default_prior();
+  SyntheticOptions so;
+  so.frames = 10;
+  so.tile_size = 128;
+  so.seed = 7;
+  const SyntheticSubject subject = make_synthetic_subject(model, prior, so);
+  CalibrationOptions co;
+  co.solver.max_iterations = 50;
+  const CalibrationResult res = calibrate(model, subject.frames, prior, co);
+  CalibrationReportInputs in;
+  in.title = "Synthetic subject (showcase)";
+  in.model = &model;
+  in.frames = subject.frames;
+  in.result = &res;
+  in.beta_gt = subject.beta_gt;
+  const Eigen::VectorXd e = rest_vertex_errors(model, res.beta, subject.beta_gt);
+  in.metrics = {{"vertex_error_mm", {{"mean", e.mean() * 1000}, {"max", e.maxCoeff() * 1000}}},
+                {"frames", so.frames},
+                {"tile_size", so.tile_size}};
+  const fs::path dir = temp_dir("showcase");
+  write_calibration_report(dir.string(), in);
+  std::printf("%s\nreport in %s\n", res.summary.brief_report().c_str(), dir.c_str());
+  cleanup(dir);
+}
+
+TEST(Report, Helpers) {
+  EXPECT_EQ(evenly_spaced_frames(40, 4), (std::vector<int>{0, 13, 26, 39}));
+  EXPECT_EQ(evenly_spaced_frames(2, 4), (std::vector<int>{0, 1}));
+  EXPECT_EQ(evenly_spaced_frames(5, 1), (std::vector<int>{0}));
+  EXPECT_TRUE(evenly_spaced_frames(0, 4).empty());
+  EXPECT_EQ(html_escape("a<b & \"c\"'"), "a&lt;b &amp; &quot;c&quot;&#39;");
+}
+
+}  // namespace
+}  // namespace glove

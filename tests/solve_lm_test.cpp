@@ -1,0 +1,301 @@
+// Projected Levenberg-Marquardt on a small block-structured least-squares problem: F frames each
+// fit y = a_f·exp(−b t) + c_f + s·t with per-frame (a_f, c_f) and shared (b, s).
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "solve/levenberg_marquardt.h"
+
+namespace glove {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+class ExpProblem : public LeastSquaresProblem {
+ public:
+  static constexpr int kSamples = 25;
+  ExpProblem(int F, bool shared = true) : F_(F), K_(shared ? 2 : 0) {
+    truth_.resize(F * 2 + K_);
+    for (int f = 0; f < F; ++f) truth_.segment(2 * f, 2) << 1.0 + 0.5 * f, 0.3 - 0.2 * f;
+    if (K_) truth_.tail(2) << 1.3, 0.25;
+    lo_ = Eigen::VectorXd::Constant(truth_.size(), -kInf);
+    hi_ = Eigen::VectorXd::Constant(truth_.size(), kInf);
+    data_.resize(F);
+    for (int f = 0; f < F; ++f) data_[f] = model(truth_, f);
+  }
+
+  int num_frames() const override { return F_; }
+  int pose_dims() const override { return 2; }
+  int shape_dims() const override { return K_; }
+  Eigen::VectorXd lower_bounds() const override { return lo_; }
+  Eigen::VectorXd upper_bounds() const override { return hi_; }
+
+  double evaluate(const Eigen::VectorXd& x) override {
+    ++evaluate_calls;
+    check_bounds(x);
+    if (sleep_ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(sleep_ms));
+    if (evaluate_calls <= fail_first_evaluations) return kInf;  // simulate a bad proposal
+    double e = 0;
+    for (int f = 0; f < F_; ++f) e += (model(x, f) - data_[f]).squaredNorm();
+    return e;
+  }
+
+  double linearize(const Eigen::VectorXd& x, BlockArrowNormalEquations& neq) override {
+    ++linearize_calls;
+    check_bounds(x);
+    const double b = K_ ? x(2 * F_) : truth_b_fixed;
+    for (int f = 0; f < F_; ++f) {
+      const double a = x(2 * f);
+      Eigen::MatrixXd Jp(kSamples, 2), Js(kSamples, K_);
+      for (int i = 0; i < kSamples; ++i) {
+        const double t = 0.1 * i, ex = std::exp(-b * t);
+        Jp.row(i) << ex, 1.0;
+        if (K_) Js.row(i) << -a * t * ex, t;
+      }
+      neq.add_rows(f, Jp, Js, model(x, f) - data_[f]);
+    }
+    if (poison_linearization) neq.A(0)(0, 0) = std::numeric_limits<double>::quiet_NaN();
+    return neq.energy();
+  }
+
+  Eigen::VectorXd model(const Eigen::VectorXd& x, int f) const {
+    const double a = x(2 * f), c = x(2 * f + 1);
+    const double b = K_ ? x(2 * F_) : truth_b_fixed, s = K_ ? x(2 * F_ + 1) : 0.0;
+    Eigen::VectorXd y(kSamples);
+    for (int i = 0; i < kSamples; ++i) {
+      const double t = 0.1 * i;
+      y(i) = a * std::exp(-b * t) + c + s * t;
+    }
+    return y;
+  }
+
+  void check_bounds(const Eigen::VectorXd& x) {
+    if ((x.array() < lo_.array()).any() || (x.array() > hi_.array()).any()) ++out_of_bounds_calls;
+  }
+
+  int F_, K_;
+  double truth_b_fixed = 1.3;
+  Eigen::VectorXd truth_, lo_, hi_;
+  std::vector<Eigen::VectorXd> data_;
+  int evaluate_calls = 0, linearize_calls = 0, out_of_bounds_calls = 0;
+  int fail_first_evaluations = 0;
+  int sleep_ms = 0;
+  bool poison_linearization = false;
+};
+
+Eigen::VectorXd start_point(const ExpProblem& p) {
+  Eigen::VectorXd x = p.truth_;
+  for (int f = 0; f < p.F_; ++f) x.segment(2 * f, 2) << 0.5, 0.0;
+  if (p.K_) x.tail(2) << 0.4, 0.0;
+  return x;
+}
+
+LevenbergMarquardtOptions tight() {
+  LevenbergMarquardtOptions o;
+  o.function_tolerance = 1e-14;
+  o.max_iterations = 200;
+  return o;
+}
+
+void expect_monotone_history(const LevenbergMarquardtSummary& s) {
+  ASSERT_FALSE(s.history.empty());
+  for (size_t i = 1; i < s.history.size(); ++i) {
+    const IterationRecord& h = s.history[i];
+    EXPECT_LE(h.energy, s.history[i - 1].energy) << "iteration " << h.iteration;
+    if (h.accepted) {
+      EXPECT_LT(h.energy, s.history[i - 1].energy);
+    } else {
+      EXPECT_EQ(h.energy, s.history[i - 1].energy);
+    }
+    EXPECT_EQ(h.iteration, static_cast<int>(i));
+    EXPECT_GE(h.seconds, s.history[i - 1].seconds);
+  }
+}
+
+TEST(ProjectedLM, ConvergesToKnownMinimizer) {
+  ExpProblem p(5);
+  Eigen::VectorXd x = start_point(p);
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, tight());
+  EXPECT_TRUE(s.converged()) << s.full_report();
+  EXPECT_LE((x - p.truth_).norm(), 1e-6) << s.full_report();
+  EXPECT_LT(s.final_energy, 1e-12);
+  EXPECT_GT(s.initial_energy, 1.0);
+  EXPECT_EQ(s.accepted_steps + s.rejected_steps, s.iterations);
+  EXPECT_EQ(s.history.size(), static_cast<size_t>(s.iterations + 1));
+  EXPECT_EQ(s.history.back().shape.size(), 2);
+  EXPECT_NEAR(s.history.back().shape(0), 1.3, 1e-6);
+  expect_monotone_history(s);
+  EXPECT_NE(s.brief_report().find("accepted"), std::string::npos);
+  EXPECT_NE(s.full_report().find("Termination"), std::string::npos);
+}
+
+TEST(ProjectedLM, PoseOnlyProblem) {
+  ExpProblem p(3, /*shared=*/false);
+  Eigen::VectorXd x = start_point(p);
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, tight());
+  EXPECT_TRUE(s.converged()) << s.full_report();
+  EXPECT_LE((x - p.truth_).norm(), 1e-6);
+  EXPECT_EQ(s.history.back().shape.size(), 0);
+}
+
+class BoxTest : public ::testing::TestWithParam<bool> {};
+
+TEST_P(BoxTest, ConstraintActiveAtOptimum) {
+  const bool fix_active = GetParam();
+  ExpProblem p(4);
+  const int ib = 2 * p.F_;  // b, true value 1.3
+  p.hi_(ib) = 1.0;
+  p.lo_.head(2 * p.F_).setConstant(-5.0);
+  p.hi_.head(2 * p.F_).setConstant(5.0);
+  Eigen::VectorXd x = start_point(p);
+  x(ib) = 3.0;  // infeasible start: projected first
+  LevenbergMarquardtOptions o = tight();
+  o.fix_active_bounds = fix_active;
+  o.max_iterations = 500;
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  EXPECT_EQ(p.out_of_bounds_calls, 0);
+  EXPECT_EQ(s.accepted_steps + s.rejected_steps, s.iterations);
+  EXPECT_TRUE(s.converged()) << s.full_report();
+  EXPECT_EQ(x(ib), 1.0);  // exactly on the bound: Π clamps
+  for (const IterationRecord& h : s.history) EXPECT_LE(h.shape(0), 1.0);
+  // KKT: free parameters have zero gradient, b's gradient pushes against the bound.
+  BlockArrowNormalEquations neq(p.layout());
+  p.linearize(x, neq);
+  const Eigen::VectorXd g = neq.dense_rhs();  // Jᵀr = ½∇E
+  for (int i = 0; i < g.size(); ++i) {
+    if (i == ib) {
+      EXPECT_LT(g(i), -1e-3);  // E decreases as b grows past the bound
+    } else if (fix_active) {
+      // Only with the active set: the literal eq. 10 step zig-zags and can stall where
+      // Π(x − δ) = x although the free gradient is not zero (docs/solve.md).
+      EXPECT_NEAR(g(i), 0.0, 1e-7) << i << s.full_report();
+    }
+  }
+  if (fix_active) {
+    EXPECT_EQ(s.active_bounds, 1);
+    EXPECT_LT(s.iterations, 40) << s.full_report();
+  }
+  expect_monotone_history(s);
+}
+INSTANTIATE_TEST_SUITE_P(ProjectedLM, BoxTest, ::testing::Bool());
+
+TEST(ProjectedLM, RejectedStepsDoNotRelinearize) {
+  ExpProblem p(3);
+  p.fail_first_evaluations = 3;
+  Eigen::VectorXd x = start_point(p);
+  LevenbergMarquardtOptions o = tight();
+  std::vector<int> linearizations_at;
+  o.callback = [&](const IterationRecord&) {
+    linearizations_at.push_back(p.linearize_calls);
+    return true;
+  };
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  ASSERT_GE(s.history.size(), 5u);
+  for (int i = 1; i <= 3; ++i) {
+    EXPECT_FALSE(s.history[i].accepted);
+    EXPECT_NEAR(s.history[i].damping, o.initial_damping * std::pow(10.0, i - 1), 1e-15);
+    EXPECT_EQ(linearizations_at[i], 1);  // still the initial linearization
+  }
+  EXPECT_TRUE(s.history[4].accepted);
+  for (size_t i = 1; i < s.history.size(); ++i) {
+    const int expected_new = s.history[i - 1].accepted && i > 1 ? 1 : 0;
+    EXPECT_EQ(linearizations_at[i] - linearizations_at[i - 1], expected_new) << i;
+  }
+  EXPECT_EQ(s.linearizations, p.linearize_calls);
+  EXPECT_EQ(s.evaluations, p.evaluate_calls);
+  EXPECT_GE(s.rejected_steps, 3);
+  EXPECT_TRUE(s.converged());
+}
+
+TEST(ProjectedLM, MaxIterations) {
+  ExpProblem p(3);
+  Eigen::VectorXd x = start_point(p);
+  LevenbergMarquardtOptions o = tight();
+  o.max_iterations = 2;
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  EXPECT_EQ(s.termination, TerminationReason::kMaxIterations);
+  EXPECT_EQ(s.iterations, 2);
+  EXPECT_FALSE(s.converged());
+  EXPECT_LT(s.final_energy, s.initial_energy);
+}
+
+TEST(ProjectedLM, FunctionTolerance) {
+  ExpProblem p(3);
+  Eigen::VectorXd x = start_point(p);
+  LevenbergMarquardtOptions o;
+  o.function_tolerance = 0.5;  // loose: the first step that gains < 50 % stops it
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  EXPECT_EQ(s.termination, TerminationReason::kFunctionTolerance) << s.full_report();
+  const IterationRecord& last = s.history.back();
+  ASSERT_TRUE(last.accepted);
+  const IterationRecord& prev = s.history[s.history.size() - 2];
+  EXPECT_LT((prev.energy - last.energy) / prev.energy, 0.5);
+}
+
+TEST(ProjectedLM, TimeBudget) {
+  ExpProblem p(2);
+  p.sleep_ms = 20;
+  Eigen::VectorXd x = start_point(p);
+  LevenbergMarquardtOptions o = tight();
+  o.time_budget_seconds = 0.05;
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  EXPECT_EQ(s.termination, TerminationReason::kTimeBudget) << s.full_report();
+  EXPECT_LE(s.iterations, 4);
+  EXPECT_GE(s.seconds_total, 0.05);
+  EXPECT_GE(s.seconds_evaluate, 0.02 * s.evaluations * 0.9);
+}
+
+TEST(ProjectedLM, UserAbort) {
+  ExpProblem p(2);
+  Eigen::VectorXd x = start_point(p);
+  LevenbergMarquardtOptions o = tight();
+  o.callback = [](const IterationRecord& h) { return h.iteration < 2; };
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  EXPECT_EQ(s.termination, TerminationReason::kUserAbort);
+  EXPECT_EQ(s.iterations, 2);
+}
+
+TEST(ProjectedLM, LinearSolverFailure) {
+  ExpProblem p(2);
+  p.poison_linearization = true;
+  Eigen::VectorXd x = start_point(p);
+  const Eigen::VectorXd x0 = x;
+  LevenbergMarquardtOptions o = tight();
+  o.max_consecutive_rejections = 1000;
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  EXPECT_EQ(s.termination, TerminationReason::kLinearSolverFailure) << s.full_report();
+  EXPECT_EQ(s.linearizations, 1);
+  EXPECT_EQ(s.evaluations, 0);
+  EXPECT_EQ(x, x0);  // untouched
+}
+
+TEST(ProjectedLM, TooManyRejections) {
+  ExpProblem p(2);
+  p.fail_first_evaluations = 1000;
+  Eigen::VectorXd x = start_point(p);
+  LevenbergMarquardtOptions o = tight();
+  o.max_consecutive_rejections = 4;
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  EXPECT_EQ(s.termination, TerminationReason::kTooManyRejections);
+  EXPECT_EQ(s.rejected_steps, 4);
+  o.max_consecutive_rejections = 1000;
+  const LevenbergMarquardtSummary s2 = solve_projected_lm(p, x, o);
+  EXPECT_EQ(s2.termination, TerminationReason::kDampingTooLarge);
+  EXPECT_GT(s2.final_damping, o.max_damping);
+}
+
+TEST(ProjectedLM, StartAtMinimumStopsImmediately) {
+  ExpProblem p(2);
+  Eigen::VectorXd x = p.truth_;
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x);
+  EXPECT_TRUE(s.converged());
+  EXPECT_EQ(s.iterations, 0);
+  EXPECT_EQ(x, p.truth_);
+}
+
+}  // namespace
+}  // namespace glove
