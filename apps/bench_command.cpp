@@ -1,5 +1,156 @@
+// glove bench: the figures behind the project's targets, measured on this machine.
+//   glove bench calibration: the synthetic experiment over seeds (accuracy targets)
+//   glove bench speed:       F = 5, 20, 40 calibration times (speed targets)
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+#include <omp.h>
+
 #include "apps/commands.h"
+#include "apps/output.h"
+#include "calibrate/synthetic.h"
+
 namespace glove::cli {
-void add_calibrate_command(CLI::App&) {}
-void add_bench_command(CLI::App&) {}
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+struct BenchArgs {
+  int seeds = 10, frames = 40, K = 5, tile = 256, repeats = 5;
+  std::uint64_t first_seed = 1;
+  bool noise = false;
+  std::vector<int> frame_counts = {5, 20, 40};
+  std::string out;
+};
+
+void bench_calibration(const BenchArgs& a) {
+  const HandModel model = HandModel::load_default(a.K);
+  const PosePrior& prior = PosePrior::default_prior();
+  std::printf("Synthetic calibration: F = %d, K = %d, %dx%d tiles, %d seeds from %llu%s, %d threads\n",
+              a.frames, a.K, a.tile, a.tile, a.seeds, (unsigned long long)a.first_seed,
+              a.noise ? ", sensor noise" : "", omp_get_max_threads());
+  std::printf("%5s %10s %10s %12s %12s %10s %6s %6s %8s %s\n", "seed", "beta1_gt", "|db1|",
+              "vtx_mean_mm", "vtx_max_mm", "E_ratio", "iters", "acc", "seconds", "stop");
+  std::vector<double> db1, vmean, vmax, secs;
+  int lowered = 0;
+  nlohmann::json runs = nlohmann::json::array();
+  for (int i = 0; i < a.seeds; ++i) {
+    SyntheticOptions so;
+    so.frames = a.frames;
+    so.shape_dims = a.K;
+    so.seed = a.first_seed + i;
+    so.tile_size = a.tile;
+    so.noise.enabled = a.noise;
+    const SyntheticRun run = run_synthetic_experiment(model, prior, so);
+    const auto& s = run.result.summary;
+    db1.push_back(run.beta1_abs_err);
+    vmean.push_back(1e3 * run.vertex_err_final_mean);
+    vmax.push_back(1e3 * run.vertex_err_final_max);
+    secs.push_back(run.seconds);
+    lowered += s.final_energy < s.initial_energy;
+    std::printf("%5llu %10.4f %10.4f %12.3f %12.3f %10.3f %6d %6d %8.2f %s\n",
+                (unsigned long long)so.seed, run.subject.beta_gt[0], run.beta1_abs_err,
+                vmean.back(), vmax.back(), s.final_energy / s.initial_energy, s.iterations,
+                s.accepted_steps, run.seconds, to_string(s.termination));
+    std::fflush(stdout);
+    runs.push_back({{"seed", so.seed},
+                    {"beta1_abs_err", run.beta1_abs_err},
+                    {"vertex_err_final_mean_mm", vmean.back()},
+                    {"vertex_err_final_max_mm", vmax.back()},
+                    {"vertex_err_initial_mean_mm", 1e3 * run.vertex_err_initial_mean},
+                    {"energy_initial", s.initial_energy},
+                    {"energy_final", s.final_energy},
+                    {"iterations", s.iterations},
+                    {"seconds", run.seconds},
+                    {"stop_reason", to_string(s.termination)}});
+  }
+  std::printf("\nmedian |beta1 - gt| = %.4f   (target < 0.005)\n", median(db1));
+  std::printf("median final mean vertex error = %.3f mm   (target < 1.0 mm)\n", median(vmean));
+  std::printf("median final max vertex error  = %.3f mm   (target < 3 mm)\n", median(vmax));
+  std::printf("worst final max vertex error   = %.3f mm\n", *std::max_element(vmax.begin(), vmax.end()));
+  std::printf("seeds that lowered the energy  = %d of %d   (target: all)\n", lowered, a.seeds);
+  std::printf("median calibration time        = %.2f s\n", median(secs));
+  if (!a.out.empty()) {
+    nlohmann::json j = {{"frames", a.frames}, {"K", a.K}, {"tile", a.tile}, {"noise", a.noise},
+                        {"median_beta1_abs_err", median(db1)},
+                        {"median_vertex_err_final_mean_mm", median(vmean)},
+                        {"median_vertex_err_final_max_mm", median(vmax)},
+                        {"seeds_lowering_energy", lowered}, {"runs", runs}};
+    write_json(a.out, j);
+    std::printf("wrote %s\n", a.out.c_str());
+  }
+}
+
+void bench_speed(const BenchArgs& a) {
+  const HandModel model = HandModel::load_default(a.K);
+  const PosePrior& prior = PosePrior::default_prior();
+  std::printf("Calibration speed: K = %d, %dx%d tiles, %d runs (seeds %llu..) per F, %d threads\n",
+              a.K, a.tile, a.tile, a.repeats, (unsigned long long)a.first_seed,
+              omp_get_max_threads());
+  std::printf("%5s %12s %12s %12s %14s %14s %8s\n", "F", "median_s", "min_s", "max_s",
+              "s_per_iter", "tiles_per_s", "iters");
+  nlohmann::json rows = nlohmann::json::array();
+  for (int F : a.frame_counts) {
+    std::vector<double> t, per_iter, rate, iters;
+    for (int r = 0; r < a.repeats; ++r) {
+      SyntheticOptions so;
+      so.frames = F;
+      so.shape_dims = a.K;
+      so.seed = a.first_seed + r;
+      so.tile_size = a.tile;
+      const SyntheticRun run = run_synthetic_experiment(model, prior, so);
+      t.push_back(run.seconds);
+      per_iter.push_back(run.seconds / std::max(1, run.result.summary.iterations));
+      rate.push_back(run.result.tiles_rendered / run.seconds);
+      iters.push_back(run.result.summary.iterations);
+    }
+    std::printf("%5d %12.3f %12.3f %12.3f %14.4f %14.0f %8.1f\n", F, median(t),
+                *std::min_element(t.begin(), t.end()), *std::max_element(t.begin(), t.end()),
+                median(per_iter), median(rate), median(iters));
+    std::fflush(stdout);
+    rows.push_back({{"frames", F}, {"median_seconds", median(t)},
+                    {"median_seconds_per_iteration", median(per_iter)},
+                    {"median_tiles_per_second", median(rate)}, {"median_iterations", median(iters)}});
+  }
+  if (!a.out.empty()) {
+    write_json(a.out, {{"K", a.K}, {"tile", a.tile}, {"repeats", a.repeats}, {"rows", rows}});
+    std::printf("wrote %s\n", a.out.c_str());
+  }
+}
+
+}  // namespace
+
+void add_bench_command(CLI::App& app) {
+  auto a = std::make_shared<BenchArgs>();
+  auto* bench = app.add_subcommand("bench", "Measure accuracy and speed against Glove's targets");
+  bench->require_subcommand(1);
+  auto* cal = bench->add_subcommand("calibration", "Synthetic experiment over several seeds");
+  cal->add_option("--seeds", a->seeds, "number of seeds")->check(CLI::Range(1, 1000))->capture_default_str();
+  cal->add_option("--first-seed", a->first_seed, "first seed")->capture_default_str();
+  cal->add_option("--frames", a->frames, "frames F per run")->check(CLI::Range(1, 1000))->capture_default_str();
+  cal->add_option("--K", a->K, "shape basis size")->check(CLI::Range(1, 5))->capture_default_str();
+  cal->add_option("--tile", a->tile, "tile size")->check(CLI::Range(16, 1024))->capture_default_str();
+  cal->add_flag("--noise", a->noise, "apply the sensor-noise model");
+  cal->add_option("--json", a->out, "also write the figures to this JSON file");
+  cal->callback([a] { bench_calibration(*a); });
+  auto* speed = bench->add_subcommand("speed", "Calibration time for several frame counts");
+  speed->add_option("--frames", a->frame_counts, "frame counts F")->capture_default_str();
+  speed->add_option("--repeats", a->repeats, "runs per F (median reported)")->check(CLI::Range(1, 100))->capture_default_str();
+  speed->add_option("--first-seed", a->first_seed, "first seed")->capture_default_str();
+  speed->add_option("--K", a->K, "shape basis size")->check(CLI::Range(1, 5))->capture_default_str();
+  speed->add_option("--tile", a->tile, "tile size")->check(CLI::Range(16, 1024))->capture_default_str();
+  speed->add_option("--json", a->out, "also write the figures to this JSON file");
+  speed->callback([a] { bench_speed(*a); });
+}
+
+
 }  // namespace glove::cli

@@ -32,6 +32,19 @@ LiftedEnergy::LiftedEnergy(const HandModel& model, const TileRenderer& renderer,
                                std::to_string(renderer.tile_height()));
     if (fr.camera.width != fr.observed.width || fr.camera.height != fr.observed.height)
       throw Error(fr.name, "tile camera size differs from the observed tile");
+    // Box of the observed hand pixels: only there can an uncovered hand cost anything.
+    TileRenderer::Workspace::HitBounds box;
+    box.u0 = fr.observed.width, box.v0 = fr.observed.height;
+    for (int v = 0; v < fr.observed.height; ++v)
+      for (int u = 0; u < fr.observed.width; ++u) {
+        const float z = fr.observed.at(u, v);
+        if (z > 0 && z < kBackgroundDepth) {
+          box.u0 = std::min(box.u0, u), box.u1 = std::max(box.u1, u);
+          box.v0 = std::min(box.v0, v), box.v1 = std::max(box.v1, v);
+        }
+      }
+    if (box.empty()) box = {};
+    observed_bounds_.push_back(box);
   }
 }
 
@@ -152,6 +165,8 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
   depth_ptrs_.resize(n_tiles);
   for (int i = 0; i < n_tiles; ++i) depth_ptrs_[i] = depth_.data() + size_t(i) * P;
   active_.resize(P);
+  hit_bounds_.resize(n_tiles);
+  const int W = renderer_.tile_width();
   double total = 0;
   const double sqrt_lambda = std::sqrt(options_.prior_weight);
   for (int f = 0; f < num_frames(); ++f) {
@@ -171,28 +186,54 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
         const float* mesh = mesh_ptrs_[i];
         renderer_.render(std::span(&mesh, 1), std::span(&cam, 1), std::span(&depth_ptrs_[i], 1),
                          {}, render_ws_[t]);
-        // Signed truncated residuals: the same energy as eq. (5) (r² = min(τ, e²)), but a
-        // central difference across the fit (e changing sign) keeps its slope.
-        golden_residuals_signed(obs, depth_ptrs_[i], P, trunc, residual_.data() + size_t(i) * P);
+        hit_bounds_[i] = render_ws_[t].last_hit_bounds();
       }
+      // Outside the observed hand's box and every tile's hit box all residuals are 0
+      // (background against background): only this region of interest is scored.
+#pragma omp single
+      {
+        roi_ = observed_bounds_[f];
+        for (int i = 0; i < n_tiles; ++i) {
+          const auto& h = hit_bounds_[i];
+          if (h.empty()) continue;
+          if (roi_.empty()) {
+            roi_ = h;
+            continue;
+          }
+          roi_.u0 = std::min(roi_.u0, h.u0), roi_.u1 = std::max(roi_.u1, h.u1);
+          roi_.v0 = std::min(roi_.v0, h.v0), roi_.v1 = std::max(roi_.v1, h.v1);
+        }
+      }
+      const int u0 = roi_.u0, len = roi_.u1 - roi_.u0 + 1;
+      // Signed truncated residuals: the same energy as eq. (5) (r² = min(τ, e²)), but a
+      // central difference across the fit (e changing sign) keeps its slope.
+#pragma omp for schedule(dynamic)
+      for (int i = 0; i < n_tiles; ++i)
+        for (int v = roi_.v0; v <= roi_.v1; ++v) {
+          const size_t o = size_t(v) * W + u0;
+          golden_residuals_signed(obs + o, depth_ptrs_[i] + o, len, trunc,
+                                  residual_.data() + size_t(i) * P + o);
+        }
       // Pixel rows: only pixels where the residual or one of its differences is non-zero carry
       // information (mostly the hand and its surroundings).
 #pragma omp for schedule(static)
-      for (int c = 0; c < P; c += 4096) {
-        const int end = std::min(P, c + 4096);
-        float* act = active_.data();
-        for (int p = c; p < end; ++p) act[p] = r0[p];
+      for (int v = roi_.v0; v <= roi_.v1; ++v) {
+        const size_t o = size_t(v) * W + u0;
+        float* act = active_.data() + o;
+        for (int p = 0; p < len; ++p) act[p] = r0[o + p];
         for (int k = 0; k < cols; ++k) {
-          const float* lo = residual_.data() + size_t(1 + 2 * k) * P;
-          const float* hi = residual_.data() + size_t(2 + 2 * k) * P;
-          for (int p = c; p < end; ++p) act[p] = (act[p] != 0.0f || lo[p] != hi[p]) ? 1.0f : 0.0f;
+          const float* lo = residual_.data() + size_t(1 + 2 * k) * P + o;
+          const float* hi = residual_.data() + size_t(2 + 2 * k) * P + o;
+          for (int p = 0; p < len; ++p) act[p] = (act[p] != 0.0f || lo[p] != hi[p]) ? 1.0f : 0.0f;
         }
       }
     }
     tiles_rendered_ += n_tiles;
     rows_.clear();
-    for (int p = 0; p < P; ++p)
-      if (active_[p] != 0.0f) rows_.push_back(p);
+    if (!roi_.empty())
+      for (int v = roi_.v0; v <= roi_.v1; ++v)
+        for (int u = roi_.u0; u <= roi_.u1; ++u)
+          if (active_[size_t(v) * W + u] != 0.0f) rows_.push_back(v * W + u);
     const int rows = static_cast<int>(rows_.size());
     jacobian_.resize(rows, cols);
     pixel_residual_.resize(rows);

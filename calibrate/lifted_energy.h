@@ -99,6 +99,9 @@ class LiftedEnergy : public LeastSquaresProblem {
   std::vector<float*> depth_ptrs_;
   std::vector<float> residual_;
   std::vector<float> active_;
+  std::vector<TileRenderer::Workspace::HitBounds> observed_bounds_;  // per frame
+  std::vector<TileRenderer::Workspace::HitBounds> hit_bounds_;       // per tile of a frame
+  TileRenderer::Workspace::HitBounds roi_;
   std::vector<int> rows_;
   RowMatrixXf jacobian_;
   Eigen::VectorXf pixel_residual_;

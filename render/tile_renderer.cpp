@@ -61,7 +61,7 @@ struct TileRenderer::Workspace::Thread {
   AlignedBuffer<float> inv_depth;     // stride x height, 0 outside the dirty rectangle
   AlignedBuffer<std::int32_t> label;  // stride x height, meaningful where inv_depth > 0
   bool has_label = false;
-  // Pixels that may be non-zero in inv_depth (inclusive; empty when u1 < u0).
+  // Pixels the last tile drew into (inclusive; empty when u1 < u0).
   int u0 = 0, u1 = -1, v0 = 0, v1 = -1;
 
   void ensure(int w, int h, int num_vertices, bool labels) {
@@ -83,6 +83,11 @@ struct TileRenderer::Workspace::Thread {
 };
 
 TileRenderer::Workspace::Workspace() = default;
+TileRenderer::Workspace::HitBounds TileRenderer::Workspace::last_hit_bounds() const {
+  if (threads_.empty() || !threads_[0]) return {};
+  const Thread& t = *threads_[0];
+  return {t.u0, t.u1, t.v0, t.v1};
+}
 TileRenderer::Workspace::~Workspace() = default;
 TileRenderer::Workspace::Workspace(Workspace&&) noexcept = default;
 TileRenderer::Workspace& TileRenderer::Workspace::operator=(Workspace&&) noexcept = default;
@@ -301,6 +306,7 @@ void render_tile(const std::int32_t* tris, const std::int32_t* tri_labels, int n
     std::fill(zp + du0, zp + du1 + 1, 0.0f);
   }
   // Chunks may also have written the row padding; it is never read as a pixel, so it may stay.
+  s.u0 = du0, s.u1 = du1, s.v0 = dv0, s.v1 = dv1;
 }
 
 }  // namespace

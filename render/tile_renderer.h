@@ -29,6 +29,15 @@ class TileRenderer {
     Workspace& operator=(Workspace&&) noexcept;
     struct Thread;  // defined in tile_renderer.cpp
 
+    // Pixel rectangle (inclusive) that the last tile drawn with this workspace may have hit;
+    // every pixel outside it is kBackgroundDepth. Meaningful after a single-tile render call.
+    // Empty (u1 < u0) when nothing was drawn.
+    struct HitBounds {
+      int u0 = 0, u1 = -1, v0 = 0, v1 = -1;
+      bool empty() const { return u1 < u0 || v1 < v0; }
+    };
+    HitBounds last_hit_bounds() const;
+
    private:
     friend class TileRenderer;
     std::vector<std::unique_ptr<Thread>> threads_;

@@ -1,0 +1,168 @@
+// glove calibrate: personalize the hand model to real depth frames (paper Sec. 5-6).
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/commands.h"
+#include "apps/output.h"
+#include "calibrate/frame_preparation.h"
+#include "common/error.h"
+#include "io/file.h"
+#include "io/frame_manifest.h"
+#include "io/mesh_io.h"
+#include "io/pose_io.h"
+
+namespace glove::cli {
+namespace {
+
+struct CalibrateArgs {
+  std::string frames, out = "calibrate-out";
+  int K = 5;
+  int tile = 256;
+  int max_iterations = CalibrationOptions::default_solver_options().max_iterations;
+  double lambda = LiftedEnergyOptions{}.prior_weight;
+};
+
+nlohmann::ordered_json vec(const Eigen::VectorXd& v) {
+  return std::vector<double>(v.data(), v.data() + v.size());
+}
+
+void run_calibrate(const CalibrateArgs& a) {
+  namespace fs = std::filesystem;
+  // Everything that can be wrong with the inputs is found before DIR is touched, so a failed
+  // run never leaves a half-written result behind.
+  const FrameSet set = load_frames(a.frames);
+  const Handedness hand = set.frames.front().camera.handedness;
+  for (const LoadedFrame& f : set.frames) {
+    if (!f.initial_pose)
+      throw Error(set.source, f.name +
+                                  " has no initial pose; automatic initialization is not "
+                                  "implemented yet (give a pose per frame in the manifest)");
+    if (f.camera.handedness != hand)
+      throw Error(set.source, f.name + "'s intrinsics say a different hand than " +
+                                  set.frames.front().name + "'s; calibrate one hand at a time");
+  }
+  std::error_code ec;
+  if (fs::exists(a.out, ec) && !fs::is_directory(a.out, ec))
+    throw Error(a.out, "--out exists and is not a directory");
+
+  const HandModel model = HandModel::load_default(a.K, hand);
+  const Eigen::VectorXd beta0 = model.mean_shape();
+  std::vector<CalibrationFrame> frames;
+  for (const LoadedFrame& f : set.frames)
+    frames.push_back(prepare_calibration_frame(f, model, beta0, a.tile));
+
+  CalibrationOptions co;
+  co.energy.prior_weight = a.lambda;
+  co.solver.max_iterations = a.max_iterations;
+  co.solver.callback = progress_printer("calibrate", a.max_iterations);
+  std::fprintf(stderr, "calibrate: %zu frames from %s, K = %d, %dx%d tiles, lambda %.3g\n",
+               frames.size(), set.source.c_str(), a.K, a.tile, a.tile, a.lambda);
+  const auto t0 = std::chrono::steady_clock::now();
+  const CalibrationResult r = calibrate(model, frames, PosePrior::default_prior(), co);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  finish_progress();
+
+  nlohmann::ordered_json energies = nlohmann::ordered_json::array();
+  nlohmann::ordered_json poses = nlohmann::ordered_json::array();
+  nlohmann::ordered_json frame_info = nlohmann::ordered_json::array();
+  for (size_t f = 0; f < frames.size(); ++f) {
+    energies.push_back({{"golden_initial", r.energies_initial[f].golden},
+                        {"golden_final", r.energies_final[f].golden},
+                        {"prior_initial", r.energies_initial[f].prior},
+                        {"prior_final", r.energies_final[f].prior}});
+    poses.push_back(nlohmann::ordered_json::parse(pose_to_json(r.poses[f])));
+    frame_info.push_back({{"name", set.frames[f].name},
+                          {"depth", set.frames[f].depth_path},
+                          {"mesh", "frame_" + std::to_string(f) + ".ply"}});
+  }
+  nlohmann::ordered_json summary = {{"termination", to_string(r.summary.termination)},
+                                    {"message", r.summary.message},
+                                    {"iterations", r.summary.iterations},
+                                    {"accepted", r.summary.accepted_steps},
+                                    {"rejected", r.summary.rejected_steps},
+                                    {"energy_initial", r.summary.initial_energy},
+                                    {"energy_final", r.summary.final_energy},
+                                    {"seconds", seconds}};
+  nlohmann::ordered_json personalized;
+  personalized["K"] = a.K;
+  personalized["beta"] = vec(r.beta);
+  personalized["handedness"] = hand == Handedness::kRight ? "right" : "left";
+  personalized["frames"] = frame_info;
+  personalized["poses"] = poses;
+  personalized["energies"] = energies;
+  personalized["summary"] = summary;
+
+  nlohmann::json m;
+  m["source"] = set.source;
+  m["frames"] = frames.size();
+  m["K"] = a.K;
+  m["tile_size"] = a.tile;
+  m["prior_weight"] = a.lambda;
+  m["beta_init"] = std::vector<double>(r.beta_initial.data(),
+                                       r.beta_initial.data() + r.beta_initial.size());
+  m["beta_est"] = std::vector<double>(r.beta.data(), r.beta.data() + r.beta.size());
+  m["energy_initial"] = r.summary.initial_energy;
+  m["energy_final"] = r.summary.final_energy;
+  m["iterations"] = r.summary.iterations;
+  m["accepted_steps"] = r.summary.accepted_steps;
+  m["rejected_steps"] = r.summary.rejected_steps;
+  m["seconds"] = seconds;
+  m["seconds_per_iteration"] = seconds / std::max(1, r.summary.iterations);
+  m["tiles_rendered"] = r.tiles_rendered;
+  m["per_frame"] = nlohmann::json::parse(energies.dump());
+  m["stop_reason"] = to_string(r.summary.termination);
+  m["stop_message"] = r.summary.message;
+
+  fs::create_directories(a.out);
+  const std::string dir = a.out;
+  const Eigen::Matrix3Xf rest = model.upsilon(rest_pose(), r.beta);
+  write_ply(dir + "/rest.ply", rest, model.triangles());
+  write_obj(dir + "/rest.obj", rest, model.triangles());
+  for (size_t f = 0; f < frames.size(); ++f) {
+    const Eigen::Matrix3Xf mesh = model.upsilon(r.poses[f], r.beta);
+    const std::string stem = dir + "/frame_" + std::to_string(f);
+    write_ply(stem + ".ply", mesh, model.triangles());
+    write_obj(stem + ".obj", mesh, model.triangles());
+  }
+  write_json(dir + "/metrics.json", m);
+  write_report(dir, "Calibration of " + set.source, model, frames, r, Eigen::VectorXd(), m);
+  // Last, so that its presence means the run finished.
+  write_file_atomic(dir + "/personalized.json", personalized.dump(2) + "\n");
+
+  std::printf("%s\n", r.summary.brief_report().c_str());
+  std::printf("beta  %s  (%zu frames, %.3f s)\n", format_vector(r.beta).c_str(), frames.size(),
+              seconds);
+  std::printf("wrote %s/personalized.json, rest.ply/.obj, frame_<i>.ply/.obj, metrics.json and "
+              "report.html\n",
+              dir.c_str());
+}
+
+}  // namespace
+
+void add_calibrate_command(CLI::App& app) {
+  auto a = std::make_shared<CalibrateArgs>();
+  auto* c = app.add_subcommand(
+      "calibrate", "Personalize the hand model (shape beta and per-frame poses) to depth frames");
+  c->add_option("--frames", a->frames,
+                "frame manifest JSON, or a folder with intrinsics.json and N/depth.png")
+      ->required();
+  c->add_option("--K", a->K, "shape basis size K")->check(CLI::Range(1, 5))->capture_default_str();
+  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->add_option("--tile", a->tile, "tile size W = H")
+      ->check(CLI::Range(16, 1024))
+      ->capture_default_str();
+  c->add_option("--max-iterations", a->max_iterations, "LM iteration cap")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
+  c->add_option("--lambda", a->lambda, "pose prior weight lambda_prior of eq. (8)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  c->callback([a] { run_calibrate(*a); });
+}
+
+}  // namespace glove::cli
