@@ -25,7 +25,7 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   add_compile_options(-Wno-maybe-uninitialized)
 endif()
-if(GLOVE_NATIVE AND NOT GLOVE_SANITIZE)
+if(GLOVE_NATIVE)
   add_compile_options(-march=native)
 endif()
 if(GLOVE_SANITIZE)
@@ -38,8 +38,9 @@ if(NOT EXISTS "${GLOVE_HAND_GLB}")
                       "(it installs @webxr-input-profiles/assets@1.0.20), or set GLOVE_HAND_GLB.")
 endif()
 
-# One library per layer; each layer links only the layers below it.
-#   model <- render <- energy <- solve <- calibrate <- track;  io and report sit beside them.
+# One library per layer; each layer links only the layers below it:
+#   common <- model <- render <- {io, energy} <- calibrate <- report <- apps, with solve (generic,
+#   Eigen only) below calibrate. See docs/architecture.md.
 include(cmake/GloveLayer.cmake)
 include_directories(${CMAKE_SOURCE_DIR})
 add_subdirectory(common)

@@ -27,11 +27,15 @@ std::vector<Pose> read_pose_csv(const std::string& path) {
   std::vector<Pose> poses;
   std::string line;
   int lineno = 0;
+  bool first = true;
   constexpr double kDeg = 3.14159265358979323846 / 180.0;
   while (std::getline(in, line)) {
     ++lineno;
     if (line.empty() || line[0] == '#') continue;
-    if (lineno == 1 && line.find("global_tx") != std::string::npos) continue;  // header
+    // An optional header of parameter names on the first line that is not a comment.
+    const bool header = first && line.find("global_tx") != std::string::npos;
+    first = false;
+    if (header) continue;
     std::stringstream ss(line);
     std::string cell;
     std::vector<double> v;

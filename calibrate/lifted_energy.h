@@ -29,12 +29,14 @@ struct CalibrationFrame {
 
 struct LiftedEnergyOptions {
   GoldenEnergyOptions golden;  // √τ = 10 cm (paper Sec. 8)
-  // λ_prior of eq. (8). E_gold is a per-pixel mean of squared metres (a good fit: ~1e-6), and
-  // E_prior a squared Mahalanobis distance (~22 for a typical pose), so λ = 1e-7 makes the
-  // prior decide only what the image cannot (occluded joints, Sec. 6).
+  // λ_prior of eq. (8). E_gold is a per-pixel mean of squared metres and E_prior a squared
+  // Mahalanobis distance. What matters is curvature: a visible finger moved 10° changes ~500
+  // pixels by ~1 cm, ~1e-6 in E_gold, while the prior changes by λ·(10°/σ)² with σ ≈ 20-35°,
+  // ~1e-8 at λ = 1e-7. So the image decides visible joints and the prior occluded ones (Sec. 6).
   double prior_weight = 1e-7;
-  // Central-difference widths for β_k. β_1 (scale): 0.04, which moves a fingertip ~7 mm, like
-  // the 10 mm translation step; β_2..β_5 are in population SDs: 1 SD moves surfaces 2-5 mm.
+  // Central-difference widths for β_k. β_1 (scale): 0.04, which moves a fingertip ~7.5 mm, like
+  // the 10 mm translation step; β_2..β_5 are in population SDs: 1 SD moves surfaces by up to
+  // 4.4-4.7 mm (β_2, β_3) and 1.5-1.7 mm (β_4, β_5).
   std::array<double, 5> shape_steps = {0.04, 1.0, 1.0, 1.0, 1.0};
   // Box for β: scale within ±50 %, the other components within ±4 SD.
   double beta1_min = 0.5, beta1_max = 1.5, beta_sd_limit = 4.0;

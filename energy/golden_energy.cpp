@@ -41,7 +41,8 @@ void golden_residuals_signed(const float* __restrict observed, const float* __re
   for (int i = 0; i < n; ++i) {
     const float o = observed[i];
     const float e = o - rendered[i];
-    const float c = e < -truncation ? -truncation : (e > truncation ? truncation : e);
+    // In range keeps e; anything else (including a NaN rendered depth) is a full residual.
+    const float c = (e >= -truncation && e <= truncation) ? e : (e < 0 ? -truncation : truncation);
     r_out[i] = o > 0.0f ? c : 0.0f;
   }
 }

@@ -29,8 +29,8 @@ HandModel HandModel::load_default(int num_shape, Handedness hand) {
 }
 
 HandModel HandModel::load_glb(const std::string& path, int num_shape, Handedness hand) {
-  HandTemplate t = load_hand_glb(path);
-  if (hand != t.handedness) t = mirror_hand(t);
+  HandTemplate t = load_hand_glb(path);  // read as a right hand
+  if (hand == Handedness::kLeft) t = mirror_hand(t);
   return HandModel(std::move(t), num_shape);
 }
 

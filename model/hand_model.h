@@ -29,7 +29,8 @@ class HandModel {
  public:
   // The right hand compiled into the library (from @webxr-input-profiles/assets), K in 1..5.
   static HandModel load_default(int num_shape = 5, Handedness hand = Handedness::kRight);
-  // A hand from a glb file with the same skeleton naming (the WebXR generic hand layout).
+  // A hand from a glb file of a RIGHT hand with the WebXR generic-hand skeleton (names and flat
+  // layout); `hand` = kLeft mirrors it.
   static HandModel load_glb(const std::string& path, int num_shape = 5,
                             Handedness hand = Handedness::kRight);
 

@@ -205,6 +205,17 @@ HandTemplate parse_hand_glb(std::span<const unsigned char> glb, const std::strin
   HandTemplate t;
   for (int j = 0; j < kNumJoints; ++j) {
     if (node_of[j] < 0) throw Error(what, std::string("skeleton has no joint '") + kJointNames[j] + "'");
+    // Joint translations are taken as rest positions, which holds for the WebXR layout: every
+    // joint a childless sibling under untransformed parents. Refuse anything else.
+    const auto& sc = model.nodes[node_of[j]].scale;
+    const bool unit_scale =
+        sc.empty() || (sc.size() == 3 && std::abs(sc[0] - 1) < 1e-6 &&
+                       std::abs(sc[1] - 1) < 1e-6 && std::abs(sc[2] - 1) < 1e-6);
+    if (!model.nodes[node_of[j]].children.empty() || !model.nodes[node_of[j]].matrix.empty() ||
+        !unit_scale)
+      throw Error(what, std::string("joint '") + kJointNames[j] +
+                            "' has children, a matrix or a scale: only the flat WebXR skeleton "
+                            "layout is supported");
     const auto& tr = model.nodes[node_of[j]].translation;
     if (tr.size() != 3) throw Error(what, std::string("joint '") + kJointNames[j] + "' has no translation");
     t.joints.col(j) = Eigen::Vector3d(tr[0], tr[1], tr[2]);
@@ -256,7 +267,7 @@ HandTemplate parse_hand_glb(std::span<const unsigned char> glb, const std::strin
   }
   t.joints.colwise() -= wrist;
 
-  // Triangles, dropping any that collapsed in the merge (none should).
+  // Triangles; one that collapsed in the merge is refused below as degenerate.
   std::vector<Eigen::Vector3i> tris;
   for (size_t f = 0; f + 2 < idx.size(); f += 3) {
     const size_t a = size_t(idx[f]), b = size_t(idx[f + 1]), c = size_t(idx[f + 2]);

@@ -9,7 +9,7 @@
 
 #include <Eigen/Core>
 
-#include "render/camera.h"
+#include "common/handedness.h"
 
 namespace glove {
 

@@ -180,6 +180,13 @@ ShapeBasis::ShapeBasis(const HandTemplate& t, int num_components) {
     vertex_basis_.push_back(V);
     joint_basis_.push_back(D);
   }
+  // β_1 scales about the wrist; keep the wrist fixed under every other component too, so the
+  // global pose always pivots at the shaped wrist (a constant shift is still a linear field).
+  for (int k = 1; k < kMaxShapeDims; ++k) {
+    const Eigen::Vector3d w = joint_basis_[k].col(kWristJoint);
+    vertex_basis_[k].colwise() -= w;
+    joint_basis_[k].colwise() -= w;
+  }
   vertex_basis_.resize(num_components);
   joint_basis_.resize(num_components);
 }

@@ -5,11 +5,11 @@
 
 #include <Eigen/Core>
 
+#include "common/handedness.h"
+
 #include "render/depth_image.h"
 
 namespace glove {
-
-enum class Handedness { kRight, kLeft };
 
 struct Intrinsics {
   int width = 0;   // pixels

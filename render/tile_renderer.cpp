@@ -1,6 +1,8 @@
 #include "render/tile_renderer.h"
 
+#if defined(__AVX2__)
 #include <immintrin.h>
+#endif
 #include <omp.h>
 
 #include <algorithm>
@@ -137,8 +139,10 @@ void render_tile(const std::int32_t* tris, const std::int32_t* tri_labels, int n
   std::int32_t* lbuf = kLabels ? s.label.data : nullptr;
   int du0 = W, du1 = -1, dv0 = H, dv1 = -1;
 
+#if defined(__AVX2__)
   const __m256i iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
   const __m256 iota_f = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
+#endif
 
   for (int t = 0; t < num_tris; ++t) {
     const Projected& p0 = pv[tris[3 * t]];
@@ -178,6 +182,8 @@ void render_tile(const std::int32_t* tris, const std::int32_t* tri_labels, int n
     const int ex[3] = {p1.x, p2.x, p0.x}, ey[3] = {p1.y, p2.y, p0.y};
     const int fx[3] = {p2.x, p0.x, p1.x}, fy[3] = {p2.y, p0.y, p1.y};
 
+#if defined(__AVX2__)
+    // Small triangles (nearly all of them): 8 pixels at a time with AVX2.
     if (maxx - minx < kSmallExtent && maxy - miny < kSmallExtent) {
       const int ua = u_lo & ~(kLanes - 1);
       std::int32_t row_e[3], step_v[3];
@@ -253,8 +259,10 @@ void render_tile(const std::int32_t* tris, const std::int32_t* tri_labels, int n
         zp += stride;
         if constexpr (kLabels) lp += stride;
       }
-    } else {
-      // Large triangle: scalar, 64-bit edge functions.
+    } else
+#endif
+    {
+      // Large triangles, and every triangle on CPUs without AVX2: scalar, 64-bit edge functions.
       std::int64_t row_e[3], step_u[3], step_v[3];
       for (int k = 0; k < 3; ++k) {
         const std::int64_t dx = fx[k] - ex[k], dy = fy[k] - ey[k];

@@ -1,0 +1,233 @@
+#include "io/frame_manifest.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <set>
+
+#include "common/error.h"
+#include "io/depth_io.h"
+#include "io/file.h"
+#include "io/intrinsics_io.h"
+#include "io/json_util.h"
+#include "io/pose_io.h"
+
+namespace glove {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+// Paths in a manifest are relative to its folder, so a data folder can be moved as a whole.
+std::string resolve(const fs::path& base, const std::string& p) {
+  const fs::path q(p);
+  return q.is_absolute() ? q.string() : (base / q).string();
+}
+
+// Adds "(frame 2 of manifest.json)" to an error about a frame's file, keeping the file as the
+// subject, so the user learns both which file is bad and which entry named it.
+[[noreturn]] void rethrow_with_context(const Error& e, const std::string& where,
+                                       const std::string& source) {
+  throw Error(e.subject(), e.problem() + " (" + where + " of " + source + ")");
+}
+
+struct FrameSpec {
+  std::string name, where;  // where: "frame 2 (frames[1])", for messages
+  Intrinsics camera;
+  DepthFormat format = DepthFormat::kPng16;
+  std::string depth_path, mask_path, pose_path;
+  std::optional<Pose> inline_pose;
+};
+
+LoadedFrame load_frame(const FrameSpec& s, const std::string& source) {
+  LoadedFrame f;
+  f.name = s.name;
+  f.camera = s.camera;
+  f.depth_path = s.depth_path;
+  f.mask_path = s.mask_path;
+  f.pose_path = s.pose_path;
+  try {
+    f.depth = s.format == DepthFormat::kNyu ? read_depth_nyu_png(s.depth_path, s.camera)
+                                            : read_depth_png(s.depth_path, s.camera);
+    if (!s.mask_path.empty())
+      f.mask = read_mask_png(s.mask_path, s.camera.width, s.camera.height);
+    if (!s.pose_path.empty()) f.initial_pose = read_pose_json(s.pose_path);
+  } catch (const Error& e) {
+    rethrow_with_context(e, s.where, source);
+  }
+  if (s.inline_pose) f.initial_pose = s.inline_pose;
+
+  const auto has_depth = [](float z) { return z > 0; };
+  if (std::none_of(f.depth.depth.begin(), f.depth.depth.end(), has_depth))
+    throw Error(s.depth_path, "empty frame: no pixel has a depth measurement (all are 0) (" +
+                                  s.where + " of " + source + ")");
+  if (f.mask) {
+    long hand = 0, measured = 0;
+    for (size_t i = 0; i < f.mask->label.size(); ++i) {
+      if (!f.mask->label[i]) continue;
+      ++hand;
+      measured += has_depth(f.depth.depth[i]);
+    }
+    if (hand == 0)
+      throw Error(s.mask_path,
+                  "empty mask: no hand pixels (" + s.where + " of " + source + ")");
+    if (measured == 0)
+      throw Error(s.mask_path, "none of the mask's " + std::to_string(hand) +
+                                   " hand pixels has a depth measurement in " + s.depth_path +
+                                   " (" + s.where + " of " + source + ")");
+  }
+  return f;
+}
+
+// An "intrinsics" value: a path (relative to base) or an inline object.
+Intrinsics intrinsics_value(const json& v, const fs::path& base, const std::string& manifest,
+                            const std::string& field) {
+  if (v.is_string()) return read_intrinsics_json(resolve(base, v.get<std::string>()));
+  if (v.is_object()) {
+    try {
+      return parse_intrinsics_json(v.dump(), manifest);
+    } catch (const Error& e) {
+      throw Error(manifest, field + ": " + e.problem());
+    }
+  }
+  throw Error(manifest, field + " must be a path or an intrinsics object, got " + v.type_name());
+}
+
+std::string string_field(const json& entry, const char* key, const std::string& manifest,
+                         const std::string& where) {
+  const json& v = entry.at(key);
+  if (!v.is_string() || v.get<std::string>().empty())
+    throw Error(manifest, where + ": field '" + key + "' must be a non-empty path string, got " +
+                              v.dump());
+  return v.get<std::string>();
+}
+
+}  // namespace
+
+FrameSet load_frame_manifest(const std::string& path) {
+  const json j = json_util::parse(read_file(path), path);
+  json_util::require_object(j, path, "");
+  static const std::set<std::string> known_top = {"intrinsics", "frames", "depth_format"};
+  for (const auto& [key, value] : j.items())
+    if (!known_top.count(key))
+      throw Error(path, "unknown field '" + key + "' (known: intrinsics, frames, depth_format)");
+  const fs::path base = fs::path(path).parent_path();
+
+  DepthFormat format = DepthFormat::kPng16;
+  if (j.contains("depth_format")) {
+    const json& f = j.at("depth_format");
+    if (f == "png16") {
+      format = DepthFormat::kPng16;
+    } else if (f == "nyu") {
+      format = DepthFormat::kNyu;
+    } else {
+      throw Error(path, "field 'depth_format' must be \"png16\" or \"nyu\", got " + f.dump());
+    }
+  }
+  std::optional<Intrinsics> shared_camera;
+  if (j.contains("intrinsics"))
+    shared_camera = intrinsics_value(j.at("intrinsics"), base, path, "field 'intrinsics'");
+
+  if (!j.contains("frames"))
+    throw Error(path, "missing field 'frames' (an array of {\"depth\": \"...\"} entries)");
+  const json& frames = j.at("frames");
+  if (!frames.is_array())
+    throw Error(path, std::string("field 'frames' must be an array, got ") + frames.type_name());
+  if (frames.empty()) throw Error(path, "no frames: field 'frames' is empty");
+
+  FrameSet set;
+  set.source = path;
+  static const std::set<std::string> known_frame = {"depth", "mask", "pose", "intrinsics", "name"};
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const json& e = frames[i];
+    FrameSpec s;
+    s.name = "frame " + std::to_string(i + 1);
+    s.where = s.name + " (frames[" + std::to_string(i) + "])";
+    if (!e.is_object())
+      throw Error(path, s.where + " must be an object, got " + std::string(e.type_name()));
+    for (const auto& [key, value] : e.items())
+      if (!known_frame.count(key))
+        throw Error(path, s.where + ": unknown field '" + key +
+                              "' (known: depth, mask, pose, intrinsics, name)");
+    if (e.contains("name")) {
+      if (!e.at("name").is_string())
+        throw Error(path, s.where + ": field 'name' must be a string");
+      s.name = e.at("name").get<std::string>();
+    }
+    if (!e.contains("depth")) throw Error(path, s.where + ": missing field 'depth' (a depth PNG)");
+    s.depth_path = resolve(base, string_field(e, "depth", path, s.where));
+    if (e.contains("mask")) s.mask_path = resolve(base, string_field(e, "mask", path, s.where));
+    if (e.contains("intrinsics")) {
+      s.camera = intrinsics_value(e.at("intrinsics"), base, path, s.where + ": field 'intrinsics'");
+    } else if (shared_camera) {
+      s.camera = *shared_camera;
+    } else {
+      throw Error(path, s.where + ": no intrinsics (give \"intrinsics\" at the top level or in "
+                                  "the frame)");
+    }
+    if (e.contains("pose")) {
+      const json& p = e.at("pose");
+      if (p.is_string()) {
+        s.pose_path = resolve(base, string_field(e, "pose", path, s.where));
+      } else if (p.is_object()) {
+        try {
+          s.inline_pose = parse_pose_json(p.dump(), path);
+        } catch (const Error& err) {
+          throw Error(path, s.where + ": field 'pose': " + err.problem());
+        }
+      } else {
+        throw Error(path, s.where + ": field 'pose' must be a path or a pose object, got " +
+                              std::string(p.type_name()));
+      }
+    }
+    s.format = format;
+    set.frames.push_back(load_frame(s, path));
+  }
+  return set;
+}
+
+FrameSet load_frame_folder(const std::string& dir) {
+  const fs::path root(dir);
+  const std::string intrinsics_path = (root / "intrinsics.json").string();
+  std::error_code ec;
+  if (!fs::exists(intrinsics_path, ec))
+    throw Error(intrinsics_path, "missing: a frame folder needs intrinsics.json beside its "
+                                 "numbered frame folders 1/, 2/, ...");
+  const Intrinsics camera = read_intrinsics_json(intrinsics_path);
+
+  std::vector<std::pair<unsigned long long, fs::path>> numbered;
+  for (const auto& entry : fs::directory_iterator(root, ec)) {
+    const std::string n = entry.path().filename().string();
+    if (!entry.is_directory() || n.empty() || n.size() > 9 ||
+        n.find_first_not_of("0123456789") != std::string::npos)
+      continue;
+    numbered.emplace_back(std::stoull(n), entry.path());
+  }
+  if (ec) throw Error(dir, "cannot list the folder: " + ec.message());
+  if (numbered.empty())
+    throw Error(dir, "no frames: expected numbered subfolders 1/, 2/, ... each with depth.png");
+  std::sort(numbered.begin(), numbered.end());  // numerically: 2 before 10
+
+  FrameSet set;
+  set.source = dir;
+  for (const auto& [number, sub] : numbered) {
+    FrameSpec s;
+    s.name = "frame " + sub.filename().string();
+    s.where = s.name;
+    s.camera = camera;
+    s.depth_path = (sub / "depth.png").string();
+    if (!fs::exists(s.depth_path, ec))
+      throw Error(s.depth_path, "missing: every numbered frame folder needs a depth.png");
+    if (fs::exists(sub / "mask.png", ec)) s.mask_path = (sub / "mask.png").string();
+    if (fs::exists(sub / "pose.json", ec)) s.pose_path = (sub / "pose.json").string();
+    set.frames.push_back(load_frame(s, dir));
+  }
+  return set;
+}
+
+FrameSet load_frames(const std::string& path) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) return load_frame_folder(path);
+  return load_frame_manifest(path);
+}
+
+}  // namespace glove

@@ -1,0 +1,51 @@
+#pragma once
+// The input of `glove calibrate`: a set of real depth frames with their camera, optional hand
+// masks and optional initial poses, described by a manifest JSON or by a folder layout.
+//
+// Manifest (paths relative to the manifest's folder; see docs/cli.md):
+//   {"intrinsics": "cam.json" | {inline intrinsics object},
+//    "depth_format": "png16" (default) | "nyu",
+//    "frames": [{"depth": "1/depth.png", "mask": "1/mask.png", "pose": "1/pose.json",
+//                "intrinsics": ..., "name": "open palm"}, ...]}
+// "mask", "pose" (a path or an inline pose object, io/pose_io.h), per-frame "intrinsics" and
+// "name" are optional. Unknown fields are errors, so a misspelt key is never silently ignored.
+//
+// Folder: FOLDER/intrinsics.json and FOLDER/N/depth.png (+ optional N/mask.png, N/pose.json) for
+// numbered subfolders N, taken in numeric order (the layout of the hadjust data).
+//
+// Everything is validated on load; every failure is a glove::Error naming the offending file
+// (the manifest itself for a bad entry, with the entry's index).
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "model/pose.h"
+#include "render/camera.h"
+#include "render/depth_image.h"
+
+namespace glove {
+
+enum class DepthFormat { kPng16, kNyu };
+
+struct LoadedFrame {
+  std::string name;  // "frame N" (N: 1-based manifest index or folder number) or the given name
+  Intrinsics camera;  // full-resolution intrinsics of this frame
+  DepthImage depth;   // full resolution, metres; 0 = no measurement
+  std::optional<LabelImage> mask;  // kMaskHand = hand, 0 = other; same size as depth
+  std::optional<Pose> initial_pose;
+  std::string depth_path, mask_path, pose_path;  // as resolved; mask/pose empty when absent/inline
+};
+
+struct FrameSet {
+  std::string source;  // the manifest or folder it was loaded from
+  std::vector<LoadedFrame> frames;  // at least one
+};
+
+// A manifest JSON file.
+FrameSet load_frame_manifest(const std::string& path);
+// A folder in the layout above.
+FrameSet load_frame_folder(const std::string& dir);
+// A folder if `path` is a directory, else a manifest.
+FrameSet load_frames(const std::string& path);
+
+}  // namespace glove

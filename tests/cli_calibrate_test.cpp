@@ -1,0 +1,202 @@
+// `glove calibrate` end to end: a tiny valid manifest, and bad inputs that must fail before
+// anything is written.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "io/depth_io.h"
+#include "io/intrinsics_io.h"
+#include "io/pose_io.h"
+#include "model/hand_model.h"
+#include "render/tile_renderer.h"
+
+namespace glove {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+Intrinsics small_camera() {
+  Intrinsics K;
+  K.width = 160;
+  K.height = 120;
+  K.fx = K.fy = 150.0;
+  K.cx = 79.5;
+  K.cy = 59.5;
+  return K;
+}
+
+Pose true_pose(int f) {
+  Pose p = rest_pose(0.005 * f, -0.005 * f, 0.45 + 0.03 * f);
+  p[digit_param(kIndex, kSlotProximalFlexion)] = 0.3 * f;
+  return p;
+}
+
+class CliCalibrate : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("glove_cli_calibrate_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_ / "1");
+    fs::create_directories(dir_ / "2");
+    // Two frames of a 0.95-scaled hand, rendered; initial poses a few mm off.
+    const HandModel model = HandModel::load_default(2);
+    Eigen::VectorXd beta = model.mean_shape();
+    beta[0] = 0.95;
+    const Intrinsics K = small_camera();
+    const TileRenderer renderer(model.triangles(), {}, K.width, K.height);
+    write_intrinsics_json(path("cam.json"), K);
+    for (int f = 0; f < 2; ++f) {
+      const DepthImage d = renderer.render(model.upsilon(true_pose(f), beta), K);
+      write_depth_png_mm(path(std::to_string(f + 1) + "/depth.png"), d);
+      if (f == 0) write_mask_png(path("1/mask.png"), coverage_mask(d));
+    }
+    Pose p0 = true_pose(0);
+    p0[kTransX] += 0.004;
+    write_pose_json(path("1/pose.json"), p0);
+    Pose p1 = true_pose(1);
+    p1[kTransZ] -= 0.004;
+    manifest_ = {{"intrinsics", "cam.json"},
+                 {"frames",
+                  {{{"depth", "1/depth.png"}, {"mask", "1/mask.png"}, {"pose", "1/pose.json"}},
+                   {{"depth", "2/depth.png"}, {"pose", json::parse(pose_to_json(p1))}}}}};
+    write_manifest(manifest_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  void write_text(const std::string& name, const std::string& text) const {
+    std::ofstream(path(name), std::ios::binary) << text;
+  }
+  void write_manifest(const json& j) const { write_text("manifest.json", j.dump(2)); }
+
+  RunResult run(const std::string& args) const {
+    const std::string cmd = std::string("'") + GLOVE_CLI + "' " + args + " >'" + path("stdout") +
+                            "' 2>'" + path("stderr") + "'";
+    const int status = std::system(cmd.c_str());
+    RunResult r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = slurp(path("stdout"));
+    r.err = slurp(path("stderr"));
+    return r;
+  }
+  std::string calibrate_args(const std::string& frames, const std::string& out) const {
+    return "calibrate --frames '" + frames + "' --K 2 --tile 64 --max-iterations 3 --out '" + out +
+           "'";
+  }
+  // Runs a calibration that must fail naming `subject`, and must leave no result behind.
+  void expect_refused(const std::string& subject, const std::string& problem) const {
+    const std::string out = path("out");
+    const RunResult r = run(calibrate_args(path("manifest.json"), out));
+    EXPECT_NE(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find(subject), std::string::npos) << "stderr: " << r.err;
+    EXPECT_NE(r.err.find(problem), std::string::npos) << "stderr: " << r.err;
+    EXPECT_FALSE(fs::exists(out + "/personalized.json"));
+    EXPECT_FALSE(fs::exists(out)) << "the output folder was created for a failed run";
+  }
+
+  fs::path dir_;
+  json manifest_;
+};
+
+TEST_F(CliCalibrate, CalibratesATinyManifest) {
+  const std::string out = path("out");
+  const RunResult r = run(calibrate_args(path("manifest.json"), out));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* f : {"personalized.json", "rest.ply", "rest.obj", "frame_0.ply", "frame_1.obj",
+                        "metrics.json", "report.html"})
+    EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
+  const json p = json::parse(slurp(out + "/personalized.json"));
+  EXPECT_EQ(p.at("K"), 2);
+  ASSERT_EQ(p.at("beta").size(), 2u);
+  ASSERT_EQ(p.at("poses").size(), 2u);
+  ASSERT_EQ(p.at("energies").size(), 2u);
+  EXPECT_LE(p.at("summary").at("iterations").get<int>(), 3);
+  EXPECT_LE(p.at("summary").at("energy_final").get<double>(),
+            p.at("summary").at("energy_initial").get<double>());
+  // Each pose is a pose file of its own, as `glove render --pose` reads it.
+  const Pose back = parse_pose_json(p.at("poses")[1].dump(), "poses[1]");
+  EXPECT_TRUE(pose_within_limits(back));
+  EXPECT_EQ(p.at("frames")[0].at("name"), "frame 1");
+}
+
+TEST_F(CliCalibrate, RefusesAMissingManifest) {
+  const std::string out = path("out");
+  const RunResult r = run(calibrate_args(path("absent.json"), out));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find(path("absent.json")), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST_F(CliCalibrate, RefusesANaNPose) {
+  json pose = json::parse(pose_to_json(true_pose(0)));
+  pose["pose"]["global_tx"] = "NaN";
+  write_text("1/pose.json", pose.dump());
+  expect_refused(path("1/pose.json"), "global_tx");
+}
+
+TEST_F(CliCalibrate, RefusesAnOutOfLimitPose) {
+  json pose = json::parse(pose_to_json(true_pose(0)));
+  pose["pose"]["index_pip_flexion"] = 400;
+  write_text("1/pose.json", pose.dump());
+  expect_refused(path("1/pose.json"), "outside its limits");
+}
+
+TEST_F(CliCalibrate, RefusesAWrongPoseLength) {
+  write_text("1/pose.json", json{{"theta", std::vector<double>(27, 0.0)}}.dump());
+  expect_refused(path("1/pose.json"), "27 entries");
+}
+
+TEST_F(CliCalibrate, RefusesMissingIntrinsics) {
+  json j = manifest_;
+  j.erase("intrinsics");
+  write_manifest(j);
+  expect_refused(path("manifest.json"), "no intrinsics");
+  j["intrinsics"] = "gone.json";
+  write_manifest(j);
+  expect_refused(path("gone.json"), "cannot open");
+}
+
+TEST_F(CliCalibrate, RefusesACorruptPng) {
+  write_text("2/depth.png", std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDRgarbage", 24));
+  expect_refused(path("2/depth.png"), "PNG");
+}
+
+TEST_F(CliCalibrate, RefusesFramesWithoutPoses) {
+  json j = manifest_;
+  j["frames"][1].erase("pose");
+  write_manifest(j);
+  expect_refused("frame 2 has no initial pose", "automatic initialization is not implemented");
+}
+
+TEST_F(CliCalibrate, RefusesAnOutputThatIsAFile) {
+  write_text("out", "not a folder");
+  const RunResult r = run(calibrate_args(path("manifest.json"), path("out")));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("not a directory"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace glove

@@ -1,0 +1,127 @@
+// Bad inputs to `glove render` and `glove prior fit`: a non-zero exit and a message naming the
+// file or option, never a crash or a silent default.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "io/intrinsics_io.h"
+#include "io/pose_io.h"
+
+namespace glove {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+class CliCommands : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("glove_cli_commands_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    Intrinsics K;
+    K.width = 64;
+    K.height = 48;
+    K.fx = K.fy = 60;
+    K.cx = 31.5;
+    K.cy = 23.5;
+    write_intrinsics_json(path("cam.json"), K);
+    write_pose_json(path("pose.json"), rest_pose(0, 0, 0.5));
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  void write_text(const std::string& name, const std::string& text) const {
+    std::ofstream(path(name), std::ios::binary) << text;
+  }
+  RunResult run(const std::string& args) const {
+    const std::string cmd = std::string("'") + GLOVE_CLI + "' " + args + " >'" + path("stdout") +
+                            "' 2>'" + path("stderr") + "'";
+    const int status = std::system(cmd.c_str());
+    RunResult r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = slurp(path("stdout"));
+    r.err = slurp(path("stderr"));
+    return r;
+  }
+  std::string render_args(const std::string& pose, const std::string& intrinsics,
+                          const std::string& extra = "") const {
+    return "render --pose '" + pose + "' --intrinsics '" + intrinsics + "' --out '" +
+           path("out") + "' " + extra;
+  }
+  void expect_failure(const RunResult& r, const std::string& names) const {
+    EXPECT_NE(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find(names), std::string::npos) << "stderr: " << r.err;
+  }
+  fs::path dir_;
+};
+
+TEST_F(CliCommands, RenderWorks) {
+  const RunResult r = run(render_args(path("pose.json"), path("cam.json"), "--K 2 --beta 1.1"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(path("out/depth.png")));
+  EXPECT_TRUE(fs::exists(path("out/mesh.ply")));
+}
+
+TEST_F(CliCommands, RenderRefusesMissingIntrinsics) {
+  const RunResult r = run(render_args(path("pose.json"), path("nocam.json")));
+  expect_failure(r, path("nocam.json"));
+  EXPECT_FALSE(fs::exists(path("out/depth.png")));
+}
+
+TEST_F(CliCommands, RenderRefusesANaNPose) {
+  json pose = json::parse(pose_to_json(rest_pose(0, 0, 0.5)));
+  pose["pose"]["global_tz"] = "NaN";
+  write_text("nan.json", pose.dump());
+  const RunResult r = run(render_args(path("nan.json"), path("cam.json")));
+  expect_failure(r, path("nan.json"));
+  EXPECT_NE(r.err.find("global_tz"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out/depth.png")));
+}
+
+TEST_F(CliCommands, RenderRefusesABetaLongerThanK) {
+  const RunResult r = run(render_args(path("pose.json"), path("cam.json"), "--K 2 --beta 1,0,0"));
+  expect_failure(r, "--beta");
+  EXPECT_NE(r.err.find("K = 2"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out/depth.png")));
+}
+
+TEST_F(CliCommands, PriorFitRefusesAMalformedCsv) {
+  std::string good_line = "0";
+  for (int i = 1; i < 28; ++i) good_line.append(",0");
+  write_text("poses.csv", good_line + "\n" + good_line + "\n0,1,two\n");
+  RunResult r = run("prior fit --poses '" + path("poses.csv") + "' --out '" + path("p.json") + "'");
+  expect_failure(r, path("poses.csv"));
+  EXPECT_NE(r.err.find("line 3"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("p.json")));
+  write_text("short.csv", good_line + "\n0,0,0\n");
+  r = run("prior fit --poses '" + path("short.csv") + "' --out '" + path("p.json") + "'");
+  expect_failure(r, path("short.csv"));
+  EXPECT_NE(r.err.find("3 values"), std::string::npos) << r.err;
+  r = run("prior fit --poses '" + path("absent.csv") + "' --out '" + path("p.json") + "'");
+  expect_failure(r, path("absent.csv"));
+}
+
+}  // namespace
+}  // namespace glove

@@ -1,0 +1,339 @@
+// Frame manifests and frame folders (io/frame_manifest.h): loading and every refusal.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/error.h"
+#include "io/depth_io.h"
+#include "io/frame_manifest.h"
+#include "io/intrinsics_io.h"
+#include "io/pose_io.h"
+#include "model/hand_model.h"
+#include "render/tile_renderer.h"
+
+namespace glove {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+Intrinsics small_camera() {
+  Intrinsics K;
+  K.width = 160;
+  K.height = 120;
+  K.fx = K.fy = 150.0;
+  K.cx = 79.5;
+  K.cy = 59.5;
+  return K;
+}
+
+Pose pose_a() { return rest_pose(0.0, 0.0, 0.45); }
+Pose pose_b() {
+  Pose p = rest_pose(0.01, -0.01, 0.5);
+  p[digit_param(kIndex, kSlotProximalFlexion)] = 0.5;
+  return p;
+}
+
+// Rendered once for all tests: the model takes a moment to load.
+struct Rendered {
+  DepthImage a, b;
+  LabelImage mask_a;
+};
+const Rendered& rendered() {
+  static const Rendered r = [] {
+    const HandModel model = HandModel::load_default(2);
+    const Intrinsics K = small_camera();
+    const TileRenderer renderer(model.triangles(), {}, K.width, K.height);
+    Rendered out;
+    out.a = renderer.render(model.upsilon(pose_a(), model.mean_shape()), K);
+    out.b = renderer.render(model.upsilon(pose_b(), model.mean_shape()), K);
+    out.mask_a = coverage_mask(out.a);
+    return out;
+  }();
+  return r;
+}
+
+class IoManifest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("glove_io_manifest_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_ / "1");
+    fs::create_directories(dir_ / "2");
+    const Rendered& r = rendered();
+    write_intrinsics_json(path("cam.json"), small_camera());
+    write_depth_png_mm(path("1/depth.png"), r.a);
+    write_mask_png(path("1/mask.png"), r.mask_a);
+    write_pose_json(path("1/pose.json"), pose_a());
+    write_depth_png_mm(path("2/depth.png"), r.b);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string write_text(const std::string& name, const std::string& text) const {
+    std::ofstream(path(name), std::ios::binary) << text;
+    return path(name);
+  }
+  // Frame 1: files; frame 2: an inline pose and inline per-frame intrinsics.
+  json good_manifest() const {
+    return {{"intrinsics", "cam.json"},
+            {"frames",
+             {{{"depth", "1/depth.png"}, {"mask", "1/mask.png"}, {"pose", "1/pose.json"}},
+              {{"depth", "2/depth.png"},
+               {"name", "index bent"},
+               {"intrinsics", json::parse(intrinsics_to_json(small_camera()))},
+               {"pose", json::parse(pose_to_json(pose_b()))}}}}};
+  }
+  std::string write_manifest(const json& j) const { return write_text("manifest.json", j.dump(2)); }
+  fs::path dir_;
+};
+
+template <typename F>
+void expect_error(F&& f, const std::string& subject, std::vector<std::string> parts) {
+  try {
+    f();
+    ADD_FAILURE() << "no glove::Error thrown; expected one about " << subject;
+  } catch (const Error& e) {
+    EXPECT_EQ(e.subject(), subject) << e.what();
+    for (const auto& part : parts)
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos)
+          << "message \"" << e.what() << "\" lacks \"" << part << "\"";
+  }
+}
+
+TEST_F(IoManifest, RenderedFramesShowTheHand) {
+  int a = 0, b = 0;
+  for (float z : rendered().a.depth) a += z < kBackgroundDepth;
+  for (float z : rendered().b.depth) b += z < kBackgroundDepth;
+  EXPECT_GT(a, 200);
+  EXPECT_GT(b, 200);
+}
+
+TEST_F(IoManifest, LoadsAGoodManifest) {
+  const FrameSet set = load_frame_manifest(write_manifest(good_manifest()));
+  EXPECT_EQ(set.source, path("manifest.json"));
+  ASSERT_EQ(set.frames.size(), 2u);
+  const LoadedFrame& f1 = set.frames[0];
+  const LoadedFrame& f2 = set.frames[1];
+  EXPECT_EQ(f1.name, "frame 1");
+  EXPECT_EQ(f2.name, "index bent");
+  EXPECT_EQ(f1.depth_path, path("1/depth.png"));
+  EXPECT_EQ(f1.camera.width, 160);
+  EXPECT_EQ(f2.camera.height, 120);
+  EXPECT_EQ(f1.depth.width, 160);
+  EXPECT_EQ(f1.depth.height, 120);
+  ASSERT_TRUE(f1.mask);
+  EXPECT_FALSE(f2.mask);
+  ASSERT_TRUE(f1.initial_pose);
+  ASSERT_TRUE(f2.initial_pose);
+  EXPECT_LT((*f1.initial_pose - pose_a()).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((*f2.initial_pose - pose_b()).cwiseAbs().maxCoeff(), 1e-9);
+  // Depth in metres, 1 mm quantization; background (not written) reads as missing.
+  const DepthImage& truth = rendered().a;
+  for (size_t i = 0; i < truth.depth.size(); ++i) {
+    if (truth.depth[i] < kBackgroundDepth) {
+      EXPECT_NEAR(f1.depth.depth[i], truth.depth[i], 0.0006);
+      EXPECT_EQ(f1.mask->label[i], kMaskHand);
+    } else {
+      EXPECT_EQ(f1.depth.depth[i], 0.0f);
+      EXPECT_EQ(f1.mask->label[i], 0);
+    }
+  }
+  // load_frames dispatches on the kind of path.
+  EXPECT_EQ(load_frames(path("manifest.json")).frames.size(), 2u);
+}
+
+TEST_F(IoManifest, InlineIntrinsicsAndAbsolutePaths) {
+  json j = good_manifest();
+  j["intrinsics"] = json::parse(intrinsics_to_json(small_camera()));
+  j["frames"][0]["depth"] = path("1/depth.png");
+  const FrameSet set = load_frame_manifest(write_manifest(j));
+  EXPECT_EQ(set.frames[0].depth_path, path("1/depth.png"));
+  EXPECT_DOUBLE_EQ(set.frames[0].camera.fx, 150.0);
+}
+
+TEST_F(IoManifest, FramesWithoutPosesLoad) {
+  json j = good_manifest();
+  j["frames"][0].erase("pose");
+  j["frames"][1].erase("pose");
+  const FrameSet set = load_frame_manifest(write_manifest(j));
+  EXPECT_FALSE(set.frames[0].initial_pose);
+  EXPECT_FALSE(set.frames[1].initial_pose);
+}
+
+TEST_F(IoManifest, RefusesBadManifests) {
+  const std::string m = path("manifest.json");
+  expect_error([&] { load_frame_manifest(path("absent.json")); }, path("absent.json"),
+               {"cannot open"});
+  write_text("manifest.json", "{\"frames\": [");
+  expect_error([&] { load_frame_manifest(m); }, m, {"invalid JSON"});
+  write_text("manifest.json", "[1, 2]");
+  expect_error([&] { load_frame_manifest(m); }, m, {"must be a JSON object"});
+  expect_error([&] { load_frame_manifest(write_manifest({{"intrinsics", "cam.json"}})); }, m,
+               {"missing field 'frames'"});
+  expect_error(
+      [&] {
+        load_frame_manifest(
+            write_manifest({{"intrinsics", "cam.json"}, {"frames", json::array()}}));
+      },
+      m, {"no frames"});
+  json j = good_manifest();
+  j["frame"] = j["frames"];
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, m, {"unknown field 'frame'"});
+  j = good_manifest();
+  j["depth_format"] = "exr";
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, m, {"depth_format", "\"exr\""});
+  j = good_manifest();
+  j["frames"][1].erase("depth");
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, m,
+               {"frames[1]", "missing field 'depth'"});
+  j = good_manifest();
+  j["frames"][0]["dept"] = "1/depth.png";
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, m,
+               {"frames[0]", "unknown field 'dept'"});
+  j = good_manifest();
+  j["frames"][0]["depth"] = 7;
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, m, {"frames[0]", "'depth'"});
+}
+
+TEST_F(IoManifest, RefusesMissingFiles) {
+  json j = good_manifest();
+  j["frames"][1]["depth"] = "2/nothere.png";
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("2/nothere.png"),
+               {"cannot open", "frames[1]", "manifest.json"});
+  j = good_manifest();
+  j["frames"][0]["mask"] = "1/nomask.png";
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("1/nomask.png"),
+               {"cannot open", "frames[0]"});
+  j = good_manifest();
+  j["frames"][0]["pose"] = "1/nopose.json";
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("1/nopose.json"),
+               {"cannot open", "frames[0]"});
+  j = good_manifest();
+  j["intrinsics"] = "nocam.json";
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("nocam.json"),
+               {"cannot open"});
+}
+
+TEST_F(IoManifest, RefusesMissingIntrinsics) {
+  json j = good_manifest();
+  j.erase("intrinsics");
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("manifest.json"),
+               {"frames[0]", "no intrinsics"});
+  j["frames"][0]["intrinsics"] = {{"width", 160}, {"height", 120}, {"fx", 150}};
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("manifest.json"),
+               {"frames[0]", "missing required field 'fy'"});
+}
+
+TEST_F(IoManifest, RefusesBadPoses) {
+  const std::string m = path("manifest.json");
+  // Pose files.
+  json theta = json::array();
+  for (int i = 0; i < kPoseDims - 1; ++i) theta.push_back(0.0);
+  write_text("1/pose.json", json{{"theta", theta}}.dump());
+  expect_error([&] { load_frame_manifest(write_manifest(good_manifest())); }, path("1/pose.json"),
+               {"27 entries", "expected 28", "frames[0]"});
+  json named = json::parse(pose_to_json(pose_a()));
+  named["pose"]["index_pip_flexion"] = "NaN";
+  write_text("1/pose.json", named.dump());
+  expect_error([&] { load_frame_manifest(write_manifest(good_manifest())); }, path("1/pose.json"),
+               {"index_pip_flexion", "must be a number"});
+  named = json::parse(pose_to_json(pose_a()));
+  named["pose"]["index_pip_flexion"] = 170.0;
+  write_text("1/pose.json", named.dump());
+  expect_error([&] { load_frame_manifest(write_manifest(good_manifest())); }, path("1/pose.json"),
+               {"index_pip_flexion", "outside its limits"});
+  write_pose_json(path("1/pose.json"), pose_a());
+  // Inline poses: the manifest is the subject, the entry is named.
+  json j = good_manifest();
+  j["frames"][1]["pose"] = {{"theta", theta}};
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, m,
+               {"frames[1]", "'pose'", "27 entries"});
+  j["frames"][1]["pose"] = named;
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, m,
+               {"frames[1]", "outside its limits"});
+  j["frames"][1]["pose"] = 3;
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, m, {"frames[1]", "'pose'"});
+}
+
+TEST_F(IoManifest, RefusesSizeMismatchesAndEmptyFrames) {
+  json j = good_manifest();
+  // Depth not the intrinsics' size.
+  write_depth_png_mm(path("2/depth.png"), DepthImage(80, 60, 0.5f));
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("2/depth.png"),
+               {"80x60", "160x120", "frames[1]"});
+  write_depth_png_mm(path("2/depth.png"), rendered().b);
+  // Mask not the depth's size.
+  write_mask_png(path("1/mask.png"), LabelImage(80, 60));
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("1/mask.png"),
+               {"80x60", "160x120"});
+  // Mask without hand pixels.
+  write_mask_png(path("1/mask.png"), LabelImage(160, 120));
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("1/mask.png"),
+               {"empty mask", "frames[0]"});
+  write_mask_png(path("1/mask.png"), rendered().mask_a);
+  // Depth all zero.
+  write_depth_png_mm(path("2/depth.png"), DepthImage(160, 120, 0.0f));
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("2/depth.png"),
+               {"empty frame", "frames[1]"});
+  // Corrupt PNG bytes.
+  write_text("2/depth.png", "\x89PNG\r\n\x1a\nnot really a png");
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("2/depth.png"),
+               {"frames[1]"});
+}
+
+TEST_F(IoManifest, LoadsAFolderInNumericOrder) {
+  fs::create_directories(dir_ / "10");
+  write_depth_png_mm(path("10/depth.png"), rendered().b);
+  write_pose_json(path("10/pose.json"), pose_b());
+  fs::copy_file(path("cam.json"), path("intrinsics.json"));
+  fs::create_directories(dir_ / "notes");  // not a frame
+  const FrameSet set = load_frames(dir_.string());
+  ASSERT_EQ(set.frames.size(), 3u);
+  EXPECT_EQ(set.frames[0].name, "frame 1");
+  EXPECT_EQ(set.frames[1].name, "frame 2");
+  EXPECT_EQ(set.frames[2].name, "frame 10");
+  EXPECT_TRUE(set.frames[0].mask);
+  EXPECT_FALSE(set.frames[1].mask);
+  EXPECT_TRUE(set.frames[0].initial_pose);
+  EXPECT_FALSE(set.frames[1].initial_pose);
+  EXPECT_TRUE(set.frames[2].initial_pose);
+}
+
+TEST_F(IoManifest, RefusesBadFolders) {
+  expect_error([&] { load_frame_folder(dir_.string()); }, path("intrinsics.json"), {"missing"});
+  fs::copy_file(path("cam.json"), path("intrinsics.json"));
+  fs::create_directories(dir_ / "3");
+  expect_error([&] { load_frame_folder(dir_.string()); }, path("3/depth.png"), {"missing"});
+  fs::remove_all(dir_ / "1");
+  fs::remove_all(dir_ / "2");
+  fs::remove_all(dir_ / "3");
+  expect_error([&] { load_frame_folder(dir_.string()); }, dir_.string(), {"no frames"});
+}
+
+// The real frames of /work/shared/data/hadjust-user1 (third-party data, not in the repository).
+TEST(IoManifestHadjust, LoadsTheFolder) {
+  const std::string dir = GLOVE_SOURCE_DIR "/../shared/data/hadjust-user1";
+  if (!fs::exists(dir + "/intrinsics.json")) GTEST_SKIP() << "hadjust-user1 absent";
+  const FrameSet set = load_frames(dir);
+  ASSERT_EQ(set.frames.size(), 8u);
+  for (size_t i = 0; i < set.frames.size(); ++i) {
+    const LoadedFrame& f = set.frames[i];
+    EXPECT_EQ(f.name, "frame " + std::to_string(i + 1));
+    EXPECT_EQ(f.depth.width, 320);
+    EXPECT_EQ(f.depth.height, 240);
+    ASSERT_TRUE(f.mask);
+    EXPECT_EQ(f.mask->width, 320);
+    EXPECT_FALSE(f.initial_pose);
+  }
+}
+
+}  // namespace
+}  // namespace glove
