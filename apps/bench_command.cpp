@@ -7,8 +7,8 @@
 #include <memory>
 #include <vector>
 
-#include <nlohmann/json.hpp>
 #include <omp.h>
+#include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
 #include "apps/output.h"
@@ -35,9 +35,10 @@ struct BenchArgs {
 void bench_calibration(const BenchArgs& a) {
   const HandModel model = HandModel::load_default(a.K);
   const PosePrior& prior = PosePrior::default_prior();
-  std::printf("Synthetic calibration: F = %d, K = %d, %dx%d tiles, %d seeds from %llu%s, %d threads\n",
-              a.frames, a.K, a.tile, a.tile, a.seeds, (unsigned long long)a.first_seed,
-              a.noise ? ", sensor noise" : "", omp_get_max_threads());
+  std::printf(
+      "Synthetic calibration: F = %d, K = %d, %dx%d tiles, %d seeds from %llu%s, %d threads\n",
+      a.frames, a.K, a.tile, a.tile, a.seeds, (unsigned long long)a.first_seed,
+      a.noise ? ", sensor noise" : "", omp_get_max_threads());
   std::printf("%5s %10s %10s %12s %12s %10s %6s %6s %8s %s\n", "seed", "beta1_gt", "|db1|",
               "vtx_mean_mm", "vtx_max_mm", "E_ratio", "iters", "acc", "seconds", "stop");
   std::vector<double> db1, vmean, vmax, secs;
@@ -76,15 +77,20 @@ void bench_calibration(const BenchArgs& a) {
   std::printf("\nmedian |beta1 - gt| = %.4f   (target < 0.005)\n", median(db1));
   std::printf("median final mean vertex error = %.3f mm   (target < 1.0 mm)\n", median(vmean));
   std::printf("median final max vertex error  = %.3f mm   (target < 3 mm)\n", median(vmax));
-  std::printf("worst final max vertex error   = %.3f mm\n", *std::max_element(vmax.begin(), vmax.end()));
+  std::printf("worst final max vertex error   = %.3f mm\n",
+              *std::max_element(vmax.begin(), vmax.end()));
   std::printf("seeds that lowered the energy  = %d of %d   (target: all)\n", lowered, a.seeds);
   std::printf("median calibration time        = %.2f s\n", median(secs));
   if (!a.out.empty()) {
-    nlohmann::json j = {{"frames", a.frames}, {"K", a.K}, {"tile", a.tile}, {"noise", a.noise},
+    nlohmann::json j = {{"frames", a.frames},
+                        {"K", a.K},
+                        {"tile", a.tile},
+                        {"noise", a.noise},
                         {"median_beta1_abs_err", median(db1)},
                         {"median_vertex_err_final_mean_mm", median(vmean)},
                         {"median_vertex_err_final_max_mm", median(vmax)},
-                        {"seeds_lowering_energy", lowered}, {"runs", runs}};
+                        {"seeds_lowering_energy", lowered},
+                        {"runs", runs}};
     write_json(a.out, j);
     std::printf("wrote %s\n", a.out.c_str());
   }
@@ -96,8 +102,8 @@ void bench_speed(const BenchArgs& a) {
   std::printf("Calibration speed: K = %d, %dx%d tiles, %d runs (seeds %llu..) per F, %d threads\n",
               a.K, a.tile, a.tile, a.repeats, (unsigned long long)a.first_seed,
               omp_get_max_threads());
-  std::printf("%5s %12s %12s %12s %14s %14s %8s\n", "F", "median_s", "min_s", "max_s",
-              "s_per_iter", "tiles_per_s", "iters");
+  std::printf("%5s %12s %12s %12s %14s %14s %8s\n", "F", "median_s", "min_s", "max_s", "s_per_iter",
+              "tiles_per_s", "iters");
   nlohmann::json rows = nlohmann::json::array();
   for (int F : a.frame_counts) {
     std::vector<double> t, per_iter, rate, iters;
@@ -117,9 +123,11 @@ void bench_speed(const BenchArgs& a) {
                 *std::min_element(t.begin(), t.end()), *std::max_element(t.begin(), t.end()),
                 median(per_iter), median(rate), median(iters));
     std::fflush(stdout);
-    rows.push_back({{"frames", F}, {"median_seconds", median(t)},
+    rows.push_back({{"frames", F},
+                    {"median_seconds", median(t)},
                     {"median_seconds_per_iteration", median(per_iter)},
-                    {"median_tiles_per_second", median(rate)}, {"median_iterations", median(iters)}});
+                    {"median_tiles_per_second", median(rate)},
+                    {"median_iterations", median(iters)}});
   }
   if (!a.out.empty()) {
     write_json(a.out, {{"K", a.K}, {"tile", a.tile}, {"repeats", a.repeats}, {"rows", rows}});
@@ -134,23 +142,34 @@ void add_bench_command(CLI::App& app) {
   auto* bench = app.add_subcommand("bench", "Measure accuracy and speed against Glove's targets");
   bench->require_subcommand(1);
   auto* cal = bench->add_subcommand("calibration", "Synthetic experiment over several seeds");
-  cal->add_option("--seeds", a->seeds, "number of seeds")->check(CLI::Range(1, 1000))->capture_default_str();
+  cal->add_option("--seeds", a->seeds, "number of seeds")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
   cal->add_option("--first-seed", a->first_seed, "first seed")->capture_default_str();
-  cal->add_option("--frames", a->frames, "frames F per run")->check(CLI::Range(1, 1000))->capture_default_str();
+  cal->add_option("--frames", a->frames, "frames F per run")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
   cal->add_option("--K", a->K, "shape basis size")->check(CLI::Range(1, 5))->capture_default_str();
-  cal->add_option("--tile", a->tile, "tile size")->check(CLI::Range(16, 1024))->capture_default_str();
+  cal->add_option("--tile", a->tile, "tile size")
+      ->check(CLI::Range(16, 1024))
+      ->capture_default_str();
   cal->add_flag("--noise", a->noise, "apply the sensor-noise model");
   cal->add_option("--json", a->out, "also write the figures to this JSON file");
   cal->callback([a] { bench_calibration(*a); });
   auto* speed = bench->add_subcommand("speed", "Calibration time for several frame counts");
   speed->add_option("--frames", a->frame_counts, "frame counts F")->capture_default_str();
-  speed->add_option("--repeats", a->repeats, "runs per F (median reported)")->check(CLI::Range(1, 100))->capture_default_str();
+  speed->add_option("--repeats", a->repeats, "runs per F (median reported)")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
   speed->add_option("--first-seed", a->first_seed, "first seed")->capture_default_str();
-  speed->add_option("--K", a->K, "shape basis size")->check(CLI::Range(1, 5))->capture_default_str();
-  speed->add_option("--tile", a->tile, "tile size")->check(CLI::Range(16, 1024))->capture_default_str();
+  speed->add_option("--K", a->K, "shape basis size")
+      ->check(CLI::Range(1, 5))
+      ->capture_default_str();
+  speed->add_option("--tile", a->tile, "tile size")
+      ->check(CLI::Range(16, 1024))
+      ->capture_default_str();
   speed->add_option("--json", a->out, "also write the figures to this JSON file");
   speed->callback([a] { bench_speed(*a); });
 }
-
 
 }  // namespace glove::cli

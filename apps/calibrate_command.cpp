@@ -103,8 +103,8 @@ void run_calibrate(const CalibrateArgs& a) {
   m["K"] = a.K;
   m["tile_size"] = a.tile;
   m["prior_weight"] = a.lambda;
-  m["beta_init"] = std::vector<double>(r.beta_initial.data(),
-                                       r.beta_initial.data() + r.beta_initial.size());
+  m["beta_init"] =
+      std::vector<double>(r.beta_initial.data(), r.beta_initial.data() + r.beta_initial.size());
   m["beta_est"] = std::vector<double>(r.beta.data(), r.beta.data() + r.beta.size());
   m["energy_initial"] = r.summary.initial_energy;
   m["energy_final"] = r.summary.final_energy;
@@ -137,9 +137,10 @@ void run_calibrate(const CalibrateArgs& a) {
   std::printf("%s\n", r.summary.brief_report().c_str());
   std::printf("beta  %s  (%zu frames, %.3f s)\n", format_vector(r.beta).c_str(), frames.size(),
               seconds);
-  std::printf("wrote %s/personalized.json, rest.ply/.obj, frame_<i>.ply/.obj, metrics.json and "
-              "report.html\n",
-              dir.c_str());
+  std::printf(
+      "wrote %s/personalized.json, rest.ply/.obj, frame_<i>.ply/.obj, metrics.json and "
+      "report.html\n",
+      dir.c_str());
 }
 
 }  // namespace

@@ -43,7 +43,8 @@ std::vector<Pose> read_pose_csv(const std::string& path) {
       try {
         size_t used = 0;
         const double d = std::stod(cell, &used);
-        if (cell.find_first_not_of(" \t\r", used) != std::string::npos) throw std::invalid_argument("");
+        if (cell.find_first_not_of(" \t\r", used) != std::string::npos)
+          throw std::invalid_argument("");
         v.push_back(d);
       } catch (const std::exception&) {
         throw Error(path, "line " + std::to_string(lineno) + ": '" + cell + "' is not a number");
@@ -61,7 +62,8 @@ std::vector<Pose> read_pose_csv(const std::string& path) {
     }
     poses.push_back(p);
   }
-  if (poses.size() < 2) throw Error(path, "need at least two poses, found " + std::to_string(poses.size()));
+  if (poses.size() < 2)
+    throw Error(path, "need at least two poses, found " + std::to_string(poses.size()));
   return poses;
 }
 
@@ -86,16 +88,19 @@ void add_prior_command(CLI::App& app) {
   auto* prior = app.add_subcommand("prior", "Pose prior tools");
   prior->require_subcommand(1);
   auto* fit = prior->add_subcommand("fit", "Fit the Gaussian pose prior (eq. 7) to poses");
-  fit->add_option("--poses", a->poses, "CSV of poses: 28 values per line (metres, degrees)")->required();
+  fit->add_option("--poses", a->poses, "CSV of poses: 28 values per line (metres, degrees)")
+      ->required();
   fit->add_option("--out", a->out, "output prior JSON")->capture_default_str();
-  fit->add_option("--regularization", a->regularization, "added to diag(Sigma), rad^2")->capture_default_str();
+  fit->add_option("--regularization", a->regularization, "added to diag(Sigma), rad^2")
+      ->capture_default_str();
   fit->callback([a] {
     const std::vector<Pose> poses = read_pose_csv(a->poses);
     const PosePrior p = PosePrior::fit(poses, {.diagonal_regularization = a->regularization});
     write_json(a->out, prior_to_json(p));
     std::printf("fitted the pose prior to %zu poses; wrote %s\n", poses.size(), a->out.c_str());
   });
-  auto* show = prior->add_subcommand("default", "Write Glove's default prior (fitted to the generated corpus)");
+  auto* show = prior->add_subcommand(
+      "default", "Write Glove's default prior (fitted to the generated corpus)");
   show->add_option("--out", a->out, "output prior JSON")->capture_default_str();
   show->callback([a] {
     write_json(a->out, prior_to_json(PosePrior::default_prior()));

@@ -23,7 +23,8 @@ void run_render(const RenderArgs& a) {
   const Intrinsics K = read_intrinsics_json(a.intrinsics);
   const Pose theta = read_pose_json(a.pose);
   const HandModel model = HandModel::load_default(a.K, K.handedness);
-  const Eigen::VectorXd beta = a.beta.empty() ? model.mean_shape() : parse_beta(a.beta, a.K, "--beta");
+  const Eigen::VectorXd beta =
+      a.beta.empty() ? model.mean_shape() : parse_beta(a.beta, a.K, "--beta");
   const Eigen::Matrix3Xf mesh = model.upsilon(theta, beta);
   const TileRenderer renderer(model.triangles(), model.triangle_parts(), K.width, K.height);
   const DepthImage depth = renderer.render(mesh, K);
@@ -32,18 +33,21 @@ void run_render(const RenderArgs& a) {
   write_ply(a.out + "/mesh.ply", mesh, model.triangles());
   int hits = 0;
   for (float z : depth.depth) hits += z < kBackgroundDepth;
-  std::printf("rendered %dx%d, %d hand pixels; wrote %s/depth.png (16-bit mm) and %s/mesh.ply "
-              "(%d vertices, %d triangles)\n",
-              K.width, K.height, hits, a.out.c_str(), a.out.c_str(), model.num_vertices(),
-              static_cast<int>(model.triangles().cols()));
+  std::printf(
+      "rendered %dx%d, %d hand pixels; wrote %s/depth.png (16-bit mm) and %s/mesh.ply "
+      "(%d vertices, %d triangles)\n",
+      K.width, K.height, hits, a.out.c_str(), a.out.c_str(), model.num_vertices(),
+      static_cast<int>(model.triangles().cols()));
 }
 
 }  // namespace
 
 void add_render_command(CLI::App& app) {
   auto a = std::make_shared<RenderArgs>();
-  auto* c = app.add_subcommand("render", "Render a posed, shaped hand to a 16-bit depth PNG and a PLY");
-  c->add_option("--pose", a->pose, "pose JSON (28 named parameters; metres and degrees)")->required();
+  auto* c =
+      app.add_subcommand("render", "Render a posed, shaped hand to a 16-bit depth PNG and a PLY");
+  c->add_option("--pose", a->pose, "pose JSON (28 named parameters; metres and degrees)")
+      ->required();
   c->add_option("--beta", a->beta, "shape coefficients, comma separated (default beta_mean)");
   c->add_option("--K", a->K, "shape basis size")->check(CLI::Range(1, 5))->capture_default_str();
   c->add_option("--intrinsics", a->intrinsics, "camera intrinsics JSON")->required();

@@ -22,7 +22,9 @@ struct SynthArgs {
   std::string out = "synth-out";
 };
 
-nlohmann::json vec(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+nlohmann::json vec(const Eigen::VectorXd& v) {
+  return std::vector<double>(v.data(), v.data() + v.size());
+}
 
 int run_synth(const SynthArgs& a, bool is_demo) {
   const HandModel model = HandModel::load_default(a.K);
@@ -78,11 +80,12 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   write_report(a.out, is_demo ? "Glove demo: synthetic calibration" : "Synthetic calibration",
                model, run.subject.frames, r, run.subject.beta_gt, m);
   std::printf("%s\n", r.summary.brief_report().c_str());
-  std::printf("beta_gt   %s\nbeta_est  %s\n|beta1 - gt| = %.4f, rest-pose vertex error mean %.2f mm "
-              "(initial %.2f mm), max %.2f mm, %.3f s\n",
-              format_vector(run.subject.beta_gt).c_str(), format_vector(r.beta).c_str(),
-              run.beta1_abs_err, 1e3 * run.vertex_err_final_mean,
-              1e3 * run.vertex_err_initial_mean, 1e3 * run.vertex_err_final_max, run.seconds);
+  std::printf(
+      "beta_gt   %s\nbeta_est  %s\n|beta1 - gt| = %.4f, rest-pose vertex error mean %.2f mm "
+      "(initial %.2f mm), max %.2f mm, %.3f s\n",
+      format_vector(run.subject.beta_gt).c_str(), format_vector(r.beta).c_str(), run.beta1_abs_err,
+      1e3 * run.vertex_err_final_mean, 1e3 * run.vertex_err_initial_mean,
+      1e3 * run.vertex_err_final_max, run.seconds);
   std::printf("wrote %s/metrics.json and %s/report.html\n", a.out.c_str(), a.out.c_str());
   return 0;
 }
@@ -92,10 +95,14 @@ int run_synth(const SynthArgs& a, bool is_demo) {
 void add_synth_command(CLI::App& app) {
   auto a = std::make_shared<SynthArgs>();
   auto* c = app.add_subcommand("synth", "Synthetic ground-truth calibration experiment (Sec. 8)");
-  c->add_option("--frames", a->frames, "number of frames F")->check(CLI::Range(1, 1000))->capture_default_str();
+  c->add_option("--frames", a->frames, "number of frames F")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
   c->add_option("--K", a->K, "shape basis size K")->check(CLI::Range(1, 5))->capture_default_str();
   c->add_option("--seed", a->seed, "random seed (same seed, same result)")->capture_default_str();
-  c->add_option("--tile", a->tile, "tile size W = H")->check(CLI::Range(16, 1024))->capture_default_str();
+  c->add_option("--tile", a->tile, "tile size W = H")
+      ->check(CLI::Range(16, 1024))
+      ->capture_default_str();
   c->add_flag("--noise", a->noise, "apply the sensor-noise model");
   c->add_option("--max-iterations", a->max_iterations, "LM iteration cap")->capture_default_str();
   c->add_option("--out", a->out, "output directory")->capture_default_str();
@@ -107,7 +114,8 @@ void add_demo_command(CLI::App& app) {
   a->frames = 5;
   a->out = "demo-out";
   auto* c = app.add_subcommand(
-      "demo", "Calibrate the embedded hand to 5 synthetic frames and write a report (no data needed)");
+      "demo",
+      "Calibrate the embedded hand to 5 synthetic frames and write a report (no data needed)");
   c->add_option("--seed", a->seed, "random seed")->capture_default_str();
   c->add_option("--out", a->out, "output directory")->capture_default_str();
   c->callback([a] { run_synth(*a, true); });

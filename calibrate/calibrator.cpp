@@ -35,9 +35,9 @@ CalibrationResult calibrate(const HandModel& model, std::span<const CalibrationF
   CalibrationResult out;
   out.beta_initial = beta_init.size() ? beta_init : model.mean_shape();
   if (out.beta_initial.size() != model.num_shape_params())
-    throw Error("calibration", "initial beta has " + std::to_string(out.beta_initial.size()) +
-                                   " entries, the model has K = " +
-                                   std::to_string(model.num_shape_params()));
+    throw Error("calibration",
+                "initial beta has " + std::to_string(out.beta_initial.size()) +
+                    " entries, the model has K = " + std::to_string(model.num_shape_params()));
   energy.set_fixed_shape(out.beta_initial);
   for (const auto& f : frames) out.poses_initial.push_back(f.initial_pose);
   Eigen::VectorXd x = energy.pack(out.poses_initial, out.beta_initial);

@@ -11,13 +11,13 @@
 namespace glove {
 
 struct CalibrationOptions {
-  LiftedEnergyOptions energy;          // energy terms, finite-difference steps, β box
+  LiftedEnergyOptions energy;  // energy terms, finite-difference steps, β box
   LevenbergMarquardtOptions solver = default_solver_options();
   static LevenbergMarquardtOptions default_solver_options();
 };
 
 struct CalibrationResult {
-  Eigen::VectorXd beta_initial, beta;   // K entries
+  Eigen::VectorXd beta_initial, beta;  // K entries
   std::vector<Pose> poses_initial, poses;
   std::vector<LiftedEnergy::FrameEnergy> energies_initial, energies_final;
   LevenbergMarquardtSummary summary;

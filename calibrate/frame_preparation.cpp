@@ -10,8 +10,7 @@ namespace glove {
 CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const HandModel& model,
                                            const Eigen::VectorXd& beta, int tile,
                                            const FramePreparationOptions& o) {
-  if (!frame.initial_pose)
-    throw Error(frame.depth_path, frame.name + " has no initial pose");
+  if (!frame.initial_pose) throw Error(frame.depth_path, frame.name + " has no initial pose");
   if (tile < 1) throw Error(frame.name, "tile size must be positive");
   const Intrinsics& K = frame.camera;
   const Pose& theta = *frame.initial_pose;
@@ -24,8 +23,10 @@ CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const HandM
     try {
       window = crop_window_around(K, centre, o.window_radius_m);
     } catch (const Error& e) {
-      throw Error(frame.depth_path, frame.name + ": the initial pose puts the hand where no crop "
-                                                 "window fits (" + e.problem() + ")");
+      throw Error(frame.depth_path, frame.name +
+                                        ": the initial pose puts the hand where no crop "
+                                        "window fits (" +
+                                        e.problem() + ")");
     }
   }
 
@@ -74,8 +75,8 @@ CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const HandM
     }
   }
 
-  const long hand = std::count_if(d.begin(), d.end(),
-                                  [](float z) { return z > 0 && z < kBackgroundDepth; });
+  const long hand =
+      std::count_if(d.begin(), d.end(), [](float z) { return z > 0 && z < kBackgroundDepth; });
   if (hand == 0)
     throw Error(frame.depth_path,
                 frame.name + ": no hand pixels in the " + std::to_string(tile) + "x" +

@@ -21,8 +21,7 @@ LiftedEnergy::LiftedEnergy(const HandModel& model, const TileRenderer& renderer,
       lower_(pose_lower_bounds()),
       upper_(pose_upper_bounds()),
       tile_pixels_(renderer.tile_width() * renderer.tile_height()),
-      upsilon_ws_(omp_get_max_threads()),
-      render_ws_(omp_get_max_threads()) {
+      render_ws_(1) {
   if (frames.empty()) throw Error("calibration", "no frames");
   for (const auto& fr : frames) {
     if (fr.observed.width != renderer.tile_width() || fr.observed.height != renderer.tile_height())
@@ -111,8 +110,8 @@ std::vector<LiftedEnergy::FrameEnergy> LiftedEnergy::frame_energies(const Eigen:
   tiles_rendered_ += F;
   std::vector<FrameEnergy> out(F);
   for (int f = 0; f < F; ++f) {
-    out[f].golden =
-        golden_energy(frames_[f].observed.depth.data(), depth_ptrs_[f], tile_pixels_, options_.golden);
+    out[f].golden = golden_energy(frames_[f].observed.depth.data(), depth_ptrs_[f], tile_pixels_,
+                                  options_.golden);
     out[f].prior = options_.prior_weight * prior_.energy(thetas_[f]);
   }
   return out;
@@ -166,6 +165,7 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
   for (int i = 0; i < n_tiles; ++i) depth_ptrs_[i] = depth_.data() + size_t(i) * P;
   active_.resize(P);
   hit_bounds_.resize(n_tiles);
+  meshes_in_.resize(n_tiles);
   const int W = renderer_.tile_width();
   double total = 0;
   const double sqrt_lambda = std::sqrt(options_.prior_weight);
@@ -177,17 +177,16 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
     const float* r0 = residual_.data();
     // One parallel region per frame: each thread poses, renders and scores whole tiles with its
     // own workspaces, then the threads mark informative pixels over disjoint pixel ranges.
+    // All 2(P + K) + 1 meshes of the frame: posed in parallel, then drawn by one tiled render
+    // call (parallel over tiles).
+    model_.upsilon_batch(
+        thetas_,
+        K > 0 ? std::span<const Eigen::VectorXd>(betas_) : std::span<const Eigen::VectorXd>(&b, 1),
+        mesh_ptrs_, upsilon_batch_);
+    for (int i = 0; i < n_tiles; ++i) meshes_in_[i] = mesh_ptrs_[i];
+    renderer_.render(meshes_in_, std::span(&cam, 1), depth_ptrs_, {}, render_ws_[0], hit_bounds_);
 #pragma omp parallel
     {
-      const int t = omp_get_thread_num();
-#pragma omp for schedule(dynamic)
-      for (int i = 0; i < n_tiles; ++i) {
-        model_.upsilon(thetas_[i], K > 0 ? betas_[i] : b, upsilon_ws_[t], mesh_ptrs_[i]);
-        const float* mesh = mesh_ptrs_[i];
-        renderer_.render(std::span(&mesh, 1), std::span(&cam, 1), std::span(&depth_ptrs_[i], 1),
-                         {}, render_ws_[t]);
-        hit_bounds_[i] = render_ws_[t].last_hit_bounds();
-      }
       // Outside the observed hand's box and every tile's hit box all residuals are 0
       // (background against background): only this region of interest is scored.
 #pragma omp single
@@ -214,8 +213,8 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
           golden_residuals_signed(obs + o, depth_ptrs_[i] + o, len, trunc,
                                   residual_.data() + size_t(i) * P + o);
         }
-      // Pixel rows: only pixels where the residual or one of its differences is non-zero carry
-      // information (mostly the hand and its surroundings).
+        // Pixel rows: only pixels where the residual or one of its differences is non-zero carry
+        // information (mostly the hand and its surroundings).
 #pragma omp for schedule(static)
       for (int v = roi_.v0; v <= roi_.v1; ++v) {
         const size_t o = size_t(v) * W + u0;

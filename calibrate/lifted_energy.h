@@ -53,7 +53,9 @@ class LiftedEnergy : public LeastSquaresProblem {
 
   int num_frames() const override { return static_cast<int>(frames_.size()); }
   int pose_dims() const override { return kPoseDims; }
-  int shape_dims() const override { return options_.optimize_shape ? model_.num_shape_params() : 0; }
+  int shape_dims() const override {
+    return options_.optimize_shape ? model_.num_shape_params() : 0;
+  }
   Eigen::VectorXd lower_bounds() const override;
   Eigen::VectorXd upper_bounds() const override;
   double evaluate(const Eigen::VectorXd& x) override;
@@ -108,8 +110,8 @@ class LiftedEnergy : public LeastSquaresProblem {
   RowMatrixXf jacobian_;
   Eigen::VectorXf pixel_residual_;
   HandModel::Batch upsilon_batch_;
-  std::vector<UpsilonWorkspace> upsilon_ws_;         // one per thread
-  std::vector<TileRenderer::Workspace> render_ws_;  // one per thread
+  std::vector<const float*> meshes_in_;
+  std::vector<TileRenderer::Workspace> render_ws_;
 };
 
 }  // namespace glove

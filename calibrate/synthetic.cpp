@@ -65,8 +65,8 @@ SyntheticSubject make_synthetic_subject(const HandModel& model, const PosePrior&
     if (std::uniform_real_distribution<double>(0, 1)(rng) < 1.0 / 3.0)
       R = R * Eigen::AngleAxisd(std::numbers::pi, length).toRotationMatrix();
     Pose global = Pose::Zero();
-    global.head<3>() = Eigen::Vector3d(0.03 * uni(rng), 0.03 * uni(rng) + 0.05,
-                                       0.525 + 0.075 * uni(rng));
+    global.head<3>() =
+        Eigen::Vector3d(0.03 * uni(rng), 0.03 * uni(rng) + 0.05, 0.525 + 0.075 * uni(rng));
     global.segment<3>(kRotX) = euler_zyx(R);
     const Pose gt = prior.sample(global, rng);
     s.poses_gt.push_back(gt);
@@ -90,7 +90,8 @@ SyntheticSubject make_synthetic_subject(const HandModel& model, const PosePrior&
           bool edge = false;
           for (auto [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
             const int uu = u + du, vv = v + dv;
-            if (uu >= 0 && uu < W && vv >= 0 && vv < H && fr.observed.at(uu, vv) >= kBackgroundDepth)
+            if (uu >= 0 && uu < W && vv >= 0 && vv < H &&
+                fr.observed.at(uu, vv) >= kBackgroundDepth)
               edge = true;
           }
           if (edge && u01(rng) < o.noise.silhouette_dropout) {
@@ -104,12 +105,11 @@ SyntheticSubject make_synthetic_subject(const HandModel& model, const PosePrior&
     // The initial pose: ground truth plus the documented perturbation.
     Pose init = gt;
     init.head<3>() += o.perturbation.translation_m * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
-    const Eigen::Matrix3d Rg =
-        random_rotation(rng, o.perturbation.global_rotation_deg * kDeg) *
-        (Eigen::AngleAxisd(gt[kRotZ], Eigen::Vector3d::UnitZ()) *
-         Eigen::AngleAxisd(gt[kRotY], Eigen::Vector3d::UnitY()) *
-         Eigen::AngleAxisd(gt[kRotX], Eigen::Vector3d::UnitX()))
-            .toRotationMatrix();
+    const Eigen::Matrix3d Rg = random_rotation(rng, o.perturbation.global_rotation_deg * kDeg) *
+                               (Eigen::AngleAxisd(gt[kRotZ], Eigen::Vector3d::UnitZ()) *
+                                Eigen::AngleAxisd(gt[kRotY], Eigen::Vector3d::UnitY()) *
+                                Eigen::AngleAxisd(gt[kRotX], Eigen::Vector3d::UnitX()))
+                                   .toRotationMatrix();
     init.segment<3>(kRotX) = euler_zyx(Rg);
     for (int i = kWristFlexion; i < kPoseDims; ++i)
       init[i] += o.perturbation.joint_deg * kDeg * n01(rng);

@@ -14,7 +14,7 @@ namespace glove {
 // squared (structured-light sensors), and missing pixels along silhouettes.
 struct SensorNoiseOptions {
   bool enabled = false;
-  double depth_sd_at_1m = 0.0025;  // m; σ(z) = depth_sd_at_1m · z², ≈0.6 mm at 0.5 m
+  double depth_sd_at_1m = 0.0025;   // m; σ(z) = depth_sd_at_1m · z², ≈0.6 mm at 0.5 m
   double silhouette_dropout = 0.5;  // probability that a hand pixel next to background is missing
 };
 
@@ -51,7 +51,7 @@ SyntheticSubject make_synthetic_subject(const HandModel& model, const PosePrior&
 struct SyntheticRun {
   SyntheticSubject subject;
   CalibrationResult result;
-  double beta1_abs_err = 0;           // |β_1 − β_1^gt|
+  double beta1_abs_err = 0;            // |β_1 − β_1^gt|
   double vertex_err_initial_mean = 0;  // metres, V(β_mean) vs V(β_gt), rest pose
   double vertex_err_final_mean = 0;
   double vertex_err_final_max = 0;

@@ -30,8 +30,8 @@ void golden_residuals(const float* observed, const float* rendered, int n, float
 // Signed form for Gauss-Newton: r_out[i] = clamp(I − R, −√τ, √τ), 0 where ignored, so
 // r² is exactly eq. (5)'s ρ². A central difference across the fit (I − R changing sign) keeps
 // its slope, where one of |I − R| would fold to ~0. Same conventions as golden_residuals.
-void golden_residuals_signed(const float* observed, const float* rendered, int n,
-                             float truncation, float* r_out);
+void golden_residuals_signed(const float* observed, const float* rendered, int n, float truncation,
+                             float* r_out);
 
 // (1/n) Σ r_i² with n = W H (eq. 4), accumulated in double. 0 for n ≤ 0.
 double golden_energy(const float* observed, const float* rendered, int n,

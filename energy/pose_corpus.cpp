@@ -47,27 +47,26 @@ std::vector<KeyPose> build_key_poses() {
                                     10, 0)});
   k.push_back({"fist", make_pose({35, 10, 45, 40}, {curled, curled, curled, curled})});
   k.push_back({"point", make_pose({35, 10, 40, 30}, {straight, curled, curled, curled})});
-  k.push_back({"pinch", make_pose({30, 30, 25, 20},
-                                  {FingerShape{45, 40, 0}, relaxed, relaxed, relaxed})});
-  k.push_back({"tripod", make_pose({30, 30, 25, 20},
-                                   {FingerShape{45, 40, 0}, FingerShape{45, 45, 0},
-                                    FingerShape{40, 60, 0}, FingerShape{45, 70, 0}})});
-  k.push_back({"lateral", make_pose({0, -10, 20, 10},
-                                    {FingerShape{60, 80, 0}, curled, curled, curled})});
-  k.push_back({"hook", make_pose({0, 0, 0, 0},
-                                 {FingerShape{0, 90, 0, 60}, FingerShape{0, 90, 0, 60},
-                                  FingerShape{0, 90, 0, 60}, FingerShape{0, 90, 0, 60}})});
+  k.push_back(
+      {"pinch", make_pose({30, 30, 25, 20}, {FingerShape{45, 40, 0}, relaxed, relaxed, relaxed})});
+  k.push_back(
+      {"tripod", make_pose({30, 30, 25, 20}, {FingerShape{45, 40, 0}, FingerShape{45, 45, 0},
+                                              FingerShape{40, 60, 0}, FingerShape{45, 70, 0}})});
+  k.push_back(
+      {"lateral", make_pose({0, -10, 20, 10}, {FingerShape{60, 80, 0}, curled, curled, curled})});
+  k.push_back(
+      {"hook", make_pose({0, 0, 0, 0}, {FingerShape{0, 90, 0, 60}, FingerShape{0, 90, 0, 60},
+                                        FingerShape{0, 90, 0, 60}, FingerShape{0, 90, 0, 60}})});
   k.push_back({"spread", make_pose({-20, -20, 0, 0},
                                    {FingerShape{0, 0, 15}, FingerShape{0, 0, 0},
                                     FingerShape{0, 0, -15}, FingerShape{0, 0, -20}},
                                    -10, 0)});
   k.push_back({"thumbs-up", make_pose({-15, -25, -5, -10}, {curled, curled, curled, curled})});
-  k.push_back({"victory", make_pose({35, 10, 40, 30},
-                                    {FingerShape{0, 0, 10}, FingerShape{0, 0, -10}, curled,
-                                     curled})});
-  k.push_back({"ok", make_pose({30, 25, 30, 30},
-                               {FingerShape{50, 60, 0}, FingerShape{10, 10, 0},
-                                FingerShape{10, 10, -5}, FingerShape{15, 15, -10}})});
+  k.push_back({"victory", make_pose({35, 10, 40, 30}, {FingerShape{0, 0, 10},
+                                                       FingerShape{0, 0, -10}, curled, curled})});
+  k.push_back(
+      {"ok", make_pose({30, 25, 30, 30}, {FingerShape{50, 60, 0}, FingerShape{10, 10, 0},
+                                          FingerShape{10, 10, -5}, FingerShape{15, 15, -10}})});
   k.push_back({"claw", make_pose({10, 10, 20, 30},
                                  {FingerShape{-10, 80, 5, 50}, FingerShape{-10, 80, 0, 50},
                                   FingerShape{-10, 80, -5, 50}, FingerShape{-10, 80, -10, 50}})});

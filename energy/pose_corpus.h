@@ -20,9 +20,9 @@ struct KeyPose {
 const std::vector<KeyPose>& key_poses();
 
 struct PoseCorpusOptions {
-  int num_poses = 4000;          // corpus size
+  int num_poses = 4000;           // corpus size
   std::uint64_t seed = 20160627;  // generation is deterministic for a seed
-  double noise_deg = 6.0;        // SD of independent per-joint noise, degrees
+  double noise_deg = 6.0;         // SD of independent per-joint noise, degrees
 };
 
 std::vector<Pose> generate_pose_corpus(const PoseCorpusOptions& options = {});

@@ -48,8 +48,7 @@ LoadedFrame load_frame(const FrameSpec& s, const std::string& source) {
   try {
     f.depth = s.format == DepthFormat::kNyu ? read_depth_nyu_png(s.depth_path, s.camera)
                                             : read_depth_png(s.depth_path, s.camera);
-    if (!s.mask_path.empty())
-      f.mask = read_mask_png(s.mask_path, s.camera.width, s.camera.height);
+    if (!s.mask_path.empty()) f.mask = read_mask_png(s.mask_path, s.camera.width, s.camera.height);
     if (!s.pose_path.empty()) f.initial_pose = read_pose_json(s.pose_path);
   } catch (const Error& e) {
     rethrow_with_context(e, s.where, source);
@@ -68,8 +67,7 @@ LoadedFrame load_frame(const FrameSpec& s, const std::string& source) {
       measured += has_depth(f.depth.depth[i]);
     }
     if (hand == 0)
-      throw Error(s.mask_path,
-                  "empty mask: no hand pixels (" + s.where + " of " + source + ")");
+      throw Error(s.mask_path, "empty mask: no hand pixels (" + s.where + " of " + source + ")");
     if (measured == 0)
       throw Error(s.mask_path, "none of the mask's " + std::to_string(hand) +
                                    " hand pixels has a depth measurement in " + s.depth_path +
@@ -96,8 +94,8 @@ std::string string_field(const json& entry, const char* key, const std::string& 
                          const std::string& where) {
   const json& v = entry.at(key);
   if (!v.is_string() || v.get<std::string>().empty())
-    throw Error(manifest, where + ": field '" + key + "' must be a non-empty path string, got " +
-                              v.dump());
+    throw Error(manifest,
+                where + ": field '" + key + "' must be a non-empty path string, got " + v.dump());
   return v.get<std::string>();
 }
 
@@ -149,8 +147,7 @@ FrameSet load_frame_manifest(const std::string& path) {
         throw Error(path, s.where + ": unknown field '" + key +
                               "' (known: depth, mask, pose, intrinsics, name)");
     if (e.contains("name")) {
-      if (!e.at("name").is_string())
-        throw Error(path, s.where + ": field 'name' must be a string");
+      if (!e.at("name").is_string()) throw Error(path, s.where + ": field 'name' must be a string");
       s.name = e.at("name").get<std::string>();
     }
     if (!e.contains("depth")) throw Error(path, s.where + ": missing field 'depth' (a depth PNG)");
@@ -161,8 +158,9 @@ FrameSet load_frame_manifest(const std::string& path) {
     } else if (shared_camera) {
       s.camera = *shared_camera;
     } else {
-      throw Error(path, s.where + ": no intrinsics (give \"intrinsics\" at the top level or in "
-                                  "the frame)");
+      throw Error(path, s.where +
+                            ": no intrinsics (give \"intrinsics\" at the top level or in "
+                            "the frame)");
     }
     if (e.contains("pose")) {
       const json& p = e.at("pose");
@@ -190,8 +188,9 @@ FrameSet load_frame_folder(const std::string& dir) {
   const std::string intrinsics_path = (root / "intrinsics.json").string();
   std::error_code ec;
   if (!fs::exists(intrinsics_path, ec))
-    throw Error(intrinsics_path, "missing: a frame folder needs intrinsics.json beside its "
-                                 "numbered frame folders 1/, 2/, ...");
+    throw Error(intrinsics_path,
+                "missing: a frame folder needs intrinsics.json beside its "
+                "numbered frame folders 1/, 2/, ...");
   const Intrinsics camera = read_intrinsics_json(intrinsics_path);
 
   std::vector<std::pair<unsigned long long, fs::path>> numbered;

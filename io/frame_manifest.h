@@ -28,7 +28,7 @@ namespace glove {
 enum class DepthFormat { kPng16, kNyu };
 
 struct LoadedFrame {
-  std::string name;  // "frame N" (N: 1-based manifest index or folder number) or the given name
+  std::string name;   // "frame N" (N: 1-based manifest index or folder number) or the given name
   Intrinsics camera;  // full-resolution intrinsics of this frame
   DepthImage depth;   // full resolution, metres; 0 = no measurement
   std::optional<LabelImage> mask;  // kMaskHand = hand, 0 = other; same size as depth
@@ -37,7 +37,7 @@ struct LoadedFrame {
 };
 
 struct FrameSet {
-  std::string source;  // the manifest or folder it was loaded from
+  std::string source;               // the manifest or folder it was loaded from
   std::vector<LoadedFrame> frames;  // at least one
 };
 

@@ -9,8 +9,8 @@
 #include <tuple>
 #include <unordered_map>
 
-#include <Eigen/Geometry>
 #include <tiny_gltf.h>
+#include <Eigen/Geometry>
 
 #include "common/error.h"
 
@@ -19,15 +19,30 @@ namespace {
 
 constexpr std::array<const char*, kNumJoints> kJointNames = {
     "wrist",
-    "thumb-metacarpal", "thumb-phalanx-proximal", "thumb-phalanx-distal", "thumb-tip",
-    "index-finger-metacarpal", "index-finger-phalanx-proximal",
-    "index-finger-phalanx-intermediate", "index-finger-phalanx-distal", "index-finger-tip",
-    "middle-finger-metacarpal", "middle-finger-phalanx-proximal",
-    "middle-finger-phalanx-intermediate", "middle-finger-phalanx-distal", "middle-finger-tip",
-    "ring-finger-metacarpal", "ring-finger-phalanx-proximal",
-    "ring-finger-phalanx-intermediate", "ring-finger-phalanx-distal", "ring-finger-tip",
-    "pinky-finger-metacarpal", "pinky-finger-phalanx-proximal",
-    "pinky-finger-phalanx-intermediate", "pinky-finger-phalanx-distal", "pinky-finger-tip",
+    "thumb-metacarpal",
+    "thumb-phalanx-proximal",
+    "thumb-phalanx-distal",
+    "thumb-tip",
+    "index-finger-metacarpal",
+    "index-finger-phalanx-proximal",
+    "index-finger-phalanx-intermediate",
+    "index-finger-phalanx-distal",
+    "index-finger-tip",
+    "middle-finger-metacarpal",
+    "middle-finger-phalanx-proximal",
+    "middle-finger-phalanx-intermediate",
+    "middle-finger-phalanx-distal",
+    "middle-finger-tip",
+    "ring-finger-metacarpal",
+    "ring-finger-phalanx-proximal",
+    "ring-finger-phalanx-intermediate",
+    "ring-finger-phalanx-distal",
+    "ring-finger-tip",
+    "pinky-finger-metacarpal",
+    "pinky-finger-phalanx-proximal",
+    "pinky-finger-phalanx-intermediate",
+    "pinky-finger-phalanx-distal",
+    "pinky-finger-tip",
 };
 
 // Digits are chains hanging off the wrist: thumb joints 1..4, finger d joints 5d..5d+4.
@@ -62,11 +77,29 @@ std::vector<double> read_accessor(const tinygltf::Model& m, int index, int comps
       const unsigned char* q = p + size_t(c) * csize;
       double v = 0;
       switch (acc.componentType) {
-        case TINYGLTF_COMPONENT_TYPE_FLOAT: { float f; std::memcpy(&f, q, 4); v = f; break; }
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: v = *q; break;
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: { uint16_t s; std::memcpy(&s, q, 2); v = s; break; }
-        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: { uint32_t s; std::memcpy(&s, q, 4); v = s; break; }
-        default: throw Error(what, std::string(attribute) + " has an unsupported component type");
+        case TINYGLTF_COMPONENT_TYPE_FLOAT: {
+          float f;
+          std::memcpy(&f, q, 4);
+          v = f;
+          break;
+        }
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+          v = *q;
+          break;
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
+          uint16_t s;
+          std::memcpy(&s, q, 2);
+          v = s;
+          break;
+        }
+        case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: {
+          uint32_t s;
+          std::memcpy(&s, q, 4);
+          v = s;
+          break;
+        }
+        default:
+          throw Error(what, std::string(attribute) + " has an unsupported component type");
       }
       if (acc.normalized && acc.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE) v /= 255.0;
       if (acc.normalized && acc.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT)
@@ -101,14 +134,22 @@ int joint_child(int j) {
 
 const char* hand_part_name(HandPart p) {
   switch (p) {
-    case HandPart::kBackground: return "background";
-    case HandPart::kThumb: return "thumb";
-    case HandPart::kIndex: return "index";
-    case HandPart::kMiddle: return "middle";
-    case HandPart::kRing: return "ring";
-    case HandPart::kPinky: return "pinky";
-    case HandPart::kPalm: return "palm";
-    case HandPart::kForearm: return "forearm";
+    case HandPart::kBackground:
+      return "background";
+    case HandPart::kThumb:
+      return "thumb";
+    case HandPart::kIndex:
+      return "index";
+    case HandPart::kMiddle:
+      return "middle";
+    case HandPart::kRing:
+      return "ring";
+    case HandPart::kPinky:
+      return "pinky";
+    case HandPart::kPalm:
+      return "palm";
+    case HandPart::kForearm:
+      return "forearm";
   }
   return "unknown";
 }
@@ -140,7 +181,8 @@ std::string check_closed_manifold(const Eigen::Matrix3Xi& tris, int num_vertices
   // Every vertex must be used, and its triangle fan must be a single disc (no pinched vertex).
   std::vector<std::vector<std::pair<int, int>>> fan(num_vertices);
   for (int t = 0; t < tris.cols(); ++t)
-    for (int e = 0; e < 3; ++e) fan[tris(e, t)].push_back({tris((e + 1) % 3, t), tris((e + 2) % 3, t)});
+    for (int e = 0; e < 3; ++e)
+      fan[tris(e, t)].push_back({tris((e + 1) % 3, t), tris((e + 2) % 3, t)});
   for (int v = 0; v < num_vertices; ++v) {
     if (fan[v].empty()) return "vertex " + std::to_string(v) + " belongs to no triangle";
     std::map<int, int> next;
@@ -204,24 +246,26 @@ HandTemplate parse_hand_glb(std::span<const unsigned char> glb, const std::strin
   }
   HandTemplate t;
   for (int j = 0; j < kNumJoints; ++j) {
-    if (node_of[j] < 0) throw Error(what, std::string("skeleton has no joint '") + kJointNames[j] + "'");
+    if (node_of[j] < 0)
+      throw Error(what, std::string("skeleton has no joint '") + kJointNames[j] + "'");
     // Joint translations are taken as rest positions, which holds for the WebXR layout: every
     // joint a childless sibling under untransformed parents. Refuse anything else.
     const auto& sc = model.nodes[node_of[j]].scale;
     const bool unit_scale =
-        sc.empty() || (sc.size() == 3 && std::abs(sc[0] - 1) < 1e-6 &&
-                       std::abs(sc[1] - 1) < 1e-6 && std::abs(sc[2] - 1) < 1e-6);
+        sc.empty() || (sc.size() == 3 && std::abs(sc[0] - 1) < 1e-6 && std::abs(sc[1] - 1) < 1e-6 &&
+                       std::abs(sc[2] - 1) < 1e-6);
     if (!model.nodes[node_of[j]].children.empty() || !model.nodes[node_of[j]].matrix.empty() ||
         !unit_scale)
       throw Error(what, std::string("joint '") + kJointNames[j] +
                             "' has children, a matrix or a scale: only the flat WebXR skeleton "
                             "layout is supported");
     const auto& tr = model.nodes[node_of[j]].translation;
-    if (tr.size() != 3) throw Error(what, std::string("joint '") + kJointNames[j] + "' has no translation");
+    if (tr.size() != 3)
+      throw Error(what, std::string("joint '") + kJointNames[j] + "' has no translation");
     t.joints.col(j) = Eigen::Vector3d(tr[0], tr[1], tr[2]);
     const auto& q = model.nodes[node_of[j]].rotation;  // x, y, z, w
-    const Eigen::Quaterniond rot = q.size() == 4 ? Eigen::Quaterniond(q[3], q[0], q[1], q[2])
-                                                 : Eigen::Quaterniond::Identity();
+    const Eigen::Quaterniond rot =
+        q.size() == 4 ? Eigen::Quaterniond(q[3], q[0], q[1], q[2]) : Eigen::Quaterniond::Identity();
     t.dorsal.col(j) = rot.normalized().toRotationMatrix().col(1);
   }
 
@@ -277,9 +321,11 @@ HandTemplate parse_hand_glb(std::span<const unsigned char> glb, const std::strin
   t.triangles.resize(3, static_cast<int>(tris.size()));
   for (size_t f = 0; f < tris.size(); ++f) t.triangles.col(f) = tris[f];
   if (const std::string bad = check_closed_manifold(t.triangles, m); !bad.empty())
-    throw Error(what, "the hand mesh is not a closed, consistently oriented 2-manifold after "
-                      "merging seam vertices (" + std::to_string(m) + " vertices, " +
-                          std::to_string(t.triangles.cols()) + " triangles): " + bad);
+    throw Error(what,
+                "the hand mesh is not a closed, consistently oriented 2-manifold after "
+                "merging seam vertices (" +
+                    std::to_string(m) + " vertices, " + std::to_string(t.triangles.cols()) +
+                    " triangles): " + bad);
   // Outward orientation: the signed volume of a closed, outward-oriented mesh is positive.
   double volume = 0;
   for (int f = 0; f < t.triangles.cols(); ++f)
@@ -305,8 +351,7 @@ HandTemplate default_hand_template() {
 
 HandTemplate mirror_hand(const HandTemplate& right) {
   HandTemplate left = right;
-  left.handedness =
-      right.handedness == Handedness::kRight ? Handedness::kLeft : Handedness::kRight;
+  left.handedness = right.handedness == Handedness::kRight ? Handedness::kLeft : Handedness::kRight;
   left.vertices.row(0) *= -1;
   left.joints.row(0) *= -1;
   left.dorsal.row(0) *= -1;

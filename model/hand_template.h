@@ -45,11 +45,11 @@ const char* hand_part_name(HandPart p);
 
 struct HandTemplate {
   Handedness handedness = Handedness::kRight;
-  Eigen::Matrix3Xd vertices;  // 3 x M, metres, wrist joint at the origin
+  Eigen::Matrix3Xd vertices;   // 3 x M, metres, wrist joint at the origin
   Eigen::Matrix3Xi triangles;  // 3 x T, counter-clockwise seen from outside
-  Eigen::Matrix<int, kMaxInfluences, Eigen::Dynamic> skin_joints;  // joint index per influence
+  Eigen::Matrix<int, kMaxInfluences, Eigen::Dynamic> skin_joints;      // joint index per influence
   Eigen::Matrix<double, kMaxInfluences, Eigen::Dynamic> skin_weights;  // sum to 1 per vertex
-  Eigen::Matrix<double, 3, kNumJoints> joints;  // joint positions, metres
+  Eigen::Matrix<double, 3, kNumJoints> joints;                         // joint positions, metres
   // Unit dorsal direction of each joint's rest frame (the WebXR joint frame's +Y: out of the
   // back of the hand or the nail), used to orient flexion and abduction axes.
   Eigen::Matrix<double, 3, kNumJoints> dorsal;

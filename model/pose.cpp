@@ -8,7 +8,7 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 // Translation and global rotation are in effect unbounded; the box only rules out nonsense.
-constexpr double kTransLimit = 10.0;            // m
+constexpr double kTransLimit = 10.0;  // m
 constexpr double kRotLimit = 4.0 * std::numbers::pi;
 
 // Paper Table 1 steps. Thumb CMC uses the MCP row, thumb MCP the PIP row and thumb IP the DIP

@@ -35,8 +35,12 @@ enum PoseIndex : int {
 
 // Per-digit slots: for fingers MCP flexion, MCP abduction, PIP flexion, DIP flexion;
 // for the thumb CMC flexion, CMC abduction, MCP flexion, IP flexion.
-enum DigitSlot : int { kSlotProximalFlexion = 0, kSlotAbduction = 1, kSlotMiddleFlexion = 2,
-                       kSlotDistalFlexion = 3 };
+enum DigitSlot : int {
+  kSlotProximalFlexion = 0,
+  kSlotAbduction = 1,
+  kSlotMiddleFlexion = 2,
+  kSlotDistalFlexion = 3
+};
 enum Digit : int { kThumb = 0, kIndex, kMiddle, kRing, kPinky };
 
 constexpr int digit_param(int digit, int slot) { return kFirstDigitParam + 4 * digit + slot; }

@@ -10,11 +10,11 @@ namespace {
 
 // docs/model.md derives these standard deviations (ANSUR II hand length 193.3 ± 9.9 mm men,
 // 181.1 ± 10.1 mm women, breadth 88.3 ± 4.4 mm; assumed length–breadth correlation 0.6).
-constexpr double kSizeSd = 0.087;          // β_1: overall size
-constexpr double kElongationSd = 0.0232;   // β_2: +length, −breadth, each as a fraction
-constexpr double kFingerRatioSd = 0.05;    // β_3: phalanx length as a fraction (assumed)
-constexpr double kThicknessSd = 0.06;      // β_4: radial thickness as a fraction (assumed)
-constexpr double kPalmBreadthSd = 0.040;   // β_5: palm breadth at fixed length, fraction
+constexpr double kSizeSd = 0.087;         // β_1: overall size
+constexpr double kElongationSd = 0.0232;  // β_2: +length, −breadth, each as a fraction
+constexpr double kFingerRatioSd = 0.05;   // β_3: phalanx length as a fraction (assumed)
+constexpr double kThicknessSd = 0.06;     // β_4: radial thickness as a fraction (assumed)
+constexpr double kPalmBreadthSd = 0.040;  // β_5: palm breadth at fixed length, fraction
 
 constexpr std::array<ShapeComponentInfo, kMaxShapeDims> kComponents = {{
     {"size", kSizeSd, "uniform scale about the wrist (the template is beta = [1, 0, ...])"},
@@ -29,9 +29,11 @@ constexpr std::array<ShapeComponentInfo, kMaxShapeDims> kComponents = {{
 // Buchholz, Armstrong & Goldstein (1992), segment lengths as fractions of hand length:
 // proximal, middle (thumb: distal), distal phalanx per digit, thumb first. The thumb has two
 // phalanges; its third entry is unused.
-constexpr double kPhalanx[kDigits][3] = {
-    {0.196, 0.158, 0.0}, {0.245, 0.143, 0.097}, {0.266, 0.170, 0.108},
-    {0.244, 0.165, 0.107}, {0.204, 0.117, 0.093}};
+constexpr double kPhalanx[kDigits][3] = {{0.196, 0.158, 0.0},
+                                         {0.245, 0.143, 0.097},
+                                         {0.266, 0.170, 0.108},
+                                         {0.244, 0.165, 0.107},
+                                         {0.204, 0.117, 0.093}};
 
 struct HandFrame {
   Eigen::Vector3d length;   // wrist -> middle MCP
@@ -92,8 +94,8 @@ ShapeBasis::ShapeBasis(const HandTemplate& t, int num_components) {
     Eigen::Matrix3Xd out(3, P.cols());
     for (int i = 0; i < P.cols(); ++i) {
       const Eigen::Vector3d p = P.col(i);
-      out.col(i) = s_len * f.length.dot(p) * f.length +
-                   s_br * (f.breadth.dot(p) - f.centre) * f.breadth;
+      out.col(i) =
+          s_len * f.length.dot(p) * f.length + s_br * (f.breadth.dot(p) - f.centre) * f.breadth;
     }
     return out;
   };
@@ -120,8 +122,8 @@ ShapeBasis::ShapeBasis(const HandTemplate& t, int num_components) {
       const int count = d == kThumb ? 2 : 3;  // number of phalanges
       const int base = digit_joint(d, 0);
       D.col(base) = d == kThumb ? Eigen::Vector3d::Zero() : palm(L.col(base));
-      Eigen::Vector3d acc = d == kThumb ? Eigen::Vector3d::Zero()
-                                        : palm(L.col(digit_joint(d, first)));
+      Eigen::Vector3d acc =
+          d == kThumb ? Eigen::Vector3d::Zero() : palm(L.col(digit_joint(d, first)));
       D.col(digit_joint(d, first)) = acc;
       for (int k = 0; k < count; ++k) {
         const int a = digit_joint(d, first + k), b = digit_joint(d, first + k + 1);
@@ -168,8 +170,8 @@ ShapeBasis::ShapeBasis(const HandTemplate& t, int num_components) {
       // The thumb moves with its CMC; fingers with their MCP; metacarpal bases with themselves.
       const Eigen::Vector3d finger = spread(L.col(digit_joint(d, d == kThumb ? 0 : 1)));
       for (int k = 0; k < n; ++k)
-        D.col(digit_joint(d, k)) = (k == 0 && d != kThumb) ? spread(L.col(digit_joint(d, 0)))
-                                                            : finger;
+        D.col(digit_joint(d, k)) =
+            (k == 0 && d != kThumb) ? spread(L.col(digit_joint(d, 0))) : finger;
     }
     Eigen::Matrix3Xd V = follow_bones(t, D);
     // Wrist-skinned flesh (no single bone) follows the linear spread directly.
@@ -194,8 +196,8 @@ ShapeBasis::ShapeBasis(const HandTemplate& t, int num_components) {
 void ShapeBasis::shape(const Eigen::VectorXd& beta, Eigen::Matrix3Xd& V,
                        Eigen::Matrix3Xd& L) const {
   if (beta.size() != num_components())
-    throw Error("shape basis", "beta has " + std::to_string(beta.size()) + " entries, K = " +
-                                   std::to_string(num_components()));
+    throw Error("shape basis", "beta has " + std::to_string(beta.size()) +
+                                   " entries, K = " + std::to_string(num_components()));
   V = beta[0] * vertex_basis_[0];
   L = beta[0] * joint_basis_[0];
   for (int k = 1; k < num_components(); ++k) {

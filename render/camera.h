@@ -1,6 +1,7 @@
 #pragma once
 // Pinhole camera model. Camera frame: x right, y down, z forward (along the optical axis);
-// pixel (u, v) has its centre at integer coordinates, 0-based: u = fx x / z + cx, v = fy y / z + cy.
+// pixel (u, v) has its centre at integer coordinates, 0-based: u = fx x / z + cx, v = fy y / z +
+// cy.
 #include <string>
 
 #include <Eigen/Core>
@@ -12,10 +13,10 @@
 namespace glove {
 
 struct Intrinsics {
-  int width = 0;   // pixels
-  int height = 0;  // pixels
-  double fx = 0, fy = 0;  // focal lengths, pixels
-  double cx = 0, cy = 0;  // principal point, pixels, 0-based
+  int width = 0;              // pixels
+  int height = 0;             // pixels
+  double fx = 0, fy = 0;      // focal lengths, pixels
+  double cx = 0, cy = 0;      // principal point, pixels, 0-based
   double depth_unit = 0.001;  // metres per stored depth unit (0.001: depth images in millimetres)
   Handedness handedness = Handedness::kRight;  // which hand the frames show
 

@@ -372,8 +372,11 @@ void TileRenderer::check(std::span<const float* const> vertices, std::span<const
 
 void TileRenderer::render(std::span<const float* const> vertices, std::span<const Intrinsics> cams,
                           std::span<float* const> depth_out,
-                          std::span<std::uint8_t* const> labels_out, Workspace& ws) const {
+                          std::span<std::uint8_t* const> labels_out, Workspace& ws,
+                          std::span<Workspace::HitBounds> bounds_out) const {
   check(vertices, cams, depth_out, labels_out);
+  if (!bounds_out.empty() && bounds_out.size() != vertices.size())
+    throw Error("TileRenderer", "need one bounds entry per tile");
   const int n = int(vertices.size());
   if (n == 0) return;
   const bool labels = !labels_out.empty();
@@ -391,6 +394,7 @@ void TileRenderer::render(std::span<const float* const> vertices, std::span<cons
     else
       render_tile<false>(tris_.data(), nullptr, num_triangles(), num_vertices_, near_, vertices[i],
                          cam, *slot, depth_out[i], nullptr);
+    if (!bounds_out.empty()) bounds_out[i] = {slot->u0, slot->u1, slot->v0, slot->v1};
   }
 }
 

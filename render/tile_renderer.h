@@ -67,9 +67,10 @@ class TileRenderer {
   void render(std::span<const float* const> vertices, std::span<const Intrinsics> cams,
               std::span<float* const> depth_out,
               std::span<std::uint8_t* const> labels_out = {}) const;
+  // bounds_out: empty, or N rectangles receiving each tile's hit bounds (see HitBounds).
   void render(std::span<const float* const> vertices, std::span<const Intrinsics> cams,
               std::span<float* const> depth_out, std::span<std::uint8_t* const> labels_out,
-              Workspace& ws) const;
+              Workspace& ws, std::span<Workspace::HitBounds> bounds_out = {}) const;
 
   // Convenience: one mesh, freshly allocated results.
   DepthImage render(const Eigen::Matrix3Xf& vertices, const Intrinsics& cam) const;

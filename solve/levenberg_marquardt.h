@@ -84,7 +84,7 @@ struct LevenbergMarquardtOptions {
   // zig-zags and converges only linearly once a bound is active. Identical to eq. 10 while no
   // bound is active.
   bool fix_active_bounds = true;
-  DampingOptions damping;      // how diag(JᵀJ) becomes the damping matrix
+  DampingOptions damping;  // how diag(JᵀJ) becomes the damping matrix
   // After an accepted step δ, also try x − 2δ, x − 4δ, … (up to this many, projected) and keep
   // the best while the energy falls: one evaluation each, no linearization. 0 = plain LM.
   int max_step_expansions = 0;
@@ -103,7 +103,7 @@ struct LevenbergMarquardtSummary {
   int evaluations = 0;
   int linear_solver_failures = 0;
   int step_expansions = 0;  // accepted steps lengthened by max_step_expansions
-  int active_bounds = 0;  // parameters held at a bound at the last linearization
+  int active_bounds = 0;    // parameters held at a bound at the last linearization
   double initial_energy = 0;
   double final_energy = 0;
   double final_damping = 0;

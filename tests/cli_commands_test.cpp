@@ -67,8 +67,8 @@ class CliCommands : public ::testing::Test {
   }
   std::string render_args(const std::string& pose, const std::string& intrinsics,
                           const std::string& extra = "") const {
-    return "render --pose '" + pose + "' --intrinsics '" + intrinsics + "' --out '" +
-           path("out") + "' " + extra;
+    return "render --pose '" + pose + "' --intrinsics '" + intrinsics + "' --out '" + path("out") +
+           "' " + extra;
   }
   void expect_failure(const RunResult& r, const std::string& names) const {
     EXPECT_NE(r.exit_code, 0) << r.err;

@@ -176,8 +176,11 @@ TEST_F(IoManifest, RefusesBadManifests) {
   expect_error([&] { load_frame_manifest(m); }, m, {"invalid JSON"});
   write_text("manifest.json", "[1, 2]");
   expect_error([&] { load_frame_manifest(m); }, m, {"must be a JSON object"});
-  expect_error([&] { load_frame_manifest(write_manifest({{"intrinsics", "cam.json"}})); }, m,
-               {"missing field 'frames'"});
+  expect_error(
+      [&] {
+        load_frame_manifest(write_manifest({{"intrinsics", "cam.json"}}));
+      },
+      m, {"missing field 'frames'"});
   expect_error(
       [&] {
         load_frame_manifest(
@@ -285,8 +288,7 @@ TEST_F(IoManifest, RefusesSizeMismatchesAndEmptyFrames) {
                {"empty frame", "frames[1]"});
   // Corrupt PNG bytes.
   write_text("2/depth.png", "\x89PNG\r\n\x1a\nnot really a png");
-  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("2/depth.png"),
-               {"frames[1]"});
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("2/depth.png"), {"frames[1]"});
 }
 
 TEST_F(IoManifest, LoadsAFolderInNumericOrder) {

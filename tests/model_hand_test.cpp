@@ -310,8 +310,9 @@ std::string temp_path(const std::string& name) {
 }
 
 void write_bytes(const std::string& path, const std::vector<unsigned char>& bytes) {
-  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()),
-                                              static_cast<std::streamsize>(bytes.size()));
+  std::ofstream(path, std::ios::binary)
+      .write(reinterpret_cast<const char*>(bytes.data()),
+             static_cast<std::streamsize>(bytes.size()));
 }
 
 void expect_error(const std::string& path, const std::string& fragment) {
@@ -350,8 +351,8 @@ TEST(HandTemplateErrors, NonManifoldMeshIsRefused) {
   tinygltf::TinyGLTF io;
   std::string err, warn;
   auto glb = embedded_template_glb();
-  ASSERT_TRUE(io.LoadBinaryFromMemory(&gm, &err, &warn, glb.data(),
-                                      static_cast<unsigned>(glb.size())));
+  ASSERT_TRUE(
+      io.LoadBinaryFromMemory(&gm, &err, &warn, glb.data(), static_cast<unsigned>(glb.size())));
   gm.accessors[gm.meshes[0].primitives[0].indices].count -= 3;
   const std::string path = temp_path("holed.glb");
   ASSERT_TRUE(io.WriteGltfSceneToFile(&gm, path, true, true, false, true));
