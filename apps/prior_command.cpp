@@ -1,4 +1,5 @@
 // glove prior fit: fit the pose prior's μ and Σ (eq. 7) to a set of poses.
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <memory>
@@ -8,6 +9,8 @@
 
 #include "apps/commands.h"
 #include "apps/output.h"
+#include "apps/prior_json.h"
+#include "io/file.h"
 #include "common/error.h"
 #include "energy/pose_prior.h"
 
@@ -68,6 +71,51 @@ std::vector<Pose> read_pose_csv(const std::string& path) {
 }
 
 }  // namespace
+
+PosePrior read_prior_json(const std::string& path) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(read_file(path));
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path, std::string("not valid JSON: ") + e.what());
+  }
+  const auto fail = [&](const std::string& what) { throw Error(path, what); };
+  if (!j.is_object() || !j.contains("mean") || !j.contains("covariance") ||
+      !j.contains("parameters"))
+    fail("a prior file needs 'parameters', 'mean' and 'covariance'");
+  const auto& names = j["parameters"];
+  if (!names.is_array() || names.size() != kArticulationDims)
+    fail("'parameters' must list the " + std::to_string(kArticulationDims) +
+         " articulation parameters");
+  for (int i = 0; i < kArticulationDims; ++i)
+    if (!names[i].is_string() || names[i].get<std::string>() != pose_params()[i + kGlobalPoseDims].name)
+      fail("parameter " + std::to_string(i) + " must be '" +
+           std::string(pose_params()[i + kGlobalPoseDims].name) + "'");
+  ArticulationVector mean;
+  ArticulationMatrix cov;
+  const auto number = [&](const nlohmann::json& v, const std::string& where) {
+    if (!v.is_number()) fail(where + " is not a number");
+    const double d = v.get<double>();
+    if (!std::isfinite(d)) fail(where + " is not finite");
+    return d;
+  };
+  if (!j["mean"].is_array() || j["mean"].size() != kArticulationDims) fail("'mean' must have 22 entries");
+  if (!j["covariance"].is_array() || j["covariance"].size() != kArticulationDims)
+    fail("'covariance' must be 22 x 22");
+  for (int r = 0; r < kArticulationDims; ++r) {
+    mean[r] = number(j["mean"][r], "mean[" + std::to_string(r) + "]");
+    const auto& row = j["covariance"][r];
+    if (!row.is_array() || row.size() != kArticulationDims) fail("'covariance' must be 22 x 22");
+    for (int c = 0; c < kArticulationDims; ++c)
+      cov(r, c) = number(row[c], "covariance[" + std::to_string(r) + "][" + std::to_string(c) + "]");
+  }
+  if (!cov.isApprox(cov.transpose(), 1e-9)) fail("covariance is not symmetric");
+  try {
+    return PosePrior(mean, cov);
+  } catch (const Error& e) {
+    throw Error(path, e.problem());
+  }
+}
 
 nlohmann::json prior_to_json(const PosePrior& p) {
   nlohmann::json j;

@@ -117,6 +117,14 @@ std::vector<LiftedEnergy::FrameEnergy> LiftedEnergy::frame_energies(const Eigen:
   return out;
 }
 
+std::pair<double, double> central_difference_points(double value, double step, double min,
+                                                    double max) {
+  double a = value - step / 2, c = value + step / 2;
+  if (c > max) c = max, a = std::max(min, max - step);
+  if (a < min) a = min, c = std::min(max, min + step);
+  return {a, c};
+}
+
 void LiftedEnergy::stencil(const Pose& theta, const Eigen::VectorXd& b) {
   const int K = shape_dims();
   const int cols = kPoseDims + K;
@@ -131,11 +139,7 @@ void LiftedEnergy::stencil(const Pose& theta, const Eigen::VectorXd& b) {
     const double eps = shape ? options_.shape_steps[k - kPoseDims] : params[k].fd_step;
     const double pmin = shape ? lo[num_frames() * kPoseDims + k - kPoseDims] : params[k].min;
     const double pmax = shape ? hi[num_frames() * kPoseDims + k - kPoseDims] : params[k].max;
-    // Both points stay inside the box: near a limit the stencil slides inwards, keeping its
-    // width, so the renderer never draws an impossible pose.
-    double a = v - eps / 2, c = v + eps / 2;
-    if (c > pmax) c = pmax, a = std::max(pmin, pmax - eps);
-    if (a < pmin) a = pmin, c = std::min(pmax, pmin + eps);
+    const auto [a, c] = central_difference_points(v, eps, pmin, pmax);
     widths_[k] = c - a;
     if (shape) {
       betas_[1 + 2 * k][k - kPoseDims] = a;

@@ -7,6 +7,7 @@
 #include <array>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -42,6 +43,12 @@ struct LiftedEnergyOptions {
   double beta1_min = 0.5, beta1_max = 1.5, beta_sd_limit = 4.0;
   bool optimize_shape = true;  // false: poses only (β held at its initial value)
 };
+
+// The two points of a central difference of width `step` around `value`, both inside
+// [min, max]: near a limit the pair slides inwards keeping its width (so the renderer never
+// draws an impossible pose); if the box is narrower than the step, the pair spans the box.
+std::pair<double, double> central_difference_points(double value, double step, double min,
+                                                    double max);
 
 class LiftedEnergy : public LeastSquaresProblem {
  public:

@@ -37,3 +37,61 @@ TEST(Calibration, SmallSyntheticSubjectRecoversShape) {
 
 }  // namespace
 }  // namespace glove
+
+namespace glove {
+namespace {
+
+TEST(CentralDifference, PointsStayInsideTheBoxKeepingTheirWidth) {
+  auto [a, c] = central_difference_points(0.5, 0.2, 0.0, 1.0);
+  EXPECT_DOUBLE_EQ(a, 0.4);
+  EXPECT_DOUBLE_EQ(c, 0.6);
+  std::tie(a, c) = central_difference_points(0.95, 0.2, 0.0, 1.0);  // slides down
+  EXPECT_DOUBLE_EQ(c, 1.0);
+  EXPECT_DOUBLE_EQ(a, 0.8);
+  std::tie(a, c) = central_difference_points(0.0, 0.2, 0.0, 1.0);  // at the lower limit
+  EXPECT_DOUBLE_EQ(a, 0.0);
+  EXPECT_DOUBLE_EQ(c, 0.2);
+  std::tie(a, c) = central_difference_points(0.05, 0.2, 0.0, 0.1);  // box narrower than step
+  EXPECT_DOUBLE_EQ(a, 0.0);
+  EXPECT_DOUBLE_EQ(c, 0.1);
+  // Every Table 1 stencil around every limit of θ stays inside.
+  for (const auto& p : pose_params())
+    for (double v : {p.min, p.max, 0.5 * (p.min + p.max)}) {
+      std::tie(a, c) = central_difference_points(v, p.fd_step, p.min, p.max);
+      EXPECT_GE(a, p.min) << p.name;
+      EXPECT_LE(c, p.max) << p.name;
+      EXPECT_NEAR(c - a, std::min(p.fd_step, p.max - p.min), 1e-12) << p.name;
+    }
+}
+
+TEST(LiftedEnergy, LinearizeAgreesWithEvaluateAndSeesTheShape) {
+  const HandModel model = HandModel::load_default(2);
+  SyntheticOptions so;
+  so.frames = 2;
+  so.shape_dims = 2;
+  so.tile_size = 64;
+  so.seed = 9;
+  const PosePrior& prior = PosePrior::default_prior();
+  const SyntheticSubject s = make_synthetic_subject(model, prior, so);
+  const TileRenderer r(model.triangles(), {}, 64, 64);
+  LiftedEnergy energy(model, r, s.frames, prior);
+  std::vector<Pose> init;
+  for (const auto& f : s.frames) init.push_back(f.initial_pose);
+  Eigen::VectorXd b = model.mean_shape();
+  b[0] = 1.1;  // a larger hand than the data
+  const Eigen::VectorXd x = energy.pack(init, b);
+  BlockArrowNormalEquations neq(energy.layout());
+  const double e_lin = energy.linearize(x, neq);
+  const double e_eval = energy.evaluate(x);
+  EXPECT_NEAR(e_lin, e_eval, 1e-6 * e_eval);  // float residual sums vs double
+  // Shrinking must lower the energy: the gradient Jᵀr on β_1 points that way (E'/2 gradient is
+  // Jᵀr, and the step is x − δ).
+  EXPECT_GT(neq.g_shape()[0], 0.0);
+  EXPECT_EQ(energy.num_parameters(), 2 * kPoseDims + 2);
+  // Every bound of x is respected by the box the solver sees.
+  const Eigen::VectorXd lo = energy.lower_bounds(), hi = energy.upper_bounds();
+  EXPECT_TRUE((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all());
+}
+
+}  // namespace
+}  // namespace glove
