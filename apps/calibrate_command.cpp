@@ -8,7 +8,9 @@
 
 #include "apps/commands.h"
 #include "apps/output.h"
+#include "apps/prior_json.h"
 #include "calibrate/frame_preparation.h"
+#include "calibrate/pose_init.h"
 #include "common/error.h"
 #include "io/file.h"
 #include "io/frame_manifest.h"
@@ -24,6 +26,7 @@ struct CalibrateArgs {
   int tile = 256;
   int max_iterations = CalibrationOptions::default_solver_options().max_iterations;
   double lambda = LiftedEnergyOptions{}.prior_weight;
+  std::string prior;  // prior.json; empty: Glove's default prior
 };
 
 nlohmann::ordered_json vec(const Eigen::VectorXd& v) {
@@ -34,13 +37,10 @@ void run_calibrate(const CalibrateArgs& a) {
   namespace fs = std::filesystem;
   // Everything that can be wrong with the inputs is found before DIR is touched, so a failed
   // run never leaves a half-written result behind.
-  const FrameSet set = load_frames(a.frames);
+  FrameSet set = load_frames(a.frames);
+  const PosePrior prior = a.prior.empty() ? PosePrior::default_prior() : read_prior_json(a.prior);
   const Handedness hand = set.frames.front().camera.handedness;
   for (const LoadedFrame& f : set.frames) {
-    if (!f.initial_pose)
-      throw Error(set.source, f.name +
-                                  " has no initial pose; automatic initialization is not "
-                                  "implemented yet (give a pose per frame in the manifest)");
     if (f.camera.handedness != hand)
       throw Error(set.source, f.name + "'s intrinsics say a different hand than " +
                                   set.frames.front().name + "'s; calibrate one hand at a time");
@@ -51,6 +51,16 @@ void run_calibrate(const CalibrateArgs& a) {
 
   const HandModel model = HandModel::load_default(a.K, hand);
   const Eigen::VectorXd beta0 = model.mean_shape();
+  // Frames without an initial pose get one from the automatic initializer (docs/init.md).
+  for (LoadedFrame& f : set.frames) {
+    if (f.initial_pose) continue;
+    PoseInitReport rep;
+    PoseInitOptions io;
+    io.prior = &prior;
+    f.initial_pose = initialize_pose(f, model, beta0, io, &rep);
+    std::fprintf(stderr, "calibrate: %s: initialized pose, energy %.4g (%.2f s)\n", f.name.c_str(),
+                 rep.energy, rep.seconds);
+  }
   std::vector<CalibrationFrame> frames;
   for (const LoadedFrame& f : set.frames)
     frames.push_back(prepare_calibration_frame(f, model, beta0, a.tile));
@@ -62,7 +72,7 @@ void run_calibrate(const CalibrateArgs& a) {
   std::fprintf(stderr, "calibrate: %zu frames from %s, K = %d, %dx%d tiles, lambda %.3g\n",
                frames.size(), set.source.c_str(), a.K, a.tile, a.tile, a.lambda);
   const auto t0 = std::chrono::steady_clock::now();
-  const CalibrationResult r = calibrate(model, frames, PosePrior::default_prior(), co);
+  const CalibrationResult r = calibrate(model, frames, prior, co);
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   finish_progress();
@@ -160,6 +170,7 @@ void add_calibrate_command(CLI::App& app) {
   c->add_option("--max-iterations", a->max_iterations, "LM iteration cap")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
+  c->add_option("--prior", a->prior, "pose prior JSON from `glove prior fit` (default: built in)");
   c->add_option("--lambda", a->lambda, "pose prior weight lambda_prior of eq. (8)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();

@@ -10,5 +10,10 @@ void add_demo_command(CLI::App& app);
 void add_calibrate_command(CLI::App& app);
 void add_prior_command(CLI::App& app);
 void add_bench_command(CLI::App& app);
+void add_init_command(CLI::App& app);
+// `glove eval` with its subcommand `real` (apps/eval_command.cpp); `robustness` is added by
+// add_eval_robustness_subcommand (apps/eval_robustness.cpp).
+void add_eval_command(CLI::App& app);
+void add_eval_robustness_subcommand(CLI::App& eval);
 
 }  // namespace glove::cli

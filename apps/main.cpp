@@ -16,6 +16,8 @@ int main(int argc, char** argv) {
   glove::cli::add_calibrate_command(app);
   glove::cli::add_prior_command(app);
   glove::cli::add_bench_command(app);
+  glove::cli::add_init_command(app);
+  glove::cli::add_eval_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -2,7 +2,9 @@
 
 #include <algorithm>
 #include <limits>
+#include <optional>
 
+#include "calibrate/segmentation.h"
 #include "common/error.h"
 
 namespace glove {
@@ -14,21 +16,20 @@ CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const HandM
   if (tile < 1) throw Error(frame.name, "tile size must be positive");
   const Intrinsics& K = frame.camera;
   const Pose& theta = *frame.initial_pose;
+  (void)model, (void)beta;  // the window and classes come from the (segmented) mask now
 
-  CropWindow window;
-  if (frame.mask) {
-    window = crop_window_from_mask_bbox(*frame.mask, o.mask_pad_fraction);
-  } else {
-    const Eigen::Vector3d centre = model.posed_joints(theta, beta).rowwise().mean();
+  // Without a mask: the segmentation's (nearest depth blob, forearm cut at the wrist), used
+  // like a given mask, so a real forearm in view is unknown rather than hand.
+  std::optional<LabelImage> segmented;
+  if (!frame.mask) {
     try {
-      window = crop_window_around(K, centre, o.window_radius_m);
+      segmented = segment_hand(frame.depth, K, {}, nullptr, frame.name);
     } catch (const Error& e) {
-      throw Error(frame.depth_path, frame.name +
-                                        ": the initial pose puts the hand where no crop "
-                                        "window fits (" +
-                                        e.problem() + ")");
+      throw Error(frame.depth_path, e.what());
     }
   }
+  const LabelImage& hand_mask = frame.mask ? *frame.mask : *segmented;
+  const CropWindow window = crop_window_from_mask_bbox(hand_mask, o.mask_pad_fraction);
 
   CalibrationFrame out;
   out.name = frame.name;
@@ -41,49 +42,33 @@ CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const HandM
   const LabelImage inside = resample_to_tile(inside_full, K, window, tile, tile);
   std::vector<float>& d = out.observed.depth;
 
-  if (frame.mask) {
-    float z_far = 0;  // farthest measured hand depth
-    for (size_t i = 0; i < frame.mask->label.size(); ++i)
-      if (frame.mask->label[i] && frame.depth.depth[i] > 0)
-        z_far = std::max(z_far, frame.depth.depth[i]);
-    const float free_beyond = z_far + static_cast<float>(o.background_margin_m);
-    const LabelImage mask = resample_to_tile(*frame.mask, K, window, tile, tile);
-    for (size_t i = 0; i < d.size(); ++i) {
-      if (!inside.label[i]) {
-        d[i] = 0;
-      } else if (mask.label[i]) {
-        // Hand: keep the measurement; a hole stays 0 (missing).
-      } else if (d[i] == 0 || d[i] > free_beyond) {
-        // Behind the hand (or beyond the sensor's range): the model may not be there.
-        d[i] = kBackgroundDepth;
-      } else {
-        // Outside the mask but not behind the hand: the wrist and forearm (not in the mask), or
-        // something in front. Unknown, so it neither attracts nor repels the model.
-        d[i] = 0;
-      }
-    }
-  } else {
-    const Eigen::Matrix3Xd V = model.posed_coarse(theta, beta);
-    const double z_min = V.row(2).minCoeff() - o.depth_band_m;
-    const double z_max = V.row(2).maxCoeff() + o.depth_band_m;
-    for (size_t i = 0; i < d.size(); ++i) {
-      if (!inside.label[i] || d[i] == 0 || d[i] < z_min) {
-        d[i] = 0;  // missing, or an occluder in front of the hand: unknown
-      } else if (d[i] > z_max) {
-        d[i] = kBackgroundDepth;
-      }
+  float z_far = 0;  // farthest measured hand depth
+  for (size_t i = 0; i < hand_mask.label.size(); ++i)
+    if (hand_mask.label[i] && frame.depth.depth[i] > 0)
+      z_far = std::max(z_far, frame.depth.depth[i]);
+  const float free_beyond = z_far + static_cast<float>(o.background_margin_m);
+  const LabelImage mask = resample_to_tile(hand_mask, K, window, tile, tile);
+  for (size_t i = 0; i < d.size(); ++i) {
+    if (!inside.label[i]) {
+      d[i] = 0;
+    } else if (mask.label[i]) {
+      // Hand: keep the measurement; a hole stays 0 (missing).
+    } else if (d[i] == 0 || d[i] > free_beyond) {
+      // Behind the hand (or beyond the sensor's range): the model may not be there.
+      d[i] = kBackgroundDepth;
+    } else {
+      // Outside the mask but not behind the hand: the wrist and forearm (not in the mask), or
+      // something in front. Unknown, so it neither attracts nor repels the model.
+      d[i] = 0;
     }
   }
-
   const long hand =
       std::count_if(d.begin(), d.end(), [](float z) { return z > 0 && z < kBackgroundDepth; });
   if (hand == 0)
-    throw Error(frame.depth_path,
-                frame.name + ": no hand pixels in the " + std::to_string(tile) + "x" +
-                    std::to_string(tile) + " tile" +
-                    (frame.mask ? " (no masked pixel with depth)"
-                                : " (no depth within the initial pose's depth band; is the "
-                                  "initial pose near the hand?)"));
+    throw Error(frame.depth_path, frame.name + ": no hand pixels in the " + std::to_string(tile) +
+                                      "x" + std::to_string(tile) + " tile" +
+                                      (frame.mask ? " (no masked pixel with depth)"
+                                                  : " (segmented, no pixel with depth)"));
   return out;
 }
 

@@ -169,8 +169,9 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
   for (int i = 0; i < n_tiles; ++i) depth_ptrs_[i] = depth_.data() + size_t(i) * P;
   active_.resize(P);
   hit_bounds_.resize(n_tiles);
-  meshes_in_.resize(n_tiles);
   const int W = renderer_.tile_width();
+  background_row_.assign(W, kBackgroundDepth);
+  meshes_in_.resize(n_tiles);
   double total = 0;
   const double sqrt_lambda = std::sqrt(options_.prior_weight);
   for (int f = 0; f < num_frames(); ++f) {
@@ -188,7 +189,8 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
         K > 0 ? std::span<const Eigen::VectorXd>(betas_) : std::span<const Eigen::VectorXd>(&b, 1),
         mesh_ptrs_, upsilon_batch_);
     for (int i = 0; i < n_tiles; ++i) meshes_in_[i] = mesh_ptrs_[i];
-    renderer_.render(meshes_in_, std::span(&cam, 1), depth_ptrs_, {}, render_ws_[0], hit_bounds_);
+    renderer_.render(meshes_in_, std::span(&cam, 1), depth_ptrs_, {}, render_ws_[0], hit_bounds_,
+                     /*hit_bounds_only=*/true);
 #pragma omp parallel
     {
       // Outside the observed hand's box and every tile's hit box all residuals are 0
@@ -211,14 +213,27 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
       // Signed truncated residuals: the same energy as eq. (5) (r² = min(τ, e²)), but a
       // central difference across the fit (e changing sign) keeps its slope.
 #pragma omp for schedule(dynamic)
-      for (int i = 0; i < n_tiles; ++i)
+      for (int i = 0; i < n_tiles; ++i) {
+        // The renderer wrote only inside this tile's hit box: elsewhere the model is absent.
+        const auto& h = hit_bounds_[i];
+        float* res = residual_.data() + size_t(i) * P;
         for (int v = roi_.v0; v <= roi_.v1; ++v) {
-          const size_t o = size_t(v) * W + u0;
-          golden_residuals_signed(obs + o, depth_ptrs_[i] + o, len, trunc,
-                                  residual_.data() + size_t(i) * P + o);
+          const size_t o = size_t(v) * W;
+          const bool row_hit = !h.empty() && v >= h.v0 && v <= h.v1;
+          const int a = row_hit ? std::max(h.u0, u0) : u0 + len;  // [u0, a) background
+          const int c = row_hit ? std::min(h.u1, u0 + len - 1) + 1 : u0 + len;  // [a, c) drawn
+          if (a > u0)
+            golden_residuals_signed(obs + o + u0, background_row_.data(), a - u0, trunc,
+                                    res + o + u0);
+          if (c > a)
+            golden_residuals_signed(obs + o + a, depth_ptrs_[i] + o + a, c - a, trunc, res + o + a);
+          if (u0 + len > c)
+            golden_residuals_signed(obs + o + c, background_row_.data(), u0 + len - c, trunc,
+                                    res + o + c);
         }
-        // Pixel rows: only pixels where the residual or one of its differences is non-zero carry
-        // information (mostly the hand and its surroundings).
+      }
+      // Pixel rows: only pixels where the residual or one of its differences is non-zero carry
+      // information (mostly the hand and its surroundings).
 #pragma omp for schedule(static)
       for (int v = roi_.v0; v <= roi_.v1; ++v) {
         const size_t o = size_t(v) * W + u0;

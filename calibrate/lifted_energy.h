@@ -110,6 +110,7 @@ class LiftedEnergy : public LeastSquaresProblem {
   std::vector<float*> depth_ptrs_;
   std::vector<float> residual_;
   std::vector<float> active_;
+  std::vector<float> background_row_;  // one tile row of kBackgroundDepth
   std::vector<TileRenderer::Workspace::HitBounds> observed_bounds_;  // per frame
   std::vector<TileRenderer::Workspace::HitBounds> hit_bounds_;       // per tile of a frame
   TileRenderer::Workspace::HitBounds roi_;

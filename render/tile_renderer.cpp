@@ -130,7 +130,7 @@ inline int edge_bias(int dx, int dy) { return (dy > 0 || (dy == 0 && dx < 0)) ? 
 template <bool kLabels>
 void render_tile(const std::int32_t* tris, const std::int32_t* tri_labels, int num_tris,
                  int num_vertices, float near, const float* xyz, const Intrinsics& cam, Thread& s,
-                 float* depth_out, std::uint8_t* label_out) {
+                 float* depth_out, std::uint8_t* label_out, bool hit_bounds_only) {
   const int W = s.width, H = s.height, stride = s.stride;
   Projected* pv = s.projected.data();
   project(xyz, num_vertices, cam, near, pv);
@@ -290,7 +290,9 @@ void render_tile(const std::int32_t* tris, const std::int32_t* tri_labels, int n
   }
 
   // Resolve 1/z to depth and clear what was drawn, so the buffer is all 0 for the next tile.
-  for (int v = 0; v < H; ++v) {
+  // hit_bounds_only: the caller reads only inside the hit rectangle, so the background outside
+  // it is not written (a full 256 x 256 fill is a large share of a small hand's render cost).
+  for (int v = hit_bounds_only ? dv0 : 0; v < (hit_bounds_only ? dv1 + 1 : H); ++v) {
     float* out = depth_out + size_t(v) * W;
     std::uint8_t* lout = kLabels ? label_out + size_t(v) * W : nullptr;
     if (v < dv0 || v > dv1) {
@@ -298,8 +300,10 @@ void render_tile(const std::int32_t* tris, const std::int32_t* tri_labels, int n
       if constexpr (kLabels) std::memset(lout, 0, W);
       continue;
     }
-    std::fill(out, out + du0, kBackgroundDepth);
-    std::fill(out + du1 + 1, out + W, kBackgroundDepth);
+    if (!hit_bounds_only) {
+      std::fill(out, out + du0, kBackgroundDepth);
+      std::fill(out + du1 + 1, out + W, kBackgroundDepth);
+    }
     float* zp = zbuf + size_t(v) * stride;
     for (int u = du0; u <= du1; ++u) {
       const float iz = zp[u];
@@ -373,10 +377,13 @@ void TileRenderer::check(std::span<const float* const> vertices, std::span<const
 void TileRenderer::render(std::span<const float* const> vertices, std::span<const Intrinsics> cams,
                           std::span<float* const> depth_out,
                           std::span<std::uint8_t* const> labels_out, Workspace& ws,
-                          std::span<Workspace::HitBounds> bounds_out) const {
+                          std::span<Workspace::HitBounds> bounds_out,
+                          bool hit_bounds_only) const {
   check(vertices, cams, depth_out, labels_out);
   if (!bounds_out.empty() && bounds_out.size() != vertices.size())
     throw Error("TileRenderer", "need one bounds entry per tile");
+  if (hit_bounds_only && bounds_out.empty())
+    throw Error("TileRenderer", "hit_bounds_only needs bounds_out to tell the caller where");
   const int n = int(vertices.size());
   if (n == 0) return;
   const bool labels = !labels_out.empty();
@@ -390,10 +397,10 @@ void TileRenderer::render(std::span<const float* const> vertices, std::span<cons
     const Intrinsics& cam = cams.size() == 1 ? cams[0] : cams[i];
     if (labels)
       render_tile<true>(tris_.data(), labels_.data(), num_triangles(), num_vertices_, near_,
-                        vertices[i], cam, *slot, depth_out[i], labels_out[i]);
+                        vertices[i], cam, *slot, depth_out[i], labels_out[i], hit_bounds_only);
     else
       render_tile<false>(tris_.data(), nullptr, num_triangles(), num_vertices_, near_, vertices[i],
-                         cam, *slot, depth_out[i], nullptr);
+                         cam, *slot, depth_out[i], nullptr, hit_bounds_only);
     if (!bounds_out.empty()) bounds_out[i] = {slot->u0, slot->u1, slot->v0, slot->v1};
   }
 }

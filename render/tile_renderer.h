@@ -68,9 +68,12 @@ class TileRenderer {
               std::span<float* const> depth_out,
               std::span<std::uint8_t* const> labels_out = {}) const;
   // bounds_out: empty, or N rectangles receiving each tile's hit bounds (see HitBounds).
+  // hit_bounds_only (needs bounds_out): write depth and labels only inside each tile's hit
+  // rectangle; outside it the buffers keep whatever they held and mean kBackgroundDepth.
   void render(std::span<const float* const> vertices, std::span<const Intrinsics> cams,
               std::span<float* const> depth_out, std::span<std::uint8_t* const> labels_out,
-              Workspace& ws, std::span<Workspace::HitBounds> bounds_out = {}) const;
+              Workspace& ws, std::span<Workspace::HitBounds> bounds_out = {},
+              bool hit_bounds_only = false) const;
 
   // Convenience: one mesh, freshly allocated results.
   DepthImage render(const Eigen::Matrix3Xf& vertices, const Intrinsics& cam) const;

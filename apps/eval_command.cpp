@@ -1,0 +1,171 @@
+// glove eval: evaluations. `glove eval real`: init + template + personalized fits on real frames
+// with masks (issue 4, §4); `glove eval robustness` lives in apps/eval_robustness.cpp.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/commands.h"
+#include "apps/output.h"
+#include "calibrate/real_eval.h"
+#include "common/error.h"
+#include "io/file.h"
+#include "io/frame_manifest.h"
+#include "report/html_report.h"
+
+namespace glove::cli {
+namespace {
+
+struct EvalRealArgs {
+  std::string frames, out = "eval-real-out";
+  int K = 5;
+  int tile = RealEvalOptions{}.tile;
+  int max_iterations = CalibrationOptions::default_solver_options().max_iterations;
+  std::uint64_t seed = PoseInitOptions{}.seed;
+};
+
+nlohmann::ordered_json vec(const Eigen::VectorXd& v) {
+  return std::vector<double>(v.data(), v.data() + v.size());
+}
+
+nlohmann::ordered_json model_json(const ModelEval& m, const RealEvalResult& r) {
+  nlohmann::ordered_json frames = nlohmann::ordered_json::array();
+  for (size_t f = 0; f < m.frames.size(); ++f)
+    frames.push_back({{"name", r.names[f]},
+                      {"iou", m.frames[f].iou},
+                      {"iou_excluding_unknown", m.frames[f].iou_known},
+                      {"depth_mae_mm", m.frames[f].depth_mae_mm},
+                      {"depth_pixels", m.frames[f].depth_pixels},
+                      {"energy", m.frames[f].energy()},
+                      {"golden", m.frames[f].golden},
+                      {"prior", m.frames[f].prior}});
+  return {{"total",
+           {{"iou", m.iou_mean},
+            {"iou_min", m.iou_min},
+            {"iou_excluding_unknown", m.iou_known_mean},
+            {"depth_mae_mm", m.depth_mae_mm},
+            {"energy", m.energy}}},
+          {"beta", vec(m.result.beta)},
+          {"seconds", m.seconds},
+          {"iterations", m.result.summary.iterations},
+          {"termination", to_string(m.result.summary.termination)},
+          {"frames", frames}};
+}
+
+void run_eval_real(const EvalRealArgs& a) {
+  namespace fs = std::filesystem;
+  const FrameSet set = load_frames(a.frames);
+  for (const LoadedFrame& f : set.frames)
+    if (!f.mask)
+      throw Error(set.source, f.name + " has no mask; `glove eval real` measures the fit against "
+                                       "the mask, so every frame needs one");
+  std::error_code ec;
+  if (fs::exists(a.out, ec) && !fs::is_directory(a.out, ec))
+    throw Error(a.out, "--out exists and is not a directory");
+
+  RealEvalOptions o;
+  o.K = a.K;
+  o.tile = a.tile;
+  o.init.tile = a.tile;
+  o.init.seed = a.seed;
+  o.calibration.solver.max_iterations = a.max_iterations;
+  o.log = [](const std::string& s) { std::fprintf(stderr, "eval real: %s\n", s.c_str()); };
+  const RealEvalResult r = evaluate_real_frames(set, o);
+
+  // Targets of issue 4 §4.
+  const ModelEval &T = r.template_fit, &P = r.personalized;
+  const bool iou_ok = P.iou_min >= 0.90, mae_ok = P.depth_mae_mm <= 8.0,
+             better = P.iou_mean > T.iou_mean && P.depth_mae_mm < T.depth_mae_mm;
+  nlohmann::ordered_json m;
+  m["source"] = set.source;
+  m["frames"] = set.frames.size();
+  m["K"] = a.K;
+  m["tile_size"] = a.tile;
+  m["init"] = {{"seconds", r.init_seconds}, {"seed", a.seed}};
+  nlohmann::ordered_json init_frames = nlohmann::ordered_json::array();
+  for (size_t f = 0; f < r.init.size(); ++f)
+    init_frames.push_back({{"name", r.names[f]},
+                           {"energy", r.init[f].energy},
+                           {"golden", r.init[f].golden},
+                           {"seconds", r.init[f].seconds}});
+  m["init"]["frames"] = init_frames;
+  m["template"] = model_json(T, r);
+  m["personalized"] = model_json(P, r);
+  m["targets"] = {{"personalized_iou_min_ge_0.90", iou_ok},
+                  {"personalized_depth_mae_le_8mm", mae_ok},
+                  {"personalized_better_than_template", better}};
+
+  fs::create_directories(a.out);
+  const std::string dir = a.out;
+  write_json(dir + "/metrics.json", nlohmann::json::parse(m.dump()));
+  // The report's "before" is the template fit (β_mean, poses fitted alone) and its "after" the
+  // personalized one, so every overlay compares the two on the same data.
+  CalibrationResult shown = P.result;
+  shown.poses_initial = T.result.poses;
+  shown.energies_initial = T.result.energies_final;
+  nlohmann::json flat = {{"template IoU mean", T.iou_mean},
+                         {"template IoU min", T.iou_min},
+                         {"template depth MAE (mm)", T.depth_mae_mm},
+                         {"personalized IoU mean", P.iou_mean},
+                         {"personalized IoU min", P.iou_min},
+                         {"personalized depth MAE (mm)", P.depth_mae_mm},
+                         {"init seconds", r.init_seconds},
+                         {"template seconds", T.seconds},
+                         {"personalized seconds", P.seconds},
+                         {"overlays", "before = template (beta_mean, poses fitted alone), after = "
+                                      "personalized"}};
+  const HandModel model = HandModel::load_default(a.K, set.frames.front().camera.handedness);
+  CalibrationReportInputs in;
+  in.title = "Real-data evaluation of " + set.source;
+  in.model = &model;
+  in.frames = r.frames;
+  in.result = &shown;
+  in.metrics = flat;
+  in.max_overlays = int(r.frames.size());
+  in.truncation = o.calibration.energy.golden.truncation;
+  write_calibration_report(dir, in);
+
+  std::printf("%-12s %22s %22s\n", "", "template", "personalized");
+  std::printf("%-12s %6s %6s %7s %6s %6s %7s\n", "frame", "IoU", "IoU*", "MAE mm", "IoU", "IoU*",
+              "MAE mm");
+  for (size_t f = 0; f < r.frames.size(); ++f)
+    std::printf("%-12s %6.3f %6.3f %7.2f %6.3f %6.3f %7.2f\n", r.names[f].c_str(),
+                T.frames[f].iou, T.frames[f].iou_known, T.frames[f].depth_mae_mm, P.frames[f].iou,
+                P.frames[f].iou_known, P.frames[f].depth_mae_mm);
+  std::printf("%-12s %6.3f %6.3f %7.2f %6.3f %6.3f %7.2f  (IoU mean; MAE pooled)\n", "total",
+              T.iou_mean, T.iou_known_mean, T.depth_mae_mm, P.iou_mean, P.iou_known_mean,
+              P.depth_mae_mm);
+  std::printf("IoU*: IoU with model pixels over unknown non-mask pixels (wrist, forearm) left out\n");
+  std::printf("beta  %s; init %.1f s, template %.1f s, personalized %.1f s\n",
+              format_vector(P.result.beta).c_str(), r.init_seconds, T.seconds, P.seconds);
+  std::printf("targets: IoU >= 0.90 every frame: %s; MAE <= 8 mm: %s; better than template: %s\n",
+              iou_ok ? "yes" : "NO", mae_ok ? "yes" : "NO", better ? "yes" : "NO");
+  std::printf("wrote %s/metrics.json and report.html\n", dir.c_str());
+}
+
+}  // namespace
+
+void add_eval_command(CLI::App& app) {
+  auto* eval = app.add_subcommand("eval", "Evaluations on real and synthetic data");
+  eval->require_subcommand(1);
+  auto a = std::make_shared<EvalRealArgs>();
+  auto* c = eval->add_subcommand(
+      "real", "Init + template and personalized fits on real frames with masks; IoU, depth MAE");
+  c->add_option("--frames", a->frames,
+                "frame manifest JSON, or a folder with intrinsics.json, N/depth.png, N/mask.png")
+      ->required();
+  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->add_option("--K", a->K, "shape basis size K")->check(CLI::Range(1, 5))->capture_default_str();
+  c->add_option("--tile", a->tile, "tile size W = H")
+      ->check(CLI::Range(16, 1024))
+      ->capture_default_str();
+  c->add_option("--max-iterations", a->max_iterations, "LM iteration cap of each fit")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
+  c->add_option("--seed", a->seed, "seed of the pose initializer")->capture_default_str();
+  c->callback([a] { run_eval_real(*a); });
+  add_eval_robustness_subcommand(*eval);
+}
+
+}  // namespace glove::cli

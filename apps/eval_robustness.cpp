@@ -1,0 +1,110 @@
+// glove eval robustness: the synthetic calibration under growing perturbations (issue 4, §5;
+// calibrate/robustness.h, docs/robustness.md): a table, DIR/robustness.json and a plot.
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <memory>
+
+#include <omp.h>
+#include <nlohmann/json.hpp>
+
+#include "apps/commands.h"
+#include "apps/output.h"
+#include "calibrate/robustness.h"
+#include "report/plots.h"
+
+namespace glove::cli {
+namespace {
+
+struct RobustnessArgs {
+  RobustnessOptions options;
+  std::string out = "robustness-out";
+};
+
+void run_robustness(const RobustnessArgs& a) {
+  const RobustnessOptions& o = a.options;
+  const HandModel model = HandModel::load_default(o.K);
+  const PosePrior& prior = PosePrior::default_prior();
+  std::printf(
+      "Robustness sweep: F = %d, K = %d, %dx%d tiles, %d seeds from %llu, %d threads\n"
+      "success: mean rest-pose vertex error < %.2f mm and |beta1 - gt| < %.3f\n",
+      o.frames, o.K, o.tile, o.tile, o.seeds, (unsigned long long)o.first_seed,
+      omp_get_max_threads(), o.vertex_tolerance_mm, o.beta1_tolerance);
+  std::printf("%-20s %-26s %8s %12s %10s %8s\n", "family", "level", "success", "vtx_med_mm",
+              "|db1|_med", "s_med");
+  nlohmann::json rows = nlohmann::json::array();
+  std::map<std::string, Series> series;
+  std::vector<std::string> order;
+  for (const RobustnessLevel& l : default_robustness_levels()) {
+    const RobustnessRow r = run_robustness_level(model, prior, l, o);
+    std::printf("%-20s %-26s %7.0f%% %12.3f %10.4f %8.2f\n", l.family.c_str(), l.label.c_str(),
+                100 * r.success_rate, r.median_vertex_err_mm, r.median_beta1_abs_err,
+                r.median_seconds);
+    std::fflush(stdout);
+    nlohmann::json runs = nlohmann::json::array();
+    for (const RobustnessRun& run : r.runs)
+      runs.push_back({{"seed", run.seed},
+                      {"vertex_err_mean_mm", run.vertex_err_mean_mm},
+                      {"beta1_abs_err", run.beta1_abs_err},
+                      {"blob_pixels", run.blob_pixels},
+                      {"seconds", run.seconds},
+                      {"success", run.success}});
+    rows.push_back({{"family", l.family},
+                    {"level", l.label},
+                    {"value", l.value},
+                    {"success_rate", r.success_rate},
+                    {"median_vertex_err_mm", r.median_vertex_err_mm},
+                    {"median_beta1_abs_err", r.median_beta1_abs_err},
+                    {"median_seconds", r.median_seconds},
+                    {"runs", runs}});
+    if (!series.count(l.family)) {
+      order.push_back(l.family);
+      series[l.family].label = l.family;
+      series[l.family].dots = true;
+    }
+    // x: the level's index within its family (families have different units).
+    Series& s = series[l.family];
+    s.x.push_back(static_cast<double>(s.x.size()));
+    s.y.push_back(r.success_rate);
+  }
+  std::filesystem::create_directories(a.out);
+  write_json(a.out + "/robustness.json", {{"frames", o.frames},
+                                          {"K", o.K},
+                                          {"tile", o.tile},
+                                          {"seeds", o.seeds},
+                                          {"first_seed", o.first_seed},
+                                          {"success",
+                                           {{"vertex_err_mean_mm_below", o.vertex_tolerance_mm},
+                                            {"beta1_abs_err_below", o.beta1_tolerance}}},
+                                          {"levels", rows}});
+  LinePlot plot;
+  plot.title = "Calibration success rate per perturbation level";
+  plot.xlabel = "level (index within the family, see robustness.json)";
+  plot.ylabel = "success rate";
+  plot.y_range = std::pair{-0.05, 1.05};
+  for (const std::string& f : order) plot.series.push_back(series[f]);
+  write_line_plot_png(a.out + "/robustness.png", plot);
+  std::printf("wrote %s/robustness.json and robustness.png\n", a.out.c_str());
+}
+
+}  // namespace
+
+void add_eval_robustness_subcommand(CLI::App& eval) {
+  auto a = std::make_shared<RobustnessArgs>();
+  auto* cmd = eval.add_subcommand(
+      "robustness", "Synthetic calibration under pose errors, noise, missing pixels, wrong masks");
+  cmd->add_option("--seeds", a->options.seeds, "seeds per level")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  cmd->add_option("--first-seed", a->options.first_seed, "first seed")->capture_default_str();
+  cmd->add_option("--frames", a->options.frames, "frames F per calibration")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  cmd->add_option("--tile", a->options.tile, "tile size")
+      ->check(CLI::Range(16, 1024))
+      ->capture_default_str();
+  cmd->add_option("--out", a->out, "output folder")->capture_default_str();
+  cmd->callback([a] { run_robustness(*a); });
+}
+
+}  // namespace glove::cli

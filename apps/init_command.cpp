@@ -1,0 +1,82 @@
+// glove init: automatic per-frame pose initialization from depth frames (issue 4, §3).
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/commands.h"
+#include "calibrate/pose_init.h"
+#include "common/error.h"
+#include "io/file.h"
+#include "io/frame_manifest.h"
+#include "io/intrinsics_io.h"
+#include "io/pose_io.h"
+
+namespace glove::cli {
+namespace {
+
+struct InitArgs {
+  std::string frames, out = "poses.json";
+  int K = 5;
+  std::uint64_t seed = PoseInitOptions{}.seed;
+  int tile = PoseInitOptions{}.tile;
+};
+
+void run_init(const InitArgs& a) {
+  namespace fs = std::filesystem;
+  const FrameSet set = load_frames(a.frames);
+  std::error_code ec;
+  if (fs::is_directory(a.out, ec)) throw Error(a.out, "--out is a directory, expected a file");
+  PoseInitOptions o;
+  o.seed = a.seed;
+  o.tile = a.tile;
+  // The output is itself a frame manifest (absolute paths, inline intrinsics and poses), so
+  // `glove calibrate --frames poses.json` takes the initialized poses as they are.
+  nlohmann::ordered_json manifest;
+  manifest["frames"] = nlohmann::ordered_json::array();
+  for (const LoadedFrame& f : set.frames) {
+    const HandModel model = HandModel::load_default(a.K, f.camera.handedness);
+    PoseInitReport rep;
+    const Pose p = initialize_pose(f, model, model.mean_shape(), o, &rep);
+    std::printf("%s: energy %.4g (golden %.4g), %d hypotheses, %.2f s\n", f.name.c_str(),
+                rep.energy, rep.golden, rep.hypotheses_rendered, rep.seconds);
+    std::fflush(stdout);
+    nlohmann::ordered_json e;
+    e["name"] = f.name;
+    e["depth"] = fs::absolute(f.depth_path).string();
+    if (f.mask) {
+      if (f.mask_path.empty())
+        throw Error(set.source, f.name + ": an inline mask cannot be written to the manifest");
+      e["mask"] = fs::absolute(f.mask_path).string();
+    }
+    e["intrinsics"] = nlohmann::ordered_json::parse(intrinsics_to_json(f.camera));
+    e["pose"] = nlohmann::ordered_json::parse(pose_to_json(p));
+    manifest["frames"].push_back(e);
+  }
+  write_file_atomic(a.out, manifest.dump(2) + "\n");
+  std::printf("wrote %s (%zu poses; usable as --frames for glove calibrate)\n", a.out.c_str(),
+              set.frames.size());
+}
+
+}  // namespace
+
+void add_init_command(CLI::App& app) {
+  auto a = std::make_shared<InitArgs>();
+  auto* c = app.add_subcommand(
+      "init", "Estimate an initial hand pose per depth frame (point cloud, hypotheses, LM)");
+  c->add_option("--frames", a->frames,
+                "frame manifest JSON, or a folder with intrinsics.json and N/depth.png")
+      ->required();
+  c->add_option("--out", a->out, "output: a frame manifest with the poses")->capture_default_str();
+  c->add_option("--K", a->K, "shape basis size K (beta = beta_mean)")
+      ->check(CLI::Range(1, 5))
+      ->capture_default_str();
+  c->add_option("--seed", a->seed, "random seed of the hypothesis search")->capture_default_str();
+  c->add_option("--tile", a->tile, "tile size of the scoring")
+      ->check(CLI::Range(16, 1024))
+      ->capture_default_str();
+  c->callback([a] { run_init(*a); });
+}
+
+}  // namespace glove::cli

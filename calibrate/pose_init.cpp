@@ -1,0 +1,363 @@
+#include "calibrate/pose_init.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+
+#include "calibrate/calibrator.h"
+#include "calibrate/lifted_energy.h"
+#include "common/error.h"
+#include "energy/golden_energy.h"
+#include "energy/pose_corpus.h"
+
+namespace glove {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+Eigen::Vector3d euler_zyx(const Eigen::Matrix3d& R) {
+  // R = Rz(c) Ry(b) Rx(a); returns (a, b, c).
+  const Eigen::Vector3d cba = R.eulerAngles(2, 1, 0);
+  return {cba[2], cba[1], cba[0]};
+}
+
+Eigen::Matrix3d random_rotation(std::mt19937_64& rng, double sd_rad) {
+  std::normal_distribution<double> n01;
+  Eigen::Vector3d axis(n01(rng), n01(rng), n01(rng));
+  if (axis.norm() < 1e-12) axis = Eigen::Vector3d::UnitZ();
+  return Eigen::AngleAxisd(sd_rad * n01(rng), axis.normalized()).toRotationMatrix();
+}
+
+// One hypothesis: where the model's coarse-vertex centroid sits, its global rotation and its
+// articulation. Parametrizing by the centroid (not the wrist) lets rotations be perturbed
+// without swinging the hand away from the cloud.
+struct Hypothesis {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  ArticulationVector art = ArticulationVector::Zero();
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  int group = 0;  // which sign combination of the PCA axes it descends from
+  double score = 0;
+  Pose pose = Pose::Zero();
+};
+
+Pose to_pose(Hypothesis& h, const HandModel& model, const Eigen::VectorXd& beta) {
+  Pose p = Pose::Zero();
+  p.segment<3>(kRotX) = euler_zyx(h.R);
+  p.tail<kArticulationDims>() = h.art;
+  p = project_pose(p);
+  h.art = p.tail<kArticulationDims>();
+  const Eigen::Vector3d m = model.posed_coarse(p, beta).rowwise().mean();
+  p.head<3>() = h.centre - m;
+  return project_pose(p);
+}
+
+}  // namespace
+
+LabelImage initialization_mask(const LoadedFrame& frame, const PoseInitOptions& o) {
+  const DepthImage& D = frame.depth;
+  if (frame.mask) {
+    LabelImage m = *frame.mask;
+    long n = 0;
+    for (size_t i = 0; i < m.label.size(); ++i) {
+      m.label[i] = (m.label[i] && D.depth[i] > 0) ? 1 : 0;
+      n += m.label[i];
+    }
+    if (n == 0) throw Error(frame.mask_path, frame.name + ": no mask pixel has a depth");
+    return m;
+  }
+  // No mask: the nearest connected blob. The nearest depth is taken at the 0.2 % quantile so a
+  // few flying pixels do not seed it.
+  std::vector<float> z;
+  for (float d : D.depth)
+    if (d > 0 && d < kBackgroundDepth) z.push_back(d);
+  if (z.empty()) throw Error(frame.depth_path, frame.name + ": no depth measurement");
+  const size_t q = z.size() / 500;
+  std::nth_element(z.begin(), z.begin() + q, z.end());
+  const float z0 = z[q];
+  const float zmax = z0 + static_cast<float>(o.blob_depth_band_m);
+  const int W = D.width, H = D.height;
+  int seed = -1;
+  float best = 1e30f;
+  for (int i = 0; i < W * H; ++i) {
+    const float d = D.depth[i];
+    if (d >= z0 && d <= zmax && d < best) best = d, seed = i;
+  }
+  LabelImage m(W, H);
+  std::vector<int> stack{seed};
+  m.label[seed] = 1;
+  // Depth jumps above 2 cm between neighbours separate the hand from what is behind it.
+  while (!stack.empty()) {
+    const int i = stack.back();
+    stack.pop_back();
+    const int u = i % W, v = i / W;
+    for (auto [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+      const int uu = u + du, vv = v + dv;
+      if (uu < 0 || uu >= W || vv < 0 || vv >= H) continue;
+      const int j = vv * W + uu;
+      const float d = D.depth[j];
+      if (m.label[j] || d <= 0 || d > zmax || std::abs(d - D.depth[i]) > 0.02f) continue;
+      m.label[j] = 1;
+      stack.push_back(j);
+    }
+  }
+  return m;
+}
+
+Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eigen::VectorXd& beta,
+                     const PoseInitOptions& o, PoseInitReport* report) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (beta.size() != model.num_shape_params())
+    throw Error(frame.name, "beta size differs from the model's K");
+  const Intrinsics& K = frame.camera;
+  const LabelImage mask = initialization_mask(frame, o);
+
+  // 1. The cloud, with points far from the median depth (mask bleeding onto the background)
+  // dropped.
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<float> zs;
+  for (int v = 0; v < K.height; ++v)
+    for (int u = 0; u < K.width; ++u)
+      if (mask.label[size_t(v) * K.width + u]) zs.push_back(frame.depth.at(u, v));
+  std::nth_element(zs.begin(), zs.begin() + zs.size() / 2, zs.end());
+  const double zmed = zs[zs.size() / 2];
+  for (int v = 0; v < K.height; ++v)
+    for (int u = 0; u < K.width; ++u) {
+      if (!mask.label[size_t(v) * K.width + u]) continue;
+      const double z = frame.depth.at(u, v);
+      if (std::abs(z - zmed) < 0.1) pts.push_back(K.unproject(u, v, z));
+    }
+  if (pts.size() < 20)
+    throw Error(frame.depth_path, frame.name + ": too few hand pixels to initialize a pose (" +
+                                      std::to_string(pts.size()) + ")");
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const auto& p : pts) c += p;
+  c /= double(pts.size());
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const auto& p : pts) C += (p - c) * (p - c).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);  // ascending eigenvalues
+  const Eigen::Vector3d e_len = eig.eigenvectors().col(2);
+  Eigen::Vector3d e_nrm = eig.eigenvectors().col(0);
+  if (e_nrm.z() > 0) e_nrm = -e_nrm;  // towards the camera, so group 0 is "palm to camera"
+
+  // Which end is the wrist: where the mask is cut while the depth goes on smoothly (the forearm
+  // is not in the mask). Mask-border pixels whose outside neighbour has a depth within 3 cm vote
+  // by the side of the centroid they lie on along the length axis.
+  int wrist_votes[2] = {0, 0};
+  for (int v = 1; v + 1 < K.height; ++v)
+    for (int u = 1; u + 1 < K.width; ++u) {
+      const size_t i = size_t(v) * K.width + u;
+      if (!mask.label[i]) continue;
+      const float z = frame.depth.depth[i];
+      for (auto [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+        const size_t j = size_t(v + dv) * K.width + (u + du);
+        const float zj = frame.depth.depth[j];
+        if (mask.label[j] || zj <= 0 || std::abs(zj - z) > 0.03f) continue;
+        const double s = (K.unproject(u, v, z) - c).dot(e_len);
+        ++wrist_votes[s > 0 ? 1 : 0];
+        break;
+      }
+    }
+  // Group bit 0 flips the length axis; with a clear cue only the side pointing away from the
+  // wrist is searched.
+  Eigen::Vector3d e_len_oriented = e_len;
+  bool length_known = false;
+  const int votes = wrist_votes[0] + wrist_votes[1];
+  if (o.use_forearm_cue && votes >= 8 &&
+      std::max(wrist_votes[0], wrist_votes[1]) >= 3 * std::min(wrist_votes[0], wrist_votes[1])) {
+    length_known = true;
+    if (wrist_votes[1] > wrist_votes[0]) e_len_oriented = -e_len;  // fingers away from the wrist
+  }
+
+  // The tile the hypotheses are scored in: cropped from the mask's bounding box, so it does not
+  // depend on any pose.
+  LoadedFrame masked = frame;
+  masked.mask = mask;
+  masked.initial_pose = rest_pose(c.x(), c.y(), c.z());
+  const CalibrationFrame tile = prepare_calibration_frame(masked, model, beta, o.tile,
+                                                          o.preparation);
+  const TileRenderer renderer(model.triangles(), {}, o.tile, o.tile);
+  const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
+  const int n_pix = o.tile * o.tile;
+
+  // The hand's own axes (as in calibrate/synthetic.cpp): fingers along `length`, palm `volar`.
+  const HandTemplate& t = model.hand_template();
+  const Eigen::Vector3d length = t.joints.col(digit_joint(kMiddle, 1)).normalized();
+  Eigen::Vector3d volar = -t.dorsal.col(kWristJoint);
+  volar = (volar - volar.dot(length) * length).normalized();
+  Eigen::Matrix3d hand_axes;
+  hand_axes << length, volar, length.cross(volar);
+
+  std::vector<ArticulationVector> configs = {prior.mean()};
+  ArticulationVector open = ArticulationVector::Zero(), fist = ArticulationVector::Zero();
+  for (const KeyPose& k : key_poses()) {
+    if (k.name == "open" || k.name == "relaxed" || k.name == "spread")
+      configs.push_back(articulation(k.theta));
+    if (k.name == "open") open = articulation(k.theta);
+    if (k.name == "fist") fist = articulation(k.theta);
+  }
+  // One digit's curl set anywhere between open and fist: a finger bent the other way cannot be
+  // found by the LM (no overlap, no gradient), so the search must propose it.
+  auto recurl = [&](ArticulationVector& art, int digit, double c) {
+    for (int slot : {kSlotProximalFlexion, kSlotMiddleFlexion, kSlotDistalFlexion}) {
+      const int j = digit_param(digit, slot) - kGlobalPoseDims;
+      art[j] = open[j] + c * (fist[j] - open[j]);
+    }
+  };
+
+  std::mt19937_64 rng(o.seed);
+  std::normal_distribution<double> n01;
+  const Eigen::Vector3d centre0 = c + o.depth_offset_m * c.normalized();
+  const int groups = 4;
+  const int per_group = std::max(1, o.hypotheses / groups);
+
+  std::vector<Hypothesis> batch;
+  for (int g = 0; g < groups; ++g) {
+    const double s_len = (g & 1) ? -1.0 : 1.0, s_nrm = (g & 2) ? -1.0 : 1.0;
+    const Eigen::Vector3d a = s_len * e_len_oriented, b = s_nrm * e_nrm;
+    Eigen::Matrix3d cam_axes;
+    cam_axes << a, b, a.cross(b);
+    const Eigen::Matrix3d base = cam_axes * hand_axes.transpose();
+    for (int k = 0; k < per_group; ++k) {
+      Hypothesis h;
+      h.group = g;
+      h.centre = centre0;
+      h.art = configs[k % configs.size()];
+      const int variant = (k / int(configs.size())) % 4;
+      // PCA's length axis is off the middle finger when the thumb or fingers spread: try
+      // in-plane turns, and random tilts.
+      if (variant == 1) h.R = Eigen::AngleAxisd(20 * kDeg, b).toRotationMatrix() * base;
+      else if (variant == 2) h.R = Eigen::AngleAxisd(-20 * kDeg, b).toRotationMatrix() * base;
+      else if (variant == 3) h.R = random_rotation(rng, o.rotation_sd_deg * kDeg) * base;
+      else h.R = base;
+      batch.push_back(h);
+    }
+  }
+
+  // Scratch for the batched renders.
+  HandModel::Batch upsilon_ws;
+  TileRenderer::Workspace render_ws;
+  std::vector<Eigen::Matrix3Xf> meshes;
+  std::vector<float> depth;
+  int rendered = 0;
+  auto score = [&](std::vector<Hypothesis>& hs) {
+    const size_t n = hs.size();
+    std::vector<Pose> thetas(n);
+    std::vector<Eigen::VectorXd> betas(n, beta);
+    for (size_t i = 0; i < n; ++i) thetas[i] = hs[i].pose = to_pose(hs[i], model, beta);
+    meshes.resize(n);
+    std::vector<float*> mesh_out(n);
+    std::vector<const float*> mesh_in(n);
+    for (size_t i = 0; i < n; ++i) {
+      meshes[i].resize(3, model.num_vertices());
+      mesh_out[i] = meshes[i].data();
+      mesh_in[i] = meshes[i].data();
+    }
+    model.upsilon_batch(thetas, betas, mesh_out, upsilon_ws);
+    depth.resize(n * n_pix);
+    std::vector<float*> depth_out(n);
+    for (size_t i = 0; i < n; ++i) depth_out[i] = depth.data() + i * n_pix;
+    const Intrinsics cam = tile.camera;
+    renderer.render(mesh_in, std::span<const Intrinsics>(&cam, 1), depth_out, {}, render_ws);
+    rendered += int(n);
+    for (size_t i = 0; i < n; ++i)
+      hs[i].score = golden_energy(tile.observed.depth.data(), depth_out[i], n_pix) +
+                    o.prior_weight * prior.energy(thetas[i]);
+  };
+  auto by_score = [](const Hypothesis& a, const Hypothesis& b) { return a.score < b.score; };
+
+  // 2. The search: each group keeps its own elites, so palm-front and palm-back (and both ends
+  // of the length axis) all survive to the refinement.
+  score(batch);
+  std::vector<std::vector<Hypothesis>> elites(groups);
+  const int keep = std::max(1, o.elites / groups);
+  for (const Hypothesis& h : batch) elites[h.group].push_back(h);
+  for (auto& e : elites) {
+    std::sort(e.begin(), e.end(), by_score);
+    if (int(e.size()) > keep) e.resize(keep);
+  }
+  for (int round = 0; round < o.rounds; ++round) {
+    const double shrink = std::pow(0.5, round / 2);
+    batch.clear();
+    // After two rounds, sign combinations far behind the best stop drawing hypotheses, and the
+    // round's budget goes to the rest.
+    std::vector<int> active;
+    double best_score = elites[0].front().score;
+    for (const auto& e : elites) best_score = std::min(best_score, e.front().score);
+    for (int g = 0; g < groups; ++g)
+      if ((!length_known || (g & 1) == 0) &&
+          (round < 2 || elites[g].front().score <= 1.5 * best_score))
+        active.push_back(g);
+    const int per_active = std::max(1, o.hypotheses / int(active.size()));
+    for (int g : active)
+      for (int k = 0; k < per_active; ++k) {
+        Hypothesis h = elites[g][(k / 2) % elites[g].size()];
+        h.R = random_rotation(rng, shrink * o.rotation_sd_deg * kDeg) * h.R;
+        h.centre += shrink * o.translation_sd_m *
+                    Eigen::Vector3d(n01(rng), n01(rng), 0.5 * n01(rng));
+        for (int j = 0; j < kArticulationDims; ++j)
+          h.art[j] += shrink * o.joint_sd_deg * kDeg * n01(rng);
+        if (k % 2 == 1)
+          recurl(h.art, std::uniform_int_distribution<int>(0, kDigits - 1)(rng),
+                 std::uniform_real_distribution<double>(0.0, 1.0)(rng));
+        batch.push_back(h);
+      }
+    score(batch);
+    for (const Hypothesis& h : batch) elites[h.group].push_back(h);
+    for (auto& e : elites) {
+      std::sort(e.begin(), e.end(), by_score);
+      if (int(e.size()) > keep) e.resize(keep);
+    }
+  }
+  std::vector<Hypothesis> best;
+  for (int g = 0; g < groups; ++g)
+    if (!length_known || (g & 1) == 0) best.push_back(elites[g].front());
+  std::sort(best.begin(), best.end(), by_score);
+
+  // 3. Pose-only LM with the prior from the best few.
+  std::vector<CalibrationFrame> frames(1, tile);
+  LiftedEnergyOptions eo;
+  eo.prior_weight = o.prior_weight;
+  eo.optimize_shape = false;
+  LevenbergMarquardtOptions so = CalibrationOptions::default_solver_options();
+  so.max_iterations = o.lm_iterations;
+  so.record_history = false;
+  Pose winner = best.front().pose;
+  double winner_e = best.front().score, winner_gold = 0;
+  bool refined = false;
+  for (int i = 0; i < std::min<int>(o.refine, int(best.size())); ++i) {
+    frames[0].initial_pose = best[i].pose;
+    LiftedEnergy energy(model, renderer, frames, prior, eo);
+    energy.set_fixed_shape(beta);
+    const Pose p0 = best[i].pose;
+    Eigen::VectorXd x = energy.pack(std::span<const Pose>(&p0, 1), beta);
+    if (o.lm_iterations > 0) solve_projected_lm(energy, x, so);
+    const auto fe = energy.frame_energies(x);
+    const double e = fe[0].golden + fe[0].prior;
+    if (!refined || e < winner_e) {
+      winner = energy.pose(x, 0), winner_e = e, winner_gold = fe[0].golden;
+      refined = true;
+    }
+  }
+  if (report) {
+    report->centroid = c;
+    report->length_axis = e_len;
+    report->normal_axis = e_nrm;
+    report->cloud_points = int(pts.size());
+    report->length_from_forearm = length_known;
+    report->search_energy = best.front().score;
+    report->energy = winner_e;
+    report->golden = winner_gold;
+    report->hypotheses_rendered = rendered;
+    report->seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  return winner;
+}
+
+}  // namespace glove

@@ -1,0 +1,69 @@
+#pragma once
+// Automatic pose initialization from one depth frame (issue 4, §3): the paper took initial poses
+// from a hand tracker; Glove finds them from the frame alone.
+//   1. The hand's point cloud (mask pixels with depth; without a mask the nearest connected depth
+//      blob), its centroid and principal axes: longest ≈ hand length, smallest ≈ palm normal.
+//   2. A multi-hypothesis search in the spirit of PSO: each round renders all hypotheses (global
+//      rotations around the PCA frame with both signs of both axes, × finger configurations from
+//      the key poses and the prior mean) in ONE tiled render call, scores them by the golden
+//      energy + λ·prior, keeps the best and perturbs them with shrinking spread.
+//   3. A pose-only Levenberg-Marquardt (LiftedEnergy, F = 1, shape fixed) with the pose prior
+//      from the few best hypotheses; the lowest final energy wins.
+// Deterministic for a seed. See docs/init.md.
+#include <cstdint>
+
+#include <Eigen/Core>
+
+#include "calibrate/frame_preparation.h"
+#include "energy/pose_prior.h"
+#include "io/frame_manifest.h"
+#include "model/hand_model.h"
+
+namespace glove {
+
+struct PoseInitOptions {
+  int tile = 128;  // tile size of the scoring (≈ the hand's pixel size at 320 x 240)
+  int hypotheses = 64;  // per round, rendered in one call
+  int rounds = 20;      // rounds after the first
+  int elites = 16;      // hypotheses kept between rounds (a quarter per sign combination)
+  // Spread of the perturbations in round 1, halved every two rounds.
+  double rotation_sd_deg = 12.0;
+  double translation_sd_m = 0.01;
+  double joint_sd_deg = 10.0;
+  // The model's centroid is placed this far behind the cloud's (a camera sees the front surface).
+  double depth_offset_m = 0.01;
+  // Orient the length axis away from where the mask is cut but the depth continues (the
+  // forearm); off, or without a clear cue, both directions are searched.
+  bool use_forearm_cue = true;
+  int refine = 4;             // best hypotheses refined by the LM (one per sign combination)
+  int lm_iterations = 40;     // per refinement
+  double prior_weight = 1e-7;  // λ_prior, as in calibration
+  std::uint64_t seed = 1;
+  const PosePrior* prior = nullptr;  // nullptr: PosePrior::default_prior()
+  // Without a mask: the blob is the pixels within this depth of the nearest valid one, connected.
+  double blob_depth_band_m = 0.15;
+  FramePreparationOptions preparation;
+};
+
+struct PoseInitReport {
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  // of the hand cloud, camera coordinates
+  Eigen::Vector3d length_axis = Eigen::Vector3d::Zero(), normal_axis = Eigen::Vector3d::Zero();
+  int cloud_points = 0;
+  bool length_from_forearm = false;  // the forearm cue decided the length direction
+  double search_energy = 0;  // best score after the search (golden + λ prior)
+  double energy = 0;         // after the LM (golden + λ prior)
+  double golden = 0;         // golden part of `energy`
+  int hypotheses_rendered = 0;
+  double seconds = 0;
+};
+
+// The hand mask initialize_pose uses: frame.mask if given, else the nearest connected depth blob.
+// Throws glove::Error naming the frame if no pixel qualifies.
+LabelImage initialization_mask(const LoadedFrame& frame, const PoseInitOptions& options = {});
+
+// A pose for `frame` (β with the model's K entries, usually β_mean). frame.initial_pose is
+// ignored. Throws glove::Error naming the frame when it has no usable hand pixels.
+Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eigen::VectorXd& beta,
+                     const PoseInitOptions& options = {}, PoseInitReport* report = nullptr);
+
+}  // namespace glove

@@ -1,0 +1,126 @@
+#include "calibrate/real_eval.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include "common/error.h"
+
+namespace glove {
+namespace {
+
+double since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void measure(ModelEval& m, const HandModel& model, const RealEvalResult& r) {
+  const TileRenderer renderer(model.triangles(), {}, r.frames[0].observed.width,
+                              r.frames[0].observed.height);
+  double abs_sum = 0;
+  long n = 0;
+  m.frames.clear();
+  m.iou_min = 1, m.iou_mean = 0, m.iou_known_mean = 0, m.energy = 0;
+  for (size_t f = 0; f < r.frames.size(); ++f) {
+    const DepthImage rendered =
+        renderer.render(model.upsilon(m.result.poses[f], m.result.beta), r.frames[f].camera);
+    FitMetrics fm = fit_metrics(r.frames[f], r.tile_masks[f], rendered);
+    fm.golden = m.result.energies_final[f].golden;
+    fm.prior = m.result.energies_final[f].prior;
+    abs_sum += fm.depth_mae_mm * fm.depth_pixels;
+    n += fm.depth_pixels;
+    m.iou_mean += fm.iou / r.frames.size();
+    m.iou_min = std::min(m.iou_min, fm.iou);
+    m.iou_known_mean += fm.iou_known / r.frames.size();
+    m.energy += fm.energy();
+    m.frames.push_back(fm);
+  }
+  m.depth_mae_mm = n ? abs_sum / n : 0;
+}
+
+}  // namespace
+
+FitMetrics fit_metrics(const CalibrationFrame& frame, const LabelImage& tile_mask,
+                       const DepthImage& rendered) {
+  const DepthImage& obs = frame.observed;
+  if (rendered.width != obs.width || rendered.height != obs.height ||
+      tile_mask.width != obs.width || tile_mask.height != obs.height)
+    throw Error(frame.name, "fit metrics: tile sizes differ");
+  long inter = 0, uni = 0, uni_known = 0, n = 0;
+  double abs_sum = 0;
+  for (size_t i = 0; i < obs.depth.size(); ++i) {
+    const bool hit = rendered.depth[i] < kBackgroundDepth;
+    const bool hand = tile_mask.label[i] != 0;
+    inter += hit && hand;
+    uni += hit || hand;
+    const float z = obs.depth[i];
+    // Unknown tile pixels outside the mask (wrist, forearm, occluders; observed 0) do not count
+    // against the model in this variant.
+    uni_known += hand || (hit && z != 0);
+    if (hit && hand && z > 0 && z < kBackgroundDepth) {
+      abs_sum += std::abs(double(z) - rendered.depth[i]);
+      ++n;
+    }
+  }
+  FitMetrics m;
+  m.iou = uni ? double(inter) / uni : 0;
+  m.iou_known = uni_known ? double(inter) / uni_known : 0;
+  m.depth_pixels = n;
+  m.depth_mae_mm = n ? 1000.0 * abs_sum / n : 0;
+  return m;
+}
+
+RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& o) {
+  auto log = [&](const std::string& s) {
+    if (o.log) o.log(s);
+  };
+  RealEvalResult r;
+  r.source = set.source;
+  const Handedness hand = set.frames.front().camera.handedness;
+  for (const LoadedFrame& f : set.frames)
+    if (f.camera.handedness != hand)
+      throw Error(set.source, f.name + "'s intrinsics say a different hand than " +
+                                  set.frames.front().name + "'s; evaluate one hand at a time");
+  const HandModel model = HandModel::load_default(o.K, hand);
+  const Eigen::VectorXd beta0 = model.mean_shape();
+
+  // Initialization, and the tiles: cropped from the mask's bounding box, so the tile (and the
+  // metrics) do not depend on the poses being compared.
+  const auto t_init = std::chrono::steady_clock::now();
+  for (const LoadedFrame& f : set.frames) {
+    PoseInitReport rep;
+    LoadedFrame masked = f;
+    masked.mask = f.mask ? *f.mask : initialization_mask(f, o.init);
+    masked.initial_pose = initialize_pose(f, model, beta0, o.init, &rep);
+    char line[256];
+    std::snprintf(line, sizeof line, "init %s: energy %.4g, %.2f s", f.name.c_str(), rep.energy,
+                  rep.seconds);
+    log(line);
+    r.init.push_back(rep);
+    r.names.push_back(f.name);
+    r.frames.push_back(prepare_calibration_frame(masked, model, beta0, o.tile,
+                                                 o.init.preparation));
+    const CropWindow win =
+        crop_window_from_mask_bbox(*masked.mask, o.init.preparation.mask_pad_fraction);
+    r.tile_masks.push_back(resample_to_tile(*masked.mask, f.camera, win, o.tile, o.tile));
+  }
+  r.init_seconds = since(t_init);
+
+  const PosePrior& prior = PosePrior::default_prior();
+  CalibrationOptions tco = o.calibration;
+  tco.energy.optimize_shape = false;
+  auto t = std::chrono::steady_clock::now();
+  r.template_fit.result = calibrate(model, r.frames, prior, tco, beta0);
+  r.template_fit.seconds = since(t);
+  measure(r.template_fit, model, r);
+  log("template: " + r.template_fit.result.summary.brief_report());
+
+  t = std::chrono::steady_clock::now();
+  r.personalized.result = calibrate(model, r.frames, prior, o.calibration, beta0);
+  r.personalized.seconds = since(t);
+  measure(r.personalized, model, r);
+  log("personalized: " + r.personalized.result.summary.brief_report());
+  return r;
+}
+
+}  // namespace glove

@@ -1,0 +1,66 @@
+#pragma once
+// Evaluation on real depth frames with masks (issue 4, §4; `glove eval real`): initialize every
+// frame's pose automatically, then fit (i) the template, β = β_mean with the poses optimized
+// alone, and (ii) the personalized model, a full calibration of β and the poses. Both are
+// measured on what a real frame offers without ground truth: silhouette overlap with the mask
+// and the depth residual on mask pixels. See docs/init.md.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "calibrate/calibrator.h"
+#include "calibrate/pose_init.h"
+#include "io/frame_manifest.h"
+
+namespace glove {
+
+struct RealEvalOptions {
+  int K = 5;
+  int tile = 128;  // the hand spans ~130 px at 320 x 240: larger tiles only repeat pixels
+  PoseInitOptions init;
+  CalibrationOptions calibration;
+  // Called with a line of progress ("init frame 3: ...", "template: ...").
+  std::function<void(const std::string&)> log;
+};
+
+// Fit measures of one model on one frame, in its tile.
+struct FitMetrics {
+  double iou = 0;           // |rendered silhouette ∩ mask| / |rendered ∪ mask|
+  // The same with model pixels over unknown tile pixels outside the mask (the wrist and forearm
+  // the mask leaves out, where the golden energy is blind too) left out of the union.
+  double iou_known = 0;
+  double depth_mae_mm = 0;  // mean |observed − rendered| over mask pixels with depth hit by the model
+  long depth_pixels = 0;    // pixels behind depth_mae_mm
+  double golden = 0, prior = 0;  // energy parts (prior already × λ)
+  double energy() const { return golden + prior; }
+};
+
+struct ModelEval {
+  std::vector<FitMetrics> frames;
+  CalibrationResult result;
+  double seconds = 0;
+  // Totals: IoU mean and minimum over frames, depth MAE pooled over all pixels, energy summed.
+  double iou_mean = 0, iou_min = 0, depth_mae_mm = 0, energy = 0;
+  double iou_known_mean = 0;
+};
+
+struct RealEvalResult {
+  std::string source;
+  std::vector<std::string> names;
+  std::vector<CalibrationFrame> frames;  // tiles, initial poses from the initializer
+  std::vector<LabelImage> tile_masks;    // the masks resampled to the tiles
+  std::vector<PoseInitReport> init;
+  double init_seconds = 0;
+  ModelEval template_fit, personalized;
+};
+
+// The tile-space metrics of `rendered` (a tile rendered with frame.camera).
+FitMetrics fit_metrics(const CalibrationFrame& frame, const LabelImage& tile_mask,
+                       const DepthImage& rendered);
+
+// Runs the evaluation. Throws glove::Error for unusable frames.
+RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& options = {});
+
+}  // namespace glove

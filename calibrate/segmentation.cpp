@@ -1,0 +1,227 @@
+#include "calibrate/segmentation.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include <Eigen/Eigenvalues>
+
+#include "common/error.h"
+#include "io/depth_io.h"
+
+namespace glove {
+namespace {
+
+// 8-connected components of `in` (pixels with in[i] != 0) where neighbouring depths differ by
+// less than `step`. Returns the component id per pixel (-1 outside) and the component count.
+int depth_components(const DepthImage& d, const std::vector<char>& in, float step,
+                     std::vector<int>& comp) {
+  const int W = d.width, H = d.height;
+  comp.assign(in.size(), -1);
+  std::vector<int> stack;
+  int n = 0;
+  for (int start = 0; start < W * H; ++start) {
+    if (!in[start] || comp[start] >= 0) continue;
+    comp[start] = n;
+    stack.push_back(start);
+    while (!stack.empty()) {
+      const int i = stack.back();
+      stack.pop_back();
+      const int u = i % W, v = i / W;
+      for (int dv = -1; dv <= 1; ++dv)
+        for (int du = -1; du <= 1; ++du) {
+          const int uu = u + du, vv = v + dv;
+          if (uu < 0 || uu >= W || vv < 0 || vv >= H) continue;
+          const int j = vv * W + uu;
+          if (!in[j] || comp[j] >= 0 || std::abs(d.depth[j] - d.depth[i]) >= step) continue;
+          comp[j] = n;
+          stack.push_back(j);
+        }
+    }
+    ++n;
+  }
+  return n;
+}
+
+}  // namespace
+
+LabelImage segment_hand(const DepthImage& depth, const Intrinsics& K, const SegmentationOptions& o,
+                        SegmentationReport* report, const std::string& frame_name) {
+  const int W = depth.width, H = depth.height;
+  if (W != K.width || H != K.height)
+    throw Error(frame_name, "depth image is " + std::to_string(W) + "x" + std::to_string(H) +
+                                ", the intrinsics say " + std::to_string(K.width) + "x" +
+                                std::to_string(K.height));
+  auto valid = [&](float z) { return z >= o.min_depth_m && z <= o.max_depth_m; };
+  std::vector<char> rejected(depth.depth.size(), 0);  // blobs too small to be a hand
+  std::vector<int> comp;
+  float z0 = 0;
+  int best = -1;
+  for (int attempt = 0; attempt < o.max_attempts && best < 0; ++attempt) {
+    std::vector<float> zs;
+    for (size_t i = 0; i < depth.depth.size(); ++i)
+      if (!rejected[i] && valid(depth.depth[i])) zs.push_back(depth.depth[i]);
+    if (zs.empty()) {
+      if (attempt == 0)
+        throw Error(frame_name, "no valid depth (all pixels missing or outside [" +
+                                    std::to_string(o.min_depth_m) + ", " +
+                                    std::to_string(o.max_depth_m) + "] m): nothing to segment");
+      break;
+    }
+    // A quantile, not the minimum: single flying pixels in front of the hand are common.
+    const size_t k = std::min(
+        zs.size() - 1, std::max<size_t>(10, static_cast<size_t>(o.seed_fraction * zs.size())));
+    std::nth_element(zs.begin(), zs.begin() + k, zs.end());
+    z0 = zs[k];
+    std::vector<char> in(depth.depth.size());
+    for (size_t i = 0; i < in.size(); ++i)
+      in[i] = !rejected[i] && valid(depth.depth[i]) && depth.depth[i] <= z0 + o.depth_band_m;
+    const int n = depth_components(depth, in, static_cast<float>(o.step_m), comp);
+    // The blob holding most of the pixels in front of z0 (the nearest surface, not a speck).
+    std::vector<int> front(n, 0), size(n, 0);
+    std::vector<double> area(n, 0);  // m², each pixel covering z² / (fx fy)
+    for (size_t i = 0; i < comp.size(); ++i) {
+      if (comp[i] < 0) continue;
+      ++size[comp[i]];
+      const double z = depth.depth[i];
+      area[comp[i]] += z * z / (K.fx * K.fy);
+      if (z <= z0) ++front[comp[i]];
+    }
+    int c_best = -1;
+    for (int c = 0; c < n; ++c)
+      if (c_best < 0 || front[c] > front[c_best] ||
+          (front[c] == front[c_best] && size[c] > size[c_best]))
+        c_best = c;
+    if (c_best < 0) break;
+    if (size[c_best] >= o.min_blob_pixels && area[c_best] >= o.min_blob_area_m2) {
+      best = c_best;
+    } else {
+      // Something small in front of the hand (an edge of the desk, a sensor artefact): drop it
+      // and seed again behind it.
+      for (size_t i = 0; i < comp.size(); ++i)
+        if (comp[i] == c_best) rejected[i] = 1;
+    }
+  }
+  if (best < 0)
+    throw Error(frame_name, "no connected depth blob of at least " +
+                                std::to_string(o.min_blob_pixels) + " pixels and " +
+                                std::to_string(o.min_blob_area_m2 * 1e4) + " cm² within " +
+                                std::to_string(o.depth_band_m) + " m of the nearest depth");
+
+  LabelImage mask(W, H);
+  std::vector<int> idx;
+  for (size_t i = 0; i < comp.size(); ++i)
+    if (comp[i] == best) {
+      mask.label[i] = kMaskHand;
+      idx.push_back(static_cast<int>(i));
+    }
+  SegmentationReport rep;
+  rep.seed_depth_m = z0;
+  rep.blob_pixels = static_cast<int>(idx.size());
+
+  // Principal axis of the blob's 3D points (hand + forearm: elongated along the arm).
+  Eigen::Matrix3Xd P(3, idx.size());
+  for (size_t j = 0; j < idx.size(); ++j)
+    P.col(j) = K.unproject(idx[j] % W, idx[j] / W, depth.depth[idx[j]]);
+  const Eigen::Vector3d mean = P.rowwise().mean();
+  const Eigen::Matrix3Xd Q = P.colwise() - mean;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(Q * Q.transpose());
+  Eigen::Vector3d axis = eig.eigenvectors().col(2), side = eig.eigenvectors().col(1);
+  Eigen::VectorXd t = axis.transpose() * Q;
+  // Cross-section width per bin along t from `t_start` in direction `dir` (±1): the extent
+  // across the axis, along the second principal direction.
+  const Eigen::VectorXd side_s = side.transpose() * Q;
+  const double t_lo = t.minCoeff(), t_hi = t.maxCoeff();
+  const int bins = static_cast<int>(std::ceil((t_hi - t_lo) / o.bin_m)) + 1;
+  auto profile = [&](double t_start, double dir) {
+    std::vector<double> lo(bins, std::numeric_limits<double>::infinity()),
+        hi(bins, -std::numeric_limits<double>::infinity()), w(bins, 0);
+    for (Eigen::Index j = 0; j < t.size(); ++j) {
+      const int b = std::clamp(static_cast<int>(dir * (t[j] - t_start) / o.bin_m), 0, bins - 1);
+      lo[b] = std::min(lo[b], side_s[j]);
+      hi[b] = std::max(hi[b], side_s[j]);
+    }
+    for (int b = 0; b < bins; ++b) w[b] = hi[b] > lo[b] ? hi[b] - lo[b] : 0;
+    return w;
+  };
+  auto max_width = [&](const std::vector<double>& w, double upto_m) {
+    double m = 0;
+    for (int b = 0; b < bins && b * o.bin_m < upto_m; ++b) m = std::max(m, w[b]);
+    return m;
+  };
+  // Which end holds the fingertips: the end with the palm, clearly wider than a forearm; when
+  // the two ends are alike (no forearm in view, a fist), the end away from the image border
+  // (the arm leaves the image), else the nearer end.
+  const std::vector<double> w_lo = profile(t_lo, 1), w_hi = profile(t_hi, -1);
+  const double palm_lo = max_width(w_lo, o.palm_zone_m), palm_hi = max_width(w_hi, o.palm_zone_m);
+  const double end_zone = 0.03;
+  int border_lo = 0, border_hi = 0;
+  double z_lo = 0, z_hi = 0;
+  int n_lo = 0, n_hi = 0;
+  for (size_t j = 0; j < idx.size(); ++j) {
+    const int u = idx[j] % W, v = idx[j] / W;
+    const bool border = u <= 1 || v <= 1 || u >= W - 2 || v >= H - 2;
+    if (t[j] < t_lo + end_zone) border_lo += border, z_lo += P(2, j), ++n_lo;
+    if (t[j] > t_hi - end_zone) border_hi += border, z_hi += P(2, j), ++n_hi;
+  }
+  bool flip;  // true: the fingertips are at t_hi
+  if (palm_hi > 1.2 * palm_lo || palm_lo > 1.2 * palm_hi)
+    flip = palm_hi > palm_lo;
+  else if ((border_lo > 0) != (border_hi > 0))
+    flip = border_lo > 0;
+  else
+    flip = z_lo / std::max(1, n_lo) > z_hi / std::max(1, n_hi);
+  if (flip) axis = -axis, t = -t;
+  rep.centroid = mean;
+  rep.axis = axis;
+  rep.blob_length_m = t_hi - t_lo;
+  rep.width_profile_m = flip ? w_hi : w_lo;
+  const double t_tip = t.minCoeff();
+
+  if (o.cut_wrist && rep.blob_length_m > o.hand_length_m) {
+    // The wrist: past the palm's widest bin, the first bin narrowed to the forearm's width
+    // (the median width beyond hand_length_m), plus wrist_offset_m (the heel of the hand lies
+    // between that narrowing and the wrist crease); never beyond hand_length_m.
+    const std::vector<double>& w = rep.width_profile_m;
+    const int b_hand = static_cast<int>(o.hand_length_m / o.bin_m);
+    std::vector<double> arm;
+    for (int b = b_hand; b < bins; ++b)
+      if (w[b] > 0) arm.push_back(w[b]);
+    double cut = o.hand_length_m;
+    if (arm.size() >= 3) {
+      std::nth_element(arm.begin(), arm.begin() + arm.size() / 2, arm.end());
+      const double forearm = arm[arm.size() / 2];
+      int b_palm = 0;
+      for (int b = 0; b < bins && b * o.bin_m < o.palm_zone_m; ++b)
+        if (w[b] > w[b_palm]) b_palm = b;
+      for (int b = b_palm; b < b_hand; ++b)
+        if (w[b] > 0 && w[b] <= o.narrow_ratio * forearm) {
+          cut = std::min(cut, (b + 1) * o.bin_m + o.wrist_offset_m);
+          break;
+        }
+    }
+    rep.cut_at_m = cut;
+    for (size_t j = 0; j < idx.size(); ++j)
+      if (t[j] - t_tip > cut) {
+        mask.label[idx[j]] = 0;
+        rep.wrist_cut = true;
+      }
+  }
+  rep.hand_pixels = static_cast<int>(
+      std::count(mask.label.begin(), mask.label.end(), static_cast<std::uint8_t>(kMaskHand)));
+  if (report) *report = std::move(rep);
+  return mask;
+}
+
+double mask_iou(const LabelImage& a, const LabelImage& b) {
+  if (a.width != b.width || a.height != b.height) throw Error("mask_iou", "masks differ in size");
+  long inter = 0, uni = 0;
+  for (size_t i = 0; i < a.label.size(); ++i) {
+    inter += a.label[i] && b.label[i];
+    uni += a.label[i] || b.label[i];
+  }
+  return uni ? static_cast<double>(inter) / uni : 1.0;
+}
+
+}  // namespace glove

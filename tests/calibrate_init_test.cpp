@@ -1,0 +1,156 @@
+// Automatic pose initialization (calibrate/pose_init.h) on a rendered frame with a known pose,
+// and on a real hadjust frame when ../shared has it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+
+#include <Eigen/Geometry>
+
+#include "calibrate/pose_init.h"
+#include "calibrate/real_eval.h"
+#include "common/error.h"
+#include "energy/golden_energy.h"
+#include "io/depth_io.h"
+#include "render/tile_renderer.h"
+
+namespace glove {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+Eigen::Matrix3d rotation(const Pose& p) {
+  return (Eigen::AngleAxisd(p[kRotZ], Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(p[kRotY], Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(p[kRotX], Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+Eigen::Vector3d volar_axis(const HandModel& model) {
+  const HandTemplate& t = model.hand_template();
+  const Eigen::Vector3d length = t.joints.col(digit_joint(kMiddle, 1)).normalized();
+  Eigen::Vector3d volar = -t.dorsal.col(kWristJoint);
+  return (volar - volar.dot(length) * length).normalized();
+}
+
+// The hand facing the camera with fingers up (as calibrate/synthetic.cpp places it), turned by
+// `roll_deg` about the view axis, 45 cm away, the prior's mean articulation.
+Pose facing_pose(const HandModel& model, double roll_deg) {
+  const HandTemplate& t = model.hand_template();
+  const Eigen::Vector3d length = t.joints.col(digit_joint(kMiddle, 1)).normalized();
+  const Eigen::Vector3d volar = volar_axis(model);
+  Eigen::Matrix3d hand_axes, cam_axes;
+  hand_axes << length, volar, length.cross(volar);
+  const Eigen::Vector3d up(0, -1, 0), towards(0, 0, -1);
+  cam_axes << up, towards, up.cross(towards);
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(roll_deg * kDeg, Eigen::Vector3d::UnitZ()) * cam_axes *
+      hand_axes.transpose();
+  Pose p = PosePrior::default_prior().mean_pose(Pose::Zero());
+  p.head<3>() = Eigen::Vector3d(0.01, 0.06, 0.45);
+  const Eigen::Vector3d cba = R.eulerAngles(2, 1, 0);
+  p.segment<3>(kRotX) = Eigen::Vector3d(cba[2], cba[1], cba[0]);
+  return p;
+}
+
+// A 320 x 240 frame (the hadjust camera) rendering the model at `gt`, mask from coverage.
+LoadedFrame rendered_frame(const HandModel& model, const Pose& gt) {
+  const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
+  const TileRenderer r(model.triangles(), {}, K.width, K.height);
+  LoadedFrame f;
+  f.name = "rendered";
+  f.camera = K;
+  f.depth = r.render(model.upsilon(gt, model.mean_shape()), K);
+  LabelImage mask(K.width, K.height);
+  for (size_t i = 0; i < f.depth.depth.size(); ++i) {
+    if (f.depth.depth[i] < kBackgroundDepth) {
+      mask.label[i] = kMaskHand;
+    } else {
+      f.depth.depth[i] = 0;
+    }
+  }
+  f.mask = mask;
+  return f;
+}
+
+TEST(PoseInit, RecoversGlobalPoseOfRenderedHand) {
+  const HandModel model = HandModel::load_default(5);
+  for (double roll : {0.0, 35.0}) {
+    const Pose gt = facing_pose(model, roll);
+    const LoadedFrame f = rendered_frame(model, gt);
+    PoseInitReport rep;
+    const Pose p = initialize_pose(f, model, model.mean_shape(), {}, &rep);
+    const double dt = (p.head<3>() - gt.head<3>()).norm();
+    const Eigen::Vector3d v = volar_axis(model);
+    const double palm_deg =
+        std::acos(std::clamp((rotation(p) * v).dot(rotation(gt) * v), -1.0, 1.0)) / kDeg;
+    {
+      LoadedFrame g = f;
+      g.initial_pose = gt;
+      const CalibrationFrame tile = prepare_calibration_frame(g, model, model.mean_shape(), 128);
+      const TileRenderer tr(model.triangles(), {}, 128, 128);
+      std::printf("gt golden %.3g, search %.3g\n",
+                  golden_energy(tile.observed, tr.render(model.upsilon(gt, model.mean_shape()), tile.camera)),
+                  rep.search_energy);
+    }
+    std::printf("roll %.0f: wrist error %.1f mm, palm direction error %.1f deg, energy %.3g "
+                "(golden %.3g), %.2f s\n",
+                roll, 1000 * dt, palm_deg, rep.energy, rep.golden, rep.seconds);
+    EXPECT_LT(dt, 0.02);
+    EXPECT_LT(palm_deg, 30.0);
+    // A fit within a few mm: ~1e-4 would be a quarter of the hand pixels at the 10 cm cap.
+    EXPECT_LT(rep.golden, 2e-5);
+  }
+}
+
+TEST(PoseInit, DeterministicForASeed) {
+  const HandModel model = HandModel::load_default(5);
+  const LoadedFrame f = rendered_frame(model, facing_pose(model, 10.0));
+  PoseInitOptions o;
+  o.rounds = 2;
+  o.refine = 1;
+  o.lm_iterations = 3;
+  const Pose a = initialize_pose(f, model, model.mean_shape(), o);
+  const Pose b = initialize_pose(f, model, model.mean_shape(), o);
+  EXPECT_EQ(a, b);
+}
+
+TEST(PoseInit, EmptyFrameIsAClearError) {
+  const HandModel model = HandModel::load_default(5);
+  LoadedFrame f = rendered_frame(model, facing_pose(model, 0.0));
+  std::fill(f.mask->label.begin(), f.mask->label.end(), 0);
+  f.mask_path = "empty-mask.png";
+  try {
+    initialize_pose(f, model, model.mean_shape());
+    FAIL() << "expected glove::Error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("empty-mask.png"), std::string::npos) << e.what();
+  }
+}
+
+TEST(PoseInit, HadjustFrameOneSilhouette) {
+  const std::string dir = GLOVE_SOURCE_DIR "/../shared/data/hadjust-user1";
+  if (!std::filesystem::exists(dir + "/intrinsics.json")) GTEST_SKIP() << "hadjust-user1 absent";
+  FrameSet set = load_frames(dir);
+  const LoadedFrame& f = set.frames.front();
+  const HandModel model = HandModel::load_default(5);
+  PoseInitReport rep;
+  const PoseInitOptions o;
+  LoadedFrame posed = f;
+  posed.initial_pose = initialize_pose(f, model, model.mean_shape(), o, &rep);
+  const CalibrationFrame tile =
+      prepare_calibration_frame(posed, model, model.mean_shape(), o.tile, o.preparation);
+  const CropWindow win = crop_window_from_mask_bbox(*f.mask, o.preparation.mask_pad_fraction);
+  const LabelImage mask = resample_to_tile(*f.mask, f.camera, win, o.tile, o.tile);
+  const TileRenderer r(model.triangles(), {}, o.tile, o.tile);
+  const FitMetrics m =
+      fit_metrics(tile, mask, r.render(model.upsilon(*posed.initial_pose, model.mean_shape()),
+                                       tile.camera));
+  std::printf("hadjust %s: IoU %.3f, depth MAE %.2f mm, energy %.3g, %.2f s\n", f.name.c_str(),
+              m.iou, m.depth_mae_mm, rep.energy, rep.seconds);
+  EXPECT_GE(m.iou, 0.80);
+}
+
+}  // namespace
+}  // namespace glove

@@ -1,0 +1,134 @@
+// Hand segmentation (calibrate/segmentation.h): a synthetic hand with a forearm and a far
+// background, the real hadjust frames against their masks, and the empty-frame error.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <numbers>
+
+#include <gtest/gtest.h>
+#include <Eigen/Geometry>
+
+#include "calibrate/segmentation.h"
+#include "common/error.h"
+#include "energy/pose_prior.h"
+#include "io/depth_io.h"
+#include "io/frame_manifest.h"
+#include "model/hand_model.h"
+#include "render/tile_renderer.h"
+
+namespace glove {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+// Depth of the ray through pixel (u, v) hitting the cylinder of radius r around the segment
+// a-b (caps ignored), or infinity.
+double ray_cylinder_depth(const Intrinsics& K, int u, int v, const Eigen::Vector3d& a,
+                          const Eigen::Vector3d& b, double r) {
+  const Eigen::Vector3d d = K.unproject(u, v, 1.0);  // z = 1 per unit of ray parameter
+  const Eigen::Vector3d ax = (b - a).normalized();
+  const double len = (b - a).norm();
+  // |(s d - a) x ax| = r, projected perpendicular to the axis.
+  const Eigen::Vector3d dp = d - d.dot(ax) * ax, ap = -a - (-a).dot(ax) * ax;
+  const double A = dp.squaredNorm(), B = 2 * dp.dot(ap), C = ap.squaredNorm() - r * r;
+  const double disc = B * B - 4 * A * C;
+  if (disc < 0) return INFINITY;
+  for (double s : {(-B - std::sqrt(disc)) / (2 * A), (-B + std::sqrt(disc)) / (2 * A)}) {
+    if (s <= 0) continue;
+    const double along = (s * d - a).dot(ax);
+    if (along >= 0 && along <= len) return s;  // z of the point, since d.z() = 1
+  }
+  return INFINITY;
+}
+
+TEST(Segmentation, SyntheticHandWithForearmAndBackground) {
+  const HandModel model = HandModel::load_default(5);
+  const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
+  const TileRenderer renderer(model.triangles(), model.triangle_parts(), K.width, K.height);
+  // Open hand, fingers up in the image, palm to the camera, 0.45 m away, tilted 15° back.
+  const HandTemplate& t = model.hand_template();
+  const Eigen::Vector3d length = t.joints.col(digit_joint(kMiddle, 1)).normalized();
+  Eigen::Vector3d volar = -t.dorsal.col(kWristJoint);
+  volar = (volar - volar.dot(length) * length).normalized();
+  Eigen::Matrix3d hand_axes, cam_axes;
+  hand_axes << length, volar, length.cross(volar);
+  cam_axes << Eigen::Vector3d(0, -1, 0), Eigen::Vector3d(0, 0, -1),
+      Eigen::Vector3d(0, -1, 0).cross(Eigen::Vector3d(0, 0, -1));
+  const Eigen::Matrix3d R =
+      Eigen::AngleAxisd(15 * kDeg, Eigen::Vector3d::UnitX()) * cam_axes * hand_axes.transpose();
+  Pose theta = Pose::Zero();
+  theta.head<3>() = Eigen::Vector3d(0.0, -0.02, 0.45);
+  const Eigen::Vector3d e = R.eulerAngles(2, 1, 0);
+  theta.segment<3>(kRotX) = Eigen::Vector3d(e[2], e[1], e[0]);
+  const DepthImage hand = renderer.render(model.upsilon(theta, model.mean_shape()), K);
+
+  // Forearm: a 3 cm radius cylinder from the wrist joint 0.3 m back along the hand axis (down
+  // in the image and away from the camera); background wall at 1.5 m.
+  const Eigen::Matrix3Xd J = model.posed_joints(theta, model.mean_shape());
+  const Eigen::Vector3d wrist = J.col(kWristJoint);
+  const Eigen::Vector3d down = (wrist - J.col(digit_joint(kMiddle, 1))).normalized();
+  const Eigen::Vector3d elbow = wrist + 0.30 * down;
+  DepthImage depth(K.width, K.height);
+  LabelImage truth(K.width, K.height);
+  for (int v = 0; v < K.height; ++v)
+    for (int u = 0; u < K.width; ++u) {
+      const double zh = hand.at(u, v) < kBackgroundDepth ? hand.at(u, v) : INFINITY;
+      const double za = ray_cylinder_depth(K, u, v, wrist + 0.01 * down, elbow, 0.028);
+      double z = std::min({zh, za, 1.5});
+      depth.at(u, v) = static_cast<float>(z);
+      if (zh < za && zh < 1.5) truth.label[size_t(v) * K.width + u] = kMaskHand;
+    }
+  SegmentationReport rep;
+  const LabelImage mask = segment_hand(depth, K, {}, &rep);
+  const double iou = mask_iou(mask, truth);
+  std::printf("synthetic: IoU %.3f, blob %d px, hand %d px, truth %ld px, cut %d at %.3f m\n", iou,
+              rep.blob_pixels, rep.hand_pixels,
+              (long)std::count(truth.label.begin(), truth.label.end(), kMaskHand), rep.wrist_cut,
+              rep.cut_at_m);
+  EXPECT_TRUE(rep.wrist_cut);
+  EXPECT_GE(iou, 0.90);  // measured 0.927
+  // The wall is never part of the hand.
+  for (size_t i = 0; i < mask.label.size(); ++i)
+    if (depth.depth[i] >= 1.4f) {
+      ASSERT_EQ(mask.label[i], 0) << "background pixel " << i;
+    }
+}
+
+const std::string kHadjust = GLOVE_SOURCE_DIR "/../shared/data/hadjust-user1";
+
+TEST(Segmentation, HadjustAgainstMasks) {
+  if (!std::filesystem::exists(kHadjust)) GTEST_SKIP() << "hadjust-user1 absent";
+  const FrameSet set = load_frame_folder(kHadjust);
+  ASSERT_EQ(set.frames.size(), 8u);
+  double sum = 0;
+  for (const LoadedFrame& f : set.frames) {
+    ASSERT_TRUE(f.mask);
+    SegmentationReport rep;
+    const LabelImage mask = segment_hand(f.depth, f.camera, {}, &rep, f.name);
+    const double iou = mask_iou(mask, *f.mask);
+    sum += iou;
+    std::printf(
+        "%s: IoU %.3f  z0 %.3f m  blob %d px  hand %d px  mask %ld px  length %.3f m  "
+        "cut %d at %.3f m\n",
+        f.name.c_str(), iou, rep.seed_depth_m, rep.blob_pixels, rep.hand_pixels,
+        (long)std::count(f.mask->label.begin(), f.mask->label.end(), kMaskHand), rep.blob_length_m,
+        rep.wrist_cut, rep.cut_at_m);
+    EXPECT_GE(iou, 0.90) << f.name;  // measured: 0.914 (frame 2) to 0.996
+  }
+  std::printf("mean IoU %.3f\n", sum / set.frames.size());
+}
+
+TEST(Segmentation, EmptyFrameIsAnErrorNamingTheFrame) {
+  const Intrinsics K{32, 24, 30, 30, 15.5, 11.5, 0.001, Handedness::kRight};
+  const DepthImage empty(32, 24, 0.0f);
+  try {
+    segment_hand(empty, K, {}, nullptr, "frame 7");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("frame 7"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("no valid depth"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace glove

@@ -1,0 +1,147 @@
+// `glove init` and `glove eval real` end to end on a one-frame rendered manifest, and bad inputs.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+#include <string>
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+
+#include "io/depth_io.h"
+#include "io/intrinsics_io.h"
+#include "io/pose_io.h"
+#include "model/hand_model.h"
+#include "render/tile_renderer.h"
+
+namespace glove {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// The hand facing the camera, fingers up, 45 cm away.
+Pose facing_pose(const HandModel& model) {
+  const HandTemplate& t = model.hand_template();
+  const Eigen::Vector3d length = t.joints.col(digit_joint(kMiddle, 1)).normalized();
+  Eigen::Vector3d volar = -t.dorsal.col(kWristJoint);
+  volar = (volar - volar.dot(length) * length).normalized();
+  Eigen::Matrix3d hand_axes, cam_axes;
+  hand_axes << length, volar, length.cross(volar);
+  const Eigen::Vector3d up(0, -1, 0), towards(0, 0, -1);
+  cam_axes << up, towards, up.cross(towards);
+  const Eigen::Matrix3d R = cam_axes * hand_axes.transpose();
+  Pose p = rest_pose(0.0, 0.06, 0.45);
+  const Eigen::Vector3d cba = R.eulerAngles(2, 1, 0);
+  p.segment<3>(kRotX) = Eigen::Vector3d(cba[2], cba[1], cba[0]);
+  p[digit_param(kIndex, kSlotProximalFlexion)] = 0.3;
+  return p;
+}
+
+class CliEval : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("glove_cli_eval_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_ / "1");
+    const HandModel model = HandModel::load_default(2);
+    const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
+    const TileRenderer renderer(model.triangles(), {}, K.width, K.height);
+    const DepthImage d = renderer.render(model.upsilon(facing_pose(model), model.mean_shape()), K);
+    write_intrinsics_json(path("cam.json"), K);
+    write_depth_png_mm(path("1/depth.png"), d);
+    write_mask_png(path("1/mask.png"), coverage_mask(d));
+    std::ofstream(path("manifest.json"))
+        << json{{"intrinsics", "cam.json"},
+                {"frames", {{{"depth", "1/depth.png"}, {"mask", "1/mask.png"}}}}}
+               .dump(2);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  RunResult run(const std::string& args) const {
+    const std::string cmd = std::string("'") + GLOVE_CLI + "' " + args + " >'" + path("stdout") +
+                            "' 2>'" + path("stderr") + "'";
+    const int status = std::system(cmd.c_str());
+    RunResult r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = slurp(path("stdout"));
+    r.err = slurp(path("stderr"));
+    return r;
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(CliEval, InitWritesAManifestThatCalibrateTakes) {
+  const RunResult r =
+      run("init --frames '" + path("manifest.json") + "' --out '" + path("poses.json") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("frame 1: energy"), std::string::npos) << r.out;
+  const json j = json::parse(slurp(path("poses.json")));
+  ASSERT_EQ(j.at("frames").size(), 1u);
+  const Pose p = parse_pose_json(j.at("frames")[0].at("pose").dump(), "pose");
+  EXPECT_TRUE(pose_within_limits(p));
+  // The rendered hand's wrist is at (0, 6, 45) cm.
+  EXPECT_LT((p.head<3>() - Eigen::Vector3d(0.0, 0.06, 0.45)).norm(), 0.02);
+  // The output is a manifest: calibration starts from the initialized pose.
+  const RunResult c = run("calibrate --frames '" + path("poses.json") +
+                          "' --K 2 --tile 64 --max-iterations 2 --out '" + path("cal") + "'");
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  EXPECT_TRUE(fs::exists(path("cal/personalized.json")));
+}
+
+TEST_F(CliEval, InitRefusesAMissingFolder) {
+  const RunResult r =
+      run("init --frames '" + path("absent") + "' --out '" + path("poses.json") + "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find(path("absent")), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("poses.json")));
+}
+
+TEST_F(CliEval, EvalRealWritesMetrics) {
+  const RunResult r = run("eval real --frames '" + path("manifest.json") +
+                          "' --K 2 --tile 64 --max-iterations 2 --out '" + path("eval") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json m = json::parse(slurp(path("eval/metrics.json")));
+  for (const char* model : {"template", "personalized"}) {
+    const json& t = m.at(model).at("total");
+    EXPECT_GT(t.at("iou").get<double>(), 0.7) << model;
+    EXPECT_TRUE(t.contains("depth_mae_mm")) << model;
+    EXPECT_EQ(m.at(model).at("frames").size(), 1u);
+    EXPECT_EQ(m.at(model).at("beta").size(), 2u);
+  }
+  EXPECT_TRUE(fs::exists(path("eval/report.html")));
+}
+
+TEST_F(CliEval, EvalRealRefusesFramesWithoutMasks) {
+  std::ofstream(path("manifest.json"))
+      << json{{"intrinsics", "cam.json"}, {"frames", {{{"depth", "1/depth.png"}}}}}.dump(2);
+  const RunResult r = run("eval real --frames '" + path("manifest.json") + "' --out '" +
+                          path("eval") + "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("has no mask"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("eval")));
+}
+
+}  // namespace
+}  // namespace glove
