@@ -11,16 +11,11 @@
 namespace glove {
 
 struct FramePreparationOptions {
-  // Without a mask: the window covers a sphere of this radius around the posed joint centroid.
-  double window_radius_m = 0.13;
   // With a mask: the mask's bounding box grown by this fraction on every side.
   double mask_pad_fraction = 0.1;
   // With a mask: non-hand pixels farther than the farthest masked depth plus this are known
   // free space; nearer ones (wrist, forearm, objects in front) are unknown.
   double background_margin_m = 0.03;
-  // Without a mask: depths within [z_min - band, z_max + band] of the initial posed hand are
-  // kept as hand, farther ones are free space, nearer ones unknown.
-  double depth_band_m = 0.1;
 };
 
 // The frame as the calibration sees it. Needs frame.initial_pose (throws glove::Error naming the
