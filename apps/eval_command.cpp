@@ -58,8 +58,9 @@ void run_eval_real(const EvalRealArgs& a) {
   const FrameSet set = load_frames(a.frames);
   for (const LoadedFrame& f : set.frames)
     if (!f.mask)
-      throw Error(set.source, f.name + " has no mask; `glove eval real` measures the fit against "
-                                       "the mask, so every frame needs one");
+      throw Error(set.source, f.name +
+                                  " has no mask; `glove eval real` measures the fit against "
+                                  "the mask, so every frame needs one");
   std::error_code ec;
   if (fs::exists(a.out, ec) && !fs::is_directory(a.out, ec))
     throw Error(a.out, "--out exists and is not a directory");
@@ -113,8 +114,9 @@ void run_eval_real(const EvalRealArgs& a) {
                          {"init seconds", r.init_seconds},
                          {"template seconds", T.seconds},
                          {"personalized seconds", P.seconds},
-                         {"overlays", "before = template (beta_mean, poses fitted alone), after = "
-                                      "personalized"}};
+                         {"overlays",
+                          "before = template (beta_mean, poses fitted alone), after = "
+                          "personalized"}};
   const HandModel model = HandModel::load_default(a.K, set.frames.front().camera.handedness);
   CalibrationReportInputs in;
   in.title = "Real-data evaluation of " + set.source;
@@ -130,13 +132,14 @@ void run_eval_real(const EvalRealArgs& a) {
   std::printf("%-12s %6s %6s %7s %6s %6s %7s\n", "frame", "IoU", "IoU*", "MAE mm", "IoU", "IoU*",
               "MAE mm");
   for (size_t f = 0; f < r.frames.size(); ++f)
-    std::printf("%-12s %6.3f %6.3f %7.2f %6.3f %6.3f %7.2f\n", r.names[f].c_str(),
-                T.frames[f].iou, T.frames[f].iou_known, T.frames[f].depth_mae_mm, P.frames[f].iou,
+    std::printf("%-12s %6.3f %6.3f %7.2f %6.3f %6.3f %7.2f\n", r.names[f].c_str(), T.frames[f].iou,
+                T.frames[f].iou_known, T.frames[f].depth_mae_mm, P.frames[f].iou,
                 P.frames[f].iou_known, P.frames[f].depth_mae_mm);
   std::printf("%-12s %6.3f %6.3f %7.2f %6.3f %6.3f %7.2f  (IoU mean; MAE pooled)\n", "total",
               T.iou_mean, T.iou_known_mean, T.depth_mae_mm, P.iou_mean, P.iou_known_mean,
               P.depth_mae_mm);
-  std::printf("IoU*: IoU with model pixels over unknown non-mask pixels (wrist, forearm) left out\n");
+  std::printf(
+      "IoU*: IoU with model pixels over unknown non-mask pixels (wrist, forearm) left out\n");
   std::printf("beta  %s; init %.1f s, template %.1f s, personalized %.1f s\n",
               format_vector(P.result.beta).c_str(), r.init_seconds, T.seconds, P.seconds);
   std::printf("targets: IoU >= 0.90 every frame: %s; MAE <= 8 mm: %s; better than template: %s\n",

@@ -10,9 +10,9 @@
 #include "apps/commands.h"
 #include "apps/output.h"
 #include "apps/prior_json.h"
-#include "io/file.h"
 #include "common/error.h"
 #include "energy/pose_prior.h"
+#include "io/file.h"
 
 namespace glove::cli {
 namespace {
@@ -88,7 +88,8 @@ PosePrior read_prior_json(const std::string& path) {
     fail("'parameters' must list the " + std::to_string(kArticulationDims) +
          " articulation parameters");
   for (int i = 0; i < kArticulationDims; ++i)
-    if (!names[i].is_string() || names[i].get<std::string>() != pose_params()[i + kGlobalPoseDims].name)
+    if (!names[i].is_string() ||
+        names[i].get<std::string>() != pose_params()[i + kGlobalPoseDims].name)
       fail("parameter " + std::to_string(i) + " must be '" +
            std::string(pose_params()[i + kGlobalPoseDims].name) + "'");
   ArticulationVector mean;
@@ -99,7 +100,8 @@ PosePrior read_prior_json(const std::string& path) {
     if (!std::isfinite(d)) fail(where + " is not finite");
     return d;
   };
-  if (!j["mean"].is_array() || j["mean"].size() != kArticulationDims) fail("'mean' must have 22 entries");
+  if (!j["mean"].is_array() || j["mean"].size() != kArticulationDims)
+    fail("'mean' must have 22 entries");
   if (!j["covariance"].is_array() || j["covariance"].size() != kArticulationDims)
     fail("'covariance' must be 22 x 22");
   for (int r = 0; r < kArticulationDims; ++r) {
@@ -107,7 +109,8 @@ PosePrior read_prior_json(const std::string& path) {
     const auto& row = j["covariance"][r];
     if (!row.is_array() || row.size() != kArticulationDims) fail("'covariance' must be 22 x 22");
     for (int c = 0; c < kArticulationDims; ++c)
-      cov(r, c) = number(row[c], "covariance[" + std::to_string(r) + "][" + std::to_string(c) + "]");
+      cov(r, c) =
+          number(row[c], "covariance[" + std::to_string(r) + "][" + std::to_string(c) + "]");
   }
   if (!cov.isApprox(cov.transpose(), 1e-9)) fail("covariance is not symmetric");
   try {

@@ -12,6 +12,7 @@
 
 #include "calibrate/calibrator.h"
 #include "calibrate/lifted_energy.h"
+#include "calibrate/segmentation.h"
 #include "common/error.h"
 #include "energy/golden_energy.h"
 #include "energy/pose_corpus.h"
@@ -71,41 +72,10 @@ LabelImage initialization_mask(const LoadedFrame& frame, const PoseInitOptions& 
     if (n == 0) throw Error(frame.mask_path, frame.name + ": no mask pixel has a depth");
     return m;
   }
-  // No mask: the nearest connected blob. The nearest depth is taken at the 0.2 % quantile so a
-  // few flying pixels do not seed it.
-  std::vector<float> z;
-  for (float d : D.depth)
-    if (d > 0 && d < kBackgroundDepth) z.push_back(d);
-  if (z.empty()) throw Error(frame.depth_path, frame.name + ": no depth measurement");
-  const size_t q = z.size() / 500;
-  std::nth_element(z.begin(), z.begin() + q, z.end());
-  const float z0 = z[q];
-  const float zmax = z0 + static_cast<float>(o.blob_depth_band_m);
-  const int W = D.width, H = D.height;
-  int seed = -1;
-  float best = 1e30f;
-  for (int i = 0; i < W * H; ++i) {
-    const float d = D.depth[i];
-    if (d >= z0 && d <= zmax && d < best) best = d, seed = i;
-  }
-  LabelImage m(W, H);
-  std::vector<int> stack{seed};
-  m.label[seed] = 1;
-  // Depth jumps above 2 cm between neighbours separate the hand from what is behind it.
-  while (!stack.empty()) {
-    const int i = stack.back();
-    stack.pop_back();
-    const int u = i % W, v = i / W;
-    for (auto [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
-      const int uu = u + du, vv = v + dv;
-      if (uu < 0 || uu >= W || vv < 0 || vv >= H) continue;
-      const int j = vv * W + uu;
-      const float d = D.depth[j];
-      if (m.label[j] || d <= 0 || d > zmax || std::abs(d - D.depth[i]) > 0.02f) continue;
-      m.label[j] = 1;
-      stack.push_back(j);
-    }
-  }
+  // No mask: the segmentation's hand (nearest depth blob, forearm cut at the wrist), the same
+  // that prepare_calibration_frame uses.
+  LabelImage m = segment_hand(D, frame.camera, o.segmentation, nullptr, frame.name);
+  for (size_t i = 0; i < m.label.size(); ++i) m.label[i] = (m.label[i] && D.depth[i] > 0) ? 1 : 0;
   return m;
 }
 
@@ -179,8 +149,8 @@ Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eig
   LoadedFrame masked = frame;
   masked.mask = mask;
   masked.initial_pose = rest_pose(c.x(), c.y(), c.z());
-  const CalibrationFrame tile = prepare_calibration_frame(masked, model, beta, o.tile,
-                                                          o.preparation);
+  const CalibrationFrame tile =
+      prepare_calibration_frame(masked, model, beta, o.tile, o.preparation);
   const TileRenderer renderer(model.triangles(), {}, o.tile, o.tile);
   const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
   const int n_pix = o.tile * o.tile;
@@ -231,10 +201,14 @@ Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eig
       const int variant = (k / int(configs.size())) % 4;
       // PCA's length axis is off the middle finger when the thumb or fingers spread: try
       // in-plane turns, and random tilts.
-      if (variant == 1) h.R = Eigen::AngleAxisd(20 * kDeg, b).toRotationMatrix() * base;
-      else if (variant == 2) h.R = Eigen::AngleAxisd(-20 * kDeg, b).toRotationMatrix() * base;
-      else if (variant == 3) h.R = random_rotation(rng, o.rotation_sd_deg * kDeg) * base;
-      else h.R = base;
+      if (variant == 1)
+        h.R = Eigen::AngleAxisd(20 * kDeg, b).toRotationMatrix() * base;
+      else if (variant == 2)
+        h.R = Eigen::AngleAxisd(-20 * kDeg, b).toRotationMatrix() * base;
+      else if (variant == 3)
+        h.R = random_rotation(rng, o.rotation_sd_deg * kDeg) * base;
+      else
+        h.R = base;
       batch.push_back(h);
     }
   }
@@ -298,8 +272,8 @@ Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eig
       for (int k = 0; k < per_active; ++k) {
         Hypothesis h = elites[g][(k / 2) % elites[g].size()];
         h.R = random_rotation(rng, shrink * o.rotation_sd_deg * kDeg) * h.R;
-        h.centre += shrink * o.translation_sd_m *
-                    Eigen::Vector3d(n01(rng), n01(rng), 0.5 * n01(rng));
+        h.centre +=
+            shrink * o.translation_sd_m * Eigen::Vector3d(n01(rng), n01(rng), 0.5 * n01(rng));
         for (int j = 0; j < kArticulationDims; ++j)
           h.art[j] += shrink * o.joint_sd_deg * kDeg * n01(rng);
         if (k % 2 == 1)
@@ -354,8 +328,7 @@ Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eig
     report->energy = winner_e;
     report->golden = winner_gold;
     report->hypotheses_rendered = rendered;
-    report->seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    report->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   return winner;
 }

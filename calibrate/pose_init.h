@@ -1,8 +1,8 @@
 #pragma once
 // Automatic pose initialization from one depth frame (issue 4, §3): the paper took initial poses
 // from a hand tracker; Glove finds them from the frame alone.
-//   1. The hand's point cloud (mask pixels with depth; without a mask the nearest connected depth
-//      blob), its centroid and principal axes: longest ≈ hand length, smallest ≈ palm normal.
+//   1. The hand's point cloud (mask pixels with depth; without a mask segment_hand's), its
+//      centroid and principal axes: longest ≈ hand length, smallest ≈ palm normal.
 //   2. A multi-hypothesis search in the spirit of PSO: each round renders all hypotheses (global
 //      rotations around the PCA frame with both signs of both axes, × finger configurations from
 //      the key poses and the prior mean) in ONE tiled render call, scores them by the golden
@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 
 #include "calibrate/frame_preparation.h"
+#include "calibrate/segmentation.h"
 #include "energy/pose_prior.h"
 #include "io/frame_manifest.h"
 #include "model/hand_model.h"
@@ -22,7 +23,7 @@
 namespace glove {
 
 struct PoseInitOptions {
-  int tile = 128;  // tile size of the scoring (≈ the hand's pixel size at 320 x 240)
+  int tile = 128;       // tile size of the scoring (≈ the hand's pixel size at 320 x 240)
   int hypotheses = 64;  // per round, rendered in one call
   int rounds = 20;      // rounds after the first
   int elites = 16;      // hypotheses kept between rounds (a quarter per sign combination)
@@ -35,13 +36,12 @@ struct PoseInitOptions {
   // Orient the length axis away from where the mask is cut but the depth continues (the
   // forearm); off, or without a clear cue, both directions are searched.
   bool use_forearm_cue = true;
-  int refine = 4;             // best hypotheses refined by the LM (one per sign combination)
-  int lm_iterations = 40;     // per refinement
+  int refine = 4;              // best hypotheses refined by the LM (one per sign combination)
+  int lm_iterations = 40;      // per refinement
   double prior_weight = 1e-7;  // λ_prior, as in calibration
   std::uint64_t seed = 1;
   const PosePrior* prior = nullptr;  // nullptr: PosePrior::default_prior()
-  // Without a mask: the blob is the pixels within this depth of the nearest valid one, connected.
-  double blob_depth_band_m = 0.15;
+  SegmentationOptions segmentation;  // without a mask (calibrate/segmentation.h)
   FramePreparationOptions preparation;
 };
 
@@ -50,14 +50,15 @@ struct PoseInitReport {
   Eigen::Vector3d length_axis = Eigen::Vector3d::Zero(), normal_axis = Eigen::Vector3d::Zero();
   int cloud_points = 0;
   bool length_from_forearm = false;  // the forearm cue decided the length direction
-  double search_energy = 0;  // best score after the search (golden + λ prior)
-  double energy = 0;         // after the LM (golden + λ prior)
-  double golden = 0;         // golden part of `energy`
+  double search_energy = 0;          // best score after the search (golden + λ prior)
+  double energy = 0;                 // after the LM (golden + λ prior)
+  double golden = 0;                 // golden part of `energy`
   int hypotheses_rendered = 0;
   double seconds = 0;
 };
 
-// The hand mask initialize_pose uses: frame.mask if given, else the nearest connected depth blob.
+// The hand mask initialize_pose uses: frame.mask if given, else segment_hand's;
+// both reduced to the pixels with a depth.
 // Throws glove::Error naming the frame if no pixel qualifies.
 LabelImage initialization_mask(const LoadedFrame& frame, const PoseInitOptions& options = {});
 

@@ -98,8 +98,7 @@ RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& 
     log(line);
     r.init.push_back(rep);
     r.names.push_back(f.name);
-    r.frames.push_back(prepare_calibration_frame(masked, model, beta0, o.tile,
-                                                 o.init.preparation));
+    r.frames.push_back(prepare_calibration_frame(masked, model, beta0, o.tile, o.init.preparation));
     const CropWindow win =
         crop_window_from_mask_bbox(*masked.mask, o.init.preparation.mask_pad_fraction);
     r.tile_masks.push_back(resample_to_tile(*masked.mask, f.camera, win, o.tile, o.tile));

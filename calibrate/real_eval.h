@@ -18,7 +18,9 @@ namespace glove {
 
 struct RealEvalOptions {
   int K = 5;
-  int tile = 128;  // the hand spans ~130 px at 320 x 240: larger tiles only repeat pixels
+  // The hand spans ~130 px at 320 x 240, yet 256 fits better than 128 (IoU 0.876 vs 0.862 on
+  // hadjust-user1, docs/init.md): finer silhouette steps for the finite differences.
+  int tile = 256;
   PoseInitOptions init;
   CalibrationOptions calibration;
   // Called with a line of progress ("init frame 3: ...", "template: ...").
@@ -27,12 +29,13 @@ struct RealEvalOptions {
 
 // Fit measures of one model on one frame, in its tile.
 struct FitMetrics {
-  double iou = 0;           // |rendered silhouette ∩ mask| / |rendered ∪ mask|
+  double iou = 0;  // |rendered silhouette ∩ mask| / |rendered ∪ mask|
   // The same with model pixels over unknown tile pixels outside the mask (the wrist and forearm
   // the mask leaves out, where the golden energy is blind too) left out of the union.
   double iou_known = 0;
-  double depth_mae_mm = 0;  // mean |observed − rendered| over mask pixels with depth hit by the model
-  long depth_pixels = 0;    // pixels behind depth_mae_mm
+  double depth_mae_mm =
+      0;  // mean |observed − rendered| over mask pixels with depth hit by the model
+  long depth_pixels = 0;         // pixels behind depth_mae_mm
   double golden = 0, prior = 0;  // energy parts (prior already × λ)
   double energy() const { return golden + prior; }
 };

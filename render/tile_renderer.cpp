@@ -377,8 +377,7 @@ void TileRenderer::check(std::span<const float* const> vertices, std::span<const
 void TileRenderer::render(std::span<const float* const> vertices, std::span<const Intrinsics> cams,
                           std::span<float* const> depth_out,
                           std::span<std::uint8_t* const> labels_out, Workspace& ws,
-                          std::span<Workspace::HitBounds> bounds_out,
-                          bool hit_bounds_only) const {
+                          std::span<Workspace::HitBounds> bounds_out, bool hit_bounds_only) const {
   check(vertices, cams, depth_out, labels_out);
   if (!bounds_out.empty() && bounds_out.size() != vertices.size())
     throw Error("TileRenderer", "need one bounds entry per tile");

@@ -184,11 +184,14 @@ TEST_F(CliCalibrate, RefusesACorruptPng) {
   expect_refused(path("2/depth.png"), "PNG");
 }
 
-TEST_F(CliCalibrate, RefusesFramesWithoutPoses) {
+TEST_F(CliCalibrate, InitializesFramesWithoutPoses) {
   json j = manifest_;
   j["frames"][1].erase("pose");
   write_manifest(j);
-  expect_refused("frame 2 has no initial pose", "automatic initialization is not implemented");
+  const RunResult r = run(calibrate_args(path("manifest.json"), path("out")));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("frame 2: initialized pose"), std::string::npos) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(path("out") + "/personalized.json"));
 }
 
 TEST_F(CliCalibrate, RefusesAnOutputThatIsAFile) {

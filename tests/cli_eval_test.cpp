@@ -136,8 +136,8 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
 TEST_F(CliEval, EvalRealRefusesFramesWithoutMasks) {
   std::ofstream(path("manifest.json"))
       << json{{"intrinsics", "cam.json"}, {"frames", {{{"depth", "1/depth.png"}}}}}.dump(2);
-  const RunResult r = run("eval real --frames '" + path("manifest.json") + "' --out '" +
-                          path("eval") + "'");
+  const RunResult r =
+      run("eval real --frames '" + path("manifest.json") + "' --out '" + path("eval") + "'");
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("has no mask"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("eval")));
