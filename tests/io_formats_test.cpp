@@ -278,7 +278,7 @@ TEST_F(IoFormats, PlyAndObj) {
   EXPECT_FALSE(fs::exists(path("bad.ply")));
 }
 
-// The real frames of /work/shared/data/hadjust-user1 (third-party data, not in the repository).
+// The real frames of ../shared/data/hadjust-user1 (third-party data, not in the repository).
 TEST(IoHadjust, ReadsFrameOne) {
   const std::string dir = GLOVE_SOURCE_DIR "/../shared/data/hadjust-user1";
   if (!fs::exists(dir + "/intrinsics.json")) GTEST_SKIP() << dir << " absent";

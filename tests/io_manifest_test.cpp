@@ -320,7 +320,7 @@ TEST_F(IoManifest, RefusesBadFolders) {
   expect_error([&] { load_frame_folder(dir_.string()); }, dir_.string(), {"no frames"});
 }
 
-// The real frames of /work/shared/data/hadjust-user1 (third-party data, not in the repository).
+// The real frames of ../shared/data/hadjust-user1 (third-party data, not in the repository).
 TEST(IoManifestHadjust, LoadsTheFolder) {
   const std::string dir = GLOVE_SOURCE_DIR "/../shared/data/hadjust-user1";
   if (!fs::exists(dir + "/intrinsics.json")) GTEST_SKIP() << "hadjust-user1 absent";
