@@ -7,7 +7,7 @@ namespace glove {
 LevenbergMarquardtOptions CalibrationOptions::default_solver_options() {
   LevenbergMarquardtOptions o;
   o.initial_damping = 1e-2;
-  o.max_iterations = 40;
+  o.max_iterations = 60;  // F = 40 runs are still improving β at 40 (glove bench calibration)
   // The energy is piecewise constant at the pixel scale: below ~1e-4 relative decrease the
   // steps only shuffle silhouette pixels.
   o.function_tolerance = 1e-4;
