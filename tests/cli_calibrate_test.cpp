@@ -1,8 +1,10 @@
 // `glove calibrate` end to end: a tiny valid manifest, and bad inputs that must fail before
 // anything is written.
 #include <gtest/gtest.h>
+
 #include <sys/wait.h>
 #include <unistd.h>
+#include "tests/cli_run.h"
 
 #include <cstdlib>
 #include <filesystem>
@@ -24,17 +26,8 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using testing_cli::RunResult;
+using testing_cli::slurp;
 
 Intrinsics small_camera() {
   Intrinsics K;
@@ -93,14 +86,7 @@ class CliCalibrate : public ::testing::Test {
   void write_manifest(const json& j) const { write_text("manifest.json", j.dump(2)); }
 
   RunResult run(const std::string& args) const {
-    const std::string cmd = std::string("'") + GLOVE_CLI + "' " + args + " >'" + path("stdout") +
-                            "' 2>'" + path("stderr") + "'";
-    const int status = std::system(cmd.c_str());
-    RunResult r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(path("stdout"));
-    r.err = slurp(path("stderr"));
-    return r;
+    return testing_cli::run_glove(args, path("stdout"), path("stderr"));
   }
   std::string calibrate_args(const std::string& frames, const std::string& out) const {
     return "calibrate --frames '" + frames + "' --K 2 --tile 64 --max-iterations 3 --out '" + out +

@@ -1,8 +1,10 @@
 // Bad inputs to `glove render` and `glove prior fit`: a non-zero exit and a message naming the
 // file or option, never a crash or a silent default.
 #include <gtest/gtest.h>
+
 #include <sys/wait.h>
 #include <unistd.h>
+#include "tests/cli_run.h"
 
 #include <cstdlib>
 #include <filesystem>
@@ -21,17 +23,8 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using testing_cli::RunResult;
+using testing_cli::slurp;
 
 class CliCommands : public ::testing::Test {
  protected:
@@ -56,14 +49,7 @@ class CliCommands : public ::testing::Test {
     std::ofstream(path(name), std::ios::binary) << text;
   }
   RunResult run(const std::string& args) const {
-    const std::string cmd = std::string("'") + GLOVE_CLI + "' " + args + " >'" + path("stdout") +
-                            "' 2>'" + path("stderr") + "'";
-    const int status = std::system(cmd.c_str());
-    RunResult r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(path("stdout"));
-    r.err = slurp(path("stderr"));
-    return r;
+    return testing_cli::run_glove(args, path("stdout"), path("stderr"));
   }
   std::string render_args(const std::string& pose, const std::string& intrinsics,
                           const std::string& extra = "") const {

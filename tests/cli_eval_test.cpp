@@ -1,7 +1,9 @@
 // `glove init` and `glove eval real` end to end on a one-frame rendered manifest, and bad inputs.
 #include <gtest/gtest.h>
+
 #include <sys/wait.h>
 #include <unistd.h>
+#include "tests/cli_run.h"
 
 #include <cstdlib>
 #include <filesystem>
@@ -25,17 +27,8 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-struct RunResult {
-  int exit_code = -1;
-  std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using testing_cli::RunResult;
+using testing_cli::slurp;
 
 // The hand facing the camera, fingers up, 45 cm away.
 Pose facing_pose(const HandModel& model) {
@@ -79,14 +72,7 @@ class CliEval : public ::testing::Test {
 
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
   RunResult run(const std::string& args) const {
-    const std::string cmd = std::string("'") + GLOVE_CLI + "' " + args + " >'" + path("stdout") +
-                            "' 2>'" + path("stderr") + "'";
-    const int status = std::system(cmd.c_str());
-    RunResult r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(path("stdout"));
-    r.err = slurp(path("stderr"));
-    return r;
+    return testing_cli::run_glove(args, path("stdout"), path("stderr"));
   }
 
   fs::path dir_;

@@ -1,0 +1,38 @@
+#pragma once
+// Running the glove binary from CLI tests: exit code, stdout and stderr of one invocation.
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace glove::testing_cli {
+
+struct RunResult {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+inline std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Runs `glove ARGS` (GLOVE_CLI), capturing its output in the two given files.
+inline RunResult run_glove(const std::string& args, const std::string& stdout_path,
+                           const std::string& stderr_path) {
+  const std::string cmd = std::string("'") + GLOVE_CLI + "' " + args + " >'" + stdout_path +
+                          "' 2>'" + stderr_path + "'";
+  const int status = std::system(cmd.c_str());
+  RunResult r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = slurp(stdout_path);
+  r.err = slurp(stderr_path);
+  return r;
+}
+
+}  // namespace glove::testing_cli
