@@ -22,12 +22,6 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-Eigen::Vector3d euler_zyx(const Eigen::Matrix3d& R) {
-  // R = Rz(c) Ry(b) Rx(a); returns (a, b, c).
-  const Eigen::Vector3d cba = R.eulerAngles(2, 1, 0);
-  return {cba[2], cba[1], cba[0]};
-}
-
 Eigen::Matrix3d random_rotation(std::mt19937_64& rng, double sd_rad) {
   std::normal_distribution<double> n01;
   Eigen::Vector3d axis(n01(rng), n01(rng), n01(rng));
@@ -49,7 +43,7 @@ struct Hypothesis {
 
 Pose to_pose(Hypothesis& h, const HandModel& model, const Eigen::VectorXd& beta) {
   Pose p = Pose::Zero();
-  p.segment<3>(kRotX) = euler_zyx(h.R);
+  p.segment<3>(kRotX) = global_rotation_angles(h.R);
   p.tail<kArticulationDims>() = h.art;
   p = project_pose(p);
   h.art = p.tail<kArticulationDims>();

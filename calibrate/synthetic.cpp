@@ -16,12 +16,6 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-Eigen::Vector3d euler_zyx(const Eigen::Matrix3d& R) {
-  // R = Rz(c) Ry(b) Rx(a); returns (a, b, c).
-  const Eigen::Vector3d cba = R.eulerAngles(2, 1, 0);
-  return {cba[2], cba[1], cba[0]};
-}
-
 Eigen::Matrix3d random_rotation(std::mt19937_64& rng, double sd_rad) {
   std::normal_distribution<double> n01;
   Eigen::Vector3d axis(n01(rng), n01(rng), n01(rng));
@@ -67,7 +61,7 @@ SyntheticSubject make_synthetic_subject(const HandModel& model, const PosePrior&
     Pose global = Pose::Zero();
     global.head<3>() =
         Eigen::Vector3d(0.03 * uni(rng), 0.03 * uni(rng) + 0.05, 0.525 + 0.075 * uni(rng));
-    global.segment<3>(kRotX) = euler_zyx(R);
+    global.segment<3>(kRotX) = global_rotation_angles(R);
     const Pose gt = prior.sample(global, rng);
     s.poses_gt.push_back(gt);
 
@@ -110,7 +104,7 @@ SyntheticSubject make_synthetic_subject(const HandModel& model, const PosePrior&
                                 Eigen::AngleAxisd(gt[kRotY], Eigen::Vector3d::UnitY()) *
                                 Eigen::AngleAxisd(gt[kRotX], Eigen::Vector3d::UnitX()))
                                    .toRotationMatrix();
-    init.segment<3>(kRotX) = euler_zyx(Rg);
+    init.segment<3>(kRotX) = global_rotation_angles(Rg);
     for (int i = kWristFlexion; i < kPoseDims; ++i)
       init[i] += o.perturbation.joint_deg * kDeg * n01(rng);
     fr.initial_pose = project_pose(init);

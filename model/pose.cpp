@@ -3,6 +3,8 @@
 #include <cmath>
 #include <numbers>
 
+#include <Eigen/Geometry>
+
 namespace glove {
 namespace {
 
@@ -84,6 +86,11 @@ bool pose_within_limits(const Pose& theta) {
     if (!std::isfinite(theta[i]) || theta[i] < kTable[i].min || theta[i] > kTable[i].max)
       return false;
   return true;
+}
+
+Eigen::Vector3d global_rotation_angles(const Eigen::Matrix3d& R) {
+  const Eigen::Vector3d cba = R.eulerAngles(2, 1, 0);  // (rz, ry, rx)
+  return {cba[2], cba[1], cba[0]};
 }
 
 Pose rest_pose(double tx, double ty, double tz) {

@@ -67,6 +67,9 @@ Pose project_pose(const Pose& theta);
 // True if every entry is finite and inside its limits.
 bool pose_within_limits(const Pose& theta);
 
+// The angles (rx, ry, rz) of θ's global rotation R = Rz(rz) Ry(ry) Rx(rx) for a rotation matrix.
+Eigen::Vector3d global_rotation_angles(const Eigen::Matrix3d& R);
+
 // The rest pose placed at a camera-space wrist position (no rotation, all joints at rest).
 Pose rest_pose(double tx = 0, double ty = 0, double tz = 0);
 
