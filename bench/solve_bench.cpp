@@ -15,7 +15,7 @@ void BM_AccumulateFloatRowMajor(benchmark::State& state) {
   const int rows = static_cast<int>(state.range(0));
   std::mt19937 rng(1);
   std::uniform_real_distribution<float> U(-1, 1);
-  const RowMatrixXf J = RowMatrixXf::NullaryExpr(rows, kP + kK, [&] { return U(rng); });
+  const Eigen::MatrixXf J = Eigen::MatrixXf::NullaryExpr(rows, kP + kK, [&] { return U(rng); });
   const Eigen::VectorXf r = Eigen::VectorXf::NullaryExpr(rows, [&] { return U(rng); });
   BlockArrowNormalEquations neq(1, kP, kK);
   for (auto _ : state) {

@@ -23,6 +23,21 @@ LiftedEnergy::LiftedEnergy(const HandModel& model, const TileRenderer& renderer,
       tile_pixels_(renderer.tile_width() * renderer.tile_height()),
       render_ws_(1) {
   if (frames.empty()) throw Error("calibration", "no frames");
+  if (renderer.num_triangles() != model.triangles().cols())
+    throw Error("calibration", "the renderer does not draw the model's triangles");
+  for (int d = 0; d < kDigits; ++d) {
+    const std::vector<int> moving = model.triangles_moved_by_digit(d);
+    std::vector<int> still;
+    for (int t = 0, j = 0; t < renderer.num_triangles(); ++t) {
+      if (j < int(moving.size()) && moving[j] == t) {
+        ++j;
+        continue;
+      }
+      still.push_back(t);
+    }
+    moving_triangles_[d] = renderer.subset(moving);
+    still_triangles_[d] = renderer.subset(still);
+  }
   for (const auto& fr : frames) {
     if (fr.observed.width != renderer.tile_width() || fr.observed.height != renderer.tile_height())
       throw Error(fr.name, "observed tile is " + std::to_string(fr.observed.width) + "x" +
@@ -151,27 +166,59 @@ void LiftedEnergy::stencil(const Pose& theta, const Eigen::VectorXd& b) {
   }
 }
 
+namespace {
+
+// Digit whose parameters column k of the stencil moves, or -1 (global, wrist, shape columns).
+int column_digit(int k) {
+  return k >= kFirstDigitParam && k < kPoseDims ? (k - kFirstDigitParam) / 4 : -1;
+}
+
+// out[0, len) = min(out, tile) over the part of row v, columns [u0, u0 + len), inside the tile's
+// hit box h; the tile means kBackgroundDepth outside h (it was drawn with hit_bounds_only).
+void overlay_row(const float* tile, const TileRenderer::Workspace::HitBounds& h, int W, int v,
+                 int u0, int len, float* out) {
+  if (h.empty() || v < h.v0 || v > h.v1) return;
+  const int a = std::max(h.u0, u0), c = std::min(h.u1, u0 + len - 1);
+  const float* row = tile + size_t(v) * W;
+  for (int u = a; u <= c; ++u) out[u - u0] = std::min(out[u - u0], row[u]);
+}
+
+}  // namespace
+
 double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquations& neq) {
   const int K = shape_dims();
   const int cols = kPoseDims + K;
-  const int n_tiles = 2 * cols + 1;
+  const int n_stencil = 2 * cols + 1;
+  // The stencil's tiles, then per digit the triangles its parameters do not move, drawn once
+  // from the centre mesh: a digit column's tile is only the moving triangles, and its depth is
+  // the per-pixel minimum of the two (exactly the full render, at a fraction of the cost).
+  const int n_tiles = n_stencil + kDigits;
   const int m = model_.num_vertices();
   const int P = tile_pixels_;
+  const int W = renderer_.tile_width();
   const float scale = 1.0f / std::sqrt(static_cast<float>(P));  // E_gold = (1/WH) Σ r²
   const float trunc = static_cast<float>(options_.golden.truncation);
   const Eigen::VectorXd b = beta(x);
-  if (static_cast<int>(meshes_.size()) < n_tiles) meshes_.resize(n_tiles, Eigen::Matrix3Xf(3, m));
-  mesh_ptrs_.resize(n_tiles);
-  for (int i = 0; i < n_tiles; ++i) mesh_ptrs_[i] = meshes_[i].data();
+  if (static_cast<int>(meshes_.size()) < n_stencil)
+    meshes_.resize(n_stencil, Eigen::Matrix3Xf(3, m));
+  mesh_ptrs_.resize(n_stencil);
+  for (int i = 0; i < n_stencil; ++i) mesh_ptrs_[i] = meshes_[i].data();
   depth_.resize(size_t(n_tiles) * P);
-  residual_.resize(size_t(n_tiles) * P);
   depth_ptrs_.resize(n_tiles);
   for (int i = 0; i < n_tiles; ++i) depth_ptrs_[i] = depth_.data() + size_t(i) * P;
-  active_.resize(P);
   hit_bounds_.resize(n_tiles);
-  const int W = renderer_.tile_width();
-  background_row_.assign(W, kBackgroundDepth);
   meshes_in_.resize(n_tiles);
+  tile_subsets_.assign(n_tiles, nullptr);
+  base_tile_.assign(n_stencil, -1);
+  for (int k = 0; k < cols; ++k) {
+    const int d = column_digit(k);
+    if (d < 0) continue;
+    for (int side = 1; side <= 2; ++side) {
+      tile_subsets_[side + 2 * k] = &moving_triangles_[d];
+      base_tile_[side + 2 * k] = n_stencil + d;
+    }
+  }
+  for (int d = 0; d < kDigits; ++d) tile_subsets_[n_stencil + d] = &still_triangles_[d];
   double total = 0;
   const double sqrt_lambda = std::sqrt(options_.prior_weight);
   for (int f = 0; f < num_frames(); ++f) {
@@ -179,89 +226,90 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
     stencil(theta, b);
     const Intrinsics& cam = frames_[f].camera;
     const float* obs = frames_[f].observed.depth.data();
-    const float* r0 = residual_.data();
-    // One parallel region per frame: each thread poses, renders and scores whole tiles with its
-    // own workspaces, then the threads mark informative pixels over disjoint pixel ranges.
-    // All 2(P + K) + 1 meshes of the frame: posed in parallel, then drawn by one tiled render
+    // All 2(P + K) + 1 meshes of the frame posed in parallel, then drawn by one tiled render
     // call (parallel over tiles).
     model_.upsilon_batch(
         thetas_,
         K > 0 ? std::span<const Eigen::VectorXd>(betas_) : std::span<const Eigen::VectorXd>(&b, 1),
         mesh_ptrs_, upsilon_batch_);
-    for (int i = 0; i < n_tiles; ++i) meshes_in_[i] = mesh_ptrs_[i];
+    for (int i = 0; i < n_tiles; ++i) meshes_in_[i] = mesh_ptrs_[i < n_stencil ? i : 0];
     renderer_.render(meshes_in_, std::span(&cam, 1), depth_ptrs_, {}, render_ws_[0], hit_bounds_,
-                     /*hit_bounds_only=*/true);
-#pragma omp parallel
-    {
-      // Outside the observed hand's box and every tile's hit box all residuals are 0
-      // (background against background): only this region of interest is scored.
-#pragma omp single
-      {
-        roi_ = observed_bounds_[f];
-        for (int i = 0; i < n_tiles; ++i) {
-          const auto& h = hit_bounds_[i];
-          if (h.empty()) continue;
-          if (roi_.empty()) {
-            roi_ = h;
-            continue;
-          }
-          roi_.u0 = std::min(roi_.u0, h.u0), roi_.u1 = std::max(roi_.u1, h.u1);
-          roi_.v0 = std::min(roi_.v0, h.v0), roi_.v1 = std::max(roi_.v1, h.v1);
-        }
+                     /*hit_bounds_only=*/true, tile_subsets_);
+    tiles_rendered_ += n_stencil;
+    // Outside the observed hand's box and every tile's hit box all residuals are 0 (background
+    // against background): only this region of interest is scored.
+    roi_ = observed_bounds_[f];
+    for (int i = 0; i < n_tiles; ++i) {
+      const auto& h = hit_bounds_[i];
+      if (h.empty()) continue;
+      if (roi_.empty()) {
+        roi_ = h;
+        continue;
       }
-      const int u0 = roi_.u0, len = roi_.u1 - roi_.u0 + 1;
-      // Signed truncated residuals: the same energy as eq. (5) (r² = min(τ, e²)), but a
-      // central difference across the fit (e changing sign) keeps its slope.
-#pragma omp for schedule(dynamic)
-      for (int i = 0; i < n_tiles; ++i) {
-        // The renderer wrote only inside this tile's hit box: elsewhere the model is absent.
-        const auto& h = hit_bounds_[i];
-        float* res = residual_.data() + size_t(i) * P;
-        for (int v = roi_.v0; v <= roi_.v1; ++v) {
-          const size_t o = size_t(v) * W;
-          const bool row_hit = !h.empty() && v >= h.v0 && v <= h.v1;
-          const int a = row_hit ? std::max(h.u0, u0) : u0 + len;  // [u0, a) background
-          const int c = row_hit ? std::min(h.u1, u0 + len - 1) + 1 : u0 + len;  // [a, c) drawn
-          if (a > u0)
-            golden_residuals_signed(obs + o + u0, background_row_.data(), a - u0, trunc,
-                                    res + o + u0);
-          if (c > a)
-            golden_residuals_signed(obs + o + a, depth_ptrs_[i] + o + a, c - a, trunc, res + o + a);
-          if (u0 + len > c)
-            golden_residuals_signed(obs + o + c, background_row_.data(), u0 + len - c, trunc,
-                                    res + o + c);
-        }
-      }
-      // Pixel rows: only pixels where the residual or one of its differences is non-zero carry
-      // information (mostly the hand and its surroundings).
-#pragma omp for schedule(static)
-      for (int v = roi_.v0; v <= roi_.v1; ++v) {
-        const size_t o = size_t(v) * W + u0;
-        float* act = active_.data() + o;
-        for (int p = 0; p < len; ++p) act[p] = r0[o + p];
-        for (int k = 0; k < cols; ++k) {
-          const float* lo = residual_.data() + size_t(1 + 2 * k) * P + o;
-          const float* hi = residual_.data() + size_t(2 + 2 * k) * P + o;
-          for (int p = 0; p < len; ++p) act[p] = (act[p] != 0.0f || lo[p] != hi[p]) ? 1.0f : 0.0f;
-        }
-      }
+      roi_.u0 = std::min(roi_.u0, h.u0), roi_.u1 = std::max(roi_.u1, h.u1);
+      roi_.v0 = std::min(roi_.v0, h.v0), roi_.v1 = std::max(roi_.v1, h.v1);
     }
-    tiles_rendered_ += n_tiles;
     rows_.clear();
-    if (!roi_.empty())
-      for (int v = roi_.v0; v <= roi_.v1; ++v)
-        for (int u = roi_.u0; u <= roi_.u1; ++u)
-          if (active_[size_t(v) * W + u] != 0.0f) rows_.push_back(v * W + u);
+    if (!roi_.empty()) {
+      const int u0 = roi_.u0, len = roi_.u1 - roi_.u0 + 1, height = roi_.v1 - roi_.v0 + 1;
+      const size_t n_roi = size_t(len) * height;
+      roi_residual_.resize(n_roi);
+      roi_active_.resize(n_roi);
+      roi_difference_.resize(n_roi * cols);
+      // One pass over the region, row by row: each tile's depth row (its drawn box, background
+      // elsewhere, the digit's still part under it), the signed truncated residuals (the same
+      // energy as eq. (5), r² = min(τ, e²), but a central difference across the fit keeps its
+      // slope), the central differences of eq. (12) per column, and whether the pixel carries
+      // information (its residual or a difference is non-zero).
+#pragma omp parallel
+      {
+        std::vector<float> depth_row(2 * size_t(len)), res_row(2 * size_t(len));
+        float* d_lo = depth_row.data();
+        float* d_hi = d_lo + len;
+        float* r_lo = res_row.data();
+        float* r_hi = r_lo + len;
+        auto tile_row = [&](int i, int v, float* out) {
+          std::fill(out, out + len, kBackgroundDepth);
+          overlay_row(depth_ptrs_[i], hit_bounds_[i], W, v, u0, len, out);
+          if (i < n_stencil && base_tile_[i] >= 0)
+            overlay_row(depth_ptrs_[base_tile_[i]], hit_bounds_[base_tile_[i]], W, v, u0, len, out);
+        };
+#pragma omp for schedule(static)
+        for (int v = roi_.v0; v <= roi_.v1; ++v) {
+          const size_t idx = size_t(v - roi_.v0) * len;
+          const float* o = obs + size_t(v) * W + u0;
+          float* r0 = roi_residual_.data() + idx;
+          std::uint8_t* act = roi_active_.data() + idx;
+          tile_row(0, v, d_lo);
+          golden_residuals_signed(o, d_lo, len, trunc, r0);
+          for (int p = 0; p < len; ++p) act[p] = r0[p] != 0.0f;
+          for (int k = 0; k < cols; ++k) {
+            tile_row(1 + 2 * k, v, d_lo);
+            tile_row(2 + 2 * k, v, d_hi);
+            golden_residuals_signed(o, d_lo, len, trunc, r_lo);
+            golden_residuals_signed(o, d_hi, len, trunc, r_hi);
+            const float s = scale / static_cast<float>(widths_[k]);
+            float* dk = roi_difference_.data() + size_t(k) * n_roi + idx;
+            for (int p = 0; p < len; ++p) {
+              dk[p] = (r_hi[p] - r_lo[p]) * s;
+              act[p] |= r_hi[p] != r_lo[p];
+            }
+          }
+        }
+      }
+      for (size_t i = 0; i < n_roi; ++i)
+        if (roi_active_[i]) rows_.push_back(static_cast<int>(i));
+    }
     const int rows = static_cast<int>(rows_.size());
     jacobian_.resize(rows, cols);
     pixel_residual_.resize(rows);
-    for (int i = 0; i < rows; ++i) pixel_residual_[i] = r0[rows_[i]] * scale;
+    for (int i = 0; i < rows; ++i) pixel_residual_[i] = roi_residual_[rows_[i]] * scale;
+    const size_t n_roi = roi_residual_.size();
 #pragma omp parallel for schedule(static)
     for (int k = 0; k < cols; ++k) {
-      const float* lo = residual_.data() + size_t(1 + 2 * k) * P;
-      const float* hi = residual_.data() + size_t(2 + 2 * k) * P;
-      const float s = scale / static_cast<float>(widths_[k]);
-      for (int i = 0; i < rows; ++i) jacobian_(i, k) = (hi[rows_[i]] - lo[rows_[i]]) * s;
+      const float* dk = roi_difference_.data() + size_t(k) * n_roi;
+      float* jk = jacobian_.col(k).data();
+      for (int i = 0; i < rows; ++i) jk[i] = dk[rows_[i]];
     }
     neq.add_rows(f, jacobian_, pixel_residual_);
     double frame_energy = 0;

@@ -5,6 +5,7 @@
 // Table 1): all 2(28 + K) perturbed meshes of a frame, and the unperturbed one, are drawn by one
 // tiled render call. See docs/calibrate.md.
 #include <array>
+#include <cstdint>
 #include <span>
 #include <string>
 #include <utility>
@@ -108,14 +109,20 @@ class LiftedEnergy : public LeastSquaresProblem {
   std::vector<float*> mesh_ptrs_;
   std::vector<float> depth_;  // tiles, one after another
   std::vector<float*> depth_ptrs_;
-  std::vector<float> residual_;
-  std::vector<float> active_;
-  std::vector<float> background_row_;  // one tile row of kBackgroundDepth
+  // Per digit: the triangles its parameters move, and the rest.
+  std::array<TileRenderer::TriangleSubset, kDigits> moving_triangles_, still_triangles_;
+  std::vector<const TileRenderer::TriangleSubset*> tile_subsets_;  // per tile, nullptr = all
+  std::vector<int> base_tile_;  // per stencil tile: the still-part tile under it, or -1
+  // Over the region of interest (row-major, compact): centre residuals, whether a pixel is
+  // informative, and per column the scaled central differences.
+  std::vector<float> roi_residual_;
+  std::vector<std::uint8_t> roi_active_;
+  std::vector<float> roi_difference_;
   std::vector<TileRenderer::Workspace::HitBounds> observed_bounds_;  // per frame
   std::vector<TileRenderer::Workspace::HitBounds> hit_bounds_;       // per tile of a frame
   TileRenderer::Workspace::HitBounds roi_;
   std::vector<int> rows_;
-  RowMatrixXf jacobian_;
+  Eigen::MatrixXf jacobian_;  // active pixels x (P + K), column-major
   Eigen::VectorXf pixel_residual_;
   HandModel::Batch upsilon_batch_;
   std::vector<const float*> meshes_in_;

@@ -2,6 +2,8 @@
 
 #include <omp.h>
 
+#include <string>
+
 #include "common/error.h"
 
 namespace glove {
@@ -68,6 +70,28 @@ void HandModel::upsilon_batch(std::span<const Pose> thetas, std::span<const Eige
     auto& ws = batch.workspaces[omp_get_thread_num()];
     upsilon(thetas[i], betas.size() == 1 ? betas[0] : betas[i], ws, out[i]);
   }
+}
+
+std::vector<int> HandModel::triangles_moved_by_digit(int digit) const {
+  if (digit < 0 || digit >= kDigits)
+    throw Error("triangles_moved_by_digit", "digit " + std::to_string(digit) + " is not in 0..4");
+  const int m = static_cast<int>(template_.vertices.cols());
+  std::vector<bool> coarse(m, false);
+  for (int v = 0; v < m; ++v)
+    for (int i = 0; i < kMaxInfluences; ++i)
+      if (template_.skin_weights(i, v) != 0 &&
+          joint_moved_by_digit(template_.skin_joints(i, v), digit))
+        coarse[v] = true;
+  const auto& S = subdivision_.stencil();
+  std::vector<bool> fine(S.rows(), false);
+  for (int r = 0; r < S.outerSize(); ++r)
+    for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(S, r); it; ++it)
+      if (it.value() != 0 && coarse[it.col()]) fine[r] = true;
+  const Eigen::Matrix3Xi& T = subdivision_.fine_triangles();
+  std::vector<int> out;
+  for (int t = 0; t < T.cols(); ++t)
+    if (fine[T(0, t)] || fine[T(1, t)] || fine[T(2, t)]) out.push_back(t);
+  return out;
 }
 
 Eigen::Matrix3Xd HandModel::posed_coarse(const Pose& theta, const Eigen::VectorXd& beta) const {

@@ -46,6 +46,11 @@ class HandModel {
   // Part label (HandPart) of every subdivided triangle, for part-label renders.
   const std::vector<std::uint8_t>& triangle_parts() const { return triangle_parts_; }
 
+  // Indices of the subdivided triangles that digit d's four pose parameters move: a corner
+  // depends, through the subdivision stencil and the skin weights, on a joint they rotate. All
+  // other triangles stay the same, bit for bit, when only those parameters change.
+  std::vector<int> triangles_moved_by_digit(int digit) const;
+
   // β_mean = [1, 0, ..., 0] of length K.
   Eigen::VectorXd mean_shape() const;
 

@@ -44,6 +44,14 @@ LinearBlendSkinning::LinearBlendSkinning(const HandTemplate& t)
   }
 }
 
+bool joint_moved_by_digit(int joint, int digit) {
+  const int first = digit == kThumb ? 0 : 1;
+  const int chain = digit == kThumb ? 4 : 5;
+  for (int j = first; j < chain; ++j)
+    if (digit_joint(digit, j) == joint) return true;
+  return false;
+}
+
 void LinearBlendSkinning::joint_transforms(const Pose& theta, const Eigen::Matrix3Xd& L,
                                            JointTransforms& out) const {
   // Root: global rotation R = Rz Ry Rx about the wrist, then translation to the wrist position.

@@ -17,6 +17,11 @@ struct JointTransforms {
   std::array<Eigen::Vector3d, kNumJoints> position;  // t_j: the posed joint position
 };
 
+// True if digit d's four pose parameters rotate joint j: the digit's joints from its first
+// articulated one on (fingers: MCP, PIP, DIP, tip; thumb: CMC, MCP, IP, tip). A finger's
+// metacarpal is rigid with the palm.
+bool joint_moved_by_digit(int joint, int digit);
+
 class LinearBlendSkinning {
  public:
   LinearBlendSkinning() = default;

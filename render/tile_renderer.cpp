@@ -98,21 +98,31 @@ namespace {
 
 using Thread = TileRenderer::Workspace::Thread;
 
-void project(const float* xyz, int n, const Intrinsics& cam, float near, Projected* out) {
+inline void project_vertex(const float* p, float fx, float fy, float cx, float cy, float near,
+                           float guard, Projected& out) {
+  const float x = p[0], y = p[1], z = p[2];
+  const float iz = 1.0f / z;
+  const float sx = fx * x * iz + cx;
+  const float sy = fy * y * iz + cy;
+  // Written branch-free (NaN-safe comparisons) so the loop vectorizes.
+  const bool ok = z >= near && std::fabs(sx) < guard && std::fabs(sy) < guard;
+  out.x = ok ? int(std::nearbyint(sx)) : 0;
+  out.y = ok ? int(std::nearbyint(sy)) : 0;
+  out.iz = ok ? iz : -1.0f;
+}
+
+// Projects vertices 0..n-1, or only those listed in `only` when it is not null.
+void project(const float* xyz, int n, const std::vector<std::int32_t>* only, const Intrinsics& cam,
+             float near, Projected* out) {
   const float fx = float(cam.fx * kSub), fy = float(cam.fy * kSub);
   const float cx = float(cam.cx * kSub), cy = float(cam.cy * kSub);
   const float guard = kGuardBand * kSub;
-  for (int i = 0; i < n; ++i) {
-    const float x = xyz[3 * i], y = xyz[3 * i + 1], z = xyz[3 * i + 2];
-    const float iz = 1.0f / z;
-    const float sx = fx * x * iz + cx;
-    const float sy = fy * y * iz + cy;
-    // Written branch-free (NaN-safe comparisons) so the loop vectorizes.
-    const bool ok = z >= near && std::fabs(sx) < guard && std::fabs(sy) < guard;
-    out[i].x = ok ? int(std::nearbyint(sx)) : 0;
-    out[i].y = ok ? int(std::nearbyint(sy)) : 0;
-    out[i].iz = ok ? iz : -1.0f;
+  if (only) {
+    for (const std::int32_t i : *only)
+      project_vertex(xyz + 3 * size_t(i), fx, fy, cx, cy, near, guard, out[i]);
+    return;
   }
+  for (int i = 0; i < n; ++i) project_vertex(xyz + 3 * size_t(i), fx, fy, cx, cy, near, guard, out[i]);
 }
 
 inline int min3(int a, int b, int c) { return std::min(a, std::min(b, c)); }
@@ -129,11 +139,12 @@ inline int edge_bias(int dx, int dy) { return (dy > 0 || (dy == 0 && dx < 0)) ? 
 
 template <bool kLabels>
 void render_tile(const std::int32_t* tris, const std::int32_t* tri_labels, int num_tris,
-                 int num_vertices, float near, const float* xyz, const Intrinsics& cam, Thread& s,
-                 float* depth_out, std::uint8_t* label_out, bool hit_bounds_only) {
+                 int num_vertices, const std::vector<std::int32_t>* used_vertices, float near,
+                 const float* xyz, const Intrinsics& cam, Thread& s, float* depth_out,
+                 std::uint8_t* label_out, bool hit_bounds_only) {
   const int W = s.width, H = s.height, stride = s.stride;
   Projected* pv = s.projected.data();
-  project(xyz, num_vertices, cam, near, pv);
+  project(xyz, num_vertices, used_vertices, cam, near, pv);
 
   float* zbuf = s.inv_depth.data;
   std::int32_t* lbuf = kLabels ? s.label.data : nullptr;
@@ -346,6 +357,25 @@ TileRenderer::TileRenderer(const Eigen::Matrix3Xi& triangles,
   labels_.assign(triangle_labels.begin(), triangle_labels.end());
 }
 
+TileRenderer::TriangleSubset TileRenderer::subset(std::span<const int> triangle_indices) const {
+  TriangleSubset sub;
+  std::vector<bool> used(num_vertices_, false);
+  for (const int t : triangle_indices) {
+    if (t < 0 || t >= num_triangles())
+      throw Error("TileRenderer", "subset names triangle " + std::to_string(t) + " of " +
+                                      std::to_string(num_triangles()));
+    for (int k = 0; k < 3; ++k) {
+      const std::int32_t v = tris_[3 * size_t(t) + k];
+      sub.tris_.push_back(v);
+      used[v] = true;
+    }
+    if (!labels_.empty()) sub.labels_.push_back(labels_[t]);
+  }
+  for (int v = 0; v < num_vertices_; ++v)
+    if (used[v]) sub.vertices_.push_back(v);
+  return sub;
+}
+
 void TileRenderer::check(std::span<const float* const> vertices, std::span<const Intrinsics> cams,
                          std::span<float* const> depth_out,
                          std::span<std::uint8_t* const> labels_out) const {
@@ -377,10 +407,13 @@ void TileRenderer::check(std::span<const float* const> vertices, std::span<const
 void TileRenderer::render(std::span<const float* const> vertices, std::span<const Intrinsics> cams,
                           std::span<float* const> depth_out,
                           std::span<std::uint8_t* const> labels_out, Workspace& ws,
-                          std::span<Workspace::HitBounds> bounds_out, bool hit_bounds_only) const {
+                          std::span<Workspace::HitBounds> bounds_out, bool hit_bounds_only,
+                          std::span<const TriangleSubset* const> subsets) const {
   check(vertices, cams, depth_out, labels_out);
   if (!bounds_out.empty() && bounds_out.size() != vertices.size())
     throw Error("TileRenderer", "need one bounds entry per tile");
+  if (!subsets.empty() && subsets.size() != vertices.size())
+    throw Error("TileRenderer", "need one subset entry (or nullptr) per tile");
   if (hit_bounds_only && bounds_out.empty())
     throw Error("TileRenderer", "hit_bounds_only needs bounds_out to tell the caller where");
   const int n = int(vertices.size());
@@ -394,12 +427,17 @@ void TileRenderer::render(std::span<const float* const> vertices, std::span<cons
     if (!slot) slot = std::make_unique<Workspace::Thread>();  // first use only
     slot->ensure(width_, height_, num_vertices_, labels);
     const Intrinsics& cam = cams.size() == 1 ? cams[0] : cams[i];
+    const TriangleSubset* sub = subsets.empty() ? nullptr : subsets[i];
+    const std::int32_t* tris = sub ? sub->tris_.data() : tris_.data();
+    const std::int32_t* tri_labels = sub ? sub->labels_.data() : labels_.data();
+    const int num_tris = sub ? sub->num_triangles() : num_triangles();
+    const std::vector<std::int32_t>* used = sub ? &sub->vertices_ : nullptr;
     if (labels)
-      render_tile<true>(tris_.data(), labels_.data(), num_triangles(), num_vertices_, near_,
-                        vertices[i], cam, *slot, depth_out[i], labels_out[i], hit_bounds_only);
+      render_tile<true>(tris, tri_labels, num_tris, num_vertices_, used, near_, vertices[i], cam,
+                        *slot, depth_out[i], labels_out[i], hit_bounds_only);
     else
-      render_tile<false>(tris_.data(), nullptr, num_triangles(), num_vertices_, near_, vertices[i],
-                         cam, *slot, depth_out[i], nullptr, hit_bounds_only);
+      render_tile<false>(tris, nullptr, num_tris, num_vertices_, used, near_, vertices[i], cam,
+                         *slot, depth_out[i], nullptr, hit_bounds_only);
     if (!bounds_out.empty()) bounds_out[i] = {slot->u0, slot->u1, slot->v0, slot->v1};
   }
 }

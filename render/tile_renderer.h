@@ -43,6 +43,20 @@ class TileRenderer {
     std::vector<std::unique_ptr<Thread>> threads_;
   };
 
+  // Some of the renderer's triangles, which a tile may draw instead of all of them: for example the
+  // part of the mesh one pose parameter moves, drawn over a render of the rest (a depth render of
+  // A ∪ B is the per-pixel minimum of the renders of A and B, bit for bit). Made by subset().
+  class TriangleSubset {
+   public:
+    int num_triangles() const { return int(tris_.size() / 3); }
+
+   private:
+    friend class TileRenderer;
+    std::vector<std::int32_t> tris_;      // 3 per triangle
+    std::vector<std::int32_t> labels_;    // per triangle, when the renderer has labels
+    std::vector<std::int32_t> vertices_;  // the vertices these triangles use (projected alone)
+  };
+
   // triangles: 3 x T vertex indices, counter-clockwise seen from outside. triangle_labels: empty
   // or one HandPart value per triangle, written by label renders. Throws glove::Error.
   explicit TileRenderer(const Eigen::Matrix3Xi& triangles,
@@ -56,6 +70,9 @@ class TileRenderer {
   int num_vertices() const { return num_vertices_; }
   float near_plane() const { return near_; }
   bool has_labels() const { return !labels_.empty(); }
+  // The subset of triangles with these indices (into the constructor's triangles, each in
+  // 0..num_triangles()-1; order kept). Throws glove::Error for an index out of range.
+  TriangleSubset subset(std::span<const int> triangle_indices) const;
 
   // Renders N meshes into N tiles. vertices[i]: 3 x num_vertices() floats, column-major xyz in
   // camera coordinates (metres). cams: one shared camera or one per mesh, each tile-sized.
@@ -70,10 +87,13 @@ class TileRenderer {
   // bounds_out: empty, or N rectangles receiving each tile's hit bounds (see HitBounds).
   // hit_bounds_only (needs bounds_out): write depth and labels only inside each tile's hit
   // rectangle; outside it the buffers keep whatever they held and mean kBackgroundDepth.
+  // subsets: empty, or one entry per tile: the triangles that tile draws (nullptr: all). Meshes
+  // still have num_vertices() vertices; only those a subset uses are read.
   void render(std::span<const float* const> vertices, std::span<const Intrinsics> cams,
               std::span<float* const> depth_out, std::span<std::uint8_t* const> labels_out,
               Workspace& ws, std::span<Workspace::HitBounds> bounds_out = {},
-              bool hit_bounds_only = false) const;
+              bool hit_bounds_only = false,
+              std::span<const TriangleSubset* const> subsets = {}) const;
 
   // Convenience: one mesh, freshly allocated results.
   DepthImage render(const Eigen::Matrix3Xf& vertices, const Intrinsics& cam) const;

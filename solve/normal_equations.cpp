@@ -113,7 +113,7 @@ void BlockArrowNormalEquations::add_rows(int f, const Eigen::Ref<const Eigen::Ma
   b.energy += r.squaredNorm();
 }
 
-void BlockArrowNormalEquations::add_rows(int f, const Eigen::Ref<const RowMatrixXf>& J,
+void BlockArrowNormalEquations::add_rows(int f, const Eigen::Ref<const Eigen::MatrixXf>& J,
                                          const Eigen::Ref<const Eigen::VectorXf>& r) {
   const int P = pose_dims(), K = shape_dims(), N = P + K;
   require(f >= 0 && f < num_frames(), "frame index out of range");

@@ -43,9 +43,6 @@ struct LinearSolveStats {
   int ldlt_fallbacks = 0;  // blocks where Cholesky failed (round-off) and LDLT was used instead
 };
 
-// Row-major float pixel Jacobian: rows × (P + K), pose columns first. The renderer produces
-// this layout (one row per pixel, contiguous derivatives).
-using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 class BlockArrowNormalEquations {
  public:
@@ -74,10 +71,11 @@ class BlockArrowNormalEquations {
   void add_rows(int f, const Eigen::Ref<const Eigen::MatrixXd>& J_pose,
                 const Eigen::Ref<const Eigen::MatrixXd>& J_shape,
                 const Eigen::Ref<const Eigen::VectorXd>& r);
-  // Float pixel rows: J is rows×(P+K) row-major (pose columns, then shape columns). Products
+  // Float pixel rows: J is rows×(P+K) (pose columns, then shape columns), column-major: the
+  // central differences of one parameter over all pixels are contiguous. Products
   // are formed in float over chunks of kFloatChunkRows rows and summed across chunks in double,
   // so the error stays ~1e-6 relative, far below the finite-difference error of eq. (12).
-  void add_rows(int f, const Eigen::Ref<const RowMatrixXf>& J,
+  void add_rows(int f, const Eigen::Ref<const Eigen::MatrixXf>& J,
                 const Eigen::Ref<const Eigen::VectorXf>& r);
   // Rows whose residuals depend on θ_f alone, e.g. the pose prior of eq. (9): Jacobian L and
   // residual L(θ_f − μ). Scale both by sqrt(λ) for a weighted term.

@@ -1,4 +1,7 @@
 // End-to-end calibration on small synthetic problems, and the finite-difference machinery.
+#include <cmath>
+#include <vector>
+
 #include <gtest/gtest.h>
 
 #include "calibrate/calibrator.h"
@@ -91,6 +94,75 @@ TEST(LiftedEnergy, LinearizeAgreesWithEvaluateAndSeesTheShape) {
   // Every bound of x is respected by the box the solver sees.
   const Eigen::VectorXd lo = energy.lower_bounds(), hi = energy.upper_bounds();
   EXPECT_TRUE((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all());
+}
+
+// The normal equations linearize() accumulates (digit columns drawn as the moving triangles over
+// the rest, a fused residual pass, only informative pixels) equal those of the plain definition:
+// every stencil mesh rendered whole, eq. (12) per pixel, JᵀJ and Jᵀr summed in double.
+TEST(LiftedEnergy, NormalEquationsMatchBruteForceCentralDifferences) {
+  const HandModel model = HandModel::load_default(3);
+  SyntheticOptions so;
+  so.frames = 2;
+  so.shape_dims = 3;
+  so.tile_size = 96;
+  so.seed = 21;
+  const PosePrior& prior = PosePrior::default_prior();
+  const SyntheticSubject s = make_synthetic_subject(model, prior, so);
+  const TileRenderer r(model.triangles(), {}, 96, 96);
+  LiftedEnergyOptions opt;
+  opt.prior_weight = 0;  // the image part alone
+  LiftedEnergy energy(model, r, s.frames, prior, opt);
+  std::vector<Pose> init;
+  for (const auto& f : s.frames) init.push_back(f.initial_pose);
+  Eigen::VectorXd b = model.mean_shape();
+  b[0] = 0.97, b[1] = 0.5, b[2] = -0.3;
+  const Eigen::VectorXd x = energy.pack(init, b);
+  BlockArrowNormalEquations neq(energy.layout());
+  energy.linearize(x, neq);
+  const Eigen::VectorXd lo = energy.lower_bounds(), hi = energy.upper_bounds();
+  const int K = 3, cols = kPoseDims + K, P = 96 * 96;
+  const float trunc = static_cast<float>(opt.golden.truncation);
+  const double scale = 1.0 / std::sqrt(double(P));
+  for (int f = 0; f < 2; ++f) {
+    const float* obs = s.frames[f].observed.depth.data();
+    auto residuals = [&](const Pose& th, const Eigen::VectorXd& be) {
+      const DepthImage d = r.render(model.upsilon(th, be), s.frames[f].camera);
+      std::vector<float> res(P);
+      golden_residuals_signed(obs, d.depth.data(), P, trunc, res.data());
+      return res;
+    };
+    const Pose th = energy.pose(x, f);
+    const std::vector<float> r0 = residuals(th, b);
+    Eigen::MatrixXd J(P, cols);
+    for (int k = 0; k < cols; ++k) {
+      const int i = k < kPoseDims ? f * kPoseDims + k : 2 * kPoseDims + (k - kPoseDims);
+      const double v = k < kPoseDims ? th[k] : b[k - kPoseDims];
+      const double step =
+          k < kPoseDims ? pose_params()[k].fd_step : opt.shape_steps[k - kPoseDims];
+      const auto [a, c] = central_difference_points(v, step, lo[i], hi[i]);
+      Pose tha = th, thc = th;
+      Eigen::VectorXd ba = b, bc = b;
+      if (k < kPoseDims)
+        tha[k] = a, thc[k] = c;
+      else
+        ba[k - kPoseDims] = a, bc[k - kPoseDims] = c;
+      const std::vector<float> ra = residuals(tha, ba), rc = residuals(thc, bc);
+      const float sk = float(scale) / float(c - a);
+      for (int p = 0; p < P; ++p) J(p, k) = (rc[p] - ra[p]) * sk;
+    }
+    Eigen::VectorXd rv(P);
+    for (int p = 0; p < P; ++p) rv[p] = r0[p] * float(scale);
+    const Eigen::MatrixXd JtJ = J.transpose() * J;
+    const Eigen::VectorXd Jtr = J.transpose() * rv;
+    ASSERT_GT(JtJ.norm(), 0);
+    const double tol = 1e-5 * JtJ.norm();
+    EXPECT_LT((neq.A(f) - JtJ.topLeftCorner(kPoseDims, kPoseDims)).norm(), tol) << "frame " << f;
+    EXPECT_LT((neq.B(f) - JtJ.topRightCorner(kPoseDims, K)).norm(), tol) << "frame " << f;
+    EXPECT_LT((neq.frame_C(f) - JtJ.bottomRightCorner(K, K)).norm(), tol) << "frame " << f;
+    EXPECT_LT((neq.g(f) - Jtr.head(kPoseDims)).norm(), 1e-5 * Jtr.norm()) << "frame " << f;
+    EXPECT_LT((neq.frame_g_shape(f) - Jtr.tail(K)).norm(), 1e-5 * Jtr.norm()) << "frame " << f;
+    EXPECT_NEAR(neq.frame_energy(f), rv.squaredNorm(), 1e-5 * rv.squaredNorm());
+  }
 }
 
 }  // namespace

@@ -1,4 +1,5 @@
 // Hand template loading, skeleton, pose table, skinning and shape basis.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -266,6 +267,49 @@ TEST(Upsilon, SubdividedCountsAndBatchAgree) {
   m.upsilon_batch(poses, betas, ptrs, batch);
   for (int i = 0; i < 5; ++i)
     EXPECT_LT((out[i] - m.upsilon(poses[i], m.mean_shape())).cwiseAbs().maxCoeff(), 1e-7);
+}
+
+// The split the calibration's fast Jacobian relies on: moving one digit's parameters leaves the
+// vertices of every triangle outside triangles_moved_by_digit bit-for-bit unchanged, and moves
+// some of the listed ones.
+TEST(Upsilon, TrianglesMovedByDigitAreExactlyThoseThatMove) {
+  const HandModel& m = model5();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> U(0, 1);
+  const Pose lo = pose_lower_bounds(), hi = pose_upper_bounds();
+  auto random_pose = [&] {
+    Pose p = rest_pose(0.01, -0.02, 0.45);
+    for (int k = kRotX; k < kPoseDims; ++k) p[k] = lo[k] + (hi[k] - lo[k]) * U(rng);
+    return p;
+  };
+  EXPECT_THROW(m.triangles_moved_by_digit(5), Error);
+  const Eigen::Matrix3Xi& T = m.triangles();
+  for (int d = 0; d < kDigits; ++d) {
+    const std::vector<int> moved = m.triangles_moved_by_digit(d);
+    ASSERT_GT(moved.size(), 200u) << "digit " << d;
+    ASSERT_LT(moved.size(), T.cols() / 3) << "digit " << d;
+    ASSERT_TRUE(std::is_sorted(moved.begin(), moved.end()));
+    std::vector<bool> in(T.cols(), false);
+    for (int t : moved) in[t] = true;
+    for (int trial = 0; trial < 3; ++trial) {
+      const Pose a = random_pose();
+      Pose b = a;
+      for (int slot = 0; slot < 4; ++slot) {
+        const int k = digit_param(d, slot);
+        b[k] = lo[k] + (hi[k] - lo[k]) * U(rng);
+      }
+      const Eigen::VectorXd beta = m.mean_shape() * 1.05;
+      const Eigen::Matrix3Xf Va = m.upsilon(a, beta), Vb = m.upsilon(b, beta);
+      int still_changed = 0, moved_changed = 0;
+      for (int t = 0; t < T.cols(); ++t) {
+        bool changed = false;
+        for (int c = 0; c < 3; ++c) changed |= (Va.col(T(c, t)).array() != Vb.col(T(c, t)).array()).any();
+        (in[t] ? moved_changed : still_changed) += changed;
+      }
+      EXPECT_EQ(still_changed, 0) << "digit " << d;
+      EXPECT_GT(moved_changed, int(moved.size()) / 2) << "digit " << d;
+    }
+  }
 }
 
 TEST(Subdivision, TetrahedronStencil) {

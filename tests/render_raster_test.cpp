@@ -435,6 +435,59 @@ TEST(RenderRaster, MatchesRayCasterOnRandomHands) {
   RecordProperty("pixels", total);
 }
 
+// A tile drawing a triangle subset, composed with the complementary subset by a per-pixel depth
+// minimum, is the full render bit for bit (what the calibration's Jacobian uses); hit bounds
+// cover every drawn pixel; bad subsets are refused.
+TEST(RenderRaster, ComplementarySubsetsComposeToTheFullRender) {
+  const HandModel hand = HandModel::load_default(5);
+  const TileRenderer r(hand.triangles(), hand.triangle_parts(), 128, 128);
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 4; ++trial) {
+    const Eigen::Matrix3Xf V = hand.upsilon(random_pose(rng), random_shape(rng, 5));
+    const Intrinsics K = tile_around(V.rowwise().mean().cast<double>(), 0.12, 128);
+    const std::vector<int> a = hand.triangles_moved_by_digit(trial % kDigits);
+    std::vector<int> b;
+    for (int t = 0, j = 0; t < r.num_triangles(); ++t)
+      if (j < int(a.size()) && a[j] == t)
+        ++j;
+      else
+        b.push_back(t);
+    const TileRenderer::TriangleSubset sa = r.subset(a), sb = r.subset(b);
+    EXPECT_EQ(sa.num_triangles() + sb.num_triangles(), r.num_triangles());
+    std::vector<float> full(128 * 128), da(128 * 128, -1.0f), db(128 * 128, -1.0f);
+    const float* meshes[3] = {V.data(), V.data(), V.data()};
+    float* outs[3] = {full.data(), da.data(), db.data()};
+    const TileRenderer::TriangleSubset* subs[3] = {nullptr, &sa, &sb};
+    std::array<TileRenderer::Workspace::HitBounds, 3> hb;
+    TileRenderer::Workspace ws;
+    r.render(meshes, std::span(&K, 1), outs, {}, ws, hb, /*hit_bounds_only=*/true, subs);
+    ASSERT_FALSE(hb[1].empty());
+    int hits = 0;
+    for (int v = 0; v < 128; ++v)
+      for (int u = 0; u < 128; ++u) {
+        auto at = [&](int i) {
+          const auto& h = hb[i];
+          const bool inside = !h.empty() && u >= h.u0 && u <= h.u1 && v >= h.v0 && v <= h.v1;
+          return inside ? outs[i][v * 128 + u] : kBackgroundDepth;
+        };
+        ASSERT_EQ(at(0), std::min(at(1), at(2))) << "pixel " << u << "," << v;
+        hits += at(0) < kBackgroundDepth;
+      }
+    EXPECT_GT(hits, 128 * 128 / 20);
+  }
+  const std::vector<int> bad = {0, r.num_triangles()};
+  EXPECT_THROW(r.subset(bad), Error);
+  const TileRenderer::TriangleSubset s = r.subset(std::vector<int>{0, 1});
+  const Eigen::Matrix3Xf V = hand.upsilon(rest_pose(0, 0, 0.4), hand.mean_shape());
+  const Intrinsics K = tile_around(V.rowwise().mean().cast<double>(), 0.12, 128);
+  std::vector<float> d(128 * 128);
+  const float* meshes[1] = {V.data()};
+  float* outs[1] = {d.data()};
+  const TileRenderer::TriangleSubset* two[2] = {&s, &s};
+  TileRenderer::Workspace ws;
+  EXPECT_THROW(r.render(meshes, std::span(&K, 1), outs, {}, ws, {}, false, two), Error);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Camera tiles and resampling.
 

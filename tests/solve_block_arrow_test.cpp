@@ -103,7 +103,7 @@ TEST(BlockArrow, FloatRowsMatchDouble) {
   const int F = 2, P = 28, K = 5, rows = 3 * BlockArrowNormalEquations::kFloatChunkRows + 17;
   BlockArrowNormalEquations a(F, P, K), b(F, P, K);
   for (int f = 0; f < F; ++f) {
-    RowMatrixXf J = RowMatrixXf::NullaryExpr(rows, P + K, [&] { return U(rng); });
+    Eigen::MatrixXf J = Eigen::MatrixXf::NullaryExpr(rows, P + K, [&] { return U(rng); });
     Eigen::VectorXf r = Eigen::VectorXf::NullaryExpr(rows, [&] { return U(rng); });
     a.add_rows(f, J, r);
     const Eigen::MatrixXd Jd = J.cast<double>();
@@ -113,7 +113,7 @@ TEST(BlockArrow, FloatRowsMatchDouble) {
   EXPECT_LE((a.dense_rhs() - b.dense_rhs()).norm(), 1e-5 * b.dense_rhs().norm());
   EXPECT_NEAR(a.energy(), b.energy(), 1e-9 * b.energy());
   // A block of a larger row-major buffer (outer stride > cols) is accepted without a copy.
-  RowMatrixXf wide = RowMatrixXf::NullaryExpr(100, P + K + 3, [&] { return U(rng); });
+  Eigen::MatrixXf wide = Eigen::MatrixXf::NullaryExpr(100, P + K + 3, [&] { return U(rng); });
   Eigen::VectorXf r = Eigen::VectorXf::NullaryExpr(100, [&] { return U(rng); });
   BlockArrowNormalEquations c(1, P, K), d(1, P, K);
   c.add_rows(0, wide.leftCols(P + K), r);
