@@ -50,6 +50,7 @@ add_subdirectory(io)
 add_subdirectory(energy)
 add_subdirectory(solve)
 add_subdirectory(calibrate)
+add_subdirectory(track)
 add_subdirectory(report)
 add_subdirectory(apps)
 

@@ -3,5 +3,5 @@ if(NOT srcs)
   return()
 endif()
 add_executable(glove ${srcs})
-target_link_libraries(glove PRIVATE glove_report glove_calibrate glove_io glove_energy
+target_link_libraries(glove PRIVATE glove_report glove_track glove_calibrate glove_io glove_energy
                                     glove_render glove_model CLI11::CLI11)

@@ -169,6 +169,7 @@ void add_eval_command(CLI::App& app) {
   c->add_option("--seed", a->seed, "seed of the pose initializer")->capture_default_str();
   c->callback([a] { run_eval_real(*a); });
   add_eval_robustness_subcommand(*eval);
+  add_eval_tracking_subcommand(*eval);
 }
 
 }  // namespace glove::cli

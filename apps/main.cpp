@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   glove::cli::add_prior_command(app);
   glove::cli::add_bench_command(app);
   glove::cli::add_init_command(app);
+  glove::cli::add_track_command(app);
   glove::cli::add_eval_command(app);
   try {
     app.parse(argc, argv);

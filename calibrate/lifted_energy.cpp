@@ -26,7 +26,7 @@ LiftedEnergy::LiftedEnergy(const HandModel& model, const TileRenderer& renderer,
   if (renderer.num_triangles() != model.triangles().cols())
     throw Error("calibration", "the renderer does not draw the model's triangles");
   for (int d = 0; d < kDigits; ++d) {
-    const std::vector<int> moving = model.triangles_moved_by_digit(d);
+    const std::vector<int>& moving = model.triangles_moved_by_digit(d);
     std::vector<int> still;
     for (int t = 0, j = 0; t < renderer.num_triangles(); ++t) {
       if (j < int(moving.size()) && moving[j] == t) {

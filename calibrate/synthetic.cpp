@@ -24,6 +24,45 @@ Eigen::Matrix3d random_rotation(std::mt19937_64& rng, double sd_rad) {
 
 }  // namespace
 
+Eigen::Vector3d hand_length_axis(const HandModel& model) {
+  return model.hand_template().joints.col(digit_joint(kMiddle, 1)).normalized();
+}
+
+Eigen::Matrix3d camera_facing_rotation(const HandModel& model) {
+  // The hand's own axes: fingers along `length`, palm facing `volar`.
+  const Eigen::Vector3d length = hand_length_axis(model);
+  Eigen::Vector3d volar = -model.hand_template().dorsal.col(kWristJoint);
+  volar = (volar - volar.dot(length) * length).normalized();
+  Eigen::Matrix3d hand_axes, cam_axes;
+  hand_axes << length, volar, length.cross(volar);
+  cam_axes << Eigen::Vector3d(0, -1, 0), Eigen::Vector3d(0, 0, -1),
+      Eigen::Vector3d(0, -1, 0).cross(Eigen::Vector3d(0, 0, -1));
+  return cam_axes * hand_axes.transpose();
+}
+
+void apply_sensor_noise(DepthImage& depth, const SensorNoiseOptions& noise, std::mt19937_64& rng) {
+  const DepthImage clean = depth;
+  std::uniform_real_distribution<double> u01(0, 1);
+  std::normal_distribution<double> n01;
+  const int W = depth.width, H = depth.height;
+  for (int v = 0; v < H; ++v)
+    for (int u = 0; u < W; ++u) {
+      const float z = clean.at(u, v);
+      if (z <= 0 || z >= kBackgroundDepth) continue;
+      bool edge = false;
+      for (auto [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+        const int uu = u + du, vv = v + dv;
+        if (uu >= 0 && uu < W && vv >= 0 && vv < H && clean.at(uu, vv) >= kBackgroundDepth)
+          edge = true;
+      }
+      if (edge && u01(rng) < noise.silhouette_dropout) {
+        depth.at(u, v) = 0;  // missing
+        continue;
+      }
+      depth.at(u, v) = z + static_cast<float>(noise.depth_sd_at_1m * z * z * n01(rng));
+    }
+}
+
 SyntheticSubject make_synthetic_subject(const HandModel& model, const PosePrior& prior,
                                         const SyntheticOptions& o) {
   if (o.frames < 1) throw Error("synthetic experiment", "need at least one frame");
@@ -37,17 +76,8 @@ SyntheticSubject make_synthetic_subject(const HandModel& model, const PosePrior&
   for (int k = 0; k < o.shape_dims; ++k)
     s.beta_gt[k] += shape_components()[k].population_sd * n01(rng);
 
-  // The hand's own axes: fingers along `length`, palm facing `volar`.
-  const HandTemplate& t = model.hand_template();
-  const Eigen::Vector3d length = t.joints.col(digit_joint(kMiddle, 1)).normalized();
-  Eigen::Vector3d volar = -t.dorsal.col(kWristJoint);
-  volar = (volar - volar.dot(length) * length).normalized();
-  // Base orientation: fingers up in the image (−y), palm towards the camera (−z).
-  Eigen::Matrix3d hand_axes, cam_axes;
-  hand_axes << length, volar, length.cross(volar);
-  cam_axes << Eigen::Vector3d(0, -1, 0), Eigen::Vector3d(0, 0, -1),
-      Eigen::Vector3d(0, -1, 0).cross(Eigen::Vector3d(0, 0, -1));
-  const Eigen::Matrix3d base = cam_axes * hand_axes.transpose();
+  const Eigen::Matrix3d base = camera_facing_rotation(model);
+  const Eigen::Vector3d length = hand_length_axis(model);
 
   const TileRenderer renderer(model.triangles(), model.triangle_parts(), o.tile_size, o.tile_size);
   for (int f = 0; f < o.frames; ++f) {
@@ -73,29 +103,7 @@ SyntheticSubject make_synthetic_subject(const HandModel& model, const PosePrior&
     fr.name = "synthetic frame " + std::to_string(f);
     fr.camera = tile_intrinsics(o.sensor, win, o.tile_size, o.tile_size);
     fr.observed = renderer.render(model.upsilon(gt, s.beta_gt), fr.camera);
-    if (o.noise.enabled) {
-      DepthImage noisy = fr.observed;
-      std::uniform_real_distribution<double> u01(0, 1);
-      const int W = noisy.width, H = noisy.height;
-      for (int v = 0; v < H; ++v)
-        for (int u = 0; u < W; ++u) {
-          const float z = fr.observed.at(u, v);
-          if (z >= kBackgroundDepth) continue;
-          bool edge = false;
-          for (auto [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
-            const int uu = u + du, vv = v + dv;
-            if (uu >= 0 && uu < W && vv >= 0 && vv < H &&
-                fr.observed.at(uu, vv) >= kBackgroundDepth)
-              edge = true;
-          }
-          if (edge && u01(rng) < o.noise.silhouette_dropout) {
-            noisy.at(u, v) = 0;  // missing
-            continue;
-          }
-          noisy.at(u, v) = z + static_cast<float>(o.noise.depth_sd_at_1m * z * z * n01(rng));
-        }
-      fr.observed = std::move(noisy);
-    }
+    if (o.noise.enabled) apply_sensor_noise(fr.observed, o.noise, rng);
     // The initial pose: ground truth plus the documented perturbation.
     Pose init = gt;
     init.head<3>() += o.perturbation.translation_m * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));

@@ -2,6 +2,7 @@
 // The synthetic ground-truth experiment of paper Sec. 8 (Fig. 6, 7): a subject with known β and
 // poses, rendered depth frames, and a calibration from β_mean and perturbed poses.
 #include <cstdint>
+#include <random>
 #include <vector>
 
 #include <Eigen/Core>
@@ -17,6 +18,15 @@ struct SensorNoiseOptions {
   double depth_sd_at_1m = 0.0025;   // m; σ(z) = depth_sd_at_1m · z², ≈0.6 mm at 0.5 m
   double silhouette_dropout = 0.5;  // probability that a hand pixel next to background is missing
 };
+
+// Applies the noise model to a rendered depth image in place (kBackgroundDepth and 0 pixels are
+// left alone). Deterministic for the generator's state.
+void apply_sensor_noise(DepthImage& depth, const SensorNoiseOptions& noise, std::mt19937_64& rng);
+
+// Global rotation that shows the rest-pose hand fingers up in the image (−y) with the palm
+// towards the camera (−z); and the hand's length axis (wrist to middle MCP) in the model frame.
+Eigen::Matrix3d camera_facing_rotation(const HandModel& model);
+Eigen::Vector3d hand_length_axis(const HandModel& model);
 
 struct PosePerturbation {
   double translation_m = 0.010 / 1.7320508;  // per-axis SD (10 mm RMS in 3D)

@@ -22,6 +22,8 @@ HandModel::HandModel(HandTemplate t, int num_shape)
                d = template_.vertex_parts[c[2]];
     triangle_parts_[f] = (b == d) ? b : a;
   }
+  for (int digit = 0; digit < kDigits; ++digit)
+    moved_by_digit_[digit] = find_triangles_moved_by_digit(digit);
 }
 
 HandModel HandModel::load_default(int num_shape, Handedness hand) {
@@ -72,9 +74,7 @@ void HandModel::upsilon_batch(std::span<const Pose> thetas, std::span<const Eige
   }
 }
 
-std::vector<int> HandModel::triangles_moved_by_digit(int digit) const {
-  if (digit < 0 || digit >= kDigits)
-    throw Error("triangles_moved_by_digit", "digit " + std::to_string(digit) + " is not in 0..4");
+std::vector<int> HandModel::find_triangles_moved_by_digit(int digit) const {
   const int m = static_cast<int>(template_.vertices.cols());
   std::vector<bool> coarse(m, false);
   for (int v = 0; v < m; ++v)
@@ -92,6 +92,12 @@ std::vector<int> HandModel::triangles_moved_by_digit(int digit) const {
   for (int t = 0; t < T.cols(); ++t)
     if (fine[T(0, t)] || fine[T(1, t)] || fine[T(2, t)]) out.push_back(t);
   return out;
+}
+
+const std::vector<int>& HandModel::triangles_moved_by_digit(int digit) const {
+  if (digit < 0 || digit >= kDigits)
+    throw Error("triangles_moved_by_digit", "digit " + std::to_string(digit) + " is not in 0..4");
+  return moved_by_digit_[digit];
 }
 
 Eigen::Matrix3Xd HandModel::posed_coarse(const Pose& theta, const Eigen::VectorXd& beta) const {

@@ -1,6 +1,7 @@
 #pragma once
 // Υ(θ, β) = Γ(P(θ; V(β), L(β))) of paper eq. (2): the shape basis, linear blend skinning and
 // one step of Loop subdivision, bundled. This is what the renderer and the energies consume.
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -49,7 +50,7 @@ class HandModel {
   // Indices of the subdivided triangles that digit d's four pose parameters move: a corner
   // depends, through the subdivision stencil and the skin weights, on a joint they rotate. All
   // other triangles stay the same, bit for bit, when only those parameters change.
-  std::vector<int> triangles_moved_by_digit(int digit) const;
+  const std::vector<int>& triangles_moved_by_digit(int digit) const;
 
   // β_mean = [1, 0, ..., 0] of length K.
   Eigen::VectorXd mean_shape() const;
@@ -77,6 +78,8 @@ class HandModel {
   LinearBlendSkinning skinning_;
   LoopSubdivision subdivision_;
   std::vector<std::uint8_t> triangle_parts_;
+  std::array<std::vector<int>, kDigits> moved_by_digit_;
+  std::vector<int> find_triangles_moved_by_digit(int digit) const;
 };
 
 }  // namespace glove

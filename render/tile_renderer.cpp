@@ -122,7 +122,8 @@ void project(const float* xyz, int n, const std::vector<std::int32_t>* only, con
       project_vertex(xyz + 3 * size_t(i), fx, fy, cx, cy, near, guard, out[i]);
     return;
   }
-  for (int i = 0; i < n; ++i) project_vertex(xyz + 3 * size_t(i), fx, fy, cx, cy, near, guard, out[i]);
+  for (int i = 0; i < n; ++i)
+    project_vertex(xyz + 3 * size_t(i), fx, fy, cx, cy, near, guard, out[i]);
 }
 
 inline int min3(int a, int b, int c) { return std::min(a, std::min(b, c)); }

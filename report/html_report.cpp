@@ -119,6 +119,15 @@ std::string html_escape(const std::string& s) {
   return out;
 }
 
+std::string html_document(const std::string& title, const std::string& body) {
+  std::ostringstream h;
+  h << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+    << "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<title>"
+    << html_escape(title) << "</title>\n<style>" << kCss << "</style>\n</head>\n<body>\n<main>\n"
+    << body << "</main>\n</body>\n</html>\n";
+  return h.str();
+}
+
 std::vector<int> evenly_spaced_frames(int num_frames, int max) {
   std::vector<int> out;
   if (num_frames <= 0 || max <= 0) return out;

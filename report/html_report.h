@@ -35,6 +35,9 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
 // Up to `max` frame indices spread evenly over 0..num_frames-1, first and last included.
 std::vector<int> evenly_spaced_frames(int num_frames, int max);
 
+// A complete page in the reports' style: title, the shared stylesheet, body inside <main>.
+std::string html_document(const std::string& title, const std::string& body);
+
 // HTML-escapes &, <, >, " and '.
 std::string html_escape(const std::string& s);
 

@@ -137,8 +137,7 @@ TEST(LiftedEnergy, NormalEquationsMatchBruteForceCentralDifferences) {
     for (int k = 0; k < cols; ++k) {
       const int i = k < kPoseDims ? f * kPoseDims + k : 2 * kPoseDims + (k - kPoseDims);
       const double v = k < kPoseDims ? th[k] : b[k - kPoseDims];
-      const double step =
-          k < kPoseDims ? pose_params()[k].fd_step : opt.shape_steps[k - kPoseDims];
+      const double step = k < kPoseDims ? pose_params()[k].fd_step : opt.shape_steps[k - kPoseDims];
       const auto [a, c] = central_difference_points(v, step, lo[i], hi[i]);
       Pose tha = th, thc = th;
       Eigen::VectorXd ba = b, bc = b;

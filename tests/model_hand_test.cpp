@@ -303,7 +303,8 @@ TEST(Upsilon, TrianglesMovedByDigitAreExactlyThoseThatMove) {
       int still_changed = 0, moved_changed = 0;
       for (int t = 0; t < T.cols(); ++t) {
         bool changed = false;
-        for (int c = 0; c < 3; ++c) changed |= (Va.col(T(c, t)).array() != Vb.col(T(c, t)).array()).any();
+        for (int c = 0; c < 3; ++c)
+          changed |= (Va.col(T(c, t)).array() != Vb.col(T(c, t)).array()).any();
         (in[t] ? moved_changed : still_changed) += changed;
       }
       EXPECT_EQ(still_changed, 0) << "digit " << d;

@@ -1,0 +1,159 @@
+// glove track: pose tracking of a depth sequence with a template or personalized model
+// (issue 5, §1; track/tracker.h, docs/track.md).
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/commands.h"
+#include "apps/output.h"
+#include "common/error.h"
+#include "energy/pose_prior.h"
+#include "io/file.h"
+#include "io/frame_manifest.h"
+#include "io/model_file.h"
+#include "io/pose_io.h"
+#include "report/html_report.h"
+#include "report/overlay.h"
+#include "report/plots.h"
+#include "track/tracker.h"
+
+namespace glove::cli {
+namespace {
+
+struct TrackArgs {
+  std::string frames, model = "template", out = "track-out";
+  int K = 5;
+  TrackerOptions tracker;
+  bool independent = false;
+  std::uint64_t seed = PoseInitOptions{}.seed;
+};
+
+void run_track(const TrackArgs& a) {
+  namespace fs = std::filesystem;
+  const FrameSet set = load_frames(a.frames);
+  const Handedness hand = set.frames.front().camera.handedness;
+  int K = a.K;
+  Eigen::VectorXd beta;
+  if (a.model != "template") {
+    const PersonalizedModel pm = read_personalized_model(a.model);
+    if (pm.handedness != hand)
+      throw Error(a.model, "the model is a " +
+                               std::string(pm.handedness == Handedness::kLeft ? "left" : "right") +
+                               " hand but " + set.source + " shows a " +
+                               (hand == Handedness::kLeft ? "left" : "right") + " hand");
+    K = pm.K;
+    beta = pm.beta;
+  }
+  const HandModel model = HandModel::load_default(K, hand);
+  if (beta.size() == 0) beta = model.mean_shape();
+  for (const LoadedFrame& f : set.frames)
+    if (f.camera.handedness != hand)
+      throw Error(set.source, f.name + " has a different handedness from the first frame");
+  TrackerOptions o = a.tracker;
+  o.temporal_coherence = !a.independent;
+  o.init.seed = a.seed;
+  std::fprintf(stderr, "tracking %zu frames of %s with %s (K = %d), %s\n", set.frames.size(),
+               set.source.c_str(), a.model == "template" ? "the template" : a.model.c_str(), K,
+               o.temporal_coherence ? "temporal coherence" : "every frame on its own");
+  const TrackingResult r = track_sequence(
+      model, beta, set.frames, PosePrior::default_prior(), o, [&](int i, const TrackedFrame& f) {
+        std::fprintf(stderr, "  %s: golden %.3g, %d iterations%s%s, %.2f s\n", f.name.c_str(),
+                     f.golden, f.iterations, f.initialized ? ", initialized" : "",
+                     f.lost ? ", lost: re-initialized" : "", f.seconds);
+        (void)i;
+      });
+  fs::create_directories(a.out);
+  nlohmann::ordered_json frames = nlohmann::ordered_json::array();
+  Series golden;
+  golden.label = "golden energy";
+  golden.dots = true;
+  for (size_t i = 0; i < r.frames.size(); ++i) {
+    const TrackedFrame& f = r.frames[i];
+    frames.push_back({{"name", f.name},
+                      {"pose", nlohmann::ordered_json::parse(pose_to_json(f.pose))},
+                      {"golden", f.golden},
+                      {"prior", f.prior},
+                      {"iterations", f.iterations},
+                      {"initialized", f.initialized},
+                      {"lost", f.lost},
+                      {"seconds", f.seconds}});
+    golden.x.push_back(double(i));
+    golden.y.push_back(f.golden);
+  }
+  nlohmann::ordered_json summary = {{"source", set.source},
+                                    {"model", a.model},
+                                    {"K", K},
+                                    {"beta", std::vector<double>(beta.data(), beta.data() + K)},
+                                    {"temporal_coherence", o.temporal_coherence},
+                                    {"tile", o.tile},
+                                    {"frames", r.frames.size()},
+                                    {"reinitializations", r.reinitializations},
+                                    {"seconds", r.seconds},
+                                    {"frames_per_second", r.frames_per_second()}};
+  // Figures: golden energy per frame and overlays of a few frames (start pose -> fit).
+  LinePlot plot;
+  plot.title = "Golden energy per frame";
+  plot.xlabel = "frame";
+  plot.ylabel = "E_gold";
+  plot.log_y = true;
+  plot.series = {golden};
+  write_line_plot_png(a.out + "/energy.png", plot);
+  std::string body = "<h1>Tracking of " + html_escape(set.source) + "</h1>\n<p class=\"sub\">" +
+                     std::to_string(r.frames.size()) + " frames, " +
+                     html_escape(a.model == "template" ? "template" : a.model) + ", " +
+                     (o.temporal_coherence ? "temporal coherence" : "every frame on its own") +
+                     "</p>\n<pre>" + html_escape(summary.dump(2)) +
+                     "</pre>\n<figure><img src=\"energy.png\" alt=\"energy\"></figure>\n";
+  for (const int i : evenly_spaced_frames(static_cast<int>(r.frames.size()), 4)) {
+    const TrackedFrame& f = r.frames[i];
+    const std::string name = "overlay_" + std::to_string(i) + ".png";
+    write_frame_overlay_png(a.out + "/" + name, model, f.tile, f.tile.initial_pose, beta, f.pose,
+                            beta);
+    body += "<figure><img src=\"" + name + "\" alt=\"" + name + "\"><figcaption>" +
+            html_escape(f.name) + ": start pose (before) and tracked pose (after)" +
+            "</figcaption></figure>\n";
+  }
+  write_file_atomic(a.out + "/report.html", html_document("Glove tracking", body));
+  write_json(a.out + "/summary.json", nlohmann::json::parse(summary.dump()));
+  // Last, so that its presence means the run finished.
+  write_file_atomic(a.out + "/poses.json", frames.dump(2) + "\n");
+  std::printf(
+      "%zu frames in %.2f s (%.1f frames/s), %d re-initializations; wrote %s/poses.json, "
+      "summary.json, report.html\n",
+      r.frames.size(), r.seconds, r.frames_per_second(), r.reinitializations, a.out.c_str());
+}
+
+}  // namespace
+
+void add_track_command(CLI::App& app) {
+  auto a = std::make_shared<TrackArgs>();
+  auto* c = app.add_subcommand(
+      "track", "Track the hand pose through a depth sequence (pose-only LM per frame)");
+  c->add_option("--frames", a->frames,
+                "frame manifest JSON, or a folder with intrinsics.json and N/depth.png")
+      ->required();
+  c->add_option("--model", a->model,
+                "personalized.json from glove calibrate, or 'template' (beta_mean)")
+      ->capture_default_str();
+  c->add_option("--K", a->K, "shape basis size of the template")
+      ->check(CLI::Range(1, 5))
+      ->capture_default_str();
+  c->add_option("--tile", a->tracker.tile, "tile size of the per-frame fit")
+      ->check(CLI::Range(16, 1024))
+      ->capture_default_str();
+  c->add_option("--max-iterations", a->tracker.max_iterations, "LM iterations per frame")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  c->add_flag("--independent", a->independent,
+              "every frame on its own, seeded by the initializer (paper setting S1)");
+  c->add_option("--lost-factor", a->tracker.lost_factor,
+                "re-initialize when the golden energy exceeds this x the recent median (0: never)")
+      ->capture_default_str();
+  c->add_option("--seed", a->seed, "random seed of the initializer")->capture_default_str();
+  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->callback([a] { run_track(*a); });
+}
+
+}  // namespace glove::cli

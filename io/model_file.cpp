@@ -1,0 +1,51 @@
+#include "io/model_file.h"
+
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+#include "common/error.h"
+#include "io/file.h"
+
+namespace glove {
+
+PersonalizedModel parse_personalized_model(const std::string& text, const std::string& what) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(what, std::string("not valid JSON: ") + e.what());
+  }
+  if (!j.is_object()) throw Error(what, "expected a JSON object with \"K\" and \"beta\"");
+  PersonalizedModel m;
+  if (!j.contains("K") || !j["K"].is_number_integer())
+    throw Error(what, "\"K\" (the number of shape parameters) is missing or not an integer");
+  m.K = j["K"].get<int>();
+  if (m.K < 1 || m.K > 5) throw Error(what, "\"K\" is " + std::to_string(m.K) + ", not in 1..5");
+  if (!j.contains("beta") || !j["beta"].is_array())
+    throw Error(what, "\"beta\" is missing or not an array");
+  const auto& b = j["beta"];
+  if (static_cast<int>(b.size()) != m.K)
+    throw Error(
+        what, "\"beta\" has " + std::to_string(b.size()) + " entries, K = " + std::to_string(m.K));
+  m.beta.resize(m.K);
+  for (int k = 0; k < m.K; ++k) {
+    if (!b[k].is_number() || !std::isfinite(b[k].get<double>()))
+      throw Error(what, "\"beta\"[" + std::to_string(k) + "] is not a finite number");
+    m.beta[k] = b[k].get<double>();
+  }
+  if (!(m.beta[0] > 0)) throw Error(what, "\"beta\"[0] (the scale) must be positive");
+  if (j.contains("handedness")) {
+    const auto& h = j["handedness"];
+    if (!h.is_string() || (h != "right" && h != "left"))
+      throw Error(what, "\"handedness\" must be \"right\" or \"left\"");
+    m.handedness = h == "left" ? Handedness::kLeft : Handedness::kRight;
+  }
+  return m;
+}
+
+PersonalizedModel read_personalized_model(const std::string& path) {
+  return parse_personalized_model(read_file(path), path);
+}
+
+}  // namespace glove

@@ -1,0 +1,127 @@
+// The tracker on a short synthetic sequence, the sequence generator itself, and the model file.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "common/error.h"
+#include "io/model_file.h"
+#include "track/synthetic_sequence.h"
+#include "track/tracker.h"
+
+namespace glove {
+namespace {
+
+SyntheticSequence short_sequence(const HandModel& model, int frames, std::uint64_t seed) {
+  SyntheticSequenceOptions o;
+  o.frames = frames;
+  o.seed = seed;
+  return make_synthetic_sequence(model, PosePrior::default_prior(), o);
+}
+
+double mean_joint_error(const HandModel& m, const Pose& a, const Pose& b,
+                        const Eigen::VectorXd& beta) {
+  return (m.posed_joints(a, beta) - m.posed_joints(b, beta)).colwise().norm().mean();
+}
+
+TEST(SyntheticSequence, DeterministicWithMarkersOnTheSurfaceAndAWall) {
+  const HandModel model = HandModel::load_default(5);
+  const SyntheticSequence a = short_sequence(model, 3, 4), b = short_sequence(model, 3, 4);
+  ASSERT_EQ(a.frames.size(), 3u);
+  EXPECT_EQ(a.frames[2].depth.depth, b.frames[2].depth.depth);
+  EXPECT_EQ(a.beta_gt, b.beta_gt);
+  ASSERT_EQ(a.marker_names.size(), 10u);
+  const MarkerDefinition def = default_marker_definition(model);
+  const Eigen::Matrix3Xd posed = model.posed_coarse(a.poses_gt[1], a.beta_gt);
+  for (int t = 0; t < 10; ++t)
+    EXPECT_LT((a.markers_gt[1].col(t) - posed.col(def.vertices[t])).norm(), 1e-12);
+  // Mask = labelled pixels; off the hand the wall's depth, on it the hand's.
+  long hand = 0;
+  for (size_t p = 0; p < a.labels_gt[0].label.size(); ++p) {
+    const bool in = a.labels_gt[0].label[p] != 0;
+    EXPECT_EQ(a.frames[0].mask->label[p] != 0, in);
+    const float z = a.frames[0].depth.depth[p];
+    if (!in) {
+      EXPECT_FLOAT_EQ(z, 1.0f);
+    } else {
+      EXPECT_TRUE(z == 0 || (z > 0.3f && z < 0.8f));
+    }
+    hand += in;
+  }
+  EXPECT_GT(hand, 1500);  // ~100 px tall hand at 320 x 240
+  // Consecutive frames move a little, not a lot (smooth motion).
+  EXPECT_LT(mean_joint_error(model, a.poses_gt[0], a.poses_gt[1], a.beta_gt), 0.01);
+}
+
+// Started at the first frame's true pose, the tracker with the true shape follows the sequence.
+TEST(Tracker, FollowsASmoothSequenceWithTheTrueShape) {
+  const HandModel model = HandModel::load_default(5);
+  SyntheticSequence seq = short_sequence(model, 6, 7);
+  seq.frames[0].initial_pose = seq.poses_gt[0];
+  TrackerOptions o;
+  o.tile = 64;
+  o.max_iterations = 10;
+  const TrackingResult r =
+      track_sequence(model, seq.beta_gt, seq.frames, PosePrior::default_prior(), o);
+  ASSERT_EQ(r.frames.size(), 6u);
+  for (size_t f = 0; f < 6; ++f) {
+    EXPECT_FALSE(r.frames[f].initialized) << f;
+    EXPECT_LT(mean_joint_error(model, r.frames[f].pose, seq.poses_gt[f], seq.beta_gt), 0.012)
+        << "frame " << f;
+    EXPECT_GT(r.frames[f].iterations, 0);
+  }
+  EXPECT_GT(r.frames_per_second(), 0);
+}
+
+// A frame far from the previous pose (the hand jumped): the lost test fires and the
+// initializer's fit is kept when it is better.
+TEST(Tracker, ReinitializesWhenTheTrackIsLost) {
+  const HandModel model = HandModel::load_default(5);
+  SyntheticSequence seq = short_sequence(model, 2, 8);
+  TrackerOptions o;
+  o.tile = 64;
+  o.max_iterations = 8;
+  o.init.rounds = 4;
+  o.init.refine = 1;
+  o.init.lm_iterations = 10;
+  Tracker tracker(model, seq.beta_gt, PosePrior::default_prior(), o);
+  LoadedFrame first = seq.frames[0];
+  first.initial_pose = seq.poses_gt[0];
+  const TrackedFrame a = tracker.step(first);
+  EXPECT_FALSE(a.lost);
+  // The same frame shifted 12 cm sideways in the image: far outside the last pose's reach.
+  LoadedFrame moved = seq.frames[0];
+  const int W = moved.depth.width, H = moved.depth.height, shift = 70;
+  for (int v = 0; v < H; ++v)
+    for (int u = W - 1; u >= 0; --u) {
+      const int s = u - shift;
+      moved.depth.at(u, v) = s >= 0 ? moved.depth.at(s, v) : 1.0f;
+      moved.mask->label[size_t(v) * W + u] = s >= 0 ? moved.mask->label[size_t(v) * W + s] : 0;
+    }
+  const TrackedFrame b = tracker.step(moved);
+  EXPECT_TRUE(b.lost);
+  EXPECT_LT(b.golden, 4 * a.golden + 2e-5);
+  EXPECT_THROW(Tracker(model, Eigen::VectorXd::Ones(3), PosePrior::default_prior(), o), Error);
+}
+
+TEST(ModelFile, ParsesWhatCalibrateWritesAndRefusesBadFiles) {
+  const PersonalizedModel m = parse_personalized_model(
+      R"({"K": 2, "beta": [0.95, -0.5], "handedness": "left", "poses": []})", "p.json");
+  EXPECT_EQ(m.K, 2);
+  EXPECT_DOUBLE_EQ(m.beta[1], -0.5);
+  EXPECT_EQ(m.handedness, Handedness::kLeft);
+  for (const char* bad :
+       {"not json", "[1]", R"({"beta": [1]})", R"({"K": 6, "beta": [1]})",
+        R"({"K": 2, "beta": [1]})", R"({"K": 1, "beta": ["x"]})", R"({"K": 1, "beta": [-1]})",
+        R"({"K": 1, "beta": [1], "handedness": 3})"}) {
+    try {
+      parse_personalized_model(bad, "bad.json");
+      ADD_FAILURE() << bad;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW(read_personalized_model("/nonexistent/personalized.json"), Error);
+}
+
+}  // namespace
+}  // namespace glove

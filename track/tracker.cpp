@@ -1,0 +1,111 @@
+#include "track/tracker.h"
+
+#include <algorithm>
+#include <chrono>
+
+#include "calibrate/calibrator.h"
+#include "common/error.h"
+
+namespace glove {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+Tracker::Tracker(const HandModel& model, const Eigen::VectorXd& beta, const PosePrior& prior,
+                 const TrackerOptions& options)
+    : model_(model),
+      beta_(beta),
+      prior_(prior),
+      options_(options),
+      renderer_(model.triangles(), {}, options.tile, options.tile) {
+  if (beta.size() != model.num_shape_params())
+    throw Error("tracker", "beta has " + std::to_string(beta.size()) + " entries, the model K = " +
+                               std::to_string(model.num_shape_params()));
+  if (options.max_iterations < 1) throw Error("tracker", "max_iterations must be at least 1");
+}
+
+void Tracker::reset() {
+  previous_.reset();
+  recent_golden_.clear();
+}
+
+TrackedFrame Tracker::fit(const LoadedFrame& frame, const Pose& start) const {
+  TrackedFrame out;
+  out.name = frame.name;
+  LoadedFrame seeded = frame;
+  seeded.initial_pose = project_pose(start);
+  out.tile = prepare_calibration_frame(seeded, model_, beta_, options_.tile, options_.preparation);
+  LiftedEnergyOptions eo;
+  eo.prior_weight = options_.prior_weight;
+  eo.optimize_shape = false;
+  LiftedEnergy energy(model_, renderer_, std::span(&out.tile, 1), prior_, eo);
+  energy.set_fixed_shape(beta_);
+  const Pose p0 = *seeded.initial_pose;
+  Eigen::VectorXd x = energy.pack(std::span(&p0, 1), beta_);
+  LevenbergMarquardtOptions lm = CalibrationOptions::default_solver_options();
+  lm.max_iterations = options_.max_iterations;
+  lm.function_tolerance = options_.function_tolerance;
+  lm.record_history = false;
+  const LevenbergMarquardtSummary s = solve_projected_lm(energy, x, lm);
+  out.pose = energy.pose(x, 0);
+  const LiftedEnergy::FrameEnergy e = energy.frame_energies(x)[0];
+  out.golden = e.golden;
+  out.prior = e.prior;
+  out.iterations = s.iterations;
+  return out;
+}
+
+TrackedFrame Tracker::step(const LoadedFrame& frame) {
+  const Clock::time_point t0 = Clock::now();
+  auto initialized_fit = [&] {
+    TrackedFrame f = fit(frame, initialize_pose(frame, model_, beta_, options_.init));
+    f.initialized = true;
+    return f;
+  };
+  TrackedFrame out;
+  if (frame.initial_pose)
+    out = fit(frame, *frame.initial_pose);
+  else if (options_.temporal_coherence && previous_)
+    out = fit(frame, *previous_);
+  else
+    out = initialized_fit();
+  // Lost track: far worse than the frames before. The initializer's fit replaces it only when
+  // it explains the frame better.
+  if (!out.initialized && options_.lost_factor > 0 && !recent_golden_.empty() &&
+      out.golden > std::max(options_.lost_floor, options_.lost_factor * median(recent_golden_))) {
+    TrackedFrame again = initialized_fit();
+    if (again.golden + again.prior < out.golden + out.prior) out = std::move(again);
+    out.lost = true;
+  }
+  previous_ = out.pose;
+  recent_golden_.push_back(out.golden);
+  if (static_cast<int>(recent_golden_.size()) > std::max(1, options_.lost_window))
+    recent_golden_.erase(recent_golden_.begin());
+  out.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return out;
+}
+
+TrackingResult track_sequence(const HandModel& model, const Eigen::VectorXd& beta,
+                              std::span<const LoadedFrame> frames, const PosePrior& prior,
+                              const TrackerOptions& options,
+                              const std::function<void(int, const TrackedFrame&)>& progress) {
+  const Clock::time_point t0 = Clock::now();
+  Tracker tracker(model, beta, prior, options);
+  TrackingResult r;
+  for (size_t i = 0; i < frames.size(); ++i) {
+    r.frames.push_back(tracker.step(frames[i]));
+    r.reinitializations += r.frames.back().lost;
+    if (progress) progress(static_cast<int>(i), r.frames.back());
+  }
+  r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  return r;
+}
+
+}  // namespace glove

@@ -1,0 +1,96 @@
+#pragma once
+// A model-based hand tracker (issue 5, §1): per frame a pose-only projected Levenberg-Marquardt
+// on the golden energy with the pose prior (the lifted energy with F = 1 and β held fixed),
+// started from the previous frame's pose (temporal coherence, the paper's S3/S4), or from the
+// initializer on every frame (S1/S2). When the fit says the track is lost, the initializer
+// re-seeds the frame and the better of the two fits is kept. See docs/track.md.
+#include <functional>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "calibrate/frame_preparation.h"
+#include "calibrate/lifted_energy.h"
+#include "calibrate/pose_init.h"
+#include "energy/pose_prior.h"
+#include "io/frame_manifest.h"
+#include "model/hand_model.h"
+#include "render/tile_renderer.h"
+
+namespace glove {
+
+struct TrackerOptions {
+  int tile = 128;  // W = H of each frame's tile; the hand spans ~100-150 px at 640 x 480
+  // Start each frame from the previous frame's pose (S3/S4). false: every frame on its own,
+  // seeded by the initializer (S1/S2).
+  bool temporal_coherence = true;
+  int max_iterations = 15;           // LM iterations per frame
+  double function_tolerance = 1e-3;  // per-frame LM stop on relative decrease
+  double prior_weight = 1e-7;        // λ_prior, as in calibration
+  // Lost track: the fitted frame's golden energy (per-pixel mean of squared metres) above
+  // lost_factor × the median of the last `lost_window` kept frames, and above lost_floor.
+  // Then the initializer re-seeds the frame. lost_factor <= 0 turns re-initialization off.
+  double lost_factor = 4.0;
+  double lost_floor = 2e-5;  // ≈ a 5 % silhouette mismatch at √τ = 10 cm
+  int lost_window = 15;
+  PoseInitOptions init;  // the initializer (first frame, re-initialization, S1/S2)
+  FramePreparationOptions preparation;
+};
+
+struct TrackedFrame {
+  std::string name;
+  Pose pose = Pose::Zero();
+  double golden = 0, prior = 0;  // energy parts of the kept fit (prior already × λ)
+  int iterations = 0;
+  bool initialized = false;  // seeded by the initializer (first frame, S1/S2 or re-init)
+  bool lost = false;         // the track-lost test fired on this frame
+  double seconds = 0;
+  CalibrationFrame tile;  // the observed tile and its camera, for overlays and metrics
+};
+
+struct TrackingResult {
+  std::vector<TrackedFrame> frames;
+  int reinitializations = 0;
+  double seconds = 0;
+  double frames_per_second() const { return seconds > 0 ? frames.size() / seconds : 0; }
+};
+
+class Tracker {
+ public:
+  // model and prior must outlive the tracker; β has the model's K entries.
+  Tracker(const HandModel& model, const Eigen::VectorXd& beta, const PosePrior& prior,
+          const TrackerOptions& options = {});
+
+  // Tracks one frame. The start pose is, in this order: frame.initial_pose when given, the
+  // previous frame's pose (temporal coherence), or the initializer's. Throws glove::Error
+  // naming the frame when it has no hand pixels.
+  TrackedFrame step(const LoadedFrame& frame);
+  // Forgets the previous frame (the next step starts afresh).
+  void reset();
+
+  const Eigen::VectorXd& beta() const { return beta_; }
+  const TrackerOptions& options() const { return options_; }
+
+ private:
+  // Pose-only LM from `start` on the frame; fills pose, energies, iterations, tile.
+  TrackedFrame fit(const LoadedFrame& frame, const Pose& start) const;
+
+  const HandModel& model_;
+  Eigen::VectorXd beta_;
+  const PosePrior& prior_;
+  TrackerOptions options_;
+  TileRenderer renderer_;
+  std::optional<Pose> previous_;
+  std::vector<double> recent_golden_;  // golden energy of the last kept frames
+};
+
+// Tracks a sequence with one Tracker. progress (optional) is called after every frame.
+TrackingResult track_sequence(const HandModel& model, const Eigen::VectorXd& beta,
+                              std::span<const LoadedFrame> frames, const PosePrior& prior,
+                              const TrackerOptions& options = {},
+                              const std::function<void(int, const TrackedFrame&)>& progress = {});
+
+}  // namespace glove

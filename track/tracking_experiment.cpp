@@ -1,0 +1,211 @@
+#include "track/tracking_experiment.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+
+#include "calibrate/calibrator.h"
+#include "calibrate/frame_preparation.h"
+#include "common/error.h"
+#include "render/tile_renderer.h"
+
+namespace glove {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// Name of the part-accuracy run with K components.
+std::string part_setting(int K) {
+  std::string s = "K";
+  s += static_cast<char>('0' + K);
+  return s;
+}
+
+// Tracks the frames `which` of the sequence with (model, β).
+TrackingRun track_run(const std::string& setting, const HandModel& model,
+                      const Eigen::VectorXd& beta, const SyntheticSequence& seq,
+                      const std::vector<int>& which, bool temporal, const PosePrior& prior,
+                      const TrackingExperimentOptions& o) {
+  TrackingRun run;
+  run.setting = setting;
+  run.K = model.num_shape_params();
+  run.beta = beta;
+  run.frames = which;
+  TrackerOptions to = o.tracker;
+  to.temporal_coherence = temporal;
+  Tracker tracker(model, beta, prior, to);
+  const Clock::time_point t0 = Clock::now();
+  for (const int f : which) {
+    const TrackedFrame tf = tracker.step(seq.frames[f]);
+    run.poses.push_back(tf.pose);
+    run.reinitializations += tf.lost;
+  }
+  run.seconds = since(t0);
+  return run;
+}
+
+// Marker errors (fit on an equally spaced fraction of the run's frames) and part accuracy.
+void score_run(TrackingRun& run, const HandModel& model, const SyntheticSequence& seq,
+               const TileRenderer& label_renderer, double marker_fraction) {
+  const int n = static_cast<int>(run.frames.size());
+  std::vector<Eigen::Matrix3Xd> posed(n);
+  MarkerFrames truth(n);
+  for (int i = 0; i < n; ++i) {
+    posed[i] = model.posed_coarse(run.poses[i], run.beta);
+    truth[i] = seq.markers_gt[run.frames[i]];
+  }
+  const std::vector<int> H = equally_spaced_subset(n, marker_fraction);
+  const MarkerModel mm = fit_marker_model(posed, truth, H);
+  MarkerFrames predicted(n);
+  for (int i = 0; i < n; ++i) predicted[i] = predict_markers(mm, posed[i]);
+  run.markers = marker_errors(predicted, truth);
+  run.parts = {};
+  const Intrinsics& cam = seq.frames[0].camera;
+  for (int i = 0; i < n; ++i) {
+    const LabelImage shown =
+        label_renderer.render_labels(model.upsilon(run.poses[i], run.beta), cam);
+    run.parts.add(part_accuracy(shown, seq.labels_gt[run.frames[i]]));
+  }
+}
+
+// β of `model` calibrated on F evenly spaced frames of a run's track (their poses as the start).
+Eigen::VectorXd calibrate_from_run(const HandModel& model, const TrackingRun& run,
+                                   const SyntheticSequence& seq, const PosePrior& prior,
+                                   const TrackingExperimentOptions& o) {
+  const int n = static_cast<int>(run.frames.size());
+  const std::vector<int> pick = equally_spaced_subset(n, double(o.calibration_frames) / n);
+  std::vector<CalibrationFrame> frames;
+  for (const int i : pick) {
+    LoadedFrame lf = seq.frames[run.frames[i]];
+    lf.initial_pose = run.poses[i];
+    frames.push_back(prepare_calibration_frame(lf, model, model.mean_shape(), o.calibration_tile));
+  }
+  return calibrate(model, frames, prior).beta;
+}
+
+}  // namespace
+
+const TrackingRun* SubjectTracking::run(const std::string& setting) const {
+  for (const TrackingRun& r : runs)
+    if (r.setting == setting) return &r;
+  return nullptr;
+}
+
+const PooledSetting* TrackingExperimentResult::setting(const std::string& name) const {
+  for (const PooledSetting& p : pooled)
+    if (p.setting == name) return &p;
+  return nullptr;
+}
+
+TrackingExperimentResult run_tracking_experiment(const PosePrior& prior,
+                                                 const TrackingExperimentOptions& o) {
+  if (o.subjects < 1) throw Error("tracking experiment", "need at least one subject");
+  if (o.frames < 2) throw Error("tracking experiment", "need at least two frames");
+  if (o.calibration_frames < 1) throw Error("tracking experiment", "need calibration frames");
+  for (const int K : o.part_K)
+    if (K < 1 || K > 5) throw Error("tracking experiment", "part_K values must be in 1..5");
+  auto log = [&](const std::string& s) {
+    if (o.log) o.log(s);
+  };
+  const Clock::time_point t0 = Clock::now();
+  std::map<int, HandModel> models;
+  for (int K = 1; K <= 5; ++K) models.emplace(K, HandModel::load_default(K));
+  const HandModel& model5 = models.at(5);
+  const TileRenderer label_renderer(model5.triangles(), model5.triangle_parts(),
+                                    o.sequence.sensor.width, o.sequence.sensor.height);
+  TrackingExperimentResult result;
+  for (int s = 0; s < o.subjects; ++s) {
+    SyntheticSequenceOptions so = o.sequence;
+    so.frames = o.frames;
+    so.seed = o.seed * 1000 + s;
+    const SyntheticSequence seq = make_synthetic_sequence(model5, prior, so);
+    result.marker_names = seq.marker_names;
+    SubjectTracking subject;
+    subject.beta_gt = seq.beta_gt;
+    std::vector<int> all(o.frames);
+    for (int f = 0; f < o.frames; ++f) all[f] = f;
+    char buf[256];
+    auto done = [&](TrackingRun run, const HandModel& m) {
+      score_run(run, m, seq, label_renderer, o.marker_fraction);
+      std::snprintf(buf, sizeof buf,
+                    "subject %d %s (K = %d): marker error %.1f mm, parts %.3f, %.1f frames/s, "
+                    "%d re-inits",
+                    s + 1, run.setting.c_str(), run.K, run.markers.mean_m * 1000,
+                    run.parts.accuracy(), run.frames_per_second(), run.reinitializations);
+      log(buf);
+      subject.runs.push_back(std::move(run));
+      return &subject.runs.back();
+    };
+    subject.runs.reserve(4 + o.part_K.size());
+    const TrackingRun* s3 =
+        done(track_run("S3", model5, model5.mean_shape(), seq, all, true, prior, o), model5);
+    for (const int K : o.part_K) {
+      const HandModel& mk = models.at(K);
+      const Eigen::VectorXd beta = calibrate_from_run(mk, *s3, seq, prior, o);
+      done(track_run(K == 5 ? std::string("S4") : part_setting(K), mk, beta, seq, all, true, prior,
+                     o),
+           mk);
+      s3 = subject.run("S3");  // runs may have moved
+    }
+    if (o.independent_stride > 0) {
+      std::vector<int> some;
+      for (int f = 0; f < o.frames; f += o.independent_stride) some.push_back(f);
+      const TrackingRun* s1 =
+          done(track_run("S1", model5, model5.mean_shape(), seq, some, false, prior, o), model5);
+      const Eigen::VectorXd beta = calibrate_from_run(model5, *s1, seq, prior, o);
+      done(track_run("S2", model5, beta, seq, some, false, prior, o), model5);
+    }
+    result.subjects.push_back(std::move(subject));
+  }
+  // Pool each setting over subjects.
+  std::vector<std::string> names = {"S1", "S2", "S3", "S4"};
+  for (const int K : o.part_K)
+    if (K != 5) names.push_back(part_setting(K));
+  for (const std::string& name : names) {
+    PooledSetting p;
+    p.setting = name;
+    double err_sum = 0, seconds = 0;
+    long err_count = 0, frames = 0;
+    std::vector<double> worst;
+    PartAccuracy parts;
+    for (const SubjectTracking& st : result.subjects) {
+      const TrackingRun* r = st.run(name);
+      if (!r) continue;
+      for (Eigen::Index i = 0; i < r->markers.error_m.size(); ++i) {
+        const double e = r->markers.error_m.data()[i];
+        if (std::isnan(e)) continue;
+        err_sum += e, ++err_count;
+      }
+      worst.insert(worst.end(), r->markers.worst_m.begin(), r->markers.worst_m.end());
+      parts.add(r->parts);
+      seconds += r->seconds;
+      frames += static_cast<long>(r->frames.size());
+      p.reinitializations += r->reinitializations;
+    }
+    if (frames == 0) continue;
+    p.marker_mean_mm = err_count > 0 ? 1000 * err_sum / err_count : 0;
+    p.part_accuracy = parts.accuracy();
+    p.frames_per_second = seconds > 0 ? frames / seconds : 0;
+    for (double D = 0; D <= 80 + 1e-9; D += 1) {
+      long below = 0, n = 0;
+      for (const double w : worst) {
+        if (std::isnan(w)) continue;
+        ++n;
+        below += w * 1000 < D;
+      }
+      p.d_mm.push_back(D);
+      p.fraction.push_back(n > 0 ? double(below) / n : 0);
+    }
+    result.pooled.push_back(std::move(p));
+  }
+  result.seconds = since(t0);
+  return result;
+}
+
+}  // namespace glove

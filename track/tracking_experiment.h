@@ -1,0 +1,84 @@
+#pragma once
+// The paper's tracking experiment (Sec. 8, Fig. 8 and 11) on synthetic subjects with ground truth
+// (issue 5, §4; `glove eval tracking`). Per subject:
+//   S3  template tracking with temporal coherence (first frame from the initializer);
+//   S4  calibration (K = 5) on F evenly spaced frames of S3's track, then tracking again with the
+//       personalized model;
+//   S1  template, every frame on its own (the initializer seeds each frame), on every
+//       `independent_stride`-th frame;
+//   S2  as S4 but from S1's poses, tracked like S1;
+//   and the part accuracy of models calibrated with K = 1..5 components (S4's procedure).
+// Markers are fitted per run on an equally spaced 5 % of its frames (track/markers.h).
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "energy/pose_prior.h"
+#include "track/markers.h"
+#include "track/part_classification.h"
+#include "track/synthetic_sequence.h"
+#include "track/tracker.h"
+
+namespace glove {
+
+struct TrackingExperimentOptions {
+  int subjects = 5;
+  int frames = 300;
+  std::uint64_t seed = 1;
+  int calibration_frames = 20;  // F, evenly spaced over the track that seeds the calibration
+  int calibration_tile = 256;
+  // S1/S2 seed every frame with the initializer (about a second per frame on two cores), so
+  // they run on every n-th frame; 0 skips them.
+  int independent_stride = 30;
+  std::vector<int> part_K = {1, 2, 3, 4, 5};  // K values of the part-accuracy curve
+  double marker_fraction = 0.05;              // |H| / N of the marker fit (paper: 5 %)
+  TrackerOptions tracker;
+  SyntheticSequenceOptions sequence;  // frames and seed are set per subject from the above
+  std::function<void(const std::string&)> log;
+};
+
+// One tracking run of one subject.
+struct TrackingRun {
+  std::string setting;  // "S1" .. "S4", or "K3" for the part-accuracy runs
+  int K = 5;
+  Eigen::VectorXd beta;
+  std::vector<int> frames;  // sequence indices tracked
+  std::vector<Pose> poses;
+  MarkerErrors markers;
+  PartAccuracy parts;
+  double seconds = 0;
+  int reinitializations = 0;
+  double frames_per_second() const { return seconds > 0 ? frames.size() / seconds : 0; }
+};
+
+struct SubjectTracking {
+  Eigen::VectorXd beta_gt;
+  std::vector<TrackingRun> runs;
+  const TrackingRun* run(const std::string& setting) const;
+};
+
+// One setting pooled over subjects.
+struct PooledSetting {
+  std::string setting;
+  double marker_mean_mm = 0;           // over all (frame, marker) pairs of all subjects
+  std::vector<double> d_mm, fraction;  // Fig. 8 curve over all frames of all subjects
+  double part_accuracy = 0;            // pixels pooled
+  double frames_per_second = 0;        // frames / seconds over all subjects
+  int reinitializations = 0;
+};
+
+struct TrackingExperimentResult {
+  std::vector<std::string> marker_names;
+  std::vector<SubjectTracking> subjects;
+  std::vector<PooledSetting> pooled;  // S1..S4 (those run), then K1..K5
+  double seconds = 0;
+  const PooledSetting* setting(const std::string& name) const;
+};
+
+TrackingExperimentResult run_tracking_experiment(const PosePrior& prior,
+                                                 const TrackingExperimentOptions& options);
+
+}  // namespace glove
