@@ -16,6 +16,7 @@ void add_init_command(CLI::App& app);
 void add_eval_command(CLI::App& app);
 void add_eval_robustness_subcommand(CLI::App& eval);
 void add_eval_tracking_subcommand(CLI::App& eval);
+void add_eval_markers_subcommand(CLI::App& eval);
 void add_track_command(CLI::App& app);
 
 }  // namespace glove::cli

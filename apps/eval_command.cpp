@@ -170,6 +170,7 @@ void add_eval_command(CLI::App& app) {
   c->callback([a] { run_eval_real(*a); });
   add_eval_robustness_subcommand(*eval);
   add_eval_tracking_subcommand(*eval);
+  add_eval_markers_subcommand(*eval);
 }
 
 }  // namespace glove::cli

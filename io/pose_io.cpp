@@ -126,6 +126,29 @@ void write_pose_json(const std::string& path, const Pose& theta) {
   write_file_atomic(path, text);
 }
 
+std::vector<Pose> read_pose_sequence_json(const std::string& path) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(read_file(path));
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(path, std::string("not valid JSON: ") + e.what());
+  }
+  const nlohmann::json* entries = &j;
+  if (j.is_object() && j.contains("frames")) entries = &j["frames"];
+  if (!entries->is_array())
+    throw Error(path, "expected an array of frames, or an object with a \"frames\" array");
+  if (entries->empty()) throw Error(path, "no frames");
+  std::vector<Pose> poses;
+  for (size_t i = 0; i < entries->size(); ++i) {
+    const nlohmann::json& e = (*entries)[i];
+    const std::string where = path + ", frame " + std::to_string(i + 1);
+    if (!e.is_object() || !e.contains("pose") || !e["pose"].is_object())
+      throw Error(where, "has no inline \"pose\" object");
+    poses.push_back(parse_pose_json(e["pose"].dump(), where));
+  }
+  return poses;
+}
+
 Eigen::VectorXd parse_beta(const std::string& csv, int K, const std::string& what) {
   if (K < 1) throw Error(what, "the model has no shape parameters (K = " + std::to_string(K) + ")");
   std::vector<double> values;

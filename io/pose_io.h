@@ -9,6 +9,7 @@
 // An optional "units": {"translation": "m", "angle": "deg"} is checked if present (the writer
 // emits it). Values must be finite and inside the parameter's limits.
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -22,6 +23,11 @@ Pose parse_pose_json(const std::string& text, const std::string& what);
 // The named form, with "units".
 std::string pose_to_json(const Pose& theta);
 void write_pose_json(const std::string& path, const Pose& theta);
+
+// A pose per frame from `glove track`'s poses.json (a JSON array of objects, each with a "pose"
+// in the form above) or from a frame manifest ({"frames": [{..., "pose": ...}]}, e.g. glove
+// init's output; every frame needs an inline pose). Errors name the file and the entry.
+std::vector<Pose> read_pose_sequence_json(const std::string& path);
 
 // β from a comma-separated list such as "1,0.5,-0.2" (spaces around entries allowed). At most K
 // entries; missing trailing entries take β_mean's values (1 for β_1, 0 for the rest).

@@ -130,4 +130,22 @@ MarkerErrors marker_errors(const MarkerFrames& predicted, const MarkerFrames& tr
   return e;
 }
 
+MarkerEvaluation evaluate_markers(const HandModel& model, const Eigen::VectorXd& beta,
+                                  std::span<const Pose> poses, const MarkerFrames& truth,
+                                  double fraction) {
+  if (poses.size() != truth.size())
+    throw Error("marker evaluation", std::to_string(poses.size()) + " poses but " +
+                                         std::to_string(truth.size()) + " ground-truth frames");
+  const int n = static_cast<int>(poses.size());
+  std::vector<Eigen::Matrix3Xd> posed(n);
+  for (int i = 0; i < n; ++i) posed[i] = model.posed_coarse(poses[i], beta);
+  MarkerEvaluation ev;
+  ev.fitted_frames = equally_spaced_subset(n, fraction);
+  ev.model = fit_marker_model(posed, truth, ev.fitted_frames);
+  ev.predicted.resize(n);
+  for (int i = 0; i < n; ++i) ev.predicted[i] = predict_markers(ev.model, posed[i]);
+  ev.errors = marker_errors(ev.predicted, truth);
+  return ev;
+}
+
 }  // namespace glove

@@ -12,6 +12,8 @@
 
 #include <Eigen/Core>
 
+#include "model/hand_model.h"
+
 namespace glove {
 
 // Ground truth or predicted marker positions: per frame 3 x T, metres, camera coordinates.
@@ -48,5 +50,17 @@ struct MarkerErrors {
 // Errors of predicted against true markers, and the Fig. 8 curve for D = 0, step, ..., max_mm.
 MarkerErrors marker_errors(const MarkerFrames& predicted, const MarkerFrames& truth,
                            double max_mm = 80, double step_mm = 1);
+
+// The whole evaluation for one tracked sequence: the model posed per frame (coarse mesh), the
+// marker model fitted on an equally spaced `fraction` of the frames, errors over all frames.
+struct MarkerEvaluation {
+  MarkerModel model;
+  std::vector<int> fitted_frames;  // H
+  MarkerFrames predicted;
+  MarkerErrors errors;
+};
+MarkerEvaluation evaluate_markers(const HandModel& model, const Eigen::VectorXd& beta,
+                                  std::span<const Pose> poses, const MarkerFrames& truth,
+                                  double fraction = 0.05);
 
 }  // namespace glove

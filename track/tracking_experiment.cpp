@@ -54,17 +54,9 @@ TrackingRun track_run(const std::string& setting, const HandModel& model,
 void score_run(TrackingRun& run, const HandModel& model, const SyntheticSequence& seq,
                const TileRenderer& label_renderer, double marker_fraction) {
   const int n = static_cast<int>(run.frames.size());
-  std::vector<Eigen::Matrix3Xd> posed(n);
   MarkerFrames truth(n);
-  for (int i = 0; i < n; ++i) {
-    posed[i] = model.posed_coarse(run.poses[i], run.beta);
-    truth[i] = seq.markers_gt[run.frames[i]];
-  }
-  const std::vector<int> H = equally_spaced_subset(n, marker_fraction);
-  const MarkerModel mm = fit_marker_model(posed, truth, H);
-  MarkerFrames predicted(n);
-  for (int i = 0; i < n; ++i) predicted[i] = predict_markers(mm, posed[i]);
-  run.markers = marker_errors(predicted, truth);
+  for (int i = 0; i < n; ++i) truth[i] = seq.markers_gt[run.frames[i]];
+  run.markers = evaluate_markers(model, run.beta, run.poses, truth, marker_fraction).errors;
   run.parts = {};
   const Intrinsics& cam = seq.frames[0].camera;
   for (int i = 0; i < n; ++i) {

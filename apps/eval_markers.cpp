@@ -1,0 +1,162 @@
+// glove eval markers: marker localization error of a tracked sequence against ground-truth joint
+// positions (issue 5, §2 and §5; track/markers.h, io/joints_io.h, docs/track.md).
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "apps/commands.h"
+#include "apps/output.h"
+#include "common/error.h"
+#include "energy/pose_prior.h"
+#include "io/file.h"
+#include "io/frame_manifest.h"
+#include "io/joints_io.h"
+#include "io/model_file.h"
+#include "io/pose_io.h"
+#include "report/html_report.h"
+#include "report/tracking_report.h"
+#include "track/markers.h"
+#include "track/tracker.h"
+
+namespace glove::cli {
+namespace {
+
+struct EvalMarkersArgs {
+  std::string frames, joints, format = "text", poses, model = "template", out = "markers-out";
+  double unit = 0.001;
+  bool y_up = false, nan_invisible = false;
+  int skip_columns = 0;
+  std::vector<int> select;
+  double fraction = 0.05;
+  TrackerOptions tracker;
+};
+
+void run_eval_markers(const EvalMarkersArgs& a) {
+  namespace fs = std::filesystem;
+  const FrameSet set = load_frames(a.frames);
+  const Handedness hand = set.frames.front().camera.handedness;
+  MarkerTrack gt;
+  if (a.format == "nyu-uvd") {
+    NyuUvdOptions o;
+    o.joints = a.select;
+    o.skip_columns = a.skip_columns;
+    o.nan_is_invisible = a.nan_invisible;
+    gt = load_nyu_uvd_csv(a.joints, set.frames.front().camera, o);
+  } else {
+    JointsTextOptions o;
+    o.unit = a.unit;
+    o.y_up = a.y_up;
+    o.skip_columns = a.skip_columns;
+    o.nan_is_invisible = a.nan_invisible;
+    o.joints = a.select;
+    gt = load_joints_text(a.joints, o);
+  }
+  if (gt.num_frames() != static_cast<int>(set.frames.size()))
+    throw Error(a.joints, std::to_string(gt.num_frames()) + " frames of joints but " +
+                              std::to_string(set.frames.size()) + " depth frames in " + set.source);
+  int K = 5;
+  Eigen::VectorXd beta;
+  if (a.model != "template") {
+    const PersonalizedModel pm = read_personalized_model(a.model);
+    if (pm.handedness != hand)
+      throw Error(a.model, "the model's handedness differs from the frames'");
+    K = pm.K;
+    beta = pm.beta;
+  }
+  const HandModel model = HandModel::load_default(K, hand);
+  if (beta.size() == 0) beta = model.mean_shape();
+  std::vector<Pose> poses;
+  double track_seconds = 0;
+  if (!a.poses.empty()) {
+    poses = read_pose_sequence_json(a.poses);
+    if (poses.size() != set.frames.size())
+      throw Error(a.poses, std::to_string(poses.size()) + " poses but " +
+                               std::to_string(set.frames.size()) + " frames in " + set.source);
+  } else {
+    const TrackingResult r =
+        track_sequence(model, beta, set.frames, PosePrior::default_prior(), a.tracker,
+                       [](int i, const TrackedFrame& f) {
+                         std::fprintf(stderr, "  track %d: golden %.3g%s\n", i + 1, f.golden,
+                                      f.lost ? " (re-initialized)" : "");
+                       });
+    for (const TrackedFrame& f : r.frames) poses.push_back(f.pose);
+    track_seconds = r.seconds;
+  }
+  const MarkerEvaluation ev = evaluate_markers(model, beta, poses, gt.positions, a.fraction);
+  const MarkerErrors& e = ev.errors;
+  fs::create_directories(a.out);
+  LinePlot plot;
+  plot.title = "Marker localization";
+  plot.xlabel = "D (mm)";
+  plot.ylabel = "fraction of frames with worst marker error < D";
+  plot.y_range = {0.0, 1.0};
+  plot.series = {
+      marker_curve_series(a.model == "template" ? "template" : "personalized", e.d_mm, e.fraction)};
+  write_line_plot_png(a.out + "/marker_curve.png", plot);
+  nlohmann::json per_marker = nlohmann::json::object();
+  for (int t = 0; t < gt.num_markers(); ++t) {
+    double sum = 0;
+    int n = 0;
+    for (Eigen::Index f = 0; f < e.error_m.rows(); ++f)
+      if (!std::isnan(e.error_m(f, t))) sum += e.error_m(f, t), ++n;
+    per_marker[gt.names[t]] = n > 0 ? 1000 * sum / n : 0.0;
+  }
+  nlohmann::json m = {{"frames", set.frames.size()},
+                      {"markers", gt.num_markers()},
+                      {"model", a.model},
+                      {"K", K},
+                      {"fitted_frames", ev.fitted_frames},
+                      {"mean_marker_error_mm", 1000 * e.mean_m},
+                      {"per_marker_mean_mm", per_marker},
+                      {"d_mm", e.d_mm},
+                      {"fraction_below", e.fraction},
+                      {"tracking_seconds", track_seconds}};
+  const std::string body =
+      "<h1>Marker localization on " + html_escape(set.source) + "</h1>\n<pre>" +
+      html_escape(m.dump(2)) +
+      "</pre>\n<figure><img src=\"marker_curve.png\" alt=\"curve\"><figcaption>Fraction of "
+      "frames whose worst marker error is below D (paper Fig. 8).</figcaption></figure>\n";
+  write_file_atomic(a.out + "/report.html", html_document("Glove marker evaluation", body));
+  write_json(a.out + "/metrics.json", m);
+  std::printf(
+      "mean marker error %.2f mm over %zu frames, %d markers (fitted on %zu frames); "
+      "wrote %s/metrics.json, marker_curve.png, report.html\n",
+      1000 * e.mean_m, set.frames.size(), gt.num_markers(), ev.fitted_frames.size(), a.out.c_str());
+}
+
+}  // namespace
+
+void add_eval_markers_subcommand(CLI::App& eval) {
+  auto a = std::make_shared<EvalMarkersArgs>();
+  auto* c = eval.add_subcommand(
+      "markers", "Marker localization error of a tracked sequence against ground-truth joints");
+  c->add_option("--frames", a->frames, "frame manifest JSON or folder (the depth sequence)")
+      ->required();
+  c->add_option("--joints", a->joints, "ground-truth joints: one line per frame")->required();
+  c->add_option("--format", a->format,
+                "text (x y z per joint) or nyu-uvd (NYU joint_data CSV export: u v d per joint)")
+      ->check(CLI::IsMember({"text", "nyu-uvd"}))
+      ->capture_default_str();
+  c->add_option("--unit", a->unit, "text format: metres per file unit")->capture_default_str();
+  c->add_flag("--y-up", a->y_up, "text format: the file's y axis points up");
+  c->add_option("--skip-columns", a->skip_columns, "leading columns per line to ignore")
+      ->capture_default_str();
+  c->add_flag("--nan-invisible", a->nan_invisible, "NaN joints are not visible (else an error)");
+  c->add_option("--select", a->select, "0-based joint indices to keep (e.g. 0,3,6)")
+      ->delimiter(',');
+  c->add_option("--poses", a->poses,
+                "poses.json from glove track (default: track the frames here)");
+  c->add_option("--model", a->model, "personalized.json, or 'template'")->capture_default_str();
+  c->add_option("--fraction", a->fraction, "fraction of frames the markers are fitted on")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  c->add_option("--tile", a->tracker.tile, "tracker tile size")
+      ->check(CLI::Range(16, 1024))
+      ->capture_default_str();
+  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->callback([a] { run_eval_markers(*a); });
+}
+
+}  // namespace glove::cli

@@ -1,0 +1,117 @@
+// glove track and glove eval markers end to end on a short synthetic sequence written to disk
+// in the folder layout (depth PNGs in mm, masks, intrinsics, a first pose, ground-truth joints),
+// and their bad inputs: a non-zero exit, a message naming the file, no output file.
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "io/depth_io.h"
+#include "io/intrinsics_io.h"
+#include "io/pose_io.h"
+#include "tests/cli_run.h"
+#include "track/synthetic_sequence.h"
+
+namespace glove {
+namespace {
+
+namespace fs = std::filesystem;
+using testing_cli::RunResult;
+using testing_cli::slurp;
+
+constexpr int kFrames = 5;
+
+class CliTrack : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("glove_cli_track_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_ / "seq");
+    const HandModel model = HandModel::load_default(5);
+    SyntheticSequenceOptions o;
+    o.frames = kFrames;
+    o.seed = 3;
+    const SyntheticSequence s = make_synthetic_sequence(model, PosePrior::default_prior(), o);
+    write_intrinsics_json((dir_ / "seq/intrinsics.json").string(), o.sensor);
+    std::ofstream joints(dir_ / "joints.txt");
+    for (const std::string& n : s.marker_names) joints << n << ' ';
+    joints << '\n';
+    for (int f = 0; f < kFrames; ++f) {
+      const fs::path fd = dir_ / "seq" / std::to_string(f + 1);
+      fs::create_directories(fd);
+      write_depth_png_mm((fd / "depth.png").string(), s.frames[f].depth);
+      write_mask_png((fd / "mask.png").string(), *s.frames[f].mask);
+      if (f == 0) write_pose_json((fd / "pose.json").string(), s.poses_gt[0]);
+      for (int t = 0; t < s.markers_gt[f].cols(); ++t)
+        for (int c = 0; c < 3; ++c) joints << 1000 * s.markers_gt[f](c, t) << ' ';
+      joints << '\n';
+    }
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  RunResult run(const std::string& args) {
+    return testing_cli::run_glove(args, (dir_ / "out.txt").string(), (dir_ / "err.txt").string());
+  }
+  std::string p(const std::string& rel) const { return (dir_ / rel).string(); }
+  fs::path dir_;
+};
+
+TEST_F(CliTrack, TrackThenEvalMarkers) {
+  const RunResult t = run("track --frames '" + p("seq") + "' --tile 64 --out '" + p("trk") + "'");
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  const nlohmann::json poses = nlohmann::json::parse(slurp(p("trk/poses.json")));
+  ASSERT_EQ(poses.size(), size_t(kFrames));
+  EXPECT_TRUE(fs::exists(p("trk/report.html")));
+  const nlohmann::json sum = nlohmann::json::parse(slurp(p("trk/summary.json")));
+  EXPECT_GT(sum["frames_per_second"].get<double>(), 0);
+  const RunResult e =
+      run("eval markers --frames '" + p("seq") + "' --joints '" + p("joints.txt") + "' --poses '" +
+          p("trk/poses.json") + "' --fraction 0.4 --out '" + p("mk") + "'");
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  const nlohmann::json m = nlohmann::json::parse(slurp(p("mk/metrics.json")));
+  EXPECT_EQ(m["markers"], 10);
+  // Template shape, a tracked sequence, markers fitted on 2 of 5 frames: within a centimetre.
+  EXPECT_LT(m["mean_marker_error_mm"].get<double>(), 10.0);
+  EXPECT_TRUE(fs::exists(p("mk/marker_curve.png")));
+}
+
+TEST_F(CliTrack, BadInputsAreClearErrors) {
+  // Joints for fewer frames than the sequence.
+  {
+    std::ofstream j(p("short.txt"));
+    for (int f = 0; f < kFrames - 1; ++f) j << "1 2 3\n";
+  }
+  RunResult r = run("eval markers --frames '" + p("seq") + "' --joints '" + p("short.txt") +
+                    "' --out '" + p("mk") + "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("short.txt"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(p("mk/metrics.json")));
+  // A personalized model with a NaN in beta.
+  {
+    std::ofstream m(p("bad.json"));
+    m << R"({"K": 2, "beta": [1.0, "nan"]})";
+  }
+  r = run("track --frames '" + p("seq") + "' --model '" + p("bad.json") + "' --out '" + p("trk") +
+          "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("bad.json"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(p("trk/poses.json")));
+  // A pose file with the wrong number of entries.
+  {
+    std::ofstream ps(p("poses.json"));
+    ps << "[]";
+  }
+  r = run("eval markers --frames '" + p("seq") + "' --joints '" + p("joints.txt") + "' --poses '" +
+          p("poses.json") + "' --out '" + p("mk") + "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("poses.json"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace glove
