@@ -23,6 +23,7 @@ struct EvalRealArgs {
   int tile = RealEvalOptions{}.tile;
   int max_iterations = CalibrationOptions::default_solver_options().max_iterations;
   std::uint64_t seed = PoseInitOptions{}.seed;
+  bool no_reinit = false;
 };
 
 nlohmann::ordered_json vec(const Eigen::VectorXd& v) {
@@ -70,6 +71,7 @@ void run_eval_real(const EvalRealArgs& a) {
   o.tile = a.tile;
   o.init.tile = a.tile;
   o.init.seed = a.seed;
+  o.reinit = !a.no_reinit;
   o.calibration.solver.max_iterations = a.max_iterations;
   o.log = [](const std::string& s) { std::fprintf(stderr, "eval real: %s\n", s.c_str()); };
   const RealEvalResult r = evaluate_real_frames(set, o);
@@ -84,6 +86,7 @@ void run_eval_real(const EvalRealArgs& a) {
   m["K"] = a.K;
   m["tile_size"] = a.tile;
   m["init"] = {{"seconds", r.init_seconds}, {"seed", a.seed}};
+  m["polish_rounds"] = o.polish_rounds;
   nlohmann::ordered_json init_frames = nlohmann::ordered_json::array();
   for (size_t f = 0; f < r.init.size(); ++f)
     init_frames.push_back({{"name", r.names[f]},
@@ -93,6 +96,10 @@ void run_eval_real(const EvalRealArgs& a) {
   m["init"]["frames"] = init_frames;
   m["template"] = model_json(T, r);
   m["personalized"] = model_json(P, r);
+  m["personalized"]["reinit"] = {{"run", r.reinit_run},
+                                 {"kept", r.reinit_kept},
+                                 {"first_energy", r.first_energy},
+                                 {"reinit_energy", r.reinit_energy}};
   m["targets"] = {{"personalized_iou_min_ge_0.90", iou_ok},
                   {"personalized_depth_mae_le_8mm", mae_ok},
                   {"personalized_better_than_template", better}};
@@ -142,6 +149,9 @@ void run_eval_real(const EvalRealArgs& a) {
       "IoU*: IoU with model pixels over unknown non-mask pixels (wrist, forearm) left out\n");
   std::printf("beta  %s; init %.1f s, template %.1f s, personalized %.1f s\n",
               format_vector(P.result.beta).c_str(), r.init_seconds, T.seconds, P.seconds);
+  if (r.reinit_run)
+    std::printf("re-initialized with the personalized beta: energy %.4g -> %.4g, %s\n",
+                r.first_energy, r.reinit_energy, r.reinit_kept ? "kept" : "first fit kept");
   std::printf("targets: IoU >= 0.90 every frame: %s; MAE <= 8 mm: %s; better than template: %s\n",
               iou_ok ? "yes" : "NO", mae_ok ? "yes" : "NO", better ? "yes" : "NO");
   std::printf("wrote %s/metrics.json and report.html\n", dir.c_str());
@@ -167,6 +177,8 @@ void add_eval_command(CLI::App& app) {
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
   c->add_option("--seed", a->seed, "seed of the pose initializer")->capture_default_str();
+  c->add_flag("--no-reinit", a->no_reinit,
+              "skip re-initializing the fingers with the personalized beta and calibrating again");
   c->callback([a] { run_eval_real(*a); });
   add_eval_robustness_subcommand(*eval);
   add_eval_tracking_subcommand(*eval);

@@ -52,6 +52,198 @@ Pose to_pose(Hypothesis& h, const HandModel& model, const Eigen::VectorXd& beta)
   return project_pose(p);
 }
 
+// Renders poses in one tile and scores them by golden + λ·prior, reusing its scratch.
+class TileScorer {
+ public:
+  TileScorer(const CalibrationFrame& tile, const HandModel& model, const Eigen::VectorXd& beta,
+             const PosePrior& prior, double prior_weight)
+      : tile_(tile),
+        model_(model),
+        beta_(beta),
+        prior_(prior),
+        lambda_(prior_weight),
+        renderer_(model.triangles(), {}, tile.observed.width, tile.observed.height) {}
+
+  const TileRenderer& renderer() const { return renderer_; }
+  int rendered() const { return rendered_; }
+
+  void score(std::span<const Pose> thetas, std::vector<double>& out) {
+    const size_t n = thetas.size();
+    const int n_pix = tile_.observed.width * tile_.observed.height;
+    std::vector<Eigen::VectorXd> betas(n, beta_);
+    meshes_.resize(n);
+    std::vector<float*> mesh_out(n);
+    std::vector<const float*> mesh_in(n);
+    for (size_t i = 0; i < n; ++i) {
+      meshes_[i].resize(3, model_.num_vertices());
+      mesh_out[i] = meshes_[i].data();
+      mesh_in[i] = meshes_[i].data();
+    }
+    model_.upsilon_batch(thetas, betas, mesh_out, upsilon_ws_);
+    depth_.resize(n * n_pix);
+    std::vector<float*> depth_out(n);
+    for (size_t i = 0; i < n; ++i) depth_out[i] = depth_.data() + i * n_pix;
+    const Intrinsics cam = tile_.camera;
+    renderer_.render(mesh_in, std::span<const Intrinsics>(&cam, 1), depth_out, {}, render_ws_);
+    rendered_ += int(n);
+    out.resize(n);
+    for (size_t i = 0; i < n; ++i)
+      out[i] = golden_energy(tile_.observed.depth.data(), depth_out[i], n_pix) +
+               lambda_ * prior_.energy(thetas[i]);
+  }
+
+ private:
+  const CalibrationFrame& tile_;
+  const HandModel& model_;
+  Eigen::VectorXd beta_;
+  const PosePrior& prior_;
+  double lambda_;
+  TileRenderer renderer_;
+  HandModel::Batch upsilon_ws_;
+  TileRenderer::Workspace render_ws_;
+  std::vector<Eigen::Matrix3Xf> meshes_;
+  std::vector<float> depth_;
+  int rendered_ = 0;
+};
+
+using DigitValues = Eigen::Matrix<double, 4, 1>;  // one digit's parameters, DigitSlot order
+
+// Candidate values of one digit's four parameters: the current ones first (so a pass never
+// raises the score), every key pose's, a grid over the box (proximal flexion × curl of the two
+// distal joints × abduction), ±12° steps from the current values, prior samples.
+std::vector<DigitValues> digit_candidates(int d, const DigitValues& cur, const PosePrior& prior,
+                                          int prior_samples, std::mt19937_64& rng) {
+  const Pose lo = pose_lower_bounds(), hi = pose_upper_bounds();
+  const int i0 = digit_param(d, 0);
+  const DigitValues l = lo.segment<4>(i0), h = hi.segment<4>(i0);
+  auto at = [&](int slot, double f) { return l[slot] + f * (h[slot] - l[slot]); };
+  std::vector<DigitValues> c = {cur};
+  for (const KeyPose& k : key_poses()) c.push_back(k.theta.segment<4>(i0));
+  for (double fp : {0.1, 0.25, 0.4, 0.55, 0.7, 0.9})
+    for (double fc : {0.05, 0.35, 0.65, 0.95})
+      for (int a = 0; a < 3; ++a) {
+        DigitValues v;
+        v[kSlotProximalFlexion] = at(kSlotProximalFlexion, fp);
+        v[kSlotAbduction] = a == 0 ? cur[kSlotAbduction] : at(kSlotAbduction, a == 1 ? 0.25 : 0.75);
+        v[kSlotMiddleFlexion] = at(kSlotMiddleFlexion, fc);
+        v[kSlotDistalFlexion] = at(kSlotDistalFlexion, fc);
+        c.push_back(v);
+      }
+  for (int slot = 0; slot < 4; ++slot)
+    for (double s : {-1.0, 1.0}) {
+      DigitValues v = cur;
+      v[slot] += s * 12 * kDeg;
+      c.push_back(v);
+    }
+  for (int k = 0; k < prior_samples; ++k)
+    c.push_back(prior.sample(Pose::Zero(), rng).segment<4>(i0));
+  return c;
+}
+
+Pose digit_search(TileScorer& scorer, const Pose& start, const PoseInitOptions& o,
+                  const PosePrior& prior, double* score_out) {
+  // Its own stream, derived from the seed: the same result for the same pose and seed.
+  std::mt19937_64 rng(o.seed * 0x9E3779B97F4A7C15ull + 7);
+  Pose best = project_pose(start);
+  std::vector<double> scores;
+  std::vector<Pose> poses;
+  double best_score = 0;
+  {
+    const Pose b = best;
+    scorer.score(std::span<const Pose>(&b, 1), scores);
+    best_score = scores[0];
+  }
+  for (int round = 0; round < o.digit_rounds; ++round)
+    for (int d = 0; d < kDigits; ++d) {
+      const int i0 = digit_param(d, 0);
+      const std::vector<DigitValues> cands =
+          digit_candidates(d, best.segment<4>(i0), prior, o.digit_prior_samples, rng);
+      poses.assign(cands.size(), best);
+      for (size_t i = 0; i < cands.size(); ++i) {
+        poses[i].segment<4>(i0) = cands[i];
+        poses[i] = project_pose(poses[i]);
+      }
+      scorer.score(poses, scores);
+      // Strictly lower only: ties keep the current values (candidate 0), so passes are stable.
+      for (size_t i = 0; i < cands.size(); ++i)
+        if (scores[i] < best_score) best_score = scores[i], best = poses[i];
+    }
+  if (score_out) *score_out = best_score;
+  return best;
+}
+
+// Derivative-free polish after the LM, which stops where silhouette steps make its finite
+// differences disagree with the energy: every parameter stepped by ±{1, 3, 8} units (mm for
+// translations, degrees for angles) in one render call; the best single move, or all improving
+// moves together when that is better, is taken; until nothing improves.
+Pose pattern_polish(TileScorer& scorer, const Pose& start, int iterations, double* score_out) {
+  Pose cur = project_pose(start);
+  std::vector<double> scores;
+  std::vector<Pose> poses;
+  {
+    const Pose c = cur;
+    scorer.score(std::span<const Pose>(&c, 1), scores);
+  }
+  double cur_score = scores[0];
+  const auto& info = pose_params();
+  constexpr double kSteps[] = {-8, -3, -1, 1, 3, 8};
+  for (int it = 0; it < iterations; ++it) {
+    poses.clear();
+    for (int k = 0; k < kPoseDims; ++k)
+      for (double s : kSteps) {
+        Pose p = cur;
+        p[k] += s * (info[k].kind == ParamKind::kTranslation ? 1e-3 : kDeg);
+        poses.push_back(project_pose(p));
+      }
+    scorer.score(poses, scores);
+    // Per parameter its best improving move; together they form one more candidate.
+    Pose combined = cur;
+    int best = -1, improving = 0;
+    for (int k = 0; k < kPoseDims; ++k) {
+      int bk = -1;
+      for (int j = 0; j < 6; ++j) {
+        const int i = k * 6 + j;
+        if (scores[i] < cur_score && (bk < 0 || scores[i] < scores[bk])) bk = i;
+        if (scores[i] < cur_score && (best < 0 || scores[i] < scores[best])) best = i;
+      }
+      if (bk >= 0) combined[k] = poses[bk][k], ++improving;
+    }
+    if (best < 0) break;
+    Pose next = poses[best];
+    double next_score = scores[best];
+    if (improving > 1) {
+      const Pose c = project_pose(combined);
+      scorer.score(std::span<const Pose>(&c, 1), scores);
+      if (scores[0] < next_score) next = c, next_score = scores[0];
+    }
+    cur = next, cur_score = next_score;
+  }
+  if (score_out) *score_out = cur_score;
+  return cur;
+}
+
+// Pose-only LM with the prior in `tile`; the refined pose and its energy parts.
+Pose lm_refine(const CalibrationFrame& tile, const TileRenderer& renderer, const HandModel& model,
+               const Eigen::VectorXd& beta, const Pose& start, const PosePrior& prior,
+               const PoseInitOptions& o, double* golden, double* prior_part) {
+  std::vector<CalibrationFrame> frames(1, tile);
+  frames[0].initial_pose = start;
+  LiftedEnergyOptions eo;
+  eo.prior_weight = o.prior_weight;
+  eo.optimize_shape = false;
+  LevenbergMarquardtOptions so = CalibrationOptions::default_solver_options();
+  so.max_iterations = o.lm_iterations;
+  so.record_history = false;
+  LiftedEnergy energy(model, renderer, frames, prior, eo);
+  energy.set_fixed_shape(beta);
+  Eigen::VectorXd x = energy.pack(std::span<const Pose>(&start, 1), beta);
+  if (o.lm_iterations > 0) solve_projected_lm(energy, x, so);
+  const auto fe = energy.frame_energies(x);
+  *golden = fe[0].golden;
+  *prior_part = fe[0].prior;
+  return energy.pose(x, 0);
+}
+
 }  // namespace
 
 LabelImage initialization_mask(const LoadedFrame& frame, const PoseInitOptions& o) {
@@ -145,9 +337,7 @@ Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eig
   masked.initial_pose = rest_pose(c.x(), c.y(), c.z());
   const CalibrationFrame tile =
       prepare_calibration_frame(masked, model, beta, o.tile, o.preparation);
-  const TileRenderer renderer(model.triangles(), {}, o.tile, o.tile);
   const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
-  const int n_pix = o.tile * o.tile;
 
   // The hand's own axes (as in calibrate/synthetic.cpp): fingers along `length`, palm `volar`.
   const HandTemplate& t = model.hand_template();
@@ -207,35 +397,14 @@ Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eig
     }
   }
 
-  // Scratch for the batched renders.
-  HandModel::Batch upsilon_ws;
-  TileRenderer::Workspace render_ws;
-  std::vector<Eigen::Matrix3Xf> meshes;
-  std::vector<float> depth;
-  int rendered = 0;
+  TileScorer scorer(tile, model, beta, prior, o.prior_weight);
+  std::vector<Pose> thetas;
+  std::vector<double> scores;
   auto score = [&](std::vector<Hypothesis>& hs) {
-    const size_t n = hs.size();
-    std::vector<Pose> thetas(n);
-    std::vector<Eigen::VectorXd> betas(n, beta);
-    for (size_t i = 0; i < n; ++i) thetas[i] = hs[i].pose = to_pose(hs[i], model, beta);
-    meshes.resize(n);
-    std::vector<float*> mesh_out(n);
-    std::vector<const float*> mesh_in(n);
-    for (size_t i = 0; i < n; ++i) {
-      meshes[i].resize(3, model.num_vertices());
-      mesh_out[i] = meshes[i].data();
-      mesh_in[i] = meshes[i].data();
-    }
-    model.upsilon_batch(thetas, betas, mesh_out, upsilon_ws);
-    depth.resize(n * n_pix);
-    std::vector<float*> depth_out(n);
-    for (size_t i = 0; i < n; ++i) depth_out[i] = depth.data() + i * n_pix;
-    const Intrinsics cam = tile.camera;
-    renderer.render(mesh_in, std::span<const Intrinsics>(&cam, 1), depth_out, {}, render_ws);
-    rendered += int(n);
-    for (size_t i = 0; i < n; ++i)
-      hs[i].score = golden_energy(tile.observed.depth.data(), depth_out[i], n_pix) +
-                    o.prior_weight * prior.energy(thetas[i]);
+    thetas.resize(hs.size());
+    for (size_t i = 0; i < hs.size(); ++i) thetas[i] = hs[i].pose = to_pose(hs[i], model, beta);
+    scorer.score(thetas, scores);
+    for (size_t i = 0; i < hs.size(); ++i) hs[i].score = scores[i];
   };
   auto by_score = [](const Hypothesis& a, const Hypothesis& b) { return a.score < b.score; };
 
@@ -287,31 +456,27 @@ Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eig
     if (!length_known || (g & 1) == 0) best.push_back(elites[g].front());
   std::sort(best.begin(), best.end(), by_score);
 
-  // 3. Pose-only LM with the prior from the best few.
-  std::vector<CalibrationFrame> frames(1, tile);
-  LiftedEnergyOptions eo;
-  eo.prior_weight = o.prior_weight;
-  eo.optimize_shape = false;
-  LevenbergMarquardtOptions so = CalibrationOptions::default_solver_options();
-  so.max_iterations = o.lm_iterations;
-  so.record_history = false;
+  // 3-4. Digit search, then the pose-only LM with the prior, from the best few.
   Pose winner = best.front().pose;
-  double winner_e = best.front().score, winner_gold = 0;
+  double winner_e = best.front().score, winner_gold = 0, winner_digit = best.front().score;
   bool refined = false;
   for (int i = 0; i < std::min<int>(o.refine, int(best.size())); ++i) {
-    frames[0].initial_pose = best[i].pose;
-    LiftedEnergy energy(model, renderer, frames, prior, eo);
-    energy.set_fixed_shape(beta);
-    const Pose p0 = best[i].pose;
-    Eigen::VectorXd x = energy.pack(std::span<const Pose>(&p0, 1), beta);
-    if (o.lm_iterations > 0) solve_projected_lm(energy, x, so);
-    const auto fe = energy.frame_energies(x);
-    const double e = fe[0].golden + fe[0].prior;
-    if (!refined || e < winner_e) {
-      winner = energy.pose(x, 0), winner_e = e, winner_gold = fe[0].golden;
+    double digit_score = best[i].score;
+    const Pose start = o.digit_rounds > 0
+                           ? digit_search(scorer, best[i].pose, o, prior, &digit_score)
+                           : best[i].pose;
+    double gold = 0, pri = 0;
+    const Pose p = lm_refine(tile, scorer.renderer(), model, beta, start, prior, o, &gold, &pri);
+    if (!refined || gold + pri < winner_e) {
+      winner = p, winner_e = gold + pri, winner_gold = gold, winner_digit = digit_score;
       refined = true;
     }
   }
+  if (o.polish_iterations > 0) {
+    winner = pattern_polish(scorer, winner, o.polish_iterations, &winner_e);
+    winner_gold = winner_e - o.prior_weight * prior.energy(winner);
+  }
+  const int rendered = scorer.rendered();
   if (report) {
     report->centroid = c;
     report->length_axis = e_len;
@@ -319,12 +484,61 @@ Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eig
     report->cloud_points = int(pts.size());
     report->length_from_forearm = length_known;
     report->search_energy = best.front().score;
+    report->digit_energy = winner_digit;
     report->energy = winner_e;
     report->golden = winner_gold;
     report->hypotheses_rendered = rendered;
     report->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   return winner;
+}
+
+Pose search_digits(const CalibrationFrame& tile, const HandModel& model,
+                   const Eigen::VectorXd& beta, const Pose& pose, const PoseInitOptions& o,
+                   double* score, int* rendered) {
+  if (beta.size() != model.num_shape_params())
+    throw Error(tile.name, "beta size differs from the model's K");
+  const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
+  TileScorer scorer(tile, model, beta, prior, o.prior_weight);
+  const Pose p = digit_search(scorer, pose, o, prior, score);
+  if (rendered) *rendered = scorer.rendered();
+  return p;
+}
+
+Pose polish_pose(const CalibrationFrame& tile, const HandModel& model, const Eigen::VectorXd& beta,
+                 const Pose& pose, int rounds, const PoseInitOptions& o, double* score) {
+  if (beta.size() != model.num_shape_params())
+    throw Error(tile.name, "beta size differs from the model's K");
+  const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
+  TileScorer scorer(tile, model, beta, prior, o.prior_weight);
+  return pattern_polish(scorer, pose, rounds, score);
+}
+
+Pose refine_pose(const CalibrationFrame& tile, const HandModel& model, const Eigen::VectorXd& beta,
+                 const Pose& pose, const PoseInitOptions& o, PoseInitReport* report) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (beta.size() != model.num_shape_params())
+    throw Error(tile.name, "beta size differs from the model's K");
+  const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
+  TileScorer scorer(tile, model, beta, prior, o.prior_weight);
+  double digit_score = 0;
+  const Pose start = digit_search(scorer, pose, o, prior, &digit_score);
+  double gold = 0, pri = 0;
+  Pose p = lm_refine(tile, scorer.renderer(), model, beta, start, prior, o, &gold, &pri);
+  if (o.polish_iterations > 0) {
+    double e = 0;
+    p = pattern_polish(scorer, p, o.polish_iterations, &e);
+    pri = o.prior_weight * prior.energy(p);
+    gold = e - pri;
+  }
+  if (report) {
+    report->digit_energy = digit_score;
+    report->energy = gold + pri;
+    report->golden = gold;
+    report->hypotheses_rendered = scorer.rendered();
+    report->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  return p;
 }
 
 }  // namespace glove

@@ -7,7 +7,10 @@
 //      rotations around the PCA frame with both signs of both axes, × finger configurations from
 //      the key poses and the prior mean) in ONE tiled render call, scores them by the golden
 //      energy + λ·prior, keeps the best and perturbs them with shrinking spread.
-//   3. A pose-only Levenberg-Marquardt (LiftedEnergy, F = 1, shape fixed) with the pose prior
+//   3. A per-digit search (search_digits): each digit's four parameters in turn, the rest of the
+//      pose fixed, over key-pose values, a flexion grid and prior samples, all rendered in one
+//      call; a finger bent the wrong way has no overlap and so no LM gradient.
+//   4. A pose-only Levenberg-Marquardt (LiftedEnergy, F = 1, shape fixed) with the pose prior
 //      from the few best hypotheses; the lowest final energy wins.
 // Deterministic for a seed. See docs/init.md.
 #include <cstdint>
@@ -36,7 +39,15 @@ struct PoseInitOptions {
   // Orient the length axis away from where the mask is cut but the depth continues (the
   // forearm); off, or without a clear cue, both directions are searched.
   bool use_forearm_cue = true;
-  int refine = 4;              // best hypotheses refined by the LM (one per sign combination)
+  int refine = 4;  // best hypotheses refined by the LM (one per sign combination)
+  // Per-digit search (search_digits) before each LM: passes over the five digits (0: off) and
+  // prior samples per digit and pass.
+  int digit_rounds = 2;
+  int digit_prior_samples = 8;
+  // Derivative-free polish (polish_pose) of the LM's winner, in rounds (0: off). Off by default
+  // here: the calibration's LM tends to reject every step from a polished pose, so
+  // calibrate/real_eval.cpp polishes the fitted poses instead.
+  int polish_iterations = 0;
   int lm_iterations = 40;      // per refinement
   double prior_weight = 1e-7;  // λ_prior, as in calibration
   std::uint64_t seed = 1;
@@ -50,7 +61,8 @@ struct PoseInitReport {
   Eigen::Vector3d length_axis = Eigen::Vector3d::Zero(), normal_axis = Eigen::Vector3d::Zero();
   int cloud_points = 0;
   bool length_from_forearm = false;  // the forearm cue decided the length direction
-  double search_energy = 0;          // best score after the search (golden + λ prior)
+  double search_energy = 0;          // best score after the global search (golden + λ prior)
+  double digit_energy = 0;           // the LM winner's score after its digit search
   double energy = 0;                 // after the LM (golden + λ prior)
   double golden = 0;                 // golden part of `energy`
   int hypotheses_rendered = 0;
@@ -66,5 +78,31 @@ LabelImage initialization_mask(const LoadedFrame& frame, const PoseInitOptions& 
 // ignored. Throws glove::Error naming the frame when it has no usable hand pixels.
 Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eigen::VectorXd& beta,
                      const PoseInitOptions& options = {}, PoseInitReport* report = nullptr);
+
+// Coordinate search over the digits in `tile` (a prepared frame; its initial_pose is ignored):
+// for each digit in turn, candidates for its four parameters (the current values, every key
+// pose's, a grid of proximal flexion × curl × abduction, local ±12° steps, prior samples) with
+// the rest of `pose` fixed, all rendered in one call and scored by golden + λ·prior; the best is
+// kept. Since only that digit moves, the full-tile energy ranks candidates exactly as the
+// energy of the pixels it changes would. o.digit_rounds passes; never raises the score.
+// `score`/`rendered`: optional outputs (final score, tiles rendered).
+Pose search_digits(const CalibrationFrame& tile, const HandModel& model,
+                   const Eigen::VectorXd& beta, const Pose& pose, const PoseInitOptions& o = {},
+                   double* score = nullptr, int* rendered = nullptr);
+
+// Derivative-free polish of `pose` in `tile`: each round steps every parameter by ±{1, 3, 8}
+// (mm for translations, degrees for angles) in one render call and takes the best single move,
+// or all improving moves together when that is better; stops when nothing improves or after
+// `rounds`. The LM stops where silhouette steps make its finite differences disagree with the
+// energy; this does not. `score`: golden + λ·prior at the result. Never raises the score.
+Pose polish_pose(const CalibrationFrame& tile, const HandModel& model, const Eigen::VectorXd& beta,
+                 const Pose& pose, int rounds, const PoseInitOptions& o = {},
+                 double* score = nullptr);
+
+// Steps 3-4 of initialize_pose from a given pose: digit search, then the pose-only LM, in
+// `tile`. For re-initializing with another β (calibrate/real_eval.cpp uses the personalized one).
+// Fills report's digit_energy, energy, golden, hypotheses_rendered and seconds.
+Pose refine_pose(const CalibrationFrame& tile, const HandModel& model, const Eigen::VectorXd& beta,
+                 const Pose& pose, const PoseInitOptions& o = {}, PoseInitReport* report = nullptr);
 
 }  // namespace glove

@@ -38,6 +38,22 @@ void measure(ModelEval& m, const HandModel& model, const RealEvalResult& r) {
   m.depth_mae_mm = n ? abs_sum / n : 0;
 }
 
+// polish_pose on every fitted pose with the fit's β; energies_final follows.
+void polish(CalibrationResult& res, const HandModel& model, const RealEvalResult& r,
+            const RealEvalOptions& o) {
+  if (o.polish_rounds <= 0) return;
+  const PosePrior& prior = o.init.prior ? *o.init.prior : PosePrior::default_prior();
+  for (size_t f = 0; f < r.frames.size(); ++f) {
+    double e = 0;
+    const Pose p =
+        polish_pose(r.frames[f], model, res.beta, res.poses[f], o.polish_rounds, o.init, &e);
+    const double pri = o.init.prior_weight * prior.energy(p);
+    if (e >= res.energies_final[f].golden + res.energies_final[f].prior) continue;
+    res.poses[f] = p;
+    res.energies_final[f] = {e - pri, pri};
+  }
+}
+
 }  // namespace
 
 FitMetrics fit_metrics(const CalibrationFrame& frame, const LabelImage& tile_mask,
@@ -93,8 +109,10 @@ RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& 
     masked.mask = f.mask ? *f.mask : initialization_mask(f, o.init);
     masked.initial_pose = initialize_pose(f, model, beta0, o.init, &rep);
     char line[256];
-    std::snprintf(line, sizeof line, "init %s: energy %.4g, %.2f s", f.name.c_str(), rep.energy,
-                  rep.seconds);
+    std::snprintf(line, sizeof line,
+                  "init %s: energy %.4g (search %.4g, digit search %.4g), %d tiles, %.2f s",
+                  f.name.c_str(), rep.energy, rep.search_energy, rep.digit_energy,
+                  rep.hypotheses_rendered, rep.seconds);
     log(line);
     r.init.push_back(rep);
     r.names.push_back(f.name);
@@ -110,12 +128,38 @@ RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& 
   tco.energy.optimize_shape = false;
   auto t = std::chrono::steady_clock::now();
   r.template_fit.result = calibrate(model, r.frames, prior, tco, beta0);
+  polish(r.template_fit.result, model, r, o);
   r.template_fit.seconds = since(t);
   measure(r.template_fit, model, r);
   log("template: " + r.template_fit.result.summary.brief_report());
 
   t = std::chrono::steady_clock::now();
   r.personalized.result = calibrate(model, r.frames, prior, o.calibration, beta0);
+  log("personalized (first): " + r.personalized.result.summary.brief_report());
+  if (o.reinit) {
+    // Re-initialize every frame's fingers for the personalized β, then calibrate again.
+    const CalibrationResult& first = r.personalized.result;
+    std::vector<CalibrationFrame> re = r.frames;
+    for (size_t f = 0; f < re.size(); ++f) {
+      PoseInitReport rep;
+      re[f].initial_pose =
+          refine_pose(r.frames[f], model, first.beta, first.poses[f], o.init, &rep);
+      char line[256];
+      std::snprintf(
+          line, sizeof line, "re-init %s: energy %.4g -> %.4g, %.2f s", r.names[f].c_str(),
+          first.energies_final[f].golden + first.energies_final[f].prior, rep.energy, rep.seconds);
+      log(line);
+    }
+    CalibrationResult second = calibrate(model, re, prior, o.calibration, first.beta);
+    r.reinit_run = true;
+    r.first_energy = first.summary.final_energy;
+    r.reinit_energy = second.summary.final_energy;
+    r.reinit_kept = r.reinit_energy < r.first_energy;
+    log("personalized (re-initialized): " + second.summary.brief_report() +
+        (r.reinit_kept ? "; kept" : "; first kept"));
+    if (r.reinit_kept) r.personalized.result = std::move(second);
+  }
+  polish(r.personalized.result, model, r, o);
   r.personalized.seconds = since(t);
   measure(r.personalized, model, r);
   log("personalized: " + r.personalized.result.summary.brief_report());

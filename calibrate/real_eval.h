@@ -23,6 +23,13 @@ struct RealEvalOptions {
   int tile = 256;
   PoseInitOptions init;
   CalibrationOptions calibration;
+  // After the personalized calibration, re-run the digit search and pose-only LM per frame with
+  // the personalized β (refine_pose), calibrate again from those poses and keep that result if
+  // its lifted energy is lower: the initializer's fingers were chosen for β_mean.
+  bool reinit = true;
+  // Rounds of polish_pose for every fitted pose (template and personalized, each with its β),
+  // where the LM stopped on a silhouette step (0: off).
+  int polish_rounds = 10;
   // Called with a line of progress ("init frame 3: ...", "template: ...").
   std::function<void(const std::string&)> log;
 };
@@ -57,6 +64,11 @@ struct RealEvalResult {
   std::vector<PoseInitReport> init;
   double init_seconds = 0;
   ModelEval template_fit, personalized;
+  // The re-initialization with the personalized β (RealEvalOptions::reinit): the lifted energy of
+  // the first calibration and of the one from the re-initialized poses, and which was kept.
+  // personalized.seconds includes it.
+  bool reinit_run = false, reinit_kept = false;
+  double first_energy = 0, reinit_energy = 0;
 };
 
 // The tile-space metrics of `rendered` (a tile rendered with frame.camera).

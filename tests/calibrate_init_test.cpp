@@ -2,6 +2,7 @@
 // and on a real hadjust frame when ../shared has it.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <numbers>
@@ -98,10 +99,71 @@ TEST(PoseInit, RecoversGlobalPoseOfRenderedHand) {
         roll, 1000 * dt, palm_deg, rep.golden, floor, rep.search_energy, rep.seconds);
     EXPECT_LT(dt, 0.02);
     EXPECT_LT(palm_deg, 30.0);
-    // Measured: 3.8x (roll 0) and 1.7x (roll 35) the floor; the finger articulation is where
-    // the initializer is still short (docs/init.md).
+    // Measured: 2.8x (roll 0) and 1.7x (roll 35) the floor with the digit search (3.8x and 1.7x
+    // without); the finger articulation is where the initializer is still short (docs/init.md).
     EXPECT_LT(rep.golden, 5 * floor);
   }
+}
+
+// A frame rendered with the index finger flexed, searched from the same pose with the index
+// straight: the digit search must find the flexion (the LM alone cannot: the straight finger
+// overlaps no finger pixels of the data).
+TEST(PoseInit, DigitSearchRecoversAFlexedFinger) {
+  const HandModel model = HandModel::load_default(5);
+  Pose gt = facing_pose(model, 0.0);
+  gt[digit_param(kIndex, kSlotProximalFlexion)] = 60 * kDeg;
+  gt[digit_param(kIndex, kSlotMiddleFlexion)] = 70 * kDeg;
+  gt[digit_param(kIndex, kSlotDistalFlexion)] = 40 * kDeg;
+  LoadedFrame f = rendered_frame(model, gt);
+  f.initial_pose = gt;
+  const CalibrationFrame tile = prepare_calibration_frame(f, model, model.mean_shape(), 128);
+  Pose start = gt;
+  for (int slot : {kSlotProximalFlexion, kSlotMiddleFlexion, kSlotDistalFlexion})
+    start[digit_param(kIndex, slot)] = 0;
+  PoseInitOptions o;
+  o.digit_rounds = 1;
+  double score = 0;
+  int rendered = 0;
+  const Pose p = search_digits(tile, model, model.mean_shape(), start, o, &score, &rendered);
+  double worst = 0;
+  for (int slot : {kSlotProximalFlexion, kSlotMiddleFlexion, kSlotDistalFlexion})
+    worst = std::max(worst, std::abs(p[digit_param(kIndex, slot)] - gt[digit_param(kIndex, slot)]));
+  // Global part untouched; other digits may move only where the data does not pin them.
+  EXPECT_EQ(p.head<kGlobalPoseDims>(), start.head<kGlobalPoseDims>());
+  const TileRenderer tr(model.triangles(), {}, 128, 128);
+  const double e_start = golden_energy(
+      tile.observed, tr.render(model.upsilon(start, model.mean_shape()), tile.camera));
+  const double e_gt =
+      golden_energy(tile.observed, tr.render(model.upsilon(gt, model.mean_shape()), tile.camera));
+  std::printf(
+      "index flexion error %.1f deg (worst joint), score %.3g (start %.3g, truth %.3g), "
+      "%d tiles\n",
+      worst / kDeg, score, e_start, e_gt, rendered);
+  // The grid steps are ~18-30 deg wide (the LM after the search closes the rest).
+  EXPECT_LT(worst, 20 * kDeg);
+  EXPECT_LT(score, 0.5 * e_start);
+  // Deterministic.
+  EXPECT_EQ(p, search_digits(tile, model, model.mean_shape(), start, o));
+}
+
+// The derivative-free polish from a pose a few millimetres and degrees off the truth.
+TEST(PoseInit, PolishImprovesAPerturbedPose) {
+  const HandModel model = HandModel::load_default(5);
+  const Pose gt = facing_pose(model, 20.0);
+  LoadedFrame f = rendered_frame(model, gt);
+  f.initial_pose = gt;
+  const CalibrationFrame tile = prepare_calibration_frame(f, model, model.mean_shape(), 128);
+  Pose start = gt;
+  start[kTransX] += 0.004;
+  start[kRotZ] += 4 * kDeg;
+  start[digit_param(kMiddle, kSlotAbduction)] += 8 * kDeg;
+  PoseInitOptions o;
+  double e_start = 0, e_end = 0;
+  polish_pose(tile, model, model.mean_shape(), start, 0, o, &e_start);
+  const Pose p = polish_pose(tile, model, model.mean_shape(), start, 10, o, &e_end);
+  std::printf("polish: score %.3g -> %.3g\n", e_start, e_end);
+  EXPECT_LT(e_end, 0.5 * e_start);
+  EXPECT_EQ(p, polish_pose(tile, model, model.mean_shape(), start, 10, o));
 }
 
 TEST(PoseInit, DeterministicForASeed) {
@@ -111,6 +173,8 @@ TEST(PoseInit, DeterministicForASeed) {
   o.rounds = 2;
   o.refine = 1;
   o.lm_iterations = 3;
+  o.digit_rounds = 1;
+  o.digit_prior_samples = 2;
   const Pose a = initialize_pose(f, model, model.mean_shape(), o);
   const Pose b = initialize_pose(f, model, model.mean_shape(), o);
   EXPECT_EQ(a, b);
