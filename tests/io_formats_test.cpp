@@ -1,6 +1,8 @@
 // Intrinsics and pose JSON, β lists, meshes, and the real hadjust frames.
 #include <gtest/gtest.h>
+
 #include <unistd.h>
+#include "tests/test_support.h"
 
 #include <cmath>
 #include <filesystem>
@@ -23,36 +25,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class IoFormats : public ::testing::Test {
+class IoFormats : public testing_support::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("glove_io_formats_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  std::string write_text(const std::string& name, const std::string& text) const {
-    std::ofstream(path(name), std::ios::binary) << text;
-    return path(name);
-  }
-  fs::path dir_;
+  IoFormats() : TempDirTest("glove_io_formats_") {}
 };
 
-template <typename F>
-void expect_error(F&& f, const std::string& subject, std::vector<std::string> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no glove::Error thrown; expected one about " << subject;
-  } catch (const Error& e) {
-    EXPECT_EQ(e.subject(), subject) << e.what();
-    for (const auto& part : parts)
-      EXPECT_NE(std::string(e.what()).find(part), std::string::npos)
-          << "message \"" << e.what() << "\" lacks \"" << part << "\"";
-  }
-}
+using testing_support::expect_error;
 
 const std::string kGoodIntrinsics =
     R"({"width": 320, "height": 240, "fx": 287.26, "fy": 287.0, "cx": 159.0, "cy": 119.5,

@@ -1,7 +1,9 @@
 // Ground-truth joint / marker files (io/joints_io.h): joints text and NYU uvd CSV, conversions
 // and every refusal.
 #include <gtest/gtest.h>
+
 #include <unistd.h>
+#include "tests/test_support.h"
 
 #include <cmath>
 #include <cstdio>
@@ -18,36 +20,12 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class IoJoints : public ::testing::Test {
+class IoJoints : public testing_support::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("glove_io_joints_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  std::string write_text(const std::string& name, const std::string& text) const {
-    std::ofstream(path(name), std::ios::binary) << text;
-    return path(name);
-  }
-  fs::path dir_;
+  IoJoints() : TempDirTest("glove_io_joints_") {}
 };
 
-template <typename F>
-void expect_error(F&& f, const std::string& subject, std::vector<std::string> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no glove::Error thrown; expected one about " << subject;
-  } catch (const Error& e) {
-    EXPECT_EQ(e.subject(), subject) << e.what();
-    for (const auto& part : parts)
-      EXPECT_NE(std::string(e.what()).find(part), std::string::npos)
-          << "message \"" << e.what() << "\" lacks \"" << part << "\"";
-  }
-}
+using testing_support::expect_error;
 
 // ---- joints text -------------------------------------------------------------------------------
 

@@ -1,6 +1,8 @@
 // Frame manifests and frame folders (io/frame_manifest.h): loading and every refusal.
 #include <gtest/gtest.h>
+
 #include <unistd.h>
+#include "tests/test_support.h"
 
 #include <filesystem>
 #include <fstream>
@@ -59,13 +61,11 @@ const Rendered& rendered() {
   return r;
 }
 
-class IoManifest : public ::testing::Test {
+class IoManifest : public testing_support::TempDirTest {
  protected:
+  IoManifest() : TempDirTest("glove_io_manifest_") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("glove_io_manifest_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
+    TempDirTest::SetUp();
     fs::create_directories(dir_ / "1");
     fs::create_directories(dir_ / "2");
     const Rendered& r = rendered();
@@ -74,12 +74,6 @@ class IoManifest : public ::testing::Test {
     write_mask_png(path("1/mask.png"), r.mask_a);
     write_pose_json(path("1/pose.json"), pose_a());
     write_depth_png_mm(path("2/depth.png"), r.b);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  std::string write_text(const std::string& name, const std::string& text) const {
-    std::ofstream(path(name), std::ios::binary) << text;
-    return path(name);
   }
   // Frame 1: files; frame 2: an inline pose and inline per-frame intrinsics.
   json good_manifest() const {
@@ -92,21 +86,9 @@ class IoManifest : public ::testing::Test {
                {"pose", json::parse(pose_to_json(pose_b()))}}}}};
   }
   std::string write_manifest(const json& j) const { return write_text("manifest.json", j.dump(2)); }
-  fs::path dir_;
 };
 
-template <typename F>
-void expect_error(F&& f, const std::string& subject, std::vector<std::string> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no glove::Error thrown; expected one about " << subject;
-  } catch (const Error& e) {
-    EXPECT_EQ(e.subject(), subject) << e.what();
-    for (const auto& part : parts)
-      EXPECT_NE(std::string(e.what()).find(part), std::string::npos)
-          << "message \"" << e.what() << "\" lacks \"" << part << "\"";
-  }
-}
+using testing_support::expect_error;
 
 TEST_F(IoManifest, RenderedFramesShowTheHand) {
   int a = 0, b = 0;

@@ -1,6 +1,8 @@
 // PNG, depth, mask and colour-map io: round trips and every kind of bad file.
 #include <gtest/gtest.h>
+
 #include <unistd.h>
+#include "tests/test_support.h"
 
 #include <cmath>
 #include <filesystem>
@@ -20,37 +22,15 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class IoPng : public ::testing::Test {
+class IoPng : public testing_support::TempDirTest {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("glove_io_png_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  IoPng() : TempDirTest("glove_io_png_") {}
   void write_bytes(const std::string& p, const std::string& bytes) const {
     std::ofstream(p, std::ios::binary) << bytes;
   }
-  fs::path dir_;
 };
 
-// Asserts that f throws glove::Error whose subject is `subject` and whose message contains
-// every one of `parts`.
-template <typename F>
-void expect_error(F&& f, const std::string& subject, std::vector<std::string> parts) {
-  try {
-    f();
-    ADD_FAILURE() << "no glove::Error thrown; expected one about " << subject;
-  } catch (const Error& e) {
-    EXPECT_EQ(e.subject(), subject) << e.what();
-    for (const auto& part : parts)
-      EXPECT_NE(std::string(e.what()).find(part), std::string::npos)
-          << "message \"" << e.what() << "\" lacks \"" << part << "\"";
-  }
-}
+using testing_support::expect_error;
 
 Intrinsics small_intrinsics(int w, int h) {
   Intrinsics K;

@@ -1,0 +1,55 @@
+#pragma once
+// Shared test fixtures: a fresh temporary folder per test, and a check that a call throws a
+// glove::Error about the right subject with the right words.
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "common/error.h"
+
+namespace glove::testing_support {
+
+// TEMP/<prefix><pid>_<test name>, created empty before each test and removed after it.
+class TempDirTest : public ::testing::Test {
+ protected:
+  explicit TempDirTest(std::string prefix) : prefix_(std::move(prefix)) {}
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           (prefix_ + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  // Writes `text` to dir/name as bytes; returns the path.
+  std::string write_text(const std::string& name, const std::string& text) const {
+    std::ofstream(path(name), std::ios::binary) << text;
+    return path(name);
+  }
+  std::filesystem::path dir_;
+
+ private:
+  std::string prefix_;
+};
+
+// f() must throw a glove::Error whose subject is `subject` and whose message has every part.
+template <typename F>
+void expect_error(F&& f, const std::string& subject, const std::vector<std::string>& parts) {
+  try {
+    f();
+    ADD_FAILURE() << "no glove::Error thrown; expected one about " << subject;
+  } catch (const Error& e) {
+    EXPECT_EQ(e.subject(), subject) << e.what();
+    for (const auto& part : parts)
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos)
+          << "message \"" << e.what() << "\" lacks \"" << part << "\"";
+  }
+}
+
+}  // namespace glove::testing_support
