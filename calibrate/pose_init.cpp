@@ -172,6 +172,145 @@ Pose digit_search(TileScorer& scorer, const Pose& start, const PoseInitOptions& 
   return best;
 }
 
+Eigen::Matrix3d pose_rotation(const Pose& p) {
+  return (Eigen::AngleAxisd(p[kRotZ], Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(p[kRotY], Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(p[kRotX], Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+// Pattern search over the global pose and the wrist around `start`, the fingers fixed: turns
+// about the camera axes through the model's coarse centroid (single axes at ±{3, 7, 15, 30}°,
+// axis pairs at ±8°), the wrist's two angles at ±{5, 12, 25}°, shifts of the centroid
+// (±{3, 8, 15} mm across, ±{5, 12, 25} mm in depth) and o.global_samples random moves of all of
+// them, in one render call a round. The best strictly improving candidate is taken; a round
+// without one halves every step, twice at most. Never raises the score.
+// Candidates around `cur` (see global_pattern_search), steps × scale.
+std::vector<Pose> global_candidates(const Pose& cur, const HandModel& model,
+                                    const Eigen::VectorXd& beta, double scale,
+                                    const PoseInitOptions& o, std::mt19937_64& rng) {
+  std::normal_distribution<double> n01;
+  const int wrist[2] = {kWristFlexion - kGlobalPoseDims, kWristDeviation - kGlobalPoseDims};
+  Hypothesis base;
+  base.R = pose_rotation(cur);
+  base.art = cur.tail<kArticulationDims>();
+  base.centre = model.posed_coarse(cur, beta).rowwise().mean();
+  std::vector<Hypothesis> hs;
+  auto turn = [&](const Eigen::Matrix3d& dR) {
+    Hypothesis h = base;
+    h.R = dR * base.R;
+    hs.push_back(h);
+  };
+  for (int a = 0; a < 3; ++a)
+    for (double deg : {3.0, 7.0, 15.0, 30.0})
+      for (double s : {-1.0, 1.0})
+        turn(
+            Eigen::AngleAxisd(s * scale * deg * kDeg, Eigen::Vector3d::Unit(a)).toRotationMatrix());
+  for (int a = 0; a < 3; ++a)
+    for (int b = a + 1; b < 3; ++b)
+      for (double sa : {-1.0, 1.0})
+        for (double sb : {-1.0, 1.0})
+          turn((Eigen::AngleAxisd(sa * scale * 8 * kDeg, Eigen::Vector3d::Unit(a)) *
+                Eigen::AngleAxisd(sb * scale * 8 * kDeg, Eigen::Vector3d::Unit(b)))
+                   .toRotationMatrix());
+  for (int w : wrist)
+    for (double deg : {5.0, 12.0, 25.0})
+      for (double s : {-1.0, 1.0}) {
+        Hypothesis h = base;
+        h.art[w] += s * scale * deg * kDeg;
+        hs.push_back(h);
+      }
+  for (int a = 0; a < 3; ++a)
+    for (double mm : {3.0, 8.0, 15.0})
+      for (double s : {-1.0, 1.0}) {
+        Hypothesis h = base;
+        h.centre[a] += s * scale * (a == 2 ? 5.0 / 3.0 : 1.0) * mm * 1e-3;
+        hs.push_back(h);
+      }
+  for (int k = 0; k < o.global_samples; ++k) {
+    Hypothesis h = base;
+    h.R = random_rotation(rng, scale * 10 * kDeg) * base.R;
+    h.centre += scale * 5e-3 * Eigen::Vector3d(n01(rng), n01(rng), 2 * n01(rng));
+    for (int w : wrist) h.art[w] += scale * 10 * kDeg * n01(rng);
+    hs.push_back(h);
+  }
+  std::vector<Pose> poses(hs.size());
+  for (size_t i = 0; i < hs.size(); ++i) poses[i] = to_pose(hs[i], model, beta);
+  return poses;
+}
+
+// Pattern search over the global pose and the wrist around `start`, the fingers fixed: turns
+// about the camera axes through the model's coarse centroid (single axes at ±{3, 7, 15, 30}°,
+// axis pairs at ±8°), the wrist's two angles at ±{5, 12, 25}°, shifts of the centroid
+// (±{3, 8, 15} mm across, ±{5, 13, 25} mm in depth) and o.global_samples random moves of all of
+// them, in one render call a round. The best strictly improving candidate is taken; a round
+// without one halves every step, twice at most. Never raises the score.
+Pose global_pattern_search(TileScorer& scorer, const HandModel& model, const Eigen::VectorXd& beta,
+                           const Pose& start, const PoseInitOptions& o, double* score_out,
+                           std::mt19937_64& rng) {
+  Pose cur = project_pose(start);
+  std::vector<double> scores;
+  {
+    const Pose c = cur;
+    scorer.score(std::span<const Pose>(&c, 1), scores);
+  }
+  double cur_score = scores[0];
+  double scale = 1;
+  for (int round = 0; round < o.global_rounds && scale > 0.2; ++round) {
+    const std::vector<Pose> poses = global_candidates(cur, model, beta, scale, o, rng);
+    scorer.score(poses, scores);
+    int best = -1;
+    for (size_t i = 0; i < poses.size(); ++i)
+      if (scores[i] < cur_score && (best < 0 || scores[i] < scores[best])) best = int(i);
+    if (best < 0) {
+      scale *= 0.5;
+      continue;
+    }
+    cur = poses[best], cur_score = scores[best];
+  }
+  if (score_out) *score_out = cur_score;
+  return cur;
+}
+
+// Global moves and fingers together: the pattern search from `start` and from each of the
+// o.global_branches best first-round candidates (improving or not), each followed by the digit
+// search and the pattern search again; the lowest score wins. A palm tilted wrongly may only
+// score better once the fingers follow it. Never raises the score.
+Pose global_search(TileScorer& scorer, const HandModel& model, const Eigen::VectorXd& beta,
+                   const Pose& start, const PoseInitOptions& o, const PosePrior& prior,
+                   double* score_out) {
+  std::mt19937_64 rng(o.seed * 0xD1B54A32D192ED03ull + 11);
+  std::vector<double> scores;
+  std::vector<Pose> starts = {project_pose(start)};
+  if (o.global_branches > 0) {
+    const std::vector<Pose> poses = global_candidates(starts[0], model, beta, 1.0, o, rng);
+    scorer.score(poses, scores);
+    std::vector<int> idx(poses.size());
+    for (size_t i = 0; i < idx.size(); ++i) idx[i] = int(i);
+    std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) { return scores[a] < scores[b]; });
+    for (int i = 0; i < std::min<int>(o.global_branches, int(idx.size())); ++i)
+      starts.push_back(poses[idx[i]]);
+  }
+  Pose best = starts[0];
+  double best_score = 0;
+  {
+    const Pose b = best;
+    scorer.score(std::span<const Pose>(&b, 1), scores);
+    best_score = scores[0];
+  }
+  for (const Pose& s : starts) {
+    double e = 0;
+    Pose p = global_pattern_search(scorer, model, beta, s, o, &e, rng);
+    if (o.digit_rounds > 0) {
+      p = digit_search(scorer, p, o, prior, &e);
+      p = global_pattern_search(scorer, model, beta, p, o, &e, rng);
+    }
+    if (e < best_score) best = p, best_score = e;
+  }
+  if (score_out) *score_out = best_score;
+  return best;
+}
+
 // Derivative-free polish after the LM, which stops where silhouette steps make its finite
 // differences disagree with the energy: every parameter stepped by ±{1, 3, 8} units (mm for
 // translations, degrees for angles) in one render call; the best single move, or all improving
@@ -472,6 +611,18 @@ Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eig
       refined = true;
     }
   }
+  // 5. Global search around the winner (rotation, wrist, translation), then digit search and
+  // LM again; kept only if lower.
+  if (o.global_rounds > 0) {
+    double gs = 0;
+    const Pose g = global_search(scorer, model, beta, winner, o, prior, &gs);
+    if (gs < winner_e) {
+      double gold = 0, pri = 0;
+      const Pose p = lm_refine(tile, scorer.renderer(), model, beta, g, prior, o, &gold, &pri);
+      if (gold + pri < winner_e)
+        winner = p, winner_e = gold + pri, winner_gold = gold, winner_digit = gs;
+    }
+  }
   if (o.polish_iterations > 0) {
     winner = pattern_polish(scorer, winner, o.polish_iterations, &winner_e);
     winner_gold = winner_e - o.prior_weight * prior.energy(winner);
@@ -505,6 +656,18 @@ Pose search_digits(const CalibrationFrame& tile, const HandModel& model,
   return p;
 }
 
+Pose search_global(const CalibrationFrame& tile, const HandModel& model,
+                   const Eigen::VectorXd& beta, const Pose& pose, const PoseInitOptions& o,
+                   double* score, int* rendered) {
+  if (beta.size() != model.num_shape_params())
+    throw Error(tile.name, "beta size differs from the model's K");
+  const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
+  TileScorer scorer(tile, model, beta, prior, o.prior_weight);
+  const Pose p = global_search(scorer, model, beta, pose, o, prior, score);
+  if (rendered) *rendered = scorer.rendered();
+  return p;
+}
+
 Pose polish_pose(const CalibrationFrame& tile, const HandModel& model, const Eigen::VectorXd& beta,
                  const Pose& pose, int rounds, const PoseInitOptions& o, double* score) {
   if (beta.size() != model.num_shape_params())
@@ -522,7 +685,9 @@ Pose refine_pose(const CalibrationFrame& tile, const HandModel& model, const Eig
   const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
   TileScorer scorer(tile, model, beta, prior, o.prior_weight);
   double digit_score = 0;
-  const Pose start = digit_search(scorer, pose, o, prior, &digit_score);
+  const Pose g =
+      o.global_rounds > 0 ? global_search(scorer, model, beta, pose, o, prior, nullptr) : pose;
+  const Pose start = digit_search(scorer, g, o, prior, &digit_score);
   double gold = 0, pri = 0;
   Pose p = lm_refine(tile, scorer.renderer(), model, beta, start, prior, o, &gold, &pri);
   if (o.polish_iterations > 0) {

@@ -12,6 +12,8 @@
 //      call; a finger bent the wrong way has no overlap and so no LM gradient.
 //   4. A pose-only Levenberg-Marquardt (LiftedEnergy, F = 1, shape fixed) with the pose prior
 //      from the few best hypotheses; the lowest final energy wins.
+//   5. A global search (search_global) around the winner: rotation, wrist and translation
+//      candidates in one render call a round, with the digit search, then the LM again.
 // Deterministic for a seed. See docs/init.md.
 #include <cstdint>
 
@@ -44,6 +46,11 @@ struct PoseInitOptions {
   // prior samples per digit and pass.
   int digit_rounds = 2;
   int digit_prior_samples = 8;
+  // Global pattern search (search_global) around the LM's winner and at the start of
+  // refine_pose: rounds (0: off) and random candidates per round.
+  int global_rounds = 8;
+  int global_samples = 32;
+  int global_branches = 3;  // best first-round candidates also searched with the fingers
   // Derivative-free polish (polish_pose) of the LM's winner, in rounds (0: off). Off by default
   // here: the calibration's LM tends to reject every step from a polished pose, so
   // calibrate/real_eval.cpp polishes the fitted poses instead.
@@ -87,6 +94,16 @@ Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eig
 // energy of the pixels it changes would. o.digit_rounds passes; never raises the score.
 // `score`/`rendered`: optional outputs (final score, tiles rendered).
 Pose search_digits(const CalibrationFrame& tile, const HandModel& model,
+                   const Eigen::VectorXd& beta, const Pose& pose, const PoseInitOptions& o = {},
+                   double* score = nullptr, int* rendered = nullptr);
+
+// Pattern search over the global pose and the wrist around `pose` in `tile`, the fingers fixed:
+// turns about the camera axes through the model's coarse centroid, the wrist's two angles,
+// shifts of the centroid, and o.global_samples random moves of all of them, ~110 candidates in
+// one render call a round, scored by golden + λ·prior; the best strict improvement is taken, a
+// round without one halves the steps (twice at most); o.global_rounds rounds at most. For a palm
+// tilted wrongly where the LM stops on silhouette steps. Never raises the score.
+Pose search_global(const CalibrationFrame& tile, const HandModel& model,
                    const Eigen::VectorXd& beta, const Pose& pose, const PoseInitOptions& o = {},
                    double* score = nullptr, int* rendered = nullptr);
 

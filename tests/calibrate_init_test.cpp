@@ -76,11 +76,16 @@ LoadedFrame rendered_frame(const HandModel& model, const Pose& gt) {
 
 TEST(PoseInit, RecoversGlobalPoseOfRenderedHand) {
   const HandModel model = HandModel::load_default(5);
+  // A lighter global search than the default (one branch, four rounds) keeps this test at a few
+  // seconds (the sanitizer build runs it too); GlobalSearchRecoversATiltedPalm tests the search.
+  PoseInitOptions o;
+  o.global_branches = 1;
+  o.global_rounds = 4;
   for (double roll : {0.0, 35.0}) {
     const Pose gt = facing_pose(model, roll);
     const LoadedFrame f = rendered_frame(model, gt);
     PoseInitReport rep;
-    const Pose p = initialize_pose(f, model, model.mean_shape(), {}, &rep);
+    const Pose p = initialize_pose(f, model, model.mean_shape(), o, &rep);
     const double dt = (p.head<3>() - gt.head<3>()).norm();
     const Eigen::Vector3d v = volar_axis(model);
     const double palm_deg =
@@ -166,6 +171,54 @@ TEST(PoseInit, PolishImprovesAPerturbedPose) {
   EXPECT_EQ(p, polish_pose(tile, model, model.mean_shape(), start, 10, o));
 }
 
+// The global search from a pose whose palm is tilted 12 deg about the camera's x axis, 6 mm
+// off across and 10 mm in depth, the wrist flexed 10 deg: it must bring the palm back (the
+// fingers are right, so the LM's silhouette steps are all that is wrong).
+TEST(PoseInit, GlobalSearchRecoversATiltedPalm) {
+  const HandModel model = HandModel::load_default(5);
+  const Pose gt = facing_pose(model, 20.0);
+  LoadedFrame f = rendered_frame(model, gt);
+  f.initial_pose = gt;
+  const CalibrationFrame tile = prepare_calibration_frame(f, model, model.mean_shape(), 128);
+  Pose start = gt;
+  start.segment<3>(kRotX) = global_rotation_angles(
+      Eigen::AngleAxisd(12 * kDeg, Eigen::Vector3d::UnitX()).toRotationMatrix() * rotation(gt));
+  start[kTransX] += 0.006;
+  start[kTransZ] += 0.010;
+  start[kWristFlexion] += 10 * kDeg;
+  PoseInitOptions o;
+  o.digit_rounds = 0;  // fingers are right; keeps the test fast
+  o.global_branches = 1;
+  double e_start = 0, e_end = 0;
+  int rendered = 0;
+  polish_pose(tile, model, model.mean_shape(), start, 0, o, &e_start);
+  const Pose p = search_global(tile, model, model.mean_shape(), start, o, &e_end, &rendered);
+  const Eigen::Vector3d v = volar_axis(model);
+  const double palm_deg =
+      std::acos(std::clamp((rotation(p) * v).dot(rotation(gt) * v), -1.0, 1.0)) / kDeg;
+  const double start_deg =
+      std::acos(std::clamp((rotation(start) * v).dot(rotation(gt) * v), -1.0, 1.0)) / kDeg;
+  // Mean coarse-vertex distance to the truth (global rotation and wrist flexion trade off).
+  auto vertex_error = [&](const Pose& q) {
+    return (model.posed_coarse(q, model.mean_shape()) - model.posed_coarse(gt, model.mean_shape()))
+        .colwise()
+        .norm()
+        .mean();
+  };
+  double e_gt = 0;
+  polish_pose(tile, model, model.mean_shape(), gt, 0, o, &e_gt);
+  std::printf(
+      "global search: score %.3g -> %.3g (truth %.3g), palm %.1f -> %.1f deg, vertex error "
+      "%.1f -> %.1f mm, %d tiles\n",
+      e_start, e_end, e_gt, start_deg, palm_deg, 1000 * vertex_error(start), 1000 * vertex_error(p),
+      rendered);
+  EXPECT_LT(e_end, 0.3 * e_start);
+  EXPECT_LT(vertex_error(p), 0.4 * vertex_error(start));  // measured 27.1 -> 7.9 mm
+  // The fingers were not touched (digit search off).
+  EXPECT_EQ(p.tail<kPoseDims - 8>(), start.tail<kPoseDims - 8>());
+  EXPECT_EQ(p, search_global(tile, model, model.mean_shape(), start, o));
+}
+
 TEST(PoseInit, DeterministicForASeed) {
   const HandModel model = HandModel::load_default(5);
   const LoadedFrame f = rendered_frame(model, facing_pose(model, 10.0));
@@ -175,6 +228,9 @@ TEST(PoseInit, DeterministicForASeed) {
   o.lm_iterations = 3;
   o.digit_rounds = 1;
   o.digit_prior_samples = 2;
+  o.global_rounds = 2;
+  o.global_branches = 1;
+  o.global_samples = 4;
   const Pose a = initialize_pose(f, model, model.mean_shape(), o);
   const Pose b = initialize_pose(f, model, model.mean_shape(), o);
   EXPECT_EQ(a, b);
@@ -200,7 +256,9 @@ TEST(PoseInit, HadjustFrameOneSilhouette) {
   const LoadedFrame& f = set.frames.front();
   const HandModel model = HandModel::load_default(5);
   PoseInitReport rep;
-  const PoseInitOptions o;
+  PoseInitOptions o;  // a lighter global search, as in RecoversGlobalPoseOfRenderedHand
+  o.global_branches = 1;
+  o.global_rounds = 4;
   LoadedFrame posed = f;
   posed.initial_pose = initialize_pose(f, model, model.mean_shape(), o, &rep);
   const CalibrationFrame tile =

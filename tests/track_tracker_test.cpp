@@ -83,6 +83,8 @@ TEST(Tracker, ReinitializesWhenTheTrackIsLost) {
   o.init.rounds = 4;
   o.init.refine = 1;
   o.init.lm_iterations = 10;
+  o.init.global_rounds = 2;
+  o.init.global_branches = 1;
   Tracker tracker(model, seq.beta_gt, PosePrior::default_prior(), o);
   LoadedFrame first = seq.frames[0];
   first.initial_pose = seq.poses_gt[0];
