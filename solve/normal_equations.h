@@ -43,7 +43,6 @@ struct LinearSolveStats {
   int ldlt_fallbacks = 0;  // blocks where Cholesky failed (round-off) and LDLT was used instead
 };
 
-
 class BlockArrowNormalEquations {
  public:
   BlockArrowNormalEquations() = default;
