@@ -13,9 +13,14 @@ CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const HandM
                                            const Eigen::VectorXd& beta, int tile,
                                            const FramePreparationOptions& o) {
   if (!frame.initial_pose) throw Error(frame.depth_path, frame.name + " has no initial pose");
+  return prepare_calibration_frame(frame, *frame.initial_pose, model, beta, tile, o);
+}
+
+CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const Pose& theta,
+                                           const HandModel& model, const Eigen::VectorXd& beta,
+                                           int tile, const FramePreparationOptions& o) {
   if (tile < 1) throw Error(frame.name, "tile size must be positive");
   const Intrinsics& K = frame.camera;
-  const Pose& theta = *frame.initial_pose;
   (void)model, (void)beta;  // the window and classes come from the (segmented) mask now
 
   // Without a mask: the segmentation's (nearest depth blob, forearm cut at the wrist), used

@@ -24,5 +24,10 @@ struct FramePreparationOptions {
 CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const HandModel& model,
                                            const Eigen::VectorXd& beta, int tile,
                                            const FramePreparationOptions& options = {});
+// The same with the start pose given (frame.initial_pose is ignored), so a caller with a pose
+// of its own (the tracker) need not copy the full-resolution frame to set it.
+CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const Pose& pose,
+                                           const HandModel& model, const Eigen::VectorXd& beta,
+                                           int tile, const FramePreparationOptions& options = {});
 
 }  // namespace glove

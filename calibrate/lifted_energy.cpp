@@ -261,12 +261,15 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
       // energy as eq. (5), r² = min(τ, e²), but a central difference across the fit keeps its
       // slope), the central differences of eq. (12) per column, and whether the pixel carries
       // information (its residual or a difference is non-zero).
+      if (static_cast<int>(row_scratch_.size()) < omp_get_max_threads())
+        row_scratch_.resize(omp_get_max_threads());
 #pragma omp parallel
       {
-        std::vector<float> depth_row(2 * size_t(len)), res_row(2 * size_t(len));
-        float* d_lo = depth_row.data();
+        std::vector<float>& scratch = row_scratch_[omp_get_thread_num()];
+        if (scratch.size() < 4 * size_t(len)) scratch.resize(4 * size_t(len));
+        float* d_lo = scratch.data();
         float* d_hi = d_lo + len;
-        float* r_lo = res_row.data();
+        float* r_lo = d_hi + len;
         float* r_hi = r_lo + len;
         auto tile_row = [&](int i, int v, float* out) {
           std::fill(out, out + len, kBackgroundDepth);

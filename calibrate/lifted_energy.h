@@ -118,6 +118,7 @@ class LiftedEnergy : public LeastSquaresProblem {
   std::vector<float> roi_residual_;
   std::vector<std::uint8_t> roi_active_;
   std::vector<float> roi_difference_;
+  std::vector<std::vector<float>> row_scratch_;  // per thread: depth and residual rows
   std::vector<TileRenderer::Workspace::HitBounds> observed_bounds_;  // per frame
   std::vector<TileRenderer::Workspace::HitBounds> hit_bounds_;       // per tile of a frame
   TileRenderer::Workspace::HitBounds roi_;

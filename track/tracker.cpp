@@ -39,15 +39,14 @@ void Tracker::reset() {
 TrackedFrame Tracker::fit(const LoadedFrame& frame, const Pose& start) const {
   TrackedFrame out;
   out.name = frame.name;
-  LoadedFrame seeded = frame;
-  seeded.initial_pose = project_pose(start);
-  out.tile = prepare_calibration_frame(seeded, model_, beta_, options_.tile, options_.preparation);
+  const Pose p0 = project_pose(start);
+  out.tile =
+      prepare_calibration_frame(frame, p0, model_, beta_, options_.tile, options_.preparation);
   LiftedEnergyOptions eo;
   eo.prior_weight = options_.prior_weight;
   eo.optimize_shape = false;
   LiftedEnergy energy(model_, renderer_, std::span(&out.tile, 1), prior_, eo);
   energy.set_fixed_shape(beta_);
-  const Pose p0 = *seeded.initial_pose;
   Eigen::VectorXd x = energy.pack(std::span(&p0, 1), beta_);
   LevenbergMarquardtOptions lm = CalibrationOptions::default_solver_options();
   lm.max_iterations = options_.max_iterations;
