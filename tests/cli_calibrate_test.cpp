@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 #include "tests/cli_run.h"
+#include "tests/test_support.h"
 
 #include <cstdlib>
 #include <filesystem>
@@ -45,13 +46,11 @@ Pose true_pose(int f) {
   return p;
 }
 
-class CliCalibrate : public ::testing::Test {
+class CliCalibrate : public testing_support::TempDirTest {
  protected:
+  CliCalibrate() : TempDirTest("glove_cli_calibrate_") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("glove_cli_calibrate_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
+    TempDirTest::SetUp();
     fs::create_directories(dir_ / "1");
     fs::create_directories(dir_ / "2");
     // Two frames of a 0.95-scaled hand, rendered; initial poses a few mm off.
@@ -77,12 +76,7 @@ class CliCalibrate : public ::testing::Test {
                    {{"depth", "2/depth.png"}, {"pose", json::parse(pose_to_json(p1))}}}}};
     write_manifest(manifest_);
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  void write_text(const std::string& name, const std::string& text) const {
-    std::ofstream(path(name), std::ios::binary) << text;
-  }
   void write_manifest(const json& j) const { write_text("manifest.json", j.dump(2)); }
 
   RunResult run(const std::string& args) const {
@@ -103,7 +97,6 @@ class CliCalibrate : public ::testing::Test {
     EXPECT_FALSE(fs::exists(out)) << "the output folder was created for a failed run";
   }
 
-  fs::path dir_;
   json manifest_;
 };
 

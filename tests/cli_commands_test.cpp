@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 #include "tests/cli_run.h"
+#include "tests/test_support.h"
 
 #include <cstdlib>
 #include <filesystem>
@@ -26,14 +27,11 @@ using nlohmann::json;
 using testing_cli::RunResult;
 using testing_cli::slurp;
 
-class CliCommands : public ::testing::Test {
+class CliCommands : public testing_support::TempDirTest {
  protected:
+  CliCommands() : TempDirTest("glove_cli_commands_") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("glove_cli_commands_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    TempDirTest::SetUp();
     Intrinsics K;
     K.width = 64;
     K.height = 48;
@@ -43,8 +41,6 @@ class CliCommands : public ::testing::Test {
     write_intrinsics_json(path("cam.json"), K);
     write_pose_json(path("pose.json"), rest_pose(0, 0, 0.5));
   }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
   void write_text(const std::string& name, const std::string& text) const {
     std::ofstream(path(name), std::ios::binary) << text;
   }
@@ -60,7 +56,6 @@ class CliCommands : public ::testing::Test {
     EXPECT_NE(r.exit_code, 0) << r.err;
     EXPECT_NE(r.err.find(names), std::string::npos) << "stderr: " << r.err;
   }
-  fs::path dir_;
 };
 
 TEST_F(CliCommands, RenderWorks) {

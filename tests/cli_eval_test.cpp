@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 #include "tests/cli_run.h"
+#include "tests/test_support.h"
 
 #include <cstdlib>
 #include <filesystem>
@@ -48,13 +49,11 @@ Pose facing_pose(const HandModel& model) {
   return p;
 }
 
-class CliEval : public ::testing::Test {
+class CliEval : public testing_support::TempDirTest {
  protected:
+  CliEval() : TempDirTest("glove_cli_eval_") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("glove_cli_eval_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
+    TempDirTest::SetUp();
     fs::create_directories(dir_ / "1");
     const HandModel model = HandModel::load_default(2);
     const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
@@ -68,14 +67,11 @@ class CliEval : public ::testing::Test {
                 {"frames", {{{"depth", "1/depth.png"}, {"mask", "1/mask.png"}}}}}
                .dump(2);
   }
-  void TearDown() override { fs::remove_all(dir_); }
 
-  std::string path(const std::string& name) const { return (dir_ / name).string(); }
   RunResult run(const std::string& args) const {
     return testing_cli::run_glove(args, path("stdout"), path("stderr"));
   }
 
-  fs::path dir_;
 };
 
 TEST_F(CliEval, InitWritesAManifestThatCalibrateTakes) {

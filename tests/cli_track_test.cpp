@@ -15,6 +15,7 @@
 #include "io/intrinsics_io.h"
 #include "io/pose_io.h"
 #include "tests/cli_run.h"
+#include "tests/test_support.h"
 #include "track/synthetic_sequence.h"
 
 namespace glove {
@@ -26,13 +27,11 @@ using testing_cli::slurp;
 
 constexpr int kFrames = 5;
 
-class CliTrack : public ::testing::Test {
+class CliTrack : public testing_support::TempDirTest {
  protected:
+  CliTrack() : TempDirTest("glove_cli_track_") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("glove_cli_track_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
+    TempDirTest::SetUp();
     fs::create_directories(dir_ / "seq");
     const HandModel model = HandModel::load_default(5);
     SyntheticSequenceOptions o;
@@ -54,61 +53,59 @@ class CliTrack : public ::testing::Test {
       joints << '\n';
     }
   }
-  void TearDown() override { fs::remove_all(dir_); }
   RunResult run(const std::string& args) {
     return testing_cli::run_glove(args, (dir_ / "out.txt").string(), (dir_ / "err.txt").string());
   }
-  std::string p(const std::string& rel) const { return (dir_ / rel).string(); }
-  fs::path dir_;
 };
 
 TEST_F(CliTrack, TrackThenEvalMarkers) {
-  const RunResult t = run("track --frames '" + p("seq") + "' --tile 64 --out '" + p("trk") + "'");
+  const RunResult t =
+      run("track --frames '" + path("seq") + "' --tile 64 --out '" + path("trk") + "'");
   ASSERT_EQ(t.exit_code, 0) << t.err;
-  const nlohmann::json poses = nlohmann::json::parse(slurp(p("trk/poses.json")));
+  const nlohmann::json poses = nlohmann::json::parse(slurp(path("trk/poses.json")));
   ASSERT_EQ(poses.size(), size_t(kFrames));
-  EXPECT_TRUE(fs::exists(p("trk/report.html")));
-  const nlohmann::json sum = nlohmann::json::parse(slurp(p("trk/summary.json")));
+  EXPECT_TRUE(fs::exists(path("trk/report.html")));
+  const nlohmann::json sum = nlohmann::json::parse(slurp(path("trk/summary.json")));
   EXPECT_GT(sum["frames_per_second"].get<double>(), 0);
   const RunResult e =
-      run("eval markers --frames '" + p("seq") + "' --joints '" + p("joints.txt") + "' --poses '" +
-          p("trk/poses.json") + "' --fraction 0.4 --out '" + p("mk") + "'");
+      run("eval markers --frames '" + path("seq") + "' --joints '" + path("joints.txt") +
+          "' --poses '" + path("trk/poses.json") + "' --fraction 0.4 --out '" + path("mk") + "'");
   ASSERT_EQ(e.exit_code, 0) << e.err;
-  const nlohmann::json m = nlohmann::json::parse(slurp(p("mk/metrics.json")));
+  const nlohmann::json m = nlohmann::json::parse(slurp(path("mk/metrics.json")));
   EXPECT_EQ(m["markers"], 10);
   // Template shape, a tracked sequence, markers fitted on 2 of 5 frames: within a centimetre.
   EXPECT_LT(m["mean_marker_error_mm"].get<double>(), 10.0);
-  EXPECT_TRUE(fs::exists(p("mk/marker_curve.png")));
+  EXPECT_TRUE(fs::exists(path("mk/marker_curve.png")));
 }
 
 TEST_F(CliTrack, BadInputsAreClearErrors) {
   // Joints for fewer frames than the sequence.
   {
-    std::ofstream j(p("short.txt"));
+    std::ofstream j(path("short.txt"));
     for (int f = 0; f < kFrames - 1; ++f) j << "1 2 3\n";
   }
-  RunResult r = run("eval markers --frames '" + p("seq") + "' --joints '" + p("short.txt") +
-                    "' --out '" + p("mk") + "'");
+  RunResult r = run("eval markers --frames '" + path("seq") + "' --joints '" + path("short.txt") +
+                    "' --out '" + path("mk") + "'");
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("short.txt"), std::string::npos) << r.err;
-  EXPECT_FALSE(fs::exists(p("mk/metrics.json")));
+  EXPECT_FALSE(fs::exists(path("mk/metrics.json")));
   // A personalized model with a NaN in beta.
   {
-    std::ofstream m(p("bad.json"));
+    std::ofstream m(path("bad.json"));
     m << R"({"K": 2, "beta": [1.0, "nan"]})";
   }
-  r = run("track --frames '" + p("seq") + "' --model '" + p("bad.json") + "' --out '" + p("trk") +
-          "'");
+  r = run("track --frames '" + path("seq") + "' --model '" + path("bad.json") + "' --out '" +
+          path("trk") + "'");
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("bad.json"), std::string::npos) << r.err;
-  EXPECT_FALSE(fs::exists(p("trk/poses.json")));
+  EXPECT_FALSE(fs::exists(path("trk/poses.json")));
   // A pose file with the wrong number of entries.
   {
-    std::ofstream ps(p("poses.json"));
+    std::ofstream ps(path("poses.json"));
     ps << "[]";
   }
-  r = run("eval markers --frames '" + p("seq") + "' --joints '" + p("joints.txt") + "' --poses '" +
-          p("poses.json") + "' --out '" + p("mk") + "'");
+  r = run("eval markers --frames '" + path("seq") + "' --joints '" + path("joints.txt") +
+          "' --poses '" + path("poses.json") + "' --out '" + path("mk") + "'");
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("poses.json"), std::string::npos) << r.err;
 }
