@@ -13,6 +13,7 @@
 #include "io/file.h"
 #include "io/frame_manifest.h"
 #include "report/html_report.h"
+#include "report/silhouette.h"
 
 namespace glove::cli {
 namespace {
@@ -24,6 +25,8 @@ struct EvalRealArgs {
   int max_iterations = CalibrationOptions::default_solver_options().max_iterations;
   std::uint64_t seed = PoseInitOptions{}.seed;
   bool no_reinit = false;
+  std::vector<double> step_scales = RealEvalOptions{}.calibration.step_scales;
+  int polish_rounds = RealEvalOptions{}.polish_rounds;
 };
 
 nlohmann::ordered_json vec(const Eigen::VectorXd& v) {
@@ -36,6 +39,7 @@ nlohmann::ordered_json model_json(const ModelEval& m, const RealEvalResult& r) {
     frames.push_back({{"name", r.names[f]},
                       {"iou", m.frames[f].iou},
                       {"iou_excluding_unknown", m.frames[f].iou_known},
+                      {"iou_tile", m.frames[f].iou_tile},
                       {"depth_mae_mm", m.frames[f].depth_mae_mm},
                       {"depth_pixels", m.frames[f].depth_pixels},
                       {"energy", m.frames[f].energy()},
@@ -45,6 +49,7 @@ nlohmann::ordered_json model_json(const ModelEval& m, const RealEvalResult& r) {
            {{"iou", m.iou_mean},
             {"iou_min", m.iou_min},
             {"iou_excluding_unknown", m.iou_known_mean},
+            {"iou_tile", m.iou_tile_mean},
             {"depth_mae_mm", m.depth_mae_mm},
             {"energy", m.energy}}},
           {"beta", vec(m.result.beta)},
@@ -73,6 +78,8 @@ void run_eval_real(const EvalRealArgs& a) {
   o.init.seed = a.seed;
   o.reinit = !a.no_reinit;
   o.calibration.solver.max_iterations = a.max_iterations;
+  o.calibration.step_scales = a.step_scales;
+  o.polish_rounds = a.polish_rounds;
   o.log = [](const std::string& s) { std::fprintf(stderr, "eval real: %s\n", s.c_str()); };
   const RealEvalResult r = evaluate_real_frames(set, o);
 
@@ -133,20 +140,39 @@ void run_eval_real(const EvalRealArgs& a) {
   in.metrics = flat;
   in.max_overlays = int(r.frames.size());
   in.truncation = o.calibration.energy.golden.truncation;
+  in.extra_title = "Silhouettes against the masks";
+  in.extra_text =
+      "Each frame at its own resolution, cropped to the mask: grey where model and mask agree, "
+      "blue where the mask has hand the model misses, red where the model covers free space "
+      "(outside the mask, no depth or depth behind the hand), amber where it covers unknown "
+      "pixels (the wrist and forearm the mask leaves out). The IoU counts red and amber against "
+      "the model; IoU* leaves amber out.";
+  for (size_t f = 0; f < r.frames.size(); ++f) {
+    const std::string file = "silhouette_" + std::to_string(f) + ".png";
+    write_silhouette_png(dir + "/" + file, r.names[f], r.images[f].mask, r.images[f].observed,
+                         {{"template", T.image_renders[f], T.frames[f].iou},
+                          {"personalized", P.image_renders[f], P.frames[f].iou}},
+                         r.images[f].window);
+    in.extra_figures.push_back({file, "Frame " + std::to_string(f) + ": " + r.names[f]});
+  }
   write_calibration_report(dir, in);
 
-  std::printf("%-12s %22s %22s\n", "", "template", "personalized");
-  std::printf("%-12s %6s %6s %7s %6s %6s %7s\n", "frame", "IoU", "IoU*", "MAE mm", "IoU", "IoU*",
-              "MAE mm");
+  std::printf("%-12s %29s %29s\n", "", "template", "personalized");
+  std::printf("%-12s %6s %6s %6s %7s  %6s %6s %6s %7s\n", "frame", "IoU", "IoU*", "tile", "MAE mm",
+              "IoU", "IoU*", "tile", "MAE mm");
   for (size_t f = 0; f < r.frames.size(); ++f)
-    std::printf("%-12s %6.3f %6.3f %7.2f %6.3f %6.3f %7.2f\n", r.names[f].c_str(), T.frames[f].iou,
-                T.frames[f].iou_known, T.frames[f].depth_mae_mm, P.frames[f].iou,
-                P.frames[f].iou_known, P.frames[f].depth_mae_mm);
-  std::printf("%-12s %6.3f %6.3f %7.2f %6.3f %6.3f %7.2f  (IoU mean; MAE pooled)\n", "total",
-              T.iou_mean, T.iou_known_mean, T.depth_mae_mm, P.iou_mean, P.iou_known_mean,
-              P.depth_mae_mm);
+    std::printf("%-12s %6.3f %6.3f %6.3f %7.2f  %6.3f %6.3f %6.3f %7.2f\n", r.names[f].c_str(),
+                T.frames[f].iou, T.frames[f].iou_known, T.frames[f].iou_tile,
+                T.frames[f].depth_mae_mm, P.frames[f].iou, P.frames[f].iou_known,
+                P.frames[f].iou_tile, P.frames[f].depth_mae_mm);
+  std::printf("%-12s %6.3f %6.3f %6.3f %7.2f  %6.3f %6.3f %6.3f %7.2f  (IoU mean; MAE pooled)\n",
+              "total", T.iou_mean, T.iou_known_mean, T.iou_tile_mean, T.depth_mae_mm, P.iou_mean,
+              P.iou_known_mean, P.iou_tile_mean, P.depth_mae_mm);
   std::printf(
-      "IoU*: IoU with model pixels over unknown non-mask pixels (wrist, forearm) left out\n");
+      "IoU and MAE at the frames' own resolution against the masks as given; IoU*: model pixels\n"
+      "over unknown non-mask pixels (wrist, forearm) left out; tile: IoU in the %dx%d fitting "
+      "tile\nagainst the mask upsampled to it\n",
+      a.tile, a.tile);
   std::printf("beta  %s; init %.1f s, template %.1f s, personalized %.1f s\n",
               format_vector(P.result.beta).c_str(), r.init_seconds, T.seconds, P.seconds);
   if (r.reinit_run)
@@ -177,6 +203,16 @@ void add_eval_command(CLI::App& app) {
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
   c->add_option("--seed", a->seed, "seed of the pose initializer")->capture_default_str();
+  c->add_option("--step-scales", a->step_scales,
+                "finite-difference width scales the LM runs in turn, comma separated (1 = the "
+                "paper's Table 1 steps)")
+      ->delimiter(',')
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  c->add_option("--polish-rounds", a->polish_rounds,
+                "rounds of the derivative-free pose polish after each fit (0: off)")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
   c->add_flag("--no-reinit", a->no_reinit,
               "skip re-initializing the fingers with the personalized beta and calibrating again");
   c->callback([a] { run_eval_real(*a); });

@@ -1,5 +1,7 @@
 #include "calibrate/calibrator.h"
 
+#include <optional>
+
 #include "common/error.h"
 
 namespace glove {
@@ -30,6 +32,10 @@ CalibrationResult calibrate(const HandModel& model, std::span<const CalibrationF
   for (const auto& f : frames)
     if (f.observed.width != w || f.observed.height != h)
       throw Error(f.name, "all frames must have the same tile size");
+  if (options.step_scales.empty())
+    throw Error("calibration", "step_scales is empty; {1} is the paper's single scale");
+  for (double s : options.step_scales)
+    if (!(s > 0)) throw Error("calibration", "step_scales must be positive");
   const TileRenderer renderer(model.triangles(), model.triangle_parts(), w, h);
   LiftedEnergy energy(model, renderer, frames, prior, options.energy);
   CalibrationResult out;
@@ -42,11 +48,52 @@ CalibrationResult calibrate(const HandModel& model, std::span<const CalibrationF
   for (const auto& f : frames) out.poses_initial.push_back(f.initial_pose);
   Eigen::VectorXd x = energy.pack(out.poses_initial, out.beta_initial);
   out.energies_initial = energy.frame_energies(x);
-  out.summary = solve_projected_lm(energy, x, options.solver);
+  for (size_t i = 0; i < options.step_scales.size(); ++i) {
+    LiftedEnergyOptions eo = options.energy;
+    eo.step_scale *= options.step_scales[i];
+    std::optional<LiftedEnergy> scaled;
+    if (options.step_scales[i] != 1.0) {
+      scaled.emplace(model, renderer, frames, prior, eo);
+      scaled->set_fixed_shape(out.beta_initial);
+    }
+    LiftedEnergy& e = scaled ? *scaled : energy;
+    LevenbergMarquardtSummary s = solve_projected_lm(e, x, options.solver);
+    if (scaled) out.tiles_rendered += scaled->tiles_rendered();
+    if (i == 0) {
+      out.summary = s;
+      continue;
+    }
+    LevenbergMarquardtSummary& t = out.summary;
+    t.termination = s.termination;
+    t.message = s.message;
+    t.iterations += s.iterations;
+    t.accepted_steps += s.accepted_steps;
+    t.rejected_steps += s.rejected_steps;
+    t.linearizations += s.linearizations;
+    t.evaluations += s.evaluations;
+    t.linear_solver_failures += s.linear_solver_failures;
+    t.step_expansions += s.step_expansions;
+    t.active_bounds = s.active_bounds;
+    t.final_energy = s.final_energy;
+    t.final_damping = s.final_damping;
+    t.seconds_total += s.seconds_total;
+    t.seconds_linearize += s.seconds_linearize;
+    t.seconds_evaluate += s.seconds_evaluate;
+    t.seconds_solve += s.seconds_solve;
+    // Continue the iteration count and the clock; the next run's initial point repeats ours.
+    const int it0 = t.history.empty() ? 0 : t.history.back().iteration;
+    const double sec0 = t.history.empty() ? 0 : t.history.back().seconds;
+    for (size_t k = 1; k < s.history.size(); ++k) {
+      IterationRecord rec = s.history[k];
+      rec.iteration += it0;
+      rec.seconds += sec0;
+      t.history.push_back(std::move(rec));
+    }
+  }
   out.beta = energy.beta(x);
   for (int f = 0; f < energy.num_frames(); ++f) out.poses.push_back(energy.pose(x, f));
   out.energies_final = energy.frame_energies(x);
-  out.tiles_rendered = energy.tiles_rendered();
+  out.tiles_rendered += energy.tiles_rendered();
   return out;
 }
 

@@ -13,6 +13,11 @@ namespace glove {
 struct CalibrationOptions {
   LiftedEnergyOptions energy;  // energy terms, finite-difference steps, β box
   LevenbergMarquardtOptions solver = default_solver_options();
+  // Coarse to fine finite differences: the LM runs with energy.step_scale × each entry in turn,
+  // each run from where the previous stopped (its own max_iterations each). The large steps
+  // see past silhouette pixel steps from far; once they stop making progress, halved steps
+  // resolve what they blur. {1}: the paper's single scale.
+  std::vector<double> step_scales = {1.0};
   static LevenbergMarquardtOptions default_solver_options();
 };
 
@@ -20,6 +25,8 @@ struct CalibrationResult {
   Eigen::VectorXd beta_initial, beta;  // K entries
   std::vector<Pose> poses_initial, poses;
   std::vector<LiftedEnergy::FrameEnergy> energies_initial, energies_final;
+  // The runs' summaries combined: counts and times summed, initial energy of the first, final
+  // energy, termination and damping of the last; history concatenated.
   LevenbergMarquardtSummary summary;
   long long tiles_rendered = 0;
 };

@@ -24,10 +24,28 @@ struct FramePreparationOptions {
 CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const HandModel& model,
                                            const Eigen::VectorXd& beta, int tile,
                                            const FramePreparationOptions& options = {});
+// The frame at its own resolution, classified like the tiles: `observed` holds hand depth
+// (mask pixels; 0 where the sensor has none), 0 for unknown (outside the mask but not behind
+// the hand: wrist, forearm, objects in front) and kBackgroundDepth for known free space.
+struct PreparedImage {
+  Intrinsics camera;  // the frame's own
+  LabelImage mask;    // the given mask, or the segmentation's (calibrate/segmentation.h)
+  DepthImage observed;
+  CropWindow window;  // the mask's bounding box, padded: what the tiles show
+};
+// Throws glove::Error naming the frame if it has no mask and segmentation finds no hand.
+PreparedImage prepare_image(const LoadedFrame& frame, const FramePreparationOptions& options = {});
+// The per-pixel classification of PreparedImage::observed. Throws if the sizes differ.
+DepthImage classify_observation(const DepthImage& depth, const LabelImage& hand_mask,
+                                const FramePreparationOptions& options = {});
+
 // The same with the start pose given (frame.initial_pose is ignored), so a caller with a pose
 // of its own (the tracker) need not copy the full-resolution frame to set it.
 CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const Pose& pose,
                                            const HandModel& model, const Eigen::VectorXd& beta,
                                            int tile, const FramePreparationOptions& options = {});
+// The tile of an already prepared image (so its mask and classification are computed once).
+CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const PreparedImage& image,
+                                           const Pose& pose, int tile);
 
 }  // namespace glove

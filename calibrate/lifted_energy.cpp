@@ -151,7 +151,8 @@ void LiftedEnergy::stencil(const Pose& theta, const Eigen::VectorXd& b) {
   for (int k = 0; k < cols; ++k) {
     const bool shape = k >= kPoseDims;
     const double v = shape ? b[k - kPoseDims] : theta[k];
-    const double eps = shape ? options_.shape_steps[k - kPoseDims] : params[k].fd_step;
+    const double eps =
+        options_.step_scale * (shape ? options_.shape_steps[k - kPoseDims] : params[k].fd_step);
     const double pmin = shape ? lo[num_frames() * kPoseDims + k - kPoseDims] : params[k].min;
     const double pmax = shape ? hi[num_frames() * kPoseDims + k - kPoseDims] : params[k].max;
     const auto [a, c] = central_difference_points(v, eps, pmin, pmax);

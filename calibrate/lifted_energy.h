@@ -43,6 +43,9 @@ struct LiftedEnergyOptions {
   // Box for β: scale within ±50 %, the other components within ±4 SD.
   double beta1_min = 0.5, beta1_max = 1.5, beta_sd_limit = 4.0;
   bool optimize_shape = true;  // false: poses only (β held at its initial value)
+  // Multiplies every central-difference width (the pose's Table 1 steps and shape_steps): 1 is
+  // the paper's; CalibrationOptions::step_scales runs finer ones after it.
+  double step_scale = 1.0;
 };
 
 // The two points of a central difference of width `step` around `value`, both inside

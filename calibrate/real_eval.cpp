@@ -20,11 +20,17 @@ void measure(ModelEval& m, const HandModel& model, const RealEvalResult& r) {
   double abs_sum = 0;
   long n = 0;
   m.frames.clear();
-  m.iou_min = 1, m.iou_mean = 0, m.iou_known_mean = 0, m.energy = 0;
+  m.image_renders.clear();
+  m.iou_min = 1, m.iou_mean = 0, m.iou_known_mean = 0, m.iou_tile_mean = 0, m.energy = 0;
   for (size_t f = 0; f < r.frames.size(); ++f) {
-    const DepthImage rendered =
-        renderer.render(model.upsilon(m.result.poses[f], m.result.beta), r.frames[f].camera);
-    FitMetrics fm = fit_metrics(r.frames[f], r.tile_masks[f], rendered);
+    const Eigen::Matrix3Xf mesh = model.upsilon(m.result.poses[f], m.result.beta);
+    const PreparedImage& im = r.images[f];
+    const TileRenderer image_renderer(model.triangles(), {}, im.camera.width, im.camera.height);
+    m.image_renders.push_back(image_renderer.render(mesh, im.camera));
+    FitMetrics fm = fit_metrics(r.names[f], im.observed, im.mask, m.image_renders.back());
+    fm.iou_tile = fit_metrics(r.names[f], r.frames[f].observed, r.tile_masks[f],
+                              renderer.render(mesh, r.frames[f].camera))
+                      .iou;
     fm.golden = m.result.energies_final[f].golden;
     fm.prior = m.result.energies_final[f].prior;
     abs_sum += fm.depth_mae_mm * fm.depth_pixels;
@@ -32,6 +38,7 @@ void measure(ModelEval& m, const HandModel& model, const RealEvalResult& r) {
     m.iou_mean += fm.iou / r.frames.size();
     m.iou_min = std::min(m.iou_min, fm.iou);
     m.iou_known_mean += fm.iou_known / r.frames.size();
+    m.iou_tile_mean += fm.iou_tile / r.frames.size();
     m.energy += fm.energy();
     m.frames.push_back(fm);
   }
@@ -56,21 +63,20 @@ void polish(CalibrationResult& res, const HandModel& model, const RealEvalResult
 
 }  // namespace
 
-FitMetrics fit_metrics(const CalibrationFrame& frame, const LabelImage& tile_mask,
+FitMetrics fit_metrics(const std::string& name, const DepthImage& obs, const LabelImage& mask,
                        const DepthImage& rendered) {
-  const DepthImage& obs = frame.observed;
-  if (rendered.width != obs.width || rendered.height != obs.height ||
-      tile_mask.width != obs.width || tile_mask.height != obs.height)
-    throw Error(frame.name, "fit metrics: tile sizes differ");
+  if (rendered.width != obs.width || rendered.height != obs.height || mask.width != obs.width ||
+      mask.height != obs.height)
+    throw Error(name, "fit metrics: image sizes differ");
   long inter = 0, uni = 0, uni_known = 0, n = 0;
   double abs_sum = 0;
   for (size_t i = 0; i < obs.depth.size(); ++i) {
     const bool hit = rendered.depth[i] < kBackgroundDepth;
-    const bool hand = tile_mask.label[i] != 0;
+    const bool hand = mask.label[i] != 0;
     inter += hit && hand;
     uni += hit || hand;
     const float z = obs.depth[i];
-    // Unknown tile pixels outside the mask (wrist, forearm, occluders; observed 0) do not count
+    // Unknown pixels outside the mask (wrist, forearm, occluders; observed 0) do not count
     // against the model in this variant.
     uni_known += hand || (hit && z != 0);
     if (hit && hand && z > 0 && z < kBackgroundDepth) {
@@ -116,10 +122,10 @@ RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& 
     log(line);
     r.init.push_back(rep);
     r.names.push_back(f.name);
-    r.frames.push_back(prepare_calibration_frame(masked, model, beta0, o.tile, o.init.preparation));
-    const CropWindow win =
-        crop_window_from_mask_bbox(*masked.mask, o.init.preparation.mask_pad_fraction);
-    r.tile_masks.push_back(resample_to_tile(*masked.mask, f.camera, win, o.tile, o.tile));
+    PreparedImage im = prepare_image(masked, o.init.preparation);
+    r.frames.push_back(prepare_calibration_frame(masked, im, *masked.initial_pose, o.tile));
+    r.tile_masks.push_back(resample_to_tile(im.mask, im.camera, im.window, o.tile, o.tile));
+    r.images.push_back(std::move(im));
   }
   r.init_seconds = since(t_init);
 

@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "calibrate/calibrator.h"
+#include "calibrate/frame_preparation.h"
 #include "calibrate/pose_init.h"
 #include "io/frame_manifest.h"
 
@@ -34,9 +35,13 @@ struct RealEvalOptions {
   std::function<void(const std::string&)> log;
 };
 
-// Fit measures of one model on one frame, in its tile.
+// Fit measures of one model on one frame, at the frame's own resolution (the model rendered
+// with the frame's camera, against the mask as given), except iou_tile.
 struct FitMetrics {
   double iou = 0;  // |rendered silhouette ∩ mask| / |rendered ∪ mask|
+  // The same in the fitting tile, against the mask resampled to it (nearest neighbour): the
+  // upsampled mask is a staircase of 2-pixel steps there.
+  double iou_tile = 0;
   // The same with model pixels over unknown tile pixels outside the mask (the wrist and forearm
   // the mask leaves out, where the golden energy is blind too) left out of the union.
   double iou_known = 0;
@@ -49,11 +54,12 @@ struct FitMetrics {
 
 struct ModelEval {
   std::vector<FitMetrics> frames;
+  std::vector<DepthImage> image_renders;  // the fits rendered at the frames' own resolution
   CalibrationResult result;
   double seconds = 0;
   // Totals: IoU mean and minimum over frames, depth MAE pooled over all pixels, energy summed.
   double iou_mean = 0, iou_min = 0, depth_mae_mm = 0, energy = 0;
-  double iou_known_mean = 0;
+  double iou_known_mean = 0, iou_tile_mean = 0;
 };
 
 struct RealEvalResult {
@@ -61,6 +67,7 @@ struct RealEvalResult {
   std::vector<std::string> names;
   std::vector<CalibrationFrame> frames;  // tiles, initial poses from the initializer
   std::vector<LabelImage> tile_masks;    // the masks resampled to the tiles
+  std::vector<PreparedImage> images;     // the frames at their own resolution, classified
   std::vector<PoseInitReport> init;
   double init_seconds = 0;
   ModelEval template_fit, personalized;
@@ -71,8 +78,10 @@ struct RealEvalResult {
   double first_energy = 0, reinit_energy = 0;
 };
 
-// The tile-space metrics of `rendered` (a tile rendered with frame.camera).
-FitMetrics fit_metrics(const CalibrationFrame& frame, const LabelImage& tile_mask,
+// The metrics of `rendered` against `observed` (classified as by classify_observation: hand
+// depth, 0 unknown, kBackgroundDepth free) and `mask`, all of one size. iou_tile is left 0.
+// Throws glove::Error naming `name` if the sizes differ.
+FitMetrics fit_metrics(const std::string& name, const DepthImage& observed, const LabelImage& mask,
                        const DepthImage& rendered);
 
 // Runs the evaluation. Throws glove::Error for unusable frames.

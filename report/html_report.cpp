@@ -299,6 +299,15 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
     h << "<figure id=\"frame" << f << "\"><img src=\"" << format("overlay_%d.png", f)
       << "\" alt=\"frame " << f << "\"><figcaption>Frame " << f << ": "
       << html_escape(in.frames[f].name) << "</figcaption></figure>\n";
+  if (!in.extra_figures.empty()) {
+    h << "<h2>" << html_escape(in.extra_title) << "</h2>\n";
+    if (!in.extra_text.empty()) h << "<p class=\"sub\">" << html_escape(in.extra_text) << "</p>\n";
+    for (const auto& fig : in.extra_figures) {
+      h << "<figure><img src=\"" << html_escape(fig.file) << "\" alt=\"" << html_escape(fig.caption)
+        << "\"><figcaption>" << html_escape(fig.caption) << "</figcaption></figure>\n";
+      written.push_back(fig.file);
+    }
+  }
 
   std::vector<std::pair<std::string, std::string>> metrics;
   if (!in.metrics.is_null()) flatten(in.metrics, "", metrics);

@@ -22,6 +22,13 @@ struct CalibrationReportInputs {
   nlohmann::json metrics;   // extra key/values shown as a table (objects are flattened)
   int max_overlays = 4;     // per-frame figures, for frames spread evenly over the sequence
   double truncation = 0.1;  // √τ of the golden energy the calibration used, metres
+  // Figures the caller wrote into dir, shown in a section of their own after the frames.
+  struct Figure {
+    std::string file, caption;  // file relative to dir
+  };
+  std::string extra_title;  // that section's heading
+  std::string extra_text;   // and its paragraph (plain text, escaped)
+  std::vector<Figure> extra_figures;
 };
 
 // Writes into `dir` (created if missing): convergence.png, heatmap_initial.png,

@@ -261,13 +261,12 @@ TEST(PoseInit, HadjustFrameOneSilhouette) {
   o.global_rounds = 4;
   LoadedFrame posed = f;
   posed.initial_pose = initialize_pose(f, model, model.mean_shape(), o, &rep);
-  const CalibrationFrame tile =
-      prepare_calibration_frame(posed, model, model.mean_shape(), o.tile, o.preparation);
-  const CropWindow win = crop_window_from_mask_bbox(*f.mask, o.preparation.mask_pad_fraction);
-  const LabelImage mask = resample_to_tile(*f.mask, f.camera, win, o.tile, o.tile);
-  const TileRenderer r(model.triangles(), {}, o.tile, o.tile);
-  const FitMetrics m = fit_metrics(
-      tile, mask, r.render(model.upsilon(*posed.initial_pose, model.mean_shape()), tile.camera));
+  // Measured at the frame's own resolution, against the mask as given.
+  const PreparedImage im = prepare_image(posed, o.preparation);
+  const TileRenderer r(model.triangles(), {}, im.camera.width, im.camera.height);
+  const FitMetrics m =
+      fit_metrics(f.name, im.observed, im.mask,
+                  r.render(model.upsilon(*posed.initial_pose, model.mean_shape()), im.camera));
   std::printf("hadjust %s: IoU %.3f, depth MAE %.2f mm, energy %.3g, %.2f s\n", f.name.c_str(),
               m.iou, m.depth_mae_mm, rep.energy, rep.seconds);
   EXPECT_GE(m.iou, 0.80);

@@ -1,5 +1,6 @@
 // Hand segmentation (calibrate/segmentation.h): a synthetic hand with a forearm and a far
-// background, the real hadjust frames against their masks, and the empty-frame error.
+// background, the real hadjust frames against their masks, and the empty-frame error; the
+// classification of frame pixels before tiling (calibrate/frame_preparation.h).
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -8,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <Eigen/Geometry>
 
+#include "calibrate/frame_preparation.h"
 #include "calibrate/segmentation.h"
 #include "common/error.h"
 #include "energy/pose_prior.h"
@@ -128,6 +130,48 @@ TEST(Segmentation, EmptyFrameIsAnErrorNamingTheFrame) {
     EXPECT_NE(std::string(e.what()).find("frame 7"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("no valid depth"), std::string::npos) << e.what();
   }
+}
+
+// Frame preparation (calibrate/frame_preparation.h): the classes of a hand-made frame at its
+// own resolution, and tiles that are those classes resampled.
+TEST(FramePreparation, ClassifiesAtTheFramesResolutionAndTilesSampleIt) {
+  LoadedFrame f;
+  f.name = "frame 3";
+  f.camera = {40, 30, 40, 40, 19.5, 14.5, 0.001, Handedness::kRight};
+  f.depth = DepthImage(40, 30, 0.0f);
+  LabelImage mask(40, 30);
+  for (int v = 8; v < 20; ++v)
+    for (int u = 10; u < 24; ++u) {
+      mask.label[size_t(v) * 40 + u] = 255;
+      f.depth.depth[size_t(v) * 40 + u] = (u == 12 && v == 9) ? 0.0f : 0.50f;  // one hole
+    }
+  for (int v = 20; v < 30; ++v)  // the forearm below, not in the mask, as near as the hand
+    for (int u = 14; u < 20; ++u) f.depth.depth[size_t(v) * 40 + u] = 0.52f;
+  f.depth.depth[2 * 40 + 2] = 1.9f;  // far background
+  f.mask = mask;
+  const PreparedImage im = prepare_image(f);
+  auto at = [&](int u, int v) { return im.observed.depth[size_t(v) * 40 + u]; };
+  EXPECT_EQ(at(15, 12), 0.50f);            // hand depth kept
+  EXPECT_EQ(at(12, 9), 0.0f);              // a hole in the hand stays missing
+  EXPECT_EQ(at(16, 25), 0.0f);             // forearm: unknown
+  EXPECT_EQ(at(2, 2), kBackgroundDepth);   // behind the hand: free
+  EXPECT_EQ(at(30, 5), kBackgroundDepth);  // no depth, outside the mask: free
+  EXPECT_EQ(im.mask.label, mask.label);
+  EXPECT_GT(im.window.w, 14.0);
+
+  const CalibrationFrame tile = prepare_calibration_frame(f, im, rest_pose(), 32);
+  const DepthImage expect = resample_to_tile(im.observed, f.camera, im.window, 32, 32);
+  EXPECT_EQ(tile.observed.depth, expect.depth);
+  const HandModel model = HandModel::load_default(1);
+  const CalibrationFrame same =
+      prepare_calibration_frame(f, rest_pose(), model, model.mean_shape(), 32);
+  EXPECT_EQ(same.observed.depth, tile.observed.depth);
+  EXPECT_EQ(same.camera.fx, tile.camera.fx);
+
+  EXPECT_THROW(classify_observation(f.depth, LabelImage(20, 30)), Error);
+  LoadedFrame empty = f;
+  empty.mask = LabelImage(40, 30);  // nothing masked
+  EXPECT_THROW(prepare_image(empty), Error);
 }
 
 }  // namespace

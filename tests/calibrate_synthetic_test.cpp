@@ -44,6 +44,43 @@ TEST(Calibration, SmallSyntheticSubjectRecoversShape) {
 namespace glove {
 namespace {
 
+// Coarse-to-fine finite differences (CalibrationOptions::step_scales): the later runs start where
+// the first stopped, so the energy can only go down; the summary adds up and the history goes on.
+TEST(Calibration, FinerStepScalesContinueFromTheCoarseFit) {
+  const HandModel model = HandModel::load_default(2);
+  SyntheticOptions so;
+  so.frames = 2;
+  so.shape_dims = 2;
+  so.tile_size = 64;
+  so.seed = 5;
+  const PosePrior& prior = PosePrior::default_prior();
+  const SyntheticSubject s = make_synthetic_subject(model, prior, so);
+  CalibrationOptions one;
+  one.solver.max_iterations = 8;
+  const CalibrationResult a = calibrate(model, s.frames, prior, one);
+  CalibrationOptions three = one;
+  three.step_scales = {1.0, 0.5, 0.25};
+  const CalibrationResult b = calibrate(model, s.frames, prior, three);
+  std::printf("single scale: %s\nthree scales: %s\n", a.summary.brief_report().c_str(),
+              b.summary.brief_report().c_str());
+  EXPECT_EQ(b.summary.initial_energy, a.summary.initial_energy);
+  EXPECT_LE(b.summary.final_energy, a.summary.final_energy);
+  EXPECT_GT(b.summary.iterations, a.summary.iterations);
+  EXPECT_EQ(b.summary.accepted_steps + b.summary.rejected_steps, b.summary.iterations);
+  for (size_t i = 1; i < b.summary.history.size(); ++i) {
+    EXPECT_EQ(b.summary.history[i].iteration, b.summary.history[i - 1].iteration + 1);
+    EXPECT_GE(b.summary.history[i].seconds, b.summary.history[i - 1].seconds);
+  }
+  EXPECT_EQ(b.summary.history.back().energy, b.summary.final_energy);
+  EXPECT_GT(b.tiles_rendered, a.tiles_rendered);
+
+  CalibrationOptions bad = one;
+  bad.step_scales = {};
+  EXPECT_THROW(calibrate(model, s.frames, prior, bad), Error);
+  bad.step_scales = {1.0, 0.0};
+  EXPECT_THROW(calibrate(model, s.frames, prior, bad), Error);
+}
+
 TEST(CentralDifference, PointsStayInsideTheBoxKeepingTheirWidth) {
   auto [a, c] = central_difference_points(0.5, 0.2, 0.0, 1.0);
   EXPECT_DOUBLE_EQ(a, 0.4);

@@ -17,6 +17,7 @@
 #include "report/html_report.h"
 #include "report/overlay.h"
 #include "report/plots.h"
+#include "report/silhouette.h"
 
 namespace glove {
 namespace {
@@ -223,6 +224,41 @@ TEST(Report, DISABLED_Showcase) {
   const fs::path dir = temp_dir("showcase");
   write_calibration_report(dir.string(), in);
   std::printf("%s\nreport in %s\n", res.summary.brief_report().c_str(), dir.c_str());
+  cleanup(dir);
+}
+
+// The silhouette agreement classes on a hand-made 4 x 2 image, and the figure.
+TEST(Report, SilhouetteAgreement) {
+  const float B = kBackgroundDepth;
+  LabelImage mask(4, 2);
+  mask.label = {255, 255, 0, 0, 255, 0, 0, 0};
+  DepthImage observed(4, 2);
+  observed.depth = {0.5f, 0.5f, B, 0.0f, 0.5f, B, B, 0.0f};
+  DepthImage rendered(4, 2);
+  rendered.depth = {0.5f, B, 0.5f, 0.5f, B, B, B, B};
+  EXPECT_EQ(silhouette_classes(mask, observed, rendered),
+            (std::vector<std::uint8_t>{1, 2, 3, 4, 2, 0, 0, 0}));
+  EXPECT_THROW(silhouette_classes(mask, DepthImage(3, 2), rendered), Error);
+
+  // A 60 x 40 frame: a mask rectangle, and the model shifted by 3 pixels.
+  LabelImage m(60, 40);
+  DepthImage obs(60, 40, B), model(60, 40, B);
+  for (int v = 10; v < 30; ++v)
+    for (int u = 15; u < 45; ++u) {
+      m.label[size_t(v) * 60 + u] = 255;
+      obs.depth[size_t(v) * 60 + u] = 0.5f;
+      model.depth[size_t(v) * 60 + u + 3] = 0.5f;
+    }
+  const fs::path dir = temp_dir("silhouette");
+  fs::create_directories(dir);
+  write_silhouette_png((dir / "s.png").string(), "frame 1", m, obs,
+                       {{"template", model, 0.8}, {"personalized", obs, 1.0}},
+                       CropWindow{10, 5, 40, 30});
+  expect_png(dir / "s.png", 300, 200);
+  EXPECT_THROW(write_silhouette_png((dir / "t.png").string(), "frame 1", m, obs, {},
+                                    CropWindow{10, 5, 40, 30}),
+               Error);
+  EXPECT_FALSE(fs::exists(dir / "t.png"));
   cleanup(dir);
 }
 
