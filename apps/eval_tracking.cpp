@@ -85,6 +85,7 @@ void run_eval_tracking(EvalTrackingArgs a) {
                       {"frames", o.frames},
                       {"seed", o.seed},
                       {"calibration_frames", o.calibration_frames},
+                      {"calibration_rounds", o.calibration_rounds},
                       {"independent_stride", o.independent_stride},
                       {"tracker_tile", o.tracker.tile},
                       {"marker_names", r.marker_names},
@@ -120,6 +121,11 @@ void add_eval_tracking_subcommand(CLI::App& eval) {
                 "S1/S2 on every n-th frame (0: skip them)")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
+  c->add_option("--calibration-rounds", o.calibration_rounds,
+                "track -> calibrate rounds of the personalization (1: calibrate on S3's track)")
+      ->check(CLI::Range(1, 10))
+      ->capture_default_str();
+  c->add_flag("!--no-oracle", o.oracle, "skip the run with the subjects' true shape (GT)");
   c->add_option("--tile", o.tracker.tile, "tracker tile size")
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();

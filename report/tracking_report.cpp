@@ -21,6 +21,7 @@ const char* setting_caption(const std::string& s) {
   if (s == "S2") return "personalized from S1, every frame on its own";
   if (s == "S3") return "template, temporal coherence";
   if (s == "S4") return "personalized from S3 (K = 5), temporal coherence";
+  if (s == "GT") return "true shape (oracle), temporal coherence";
   return "personalized from S3, temporal coherence";
 }
 
@@ -45,7 +46,7 @@ std::vector<std::string> write_tracking_report(const std::string& dir,
   curves.xlabel = "D (mm)";
   curves.ylabel = "fraction of frames with worst marker error < D";
   curves.y_range = {0.0, 1.0};
-  for (const char* s : {"S1", "S2", "S3", "S4"})
+  for (const char* s : {"S1", "S2", "S3", "S4", "GT"})
     if (const PooledSetting* p = r.setting(s))
       curves.series.push_back(
           marker_curve_series(std::string(s) + " " + setting_caption(s), p->d_mm, p->fraction));

@@ -7,6 +7,7 @@
 #include "io/model_file.h"
 #include "track/synthetic_sequence.h"
 #include "track/tracker.h"
+#include "track/tracking_experiment.h"
 
 namespace glove {
 namespace {
@@ -103,6 +104,51 @@ TEST(Tracker, ReinitializesWhenTheTrackIsLost) {
   EXPECT_TRUE(b.lost);
   EXPECT_LT(b.golden, 4 * a.golden + 2e-5);
   EXPECT_THROW(Tracker(model, Eigen::VectorXd::Ones(3), PosePrior::default_prior(), o), Error);
+}
+
+// The experiment end to end on a tiny problem: every setting runs on every frame, the oracle
+// tracks with the true β, the personalized runs carry their K, and it is deterministic.
+TEST(TrackingExperiment, RunsEverySettingDeterministically) {
+  TrackingExperimentOptions o;
+  o.subjects = 1;
+  o.frames = 4;
+  o.calibration_frames = 2;
+  o.sequence.sensor = {160, 120, 143.63, 143.63, 79.0, 59.0, 0.001, Handedness::kRight};
+  o.calibration_tile = 64;
+  o.calibration_rounds = 2;
+  o.independent_stride = 0;
+  o.part_K = {2, 5};
+  o.tracker.tile = 64;
+  o.tracker.max_iterations = 4;
+  o.tracker.lost_factor = 0;  // no re-initialization
+  // A light initializer for the first frame of each track (the default one takes seconds).
+  o.tracker.init.tile = 64;
+  o.tracker.init.rounds = 2;
+  o.tracker.init.refine = 1;
+  o.tracker.init.digit_rounds = 0;
+  o.tracker.init.global_rounds = 0;
+  o.tracker.init.lm_iterations = 5;
+  const TrackingExperimentResult a = run_tracking_experiment(PosePrior::default_prior(), o);
+  ASSERT_EQ(a.subjects.size(), 1u);
+  const SubjectTracking& st = a.subjects[0];
+  for (const char* name : {"S3", "S4", "GT", "K2"}) {
+    SCOPED_TRACE(name);
+    const TrackingRun* r = st.run(name);
+    ASSERT_NE(r, nullptr);
+    EXPECT_EQ(r->frames.size(), 4u);
+    EXPECT_EQ(r->poses.size(), 4u);
+    EXPECT_TRUE(std::isfinite(r->markers.mean_m));
+    EXPECT_GT(r->parts.accuracy(), 0.3);
+    ASSERT_NE(a.setting(name), nullptr);
+  }
+  EXPECT_EQ(st.run("K2")->beta.size(), 2);
+  EXPECT_EQ(st.run("S4")->beta.size(), 5);
+  EXPECT_EQ(st.run("GT")->beta, st.beta_gt);
+  EXPECT_EQ(st.run("S3")->beta, HandModel::load_default(5).mean_shape());
+  EXPECT_EQ(st.run("S1"), nullptr);
+  const TrackingExperimentResult b = run_tracking_experiment(PosePrior::default_prior(), o);
+  EXPECT_EQ(b.subjects[0].run("S4")->beta, st.run("S4")->beta);
+  EXPECT_EQ(b.setting("S4")->marker_mean_mm, a.setting("S4")->marker_mean_mm);
 }
 
 TEST(ModelFile, ParsesWhatCalibrateWritesAndRefusesBadFiles) {

@@ -133,17 +133,21 @@ TrackingExperimentResult run_tracking_experiment(const PosePrior& prior,
       subject.runs.push_back(std::move(run));
       return &subject.runs.back();
     };
-    subject.runs.reserve(4 + o.part_K.size());
+    subject.runs.reserve(5 + o.part_K.size());
     const TrackingRun* s3 =
         done(track_run("S3", model5, model5.mean_shape(), seq, all, true, prior, o), model5);
     for (const int K : o.part_K) {
       const HandModel& mk = models.at(K);
-      const Eigen::VectorXd beta = calibrate_from_run(mk, *s3, seq, prior, o);
-      done(track_run(K == 5 ? std::string("S4") : part_setting(K), mk, beta, seq, all, true, prior,
-                     o),
-           mk);
+      const std::string name = K == 5 ? std::string("S4") : part_setting(K);
+      Eigen::VectorXd beta = calibrate_from_run(mk, *s3, seq, prior, o);
+      for (int round = 2; round <= o.calibration_rounds; ++round) {
+        const TrackingRun between = track_run(name, mk, beta, seq, all, true, prior, o);
+        beta = calibrate_from_run(mk, between, seq, prior, o);
+      }
+      done(track_run(name, mk, beta, seq, all, true, prior, o), mk);
       s3 = subject.run("S3");  // runs may have moved
     }
+    if (o.oracle) done(track_run("GT", model5, seq.beta_gt, seq, all, true, prior, o), model5);
     if (o.independent_stride > 0) {
       std::vector<int> some;
       for (int f = 0; f < o.frames; f += o.independent_stride) some.push_back(f);
@@ -155,7 +159,7 @@ TrackingExperimentResult run_tracking_experiment(const PosePrior& prior,
     result.subjects.push_back(std::move(subject));
   }
   // Pool each setting over subjects.
-  std::vector<std::string> names = {"S1", "S2", "S3", "S4"};
+  std::vector<std::string> names = {"S1", "S2", "S3", "S4", "GT"};
   for (const int K : o.part_K)
     if (K != 5) names.push_back(part_setting(K));
   for (const std::string& name : names) {

@@ -7,7 +7,8 @@
 //   S1  template, every frame on its own (the initializer seeds each frame), on every
 //       `independent_stride`-th frame;
 //   S2  as S4 but from S1's poses, tracked like S1;
-//   and the part accuracy of models calibrated with K = 1..5 components (S4's procedure).
+//   and the part accuracy of models calibrated with K = 1..5 components (S4's procedure);
+//   GT  tracking with the subject's true β (K = 5), the floor for S4.
 // Markers are fitted per run on an equally spaced 5 % of its frames (track/markers.h).
 #include <cstdint>
 #include <functional>
@@ -35,6 +36,14 @@ struct TrackingExperimentOptions {
   int independent_stride = 30;
   std::vector<int> part_K = {1, 2, 3, 4, 5};  // K values of the part-accuracy curve
   double marker_fraction = 0.05;              // |H| / N of the marker fit (paper: 5 %)
+  // Rounds of personalization: round 1 calibrates on S3's track; each further round tracks the
+  // whole sequence with the last β and calibrates again on that track (the calibration's poses
+  // then start from a tracker that already had the subject's shape). Applies to S4 and K1..K4.
+  // 2 by default: on 2 subjects x 120 frames, one round gave S4/S3 = 0.68 with β far off
+  // (β_3 = 2.0 for a true -0.84), two rounds 0.45 (docs/track.md).
+  int calibration_rounds = 2;
+  // Also track with the subject's true β ("GT"): the floor a perfect calibration would reach.
+  bool oracle = true;
   TrackerOptions tracker;
   SyntheticSequenceOptions sequence;  // frames and seed are set per subject from the above
   std::function<void(const std::string&)> log;
@@ -73,7 +82,7 @@ struct PooledSetting {
 struct TrackingExperimentResult {
   std::vector<std::string> marker_names;
   std::vector<SubjectTracking> subjects;
-  std::vector<PooledSetting> pooled;  // S1..S4 (those run), then K1..K5
+  std::vector<PooledSetting> pooled;  // S1..S4 (those run), GT, then K1..K4
   double seconds = 0;
   const PooledSetting* setting(const std::string& name) const;
 };
