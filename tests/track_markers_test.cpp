@@ -1,4 +1,4 @@
-// Marker localization (picking matrix + affine weights, paper Sec. 8) and part classification.
+// Marker localization (picking matrix + barycentric weights, paper Sec. 8) and part classification.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -22,10 +22,11 @@ TEST(Markers, EquallySpacedSubset) {
   EXPECT_TRUE(equally_spaced_subset(0, 0.05).empty());
 }
 
-// Ground-truth markers that are exact affine combinations of four vertices of a moving point
+// Ground-truth markers that are exact barycentric combinations of four vertices (one on an edge
+// of their hull) of a moving point
 // set: the fit on 5 % of the frames picks them and recovers the weights, and predicts every
 // frame to round-off.
-TEST(Markers, FitRecoversAffineCombinations) {
+TEST(Markers, FitRecoversBarycentricCombinations) {
   std::mt19937 rng(2);
   std::normal_distribution<double> N(0, 1);
   const int M = 60, frames = 100;
@@ -37,7 +38,7 @@ TEST(Markers, FitRecoversAffineCombinations) {
   for (int t = 0; t < 2; ++t)
     for (int k = 0; k < 4; ++k)
       rest.col(Y[t][k]) = centre[t] + 0.003 * Eigen::Vector3d(k & 1, (k >> 1) & 1, k == 3);
-  const std::vector<Eigen::Vector4d> w = {{0.4, 0.3, 0.2, 0.1}, {0.7, 0.5, -0.1, -0.1}};
+  const std::vector<Eigen::Vector4d> w = {{0.4, 0.3, 0.2, 0.1}, {0.6, 0.4, 0.0, 0.0}};
   std::vector<Eigen::Matrix3Xd> posed(frames);
   MarkerFrames truth(frames);
   for (int f = 0; f < frames; ++f) {
@@ -71,6 +72,32 @@ TEST(Markers, FitRecoversAffineCombinations) {
   EXPECT_LT(e.mean_m, 1e-9);
   EXPECT_EQ(e.d_mm.size(), 81u);
   EXPECT_DOUBLE_EQ(e.fraction.back(), 1.0);
+}
+
+// Fitted on one frame, four nearly coplanar vertices and a marker 5 mm off their plane: affine
+// weights would explain it exactly with |w| in the hundreds; the barycentric ones stay in
+// [0, 1], so when the vertices then move by 1 mm the prediction moves by at most that.
+TEST(Markers, OneFrameFitDoesNotExtrapolate) {
+  Eigen::Matrix3Xd f0(3, 4);
+  f0 << 0, 0.01, 0, 0.01,  //
+      0, 0, 0.01, 0.01,    //
+      0, 0, 0, 1e-5;       // the fourth vertex 0.01 mm off the plane of the others
+  MarkerFrames truth0(1, Eigen::Matrix3Xd(3, 1));
+  truth0[0].col(0) = Eigen::Vector3d(0.005, 0.005, 0.005);
+  const std::vector<Eigen::Matrix3Xd> posed0 = {f0};
+  const std::vector<int> H = {0};
+  const MarkerModel m = fit_marker_model(posed0, truth0, H);
+  ASSERT_EQ(m.num_markers(), 1);
+  EXPECT_NEAR(m.weights[0].sum(), 1.0, 1e-12);
+  EXPECT_GE(m.weights[0].minCoeff(), 0.0);
+  EXPECT_LE(m.weights[0].maxCoeff(), 1.0);
+  Eigen::Matrix3Xd f1 = f0;
+  f1(2, 3) += 0.001;  // the off-plane vertex lifts by 1 mm
+  const Eigen::Matrix3Xd p0 = predict_markers(m, f0), p1 = predict_markers(m, f1);
+  EXPECT_LE((p1 - p0).norm(), 0.001 + 1e-12);
+  // The nearest point of the (flat) hull: close to the marker's foot, (5, 5) mm.
+  EXPECT_NEAR(p0(0, 0), 0.005, 1e-4) << p0.transpose();
+  EXPECT_NEAR(p0(1, 0), 0.005, 1e-4) << p0.transpose();
 }
 
 TEST(Markers, ErrorsAndCurveOnAHandMadeCase) {

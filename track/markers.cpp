@@ -51,7 +51,7 @@ MarkerModel fit_marker_model(std::span<const Eigen::Matrix3Xd> posed, const Mark
     std::partial_sort(order.begin(), order.begin() + 4, order.end(),
                       [&](int a, int b) { return dist[a] < dist[b]; });
     std::array<int, 4> Y = {order[0], order[1], order[2], order[3]};
-    // min ‖A w − b‖² + ε‖w − ¼‖² subject to 1ᵀw = 1, through its KKT system.
+    // min ‖A w − b‖² + ε‖w − ¼‖² subject to 1ᵀw = 1 and w >= 0.
     Eigen::Matrix4d AtA = Eigen::Matrix4d::Zero();
     Eigen::Vector4d Atb = Eigen::Vector4d::Zero();
     // With Σw = 1, A w − b = (A − c1ᵀ) w − (b − c) for any c: centring on the four vertices'
@@ -64,16 +64,39 @@ MarkerModel fit_marker_model(std::span<const Eigen::Matrix3Xd> posed, const Mark
       AtA += A.transpose() * A;
       Atb += A.transpose() * (truth[f].col(t) - c);
     }
+    // Barycentric: w >= 0 as well. The convex problem's minimizer is, on its support S, the
+    // equality-constrained minimizer over S, so the best feasible one of the 15 supports is it.
     const double eps = 1e-9 * std::max(AtA.trace(), 1e-12);
-    Eigen::Matrix<double, 5, 5> KKT = Eigen::Matrix<double, 5, 5>::Zero();
-    KKT.topLeftCorner<4, 4>() = AtA + eps * Eigen::Matrix4d::Identity();
-    KKT.block<4, 1>(0, 4).setOnes();
-    KKT.block<1, 4>(4, 0).setOnes();
-    Eigen::Matrix<double, 5, 1> rhs;
-    rhs << Atb + eps * Eigen::Vector4d::Constant(0.25), 1.0;
-    const Eigen::Matrix<double, 5, 1> sol = KKT.fullPivLu().solve(rhs);
+    double best = std::numeric_limits<double>::infinity();
+    Eigen::Vector4d w_best = Eigen::Vector4d::Constant(0.25);
+    for (int S = 1; S < 16; ++S) {
+      int idx[4], n = 0;
+      for (int k = 0; k < 4; ++k)
+        if (S >> k & 1) idx[n++] = k;
+      Eigen::MatrixXd KKT = Eigen::MatrixXd::Zero(n + 1, n + 1);
+      Eigen::VectorXd rhs(n + 1);
+      for (int i = 0; i < n; ++i) {
+        for (int j = 0; j < n; ++j) KKT(i, j) = AtA(idx[i], idx[j]) + (i == j ? eps : 0.0);
+        KKT(i, n) = KKT(n, i) = 1;
+        rhs[i] = Atb[idx[i]] + 0.25 * eps;
+      }
+      rhs[n] = 1;
+      const Eigen::VectorXd sol = KKT.fullPivLu().solve(rhs);
+      Eigen::Vector4d w = Eigen::Vector4d::Zero();
+      bool feasible = true;
+      for (int i = 0; i < n; ++i) {
+        feasible = feasible && sol[i] >= -1e-12;
+        w[idx[i]] = std::max(sol[i], 0.0);
+      }
+      if (!feasible) continue;
+      w /= w.sum();
+      // ‖A w − b‖² + ε‖w − ¼‖² up to a constant.
+      const double obj = w.dot(AtA * w) - 2 * Atb.dot(w) + eps * (w.array() - 0.25).square().sum();
+      if (obj < best) best = obj, w_best = w;
+    }
+    const Eigen::Vector4d sol = w_best;
     m.vertices.push_back(Y);
-    m.weights.push_back(sol.head<4>());
+    m.weights.push_back(sol);
   }
   return m;
 }

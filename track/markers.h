@@ -1,5 +1,5 @@
 #pragma once
-// Marker localization (paper Sec. 8): marker t is an affine combination w_t (Σ w_t = 1) of four
+// Marker localization (paper Sec. 8): marker t is a convex combination w_t (Σ w_t = 1) of four
 // vertices Y_t of the posed model P(θ_f; V(β), L(β)), with w_t fitted by least squares to the
 // ground-truth positions G_ft over an equally spaced 5 % sample H of the frames:
 //   w_t = argmin_w Σ_{f∈H} ‖P(θ_f; V(β), L(β)) Y_tᵀ w − G_ft‖².
@@ -25,12 +25,15 @@ std::vector<int> equally_spaced_subset(int n, double fraction);
 
 struct MarkerModel {
   std::vector<std::array<int, 4>> vertices;  // Y_t: four vertex indices per marker
-  std::vector<Eigen::Vector4d> weights;      // w_t, summing to 1
+  std::vector<Eigen::Vector4d> weights;      // w_t: barycentric, >= 0 and summing to 1
   int num_markers() const { return static_cast<int>(vertices.size()); }
 };
 
 // Picks, for each marker, the four vertices nearest to it on average over the frames in H, and
-// fits their affine weights. posed[f]: the model's (coarse) posed vertices in frame f, 3 x M;
+// fits their barycentric weights (w >= 0, Σw = 1, least squares over H): the marker stays
+// inside its vertices' hull, so a fit on few frames cannot extrapolate (affine weights fitted
+// on one frame reach |w| >> 1 where the four are nearly coplanar, and amplify every later
+// vertex motion). posed[f]: the model's (coarse) posed vertices in frame f, 3 x M;
 // truth[f]: 3 x T. Throws glove::Error on size mismatches, an empty H or a marker never seen in
 // H. A tiny pull towards equal weights (1e-9 relative) keeps a degenerate fit unique.
 MarkerModel fit_marker_model(std::span<const Eigen::Matrix3Xd> posed, const MarkerFrames& truth,
