@@ -23,7 +23,15 @@ struct RealEvalOptions {
   // hadjust-user1, docs/init.md): finer silhouette steps for the finite differences.
   int tile = 256;
   PoseInitOptions init;
-  CalibrationOptions calibration;
+  // Both fits run the LM at the paper's finite-difference steps, then at 1/2 and 1/4 of them
+  // (CalibrationOptions::step_scales): on hadjust-user1 the lifted energy 1.885e-3 -> 1.853e-3,
+  // depth MAE 6.37 -> 6.07 mm, IoU within ±0.006 per frame (docs/init.md).
+  CalibrationOptions calibration = fine_calibration_options();
+  static CalibrationOptions fine_calibration_options() {
+    CalibrationOptions c;
+    c.step_scales = {1.0, 0.5, 0.25};
+    return c;
+  }
   // After the personalized calibration, re-run the digit search and pose-only LM per frame with
   // the personalized β (refine_pose), calibrate again from those poses and keep that result if
   // its lifted energy is lower: the initializer's fingers were chosen for β_mean.
