@@ -86,6 +86,7 @@ void run_eval_tracking(EvalTrackingArgs a) {
                       {"seed", o.seed},
                       {"calibration_frames", o.calibration_frames},
                       {"calibration_rounds", o.calibration_rounds},
+                      {"oracle", o.oracle},
                       {"independent_stride", o.independent_stride},
                       {"tracker_tile", o.tracker.tile},
                       {"marker_names", r.marker_names},

@@ -57,10 +57,32 @@ CalibrationResult calibrate(const HandModel& model, std::span<const CalibrationF
       scaled->set_fixed_shape(out.beta_initial);
     }
     LiftedEnergy& e = scaled ? *scaled : energy;
-    LevenbergMarquardtSummary s = solve_projected_lm(e, x, options.solver);
+    // Later runs continue the first one: what is left of the time budget, and a callback that
+    // sees one iteration count and clock (not iteration 0 again).
+    LevenbergMarquardtOptions so = options.solver;
+    const int it0 = i == 0 ? 0 : out.summary.iterations;
+    const double sec0 = i == 0 ? 0 : out.summary.seconds_total;
+    if (i > 0 && so.time_budget_seconds > 0) {
+      so.time_budget_seconds -= sec0;
+      if (so.time_budget_seconds <= 0) break;
+    }
+    if (i > 0 && so.callback) {
+      so.callback = [cb = options.solver.callback, it0, sec0](const IterationRecord& r) {
+        if (r.iteration == 0) return true;
+        IterationRecord shifted = r;
+        shifted.iteration += it0;
+        shifted.seconds += sec0;
+        return cb(shifted);
+      };
+    }
+    LevenbergMarquardtSummary s = solve_projected_lm(e, x, so);
     if (scaled) out.tiles_rendered += scaled->tiles_rendered();
+    const bool stop = s.termination == TerminationReason::kUserAbort ||
+                      s.termination == TerminationReason::kNonFiniteEnergy ||
+                      s.termination == TerminationReason::kTimeBudget;
     if (i == 0) {
       out.summary = s;
+      if (stop) break;
       continue;
     }
     LevenbergMarquardtSummary& t = out.summary;
@@ -81,14 +103,13 @@ CalibrationResult calibrate(const HandModel& model, std::span<const CalibrationF
     t.seconds_evaluate += s.seconds_evaluate;
     t.seconds_solve += s.seconds_solve;
     // Continue the iteration count and the clock; the next run's initial point repeats ours.
-    const int it0 = t.history.empty() ? 0 : t.history.back().iteration;
-    const double sec0 = t.history.empty() ? 0 : t.history.back().seconds;
     for (size_t k = 1; k < s.history.size(); ++k) {
       IterationRecord rec = s.history[k];
       rec.iteration += it0;
       rec.seconds += sec0;
       t.history.push_back(std::move(rec));
     }
+    if (stop) break;
   }
   out.beta = energy.beta(x);
   for (int f = 0; f < energy.num_frames(); ++f) out.poses.push_back(energy.pose(x, f));

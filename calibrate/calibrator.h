@@ -16,7 +16,9 @@ struct CalibrationOptions {
   // Coarse to fine finite differences: the LM runs with energy.step_scale × each entry in turn,
   // each run from where the previous stopped (its own max_iterations each). The large steps
   // see past silhouette pixel steps from far; once they stop making progress, halved steps
-  // resolve what they blur. {1}: the paper's single scale.
+  // resolve what they blur. {1}: the paper's single scale. A later run gets what is left of
+  // solver.time_budget_seconds, its callback sees the iterations counted on from the first run,
+  // and none runs after a user abort, a non-finite energy or the time budget.
   std::vector<double> step_scales = {1.0};
   static LevenbergMarquardtOptions default_solver_options();
 };

@@ -57,8 +57,13 @@ PreparedImage prepare_image(const LoadedFrame& frame, const FramePreparationOpti
       throw Error(frame.depth_path, e.what());
     }
   }
-  out.observed = classify_observation(frame.depth, out.mask, o);
-  out.window = crop_window_from_mask_bbox(out.mask, o.mask_pad_fraction);
+  try {
+    out.observed = classify_observation(frame.depth, out.mask, o);
+    out.window = crop_window_from_mask_bbox(out.mask, o.mask_pad_fraction);
+  } catch (const Error& e) {
+    throw Error(frame.mask_path.empty() ? frame.depth_path : frame.mask_path,
+                frame.name + ": " + e.what());
+  }
   return out;
 }
 

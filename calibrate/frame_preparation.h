@@ -33,7 +33,8 @@ struct PreparedImage {
   DepthImage observed;
   CropWindow window;  // the mask's bounding box, padded: what the tiles show
 };
-// Throws glove::Error naming the frame if it has no mask and segmentation finds no hand.
+// Throws glove::Error naming the frame (and its mask or depth file) if the mask is empty or of
+// another size than the depth, or if it has no mask and segmentation finds no hand.
 PreparedImage prepare_image(const LoadedFrame& frame, const FramePreparationOptions& options = {});
 // The per-pixel classification of PreparedImage::observed. Throws if the sizes differ.
 DepthImage classify_observation(const DepthImage& depth, const LabelImage& hand_mask,

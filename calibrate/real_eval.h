@@ -50,7 +50,7 @@ struct FitMetrics {
   // The same in the fitting tile, against the mask resampled to it (nearest neighbour): the
   // upsampled mask is a staircase of 2-pixel steps there.
   double iou_tile = 0;
-  // The same with model pixels over unknown tile pixels outside the mask (the wrist and forearm
+  // The same with model pixels over unknown pixels outside the mask (the wrist and forearm
   // the mask leaves out, where the golden energy is blind too) left out of the union.
   double iou_known = 0;
   double depth_mae_mm =

@@ -35,7 +35,8 @@ struct CalibrationReportInputs {
 // heatmap_final.png, overlay_<f>.png for the chosen frames (f = frame index), and report.html,
 // each atomically. Heat maps show |V(β) − V(β_gt)| when beta_gt is given, else how far the shape
 // is from the template, |V(β) − V(β_mean)|; initial and final share one colour scale. Returns
-// the written file names, relative to dir. Throws glove::Error.
+// the names of the files the report links, relative to dir: those it wrote and the caller's
+// extra_figures. Throws glove::Error.
 std::vector<std::string> write_calibration_report(const std::string& dir,
                                                   const CalibrationReportInputs& in);
 

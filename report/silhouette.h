@@ -1,6 +1,7 @@
 #pragma once
 // Silhouette agreement maps: where a rendered model and a hand mask agree and where they do not,
 // at the mask's own resolution (the picture behind `glove eval real`'s IoU).
+#include <cstdint>
 #include <string>
 #include <vector>
 

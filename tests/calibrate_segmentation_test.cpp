@@ -160,18 +160,52 @@ TEST(FramePreparation, ClassifiesAtTheFramesResolutionAndTilesSampleIt) {
   EXPECT_GT(im.window.w, 14.0);
 
   const CalibrationFrame tile = prepare_calibration_frame(f, im, rest_pose(), 32);
-  const DepthImage expect = resample_to_tile(im.observed, f.camera, im.window, 32, 32);
-  EXPECT_EQ(tile.observed.depth, expect.depth);
   const HandModel model = HandModel::load_default(1);
   const CalibrationFrame same =
       prepare_calibration_frame(f, rest_pose(), model, model.mean_shape(), 32);
   EXPECT_EQ(same.observed.depth, tile.observed.depth);
   EXPECT_EQ(same.camera.fx, tile.camera.fx);
 
+  // Against resampling first and classifying the tile's pixels, with a mask that reaches the
+  // image's left edge so the padded window samples outside the image (unknown there).
+  LoadedFrame edge = f;
+  for (int v = 8; v < 20; ++v)
+    for (int u = 0; u < 10; ++u) {
+      edge.mask->label[size_t(v) * 40 + u] = 255;
+      edge.depth.depth[size_t(v) * 40 + u] = 0.51f;
+    }
+  const CalibrationFrame t2 = prepare_calibration_frame(edge, prepare_image(edge), rest_pose(), 32);
+  const CropWindow win = crop_window_from_mask_bbox(*edge.mask, 0.1);
+  ASSERT_LT(win.u0, 0.0);
+  const DepthImage d = resample_to_tile(edge.depth, edge.camera, win, 32, 32);
+  const LabelImage mk = resample_to_tile(*edge.mask, edge.camera, win, 32, 32);
+  LabelImage ones(40, 30);
+  std::fill(ones.label.begin(), ones.label.end(), 1);
+  const LabelImage inside = resample_to_tile(ones, edge.camera, win, 32, 32);
+  const float free_beyond = 0.51f + 0.03f;  // farthest masked depth + background_margin_m
+  int outside = 0;
+  for (size_t i = 0; i < d.depth.size(); ++i) {
+    const float z = d.depth[i];
+    const float want = !inside.label[i]              ? 0.0f
+                       : mk.label[i]                 ? z
+                       : (z == 0 || z > free_beyond) ? kBackgroundDepth
+                                                     : 0.0f;
+    outside += !inside.label[i];
+    ASSERT_EQ(t2.observed.depth[i], want) << "tile pixel " << i;
+  }
+  EXPECT_GT(outside, 0);
+
   EXPECT_THROW(classify_observation(f.depth, LabelImage(20, 30)), Error);
   LoadedFrame empty = f;
   empty.mask = LabelImage(40, 30);  // nothing masked
-  EXPECT_THROW(prepare_image(empty), Error);
+  empty.mask_path = "seq/3/mask.png";
+  try {
+    prepare_image(empty);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("seq/3/mask.png"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("frame 3"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

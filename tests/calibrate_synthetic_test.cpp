@@ -60,7 +60,16 @@ TEST(Calibration, FinerStepScalesContinueFromTheCoarseFit) {
   const CalibrationResult a = calibrate(model, s.frames, prior, one);
   CalibrationOptions three = one;
   three.step_scales = {1.0, 0.5, 0.25};
+  std::vector<int> seen;  // the callback's iteration numbers: one count across the runs
+  three.solver.callback = [&](const IterationRecord& r) {
+    seen.push_back(r.iteration);
+    return true;
+  };
   const CalibrationResult b = calibrate(model, s.frames, prior, three);
+  ASSERT_FALSE(seen.empty());
+  EXPECT_EQ(seen.front(), 0);
+  for (size_t i = 1; i < seen.size(); ++i) EXPECT_EQ(seen[i], seen[i - 1] + 1);
+  EXPECT_EQ(seen.back(), b.summary.iterations);
   std::printf("single scale: %s\nthree scales: %s\n", a.summary.brief_report().c_str(),
               b.summary.brief_report().c_str());
   EXPECT_EQ(b.summary.initial_energy, a.summary.initial_energy);
@@ -73,6 +82,13 @@ TEST(Calibration, FinerStepScalesContinueFromTheCoarseFit) {
   }
   EXPECT_EQ(b.summary.history.back().energy, b.summary.final_energy);
   EXPECT_GT(b.tiles_rendered, a.tiles_rendered);
+
+  // A callback that stops the first run stops them all.
+  CalibrationOptions abort = three;
+  abort.solver.callback = [](const IterationRecord& r) { return r.iteration < 2; };
+  const CalibrationResult c = calibrate(model, s.frames, prior, abort);
+  EXPECT_EQ(c.summary.termination, TerminationReason::kUserAbort);
+  EXPECT_EQ(c.summary.iterations, 2);
 
   CalibrationOptions bad = one;
   bad.step_scales = {};

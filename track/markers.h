@@ -1,8 +1,9 @@
 #pragma once
-// Marker localization (paper Sec. 8): marker t is a convex combination w_t (Σ w_t = 1) of four
+// Marker localization (paper Sec. 8): marker t is a combination w_t (Σ w_t = 1; Glove also
+// requires w_t >= 0, a convex combination, where the paper's weights are affine) of four
 // vertices Y_t of the posed model P(θ_f; V(β), L(β)), with w_t fitted by least squares to the
 // ground-truth positions G_ft over an equally spaced 5 % sample H of the frames:
-//   w_t = argmin_w Σ_{f∈H} ‖P(θ_f; V(β), L(β)) Y_tᵀ w − G_ft‖².
+//   w_t = argmin_{w >= 0, 1ᵀw = 1} Σ_{f∈H} ‖P(θ_f; V(β), L(β)) Y_tᵀ w − G_ft‖².
 // Metrics: the mean marker error and, for D = 0..80 mm, the fraction of frames whose worst
 // marker error is below D (the curves of the paper's Fig. 8 and 9). See docs/track.md.
 #include <array>

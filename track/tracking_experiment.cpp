@@ -99,6 +99,8 @@ TrackingExperimentResult run_tracking_experiment(const PosePrior& prior,
   if (o.subjects < 1) throw Error("tracking experiment", "need at least one subject");
   if (o.frames < 2) throw Error("tracking experiment", "need at least two frames");
   if (o.calibration_frames < 1) throw Error("tracking experiment", "need calibration frames");
+  if (o.calibration_rounds < 1)
+    throw Error("tracking experiment", "calibration_rounds must be at least 1");
   for (const int K : o.part_K)
     if (K < 1 || K > 5) throw Error("tracking experiment", "part_K values must be in 1..5");
   auto log = [&](const std::string& s) {

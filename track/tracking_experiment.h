@@ -39,9 +39,10 @@ struct TrackingExperimentOptions {
   // Rounds of personalization: round 1 calibrates on S3's track; each further round tracks the
   // whole sequence with the last β and calibrates again on that track (the calibration's poses
   // then start from a tracker that already had the subject's shape). Applies to S4 and K1..K4.
-  // 2 by default: on 2 subjects x 120 frames, one round gave S4/S3 = 0.68 with β far off
-  // (β_3 = 2.0 for a true -0.84), two rounds 0.45 (docs/track.md).
-  int calibration_rounds = 2;
+  // 3 by default: on 2 subjects x 120 frames, one round gave S4/S3 = 0.68 with β far off
+  // (β_3 = 2.0 for a true -0.84), two rounds 0.45; on 5 x 300, two rounds 0.69 and three 0.64
+  // (docs/benchmarks.md).
+  int calibration_rounds = 3;
   // Also track with the subject's true β ("GT"): the floor a perfect calibration would reach.
   bool oracle = true;
   TrackerOptions tracker;
