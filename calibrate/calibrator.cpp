@@ -80,35 +80,10 @@ CalibrationResult calibrate(const HandModel& model, std::span<const CalibrationF
     const bool stop = s.termination == TerminationReason::kUserAbort ||
                       s.termination == TerminationReason::kNonFiniteEnergy ||
                       s.termination == TerminationReason::kTimeBudget;
-    if (i == 0) {
-      out.summary = s;
-      if (stop) break;
-      continue;
-    }
-    LevenbergMarquardtSummary& t = out.summary;
-    t.termination = s.termination;
-    t.message = s.message;
-    t.iterations += s.iterations;
-    t.accepted_steps += s.accepted_steps;
-    t.rejected_steps += s.rejected_steps;
-    t.linearizations += s.linearizations;
-    t.evaluations += s.evaluations;
-    t.linear_solver_failures += s.linear_solver_failures;
-    t.step_expansions += s.step_expansions;
-    t.active_bounds = s.active_bounds;
-    t.final_energy = s.final_energy;
-    t.final_damping = s.final_damping;
-    t.seconds_total += s.seconds_total;
-    t.seconds_linearize += s.seconds_linearize;
-    t.seconds_evaluate += s.seconds_evaluate;
-    t.seconds_solve += s.seconds_solve;
-    // Continue the iteration count and the clock; the next run's initial point repeats ours.
-    for (size_t k = 1; k < s.history.size(); ++k) {
-      IterationRecord rec = s.history[k];
-      rec.iteration += it0;
-      rec.seconds += sec0;
-      t.history.push_back(std::move(rec));
-    }
+    if (i == 0)
+      out.summary = std::move(s);
+    else
+      out.summary.append(s);
     if (stop) break;
   }
   out.beta = energy.beta(x);

@@ -59,6 +59,33 @@ bool LevenbergMarquardtSummary::converged() const {
          termination == TerminationReason::kGradientTolerance;
 }
 
+void LevenbergMarquardtSummary::append(const LevenbergMarquardtSummary& s) {
+  const int it0 = iterations;
+  const double sec0 = seconds_total;
+  termination = s.termination;
+  message = s.message;
+  iterations += s.iterations;
+  accepted_steps += s.accepted_steps;
+  rejected_steps += s.rejected_steps;
+  linearizations += s.linearizations;
+  evaluations += s.evaluations;
+  linear_solver_failures += s.linear_solver_failures;
+  step_expansions += s.step_expansions;
+  active_bounds = s.active_bounds;
+  final_energy = s.final_energy;
+  final_damping = s.final_damping;
+  seconds_total += s.seconds_total;
+  seconds_linearize += s.seconds_linearize;
+  seconds_evaluate += s.seconds_evaluate;
+  seconds_solve += s.seconds_solve;
+  for (size_t k = 1; k < s.history.size(); ++k) {
+    IterationRecord rec = s.history[k];
+    rec.iteration += it0;
+    rec.seconds += sec0;
+    history.push_back(std::move(rec));
+  }
+}
+
 std::string LevenbergMarquardtSummary::brief_report() const {
   char buf[256];
   std::snprintf(buf, sizeof buf,

@@ -116,7 +116,12 @@ struct LevenbergMarquardtSummary {
   // Converged by a tolerance (as opposed to running out of iterations, time or progress).
   bool converged() const;
   std::string brief_report() const;  // one line
-  std::string full_report() const;   // multi-line table
+  // Appends a run that started where this one stopped: counts and times are summed; the
+  // termination, message, final energy, damping and active bounds become `next`'s; its history
+  // (less its iteration 0, which repeats our last point) follows ours with the iteration
+  // numbers and clock continued.
+  void append(const LevenbergMarquardtSummary& next);
+  std::string full_report() const;  // multi-line table
 };
 
 // Minimizes E over the box starting from x (projected onto the box first); x is overwritten with

@@ -297,5 +297,32 @@ TEST(ProjectedLM, StartAtMinimumStopsImmediately) {
   EXPECT_EQ(x, p.truth_);
 }
 
+TEST(LevenbergMarquardtSummary, AppendContinuesCountsAndHistory) {
+  LevenbergMarquardtSummary a, b;
+  a.iterations = 3, a.accepted_steps = 2, a.rejected_steps = 1, a.seconds_total = 1.5;
+  a.initial_energy = 10, a.final_energy = 4;
+  auto record = [](int it, double e, double sec) {
+    IterationRecord r;
+    r.iteration = it, r.energy = e, r.seconds = sec;
+    return r;
+  };
+  for (int k = 0; k <= 3; ++k) a.history.push_back(record(k, 10.0 - 2 * k, 0.5 * k));
+  b.iterations = 2, b.accepted_steps = 1, b.rejected_steps = 1, b.seconds_total = 0.5;
+  b.initial_energy = 4, b.final_energy = 3, b.termination = TerminationReason::kUserAbort;
+  for (int k = 0; k <= 2; ++k) b.history.push_back(record(k, 4.0 - 0.5 * k, 0.25 * k));
+  a.append(b);
+  EXPECT_EQ(a.iterations, 5);
+  EXPECT_EQ(a.accepted_steps, 3);
+  EXPECT_EQ(a.rejected_steps, 2);
+  EXPECT_DOUBLE_EQ(a.seconds_total, 2.0);
+  EXPECT_EQ(a.initial_energy, 10);
+  EXPECT_EQ(a.final_energy, 3);
+  EXPECT_EQ(a.termination, TerminationReason::kUserAbort);
+  ASSERT_EQ(a.history.size(), 6u);  // b's iteration 0 repeats a's last point
+  for (int k = 0; k < 6; ++k) EXPECT_EQ(a.history[k].iteration, k);
+  EXPECT_DOUBLE_EQ(a.history[5].seconds, 2.0);
+  EXPECT_EQ(a.history[5].energy, 3.0);
+}
+
 }  // namespace
 }  // namespace glove
