@@ -71,7 +71,6 @@ class CliEval : public testing_support::TempDirTest {
   RunResult run(const std::string& args) const {
     return testing_cli::run_glove(args, path("stdout"), path("stderr"));
   }
-
 };
 
 TEST_F(CliEval, InitWritesAManifestThatCalibrateTakes) {
