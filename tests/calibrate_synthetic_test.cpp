@@ -44,17 +44,22 @@ TEST(Calibration, SmallSyntheticSubjectRecoversShape) {
 namespace glove {
 namespace {
 
-// Coarse-to-fine finite differences (CalibrationOptions::step_scales): the later runs start where
-// the first stopped, so the energy can only go down; the summary adds up and the history goes on.
-TEST(Calibration, FinerStepScalesContinueFromTheCoarseFit) {
-  const HandModel model = HandModel::load_default(2);
+// Two 64 x 64 frames of a K = 2 synthetic subject (the small problem of the tests below).
+SyntheticSubject two_frame_subject(const HandModel& model, const PosePrior& prior, int seed) {
   SyntheticOptions so;
   so.frames = 2;
   so.shape_dims = 2;
   so.tile_size = 64;
-  so.seed = 5;
+  so.seed = seed;
+  return make_synthetic_subject(model, prior, so);
+}
+
+// Coarse-to-fine finite differences (CalibrationOptions::step_scales): the later runs start where
+// the first stopped, so the energy can only go down; the summary adds up and the history goes on.
+TEST(Calibration, FinerStepScalesContinueFromTheCoarseFit) {
+  const HandModel model = HandModel::load_default(2);
   const PosePrior& prior = PosePrior::default_prior();
-  const SyntheticSubject s = make_synthetic_subject(model, prior, so);
+  const SyntheticSubject s = two_frame_subject(model, prior, 5);
   CalibrationOptions one;
   one.solver.max_iterations = 8;
   const CalibrationResult a = calibrate(model, s.frames, prior, one);
@@ -122,13 +127,8 @@ TEST(CentralDifference, PointsStayInsideTheBoxKeepingTheirWidth) {
 
 TEST(LiftedEnergy, LinearizeAgreesWithEvaluateAndSeesTheShape) {
   const HandModel model = HandModel::load_default(2);
-  SyntheticOptions so;
-  so.frames = 2;
-  so.shape_dims = 2;
-  so.tile_size = 64;
-  so.seed = 9;
   const PosePrior& prior = PosePrior::default_prior();
-  const SyntheticSubject s = make_synthetic_subject(model, prior, so);
+  const SyntheticSubject s = two_frame_subject(model, prior, 9);
   const TileRenderer r(model.triangles(), {}, 64, 64);
   LiftedEnergy energy(model, r, s.frames, prior);
   std::vector<Pose> init;
