@@ -24,6 +24,7 @@ struct EvalRealArgs {
   int tile = RealEvalOptions{}.tile;
   int max_iterations = CalibrationOptions::default_solver_options().max_iterations;
   std::uint64_t seed = PoseInitOptions{}.seed;
+  int init_restarts = RealEvalOptions{}.init.restarts;
   bool no_reinit = false;
   std::vector<double> step_scales = RealEvalOptions{}.calibration.step_scales;
   int polish_rounds = RealEvalOptions{}.polish_rounds;
@@ -76,6 +77,7 @@ void run_eval_real(const EvalRealArgs& a) {
   o.tile = a.tile;
   o.init.tile = a.tile;
   o.init.seed = a.seed;
+  o.init.restarts = a.init_restarts;
   o.reinit = !a.no_reinit;
   o.calibration.solver.max_iterations = a.max_iterations;
   o.calibration.step_scales = a.step_scales;
@@ -92,7 +94,7 @@ void run_eval_real(const EvalRealArgs& a) {
   m["frames"] = set.frames.size();
   m["K"] = a.K;
   m["tile_size"] = a.tile;
-  m["init"] = {{"seconds", r.init_seconds}, {"seed", a.seed}};
+  m["init"] = {{"seconds", r.init_seconds}, {"seed", a.seed}, {"restarts", a.init_restarts}};
   m["polish_rounds"] = o.polish_rounds;
   nlohmann::ordered_json init_frames = nlohmann::ordered_json::array();
   for (size_t f = 0; f < r.init.size(); ++f)
@@ -203,6 +205,10 @@ void add_eval_command(CLI::App& app) {
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
   c->add_option("--seed", a->seed, "seed of the pose initializer")->capture_default_str();
+  c->add_option("--init-restarts", a->init_restarts,
+                "independent runs of the pose initializer per frame, the best kept")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
   c->add_option("--step-scales", a->step_scales,
                 "finite-difference width scales the LM runs in turn, comma separated (1 = the "
                 "paper's Table 1 steps)")

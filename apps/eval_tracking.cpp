@@ -31,15 +31,16 @@ void run_eval_tracking(EvalTrackingArgs a) {
       o.calibration_tile);
   const TrackingExperimentResult r = run_tracking_experiment(PosePrior::default_prior(), o);
   nlohmann::json settings = nlohmann::json::object();
-  std::printf("%-8s %18s %14s %10s %8s\n", "setting", "marker_mean_mm", "part_accuracy", "frames/s",
-              "re-init");
+  std::printf("%-8s %18s %14s %10s %8s %8s\n", "setting", "marker_mean_mm", "part_accuracy",
+              "frames/s", "refined", "re-init");
   for (const PooledSetting& p : r.pooled) {
-    std::printf("%-8s %18.2f %14.4f %10.1f %8d\n", p.setting.c_str(), p.marker_mean_mm,
-                p.part_accuracy, p.frames_per_second, p.reinitializations);
+    std::printf("%-8s %18.2f %14.4f %10.1f %8d %8d\n", p.setting.c_str(), p.marker_mean_mm,
+                p.part_accuracy, p.frames_per_second, p.refinements, p.reinitializations);
     settings[p.setting] = {{"marker_mean_mm", p.marker_mean_mm},
                            {"part_accuracy", p.part_accuracy},
                            {"frames_per_second", p.frames_per_second},
                            {"reinitializations", p.reinitializations},
+                           {"refinements", p.refinements},
                            {"d_mm", p.d_mm},
                            {"fraction_below", p.fraction}};
   }
@@ -54,7 +55,8 @@ void run_eval_tracking(EvalTrackingArgs a) {
           {"marker_mean_mm", run.markers.mean_m * 1000},
           {"part_accuracy", run.parts.accuracy()},
           {"frames_per_second", run.frames_per_second()},
-          {"reinitializations", run.reinitializations}};
+          {"reinitializations", run.reinitializations},
+          {"refinements", run.refinements}};
     subjects.push_back(
         {{"beta_gt", std::vector<double>(st.beta_gt.data(), st.beta_gt.data() + st.beta_gt.size())},
          {"runs", runs}});

@@ -77,6 +77,7 @@ void run_track(const TrackArgs& a) {
                       {"prior", f.prior},
                       {"iterations", f.iterations},
                       {"initialized", f.initialized},
+                      {"refined", f.refined},
                       {"lost", f.lost},
                       {"seconds", f.seconds}});
     golden.x.push_back(double(i));
@@ -90,6 +91,7 @@ void run_track(const TrackArgs& a) {
                                     {"tile", o.tile},
                                     {"frames", r.frames.size()},
                                     {"reinitializations", r.reinitializations},
+                                    {"refinements", r.refinements},
                                     {"seconds", r.seconds},
                                     {"frames_per_second", r.frames_per_second()}};
   // Figures: golden energy per frame and overlays of a few frames (start pose -> fit).
@@ -120,9 +122,10 @@ void run_track(const TrackArgs& a) {
   // Last, so that its presence means the run finished.
   write_file_atomic(a.out + "/poses.json", frames.dump(2) + "\n");
   std::printf(
-      "%zu frames in %.2f s (%.1f frames/s), %d re-initializations; wrote %s/poses.json, "
-      "summary.json, report.html\n",
-      r.frames.size(), r.seconds, r.frames_per_second(), r.reinitializations, a.out.c_str());
+      "%zu frames in %.2f s (%.1f frames/s), %d refinements, %d re-initializations; wrote "
+      "%s/poses.json, summary.json, report.html\n",
+      r.frames.size(), r.seconds, r.frames_per_second(), r.refinements, r.reinitializations,
+      a.out.c_str());
 }
 
 }  // namespace
@@ -150,6 +153,13 @@ void add_track_command(CLI::App& app) {
               "every frame on its own, seeded by the initializer (paper setting S1)");
   c->add_option("--lost-factor", a->tracker.lost_factor,
                 "re-initialize when the golden energy exceeds this x the recent median (0: never)")
+      ->capture_default_str();
+  c->add_option("--refine-every", a->tracker.refine_every,
+                "digit search + LM from the tracked pose every n-th frame (0: never)")
+      ->check(CLI::Range(0, 1000000))
+      ->capture_default_str();
+  c->add_option("--refine-factor", a->tracker.refine_factor,
+                "the same when the golden energy exceeds this x the recent median (0: never)")
       ->capture_default_str();
   c->add_option("--seed", a->seed, "random seed of the initializer")->capture_default_str();
   c->add_option("--out", a->out, "output directory")->capture_default_str();

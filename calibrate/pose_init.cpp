@@ -404,7 +404,10 @@ LabelImage initialization_mask(const LoadedFrame& frame, const PoseInitOptions& 
   return m;
 }
 
-Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eigen::VectorXd& beta,
+namespace {
+
+// One run of the search with o.seed (initialize_pose keeps the best of o.restarts of these).
+Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eigen::VectorXd& beta,
                      const PoseInitOptions& o, PoseInitReport* report) {
   const auto t0 = std::chrono::steady_clock::now();
   if (beta.size() != model.num_shape_params())
@@ -642,6 +645,30 @@ Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eig
     report->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   }
   return winner;
+}
+
+}  // namespace
+
+Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eigen::VectorXd& beta,
+                     const PoseInitOptions& o, PoseInitReport* report) {
+  if (o.restarts < 1) throw Error(frame.name, "the initializer needs at least one restart");
+  const auto t0 = std::chrono::steady_clock::now();
+  Pose best = Pose::Zero();
+  PoseInitReport best_report;
+  int rendered = 0;
+  for (int r = 0; r < o.restarts; ++r) {
+    PoseInitOptions ro = o;
+    ro.seed = o.seed + 1000003ULL * static_cast<std::uint64_t>(r);  // restart 0: o.seed itself
+    PoseInitReport rep;
+    const Pose p = initialize_once(frame, model, beta, ro, &rep);
+    rendered += rep.hypotheses_rendered;
+    if (r == 0 || rep.energy < best_report.energy) best = p, best_report = rep;
+  }
+  best_report.hypotheses_rendered = rendered;
+  best_report.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (report) *report = best_report;
+  return best;
 }
 
 Pose search_digits(const CalibrationFrame& tile, const HandModel& model,

@@ -58,6 +58,10 @@ struct PoseInitOptions {
   int lm_iterations = 40;      // per refinement
   double prior_weight = 1e-7;  // λ_prior, as in calibration
   std::uint64_t seed = 1;
+  // Independent runs of the whole search (seeds seed, seed + 1000003, ...), the lowest final
+  // energy kept. The search is stochastic and one run in a few lands in a mirrored or
+  // wrongly-bent basin; a second run rarely does the same.
+  int restarts = 1;
   const PosePrior* prior = nullptr;  // nullptr: PosePrior::default_prior()
   SegmentationOptions segmentation;  // without a mask (calibrate/segmentation.h)
   FramePreparationOptions preparation;

@@ -22,7 +22,15 @@ struct RealEvalOptions {
   // The hand spans ~130 px at 320 x 240, yet 256 fits better than 128 (IoU 0.876 vs 0.862 on
   // hadjust-user1, docs/init.md): finer silhouette steps for the finite differences.
   int tile = 256;
-  PoseInitOptions init;
+  // Three initializer restarts per frame (PoseInitOptions::restarts): on hadjust-user1 the
+  // personalized IoU 0.907 -> 0.911 (min 0.863 -> 0.884), MAE 6.07 -> 5.88 mm, the init 3x
+  // longer (docs/init.md). The search is stochastic; frame 4's best basin is found by one seed
+  // in three.
+  PoseInitOptions init = [] {
+    PoseInitOptions o;
+    o.restarts = 3;
+    return o;
+  }();
   // Both fits run the LM at the paper's finite-difference steps, then at 1/2 and 1/4 of them
   // (CalibrationOptions::step_scales): on hadjust-user1 the lifted energy 1.885e-3 -> 1.853e-3,
   // depth MAE 6.37 -> 6.07 mm, IoU within ±0.006 per frame (docs/init.md).

@@ -236,6 +236,31 @@ TEST(PoseInit, DeterministicForASeed) {
   EXPECT_EQ(a, b);
 }
 
+// Restarts keep the best of independent searches: restart 0 is the single run itself, so the
+// result is never worse than one run, and it is the better of the two seeds' runs.
+TEST(PoseInit, RestartsKeepTheBestRun) {
+  const HandModel model = HandModel::load_default(5);
+  const LoadedFrame f = rendered_frame(model, facing_pose(model, 10.0));
+  PoseInitOptions o;
+  o.rounds = 2;
+  o.refine = 1;
+  o.lm_iterations = 3;
+  o.digit_rounds = 0;
+  o.global_rounds = 0;
+  PoseInitReport one, other, both;
+  const Pose a = initialize_pose(f, model, model.mean_shape(), o, &one);
+  PoseInitOptions o2 = o;
+  o2.seed = o.seed + 1000003;
+  const Pose b = initialize_pose(f, model, model.mean_shape(), o2, &other);
+  o.restarts = 2;
+  const Pose c = initialize_pose(f, model, model.mean_shape(), o, &both);
+  EXPECT_EQ(both.energy, std::min(one.energy, other.energy));
+  EXPECT_EQ(c, one.energy <= other.energy ? a : b);
+  EXPECT_EQ(both.hypotheses_rendered, one.hypotheses_rendered + other.hypotheses_rendered);
+  o.restarts = 0;
+  EXPECT_THROW(initialize_pose(f, model, model.mean_shape(), o), Error);
+}
+
 TEST(PoseInit, EmptyFrameIsAClearError) {
   const HandModel model = HandModel::load_default(5);
   LoadedFrame f = rendered_frame(model, facing_pose(model, 0.0));

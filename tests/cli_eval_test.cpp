@@ -100,10 +100,12 @@ TEST_F(CliEval, InitRefusesAMissingFolder) {
 }
 
 TEST_F(CliEval, EvalRealWritesMetrics) {
-  const RunResult r = run("eval real --frames '" + path("manifest.json") +
-                          "' --K 2 --tile 64 --max-iterations 2 --out '" + path("eval") + "'");
+  const RunResult r =
+      run("eval real --frames '" + path("manifest.json") +
+          "' --K 2 --tile 64 --max-iterations 2 --init-restarts 2 --out '" + path("eval") + "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const json m = json::parse(slurp(path("eval/metrics.json")));
+  EXPECT_EQ(m.at("init").at("restarts").get<int>(), 2);
   for (const char* model : {"template", "personalized"}) {
     const json& t = m.at(model).at("total");
     EXPECT_GT(t.at("iou").get<double>(), 0.7) << model;

@@ -106,6 +106,53 @@ TEST(Tracker, ReinitializesWhenTheTrackIsLost) {
   EXPECT_THROW(Tracker(model, Eigen::VectorXd::Ones(3), PosePrior::default_prior(), o), Error);
 }
 
+// A track that starts with a finger bent the wrong way: the frame-to-frame LM has no gradient
+// to unbend it (no overlap), the periodic refinement's digit search does.
+TEST(Tracker, RefinementPullsBackAWronglyBentFinger) {
+  const HandModel model = HandModel::load_default(5);
+  const SyntheticSequence seq = short_sequence(model, 1, 9);
+  const Pose& gt = seq.poses_gt[0];
+  Pose start = gt;
+  for (int slot : {kSlotProximalFlexion, kSlotMiddleFlexion, kSlotDistalFlexion})
+    start[digit_param(kIndex, slot)] = gt[digit_param(kIndex, slot)] > 0.8 ? 0.0 : 1.4;
+  start = project_pose(start);
+  LoadedFrame first = seq.frames[0];
+  first.initial_pose = start;
+  auto index_error = [&](const Pose& p) {
+    const Eigen::Matrix3Xd a = model.posed_joints(p, seq.beta_gt),
+                           b = model.posed_joints(gt, seq.beta_gt);
+    double worst = 0;
+    for (int j = 0; j < a.cols(); ++j) worst = std::max(worst, (a.col(j) - b.col(j)).norm());
+    return worst;
+  };
+  TrackerOptions o;
+  o.tile = 128;
+  o.refine_every = 0;
+  o.refine_factor = 0;
+  const TrackedFrame plain = Tracker(model, seq.beta_gt, PosePrior::default_prior(), o).step(first);
+  o.refine_every = 1;
+  const TrackedFrame refined =
+      Tracker(model, seq.beta_gt, PosePrior::default_prior(), o).step(first);
+  EXPECT_FALSE(plain.refined);
+  EXPECT_TRUE(refined.refined);
+  std::printf("worst joint error: LM only %.1f mm, with refinement %.1f mm (start %.1f mm)\n",
+              1000 * index_error(plain.pose), 1000 * index_error(refined.pose),
+              1000 * index_error(start));
+  EXPECT_GT(index_error(plain.pose), 0.02);
+  EXPECT_LT(index_error(refined.pose), 0.5 * index_error(plain.pose));
+  EXPECT_LT(refined.golden + refined.prior, plain.golden + plain.prior);
+  // Not periodic: the suspect test fires on a frame far worse than the one before.
+  o.refine_every = 0;
+  o.refine_factor = 1.5;
+  Tracker tracker(model, seq.beta_gt, PosePrior::default_prior(), o);
+  LoadedFrame good = seq.frames[0];
+  good.initial_pose = gt;
+  EXPECT_FALSE(tracker.step(good).refined);
+  const TrackedFrame suspect = tracker.step(first);
+  EXPECT_TRUE(suspect.refined);
+  EXPECT_LT(index_error(suspect.pose), 0.5 * index_error(plain.pose));
+}
+
 // The experiment end to end on a tiny problem: every setting runs on every frame, the oracle
 // tracks with the true β, the personalized runs carry their K, and it is deterministic.
 TEST(TrackingExperiment, RunsEverySettingDeterministically) {

@@ -18,6 +18,21 @@ double median(std::vector<double> v) {
 
 }  // namespace
 
+PoseInitOptions default_refinement_options() {
+  PoseInitOptions o;
+  o.digit_rounds = 1;
+  o.global_rounds = 0;
+  o.global_branches = 0;
+  o.lm_iterations = 5;
+  return o;
+}
+
+PoseInitOptions default_tracker_init_options() {
+  PoseInitOptions o;
+  o.restarts = 2;
+  return o;
+}
+
 Tracker::Tracker(const HandModel& model, const Eigen::VectorXd& beta, const PosePrior& prior,
                  const TrackerOptions& options)
     : model_(model),
@@ -34,6 +49,7 @@ Tracker::Tracker(const HandModel& model, const Eigen::VectorXd& beta, const Pose
 void Tracker::reset() {
   previous_.reset();
   recent_golden_.clear();
+  frames_since_refine_ = 0;
 }
 
 TrackedFrame Tracker::fit(const LoadedFrame& frame, const Pose& start) const {
@@ -75,10 +91,32 @@ TrackedFrame Tracker::step(const LoadedFrame& frame) {
     out = fit(frame, *previous_);
   else
     out = initialized_fit();
+  const bool have_reference = !out.initialized && !recent_golden_.empty();
+  const double reference = have_reference ? median(recent_golden_) : 0;
+  // Suspect track: worse than the frames before. A local search from the fitted pose.
+  const bool suspect =
+      have_reference && options_.refine_factor > 0 &&
+      out.golden > std::max(options_.lost_floor, options_.refine_factor * reference);
+  const bool periodic = !out.initialized && options_.refine_every > 0 &&
+                        frames_since_refine_ + 1 >= options_.refine_every;
+  if (suspect || periodic) {
+    PoseInitOptions io = options_.refinement;
+    io.prior = &prior_;
+    io.prior_weight = options_.prior_weight;
+    PoseInitReport report;
+    const Pose p = refine_pose(out.tile, model_, beta_, out.pose, io, &report);
+    if (report.energy < out.golden + out.prior) {
+      out.pose = p;
+      out.golden = report.golden;
+      out.prior = report.energy - report.golden;
+    }
+    out.refined = true;
+  }
+  frames_since_refine_ = out.refined ? 0 : frames_since_refine_ + 1;
   // Lost track: far worse than the frames before. The initializer's fit replaces it only when
   // it explains the frame better.
-  if (!out.initialized && options_.lost_factor > 0 && !recent_golden_.empty() &&
-      out.golden > std::max(options_.lost_floor, options_.lost_factor * median(recent_golden_))) {
+  if (have_reference && options_.lost_factor > 0 &&
+      out.golden > std::max(options_.lost_floor, options_.lost_factor * reference)) {
     TrackedFrame again = initialized_fit();
     if (again.golden + again.prior < out.golden + out.prior) out = std::move(again);
     out.lost = true;
@@ -101,6 +139,7 @@ TrackingResult track_sequence(const HandModel& model, const Eigen::VectorXd& bet
   for (size_t i = 0; i < frames.size(); ++i) {
     r.frames.push_back(tracker.step(frames[i]));
     r.reinitializations += r.frames.back().lost;
+    r.refinements += r.frames.back().refined;
     if (progress) progress(static_cast<int>(i), r.frames.back());
   }
   r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();

@@ -22,6 +22,13 @@
 
 namespace glove {
 
+// PoseInitOptions for the tracker's refinement (TrackerOptions::refinement).
+PoseInitOptions default_refinement_options();
+// PoseInitOptions for the tracker's initializer: the defaults with two restarts. A track that
+// starts in a wrong basin stays there (its own energy is its reference), so the first frame
+// gets the more reliable search.
+PoseInitOptions default_tracker_init_options();
+
 struct TrackerOptions {
   int tile = 128;  // W = H of each frame's tile; the hand spans ~100-150 px at 640 x 480
   // Start each frame from the previous frame's pose (S3/S4). false: every frame on its own,
@@ -36,7 +43,20 @@ struct TrackerOptions {
   double lost_factor = 4.0;
   double lost_floor = 2e-5;  // ≈ a 5 % silhouette mismatch at √τ = 10 cm
   int lost_window = 15;
-  PoseInitOptions init;  // the initializer (first frame, re-initialization, S1/S2)
+  // Suspect track, checked before the lost test: E_gold above refine_factor × the median of the
+  // last `lost_window` kept frames and above lost_floor. Then refine_pose (calibrate/pose_init.h:
+  // global search, digit search, LM) runs from the fitted pose and its result is kept when it
+  // lowers E_gold + λ·prior. It renders ~1/5 of the initializer's tiles and pulls back a finger
+  // or a palm that slid into a neighbouring basin, which a frame-to-frame LM cannot. <= 0: off.
+  double refine_factor = 1.5;
+  // Also refine every n-th tracked frame whatever its energy (0: never): a track that started
+  // wrong, or drifted slowly, raises its own reference and is not suspect by the test above.
+  int refine_every = 10;
+  // The refinement's searches and LM (calibrate/pose_init.h). Default: one digit-search pass
+  // (~500 tiles), no global search, 5 LM iterations; about 0.1 s at tile 128 on two cores.
+  PoseInitOptions refinement = default_refinement_options();
+  // The initializer (first frame, re-initialization, S1/S2); default_tracker_init_options().
+  PoseInitOptions init = default_tracker_init_options();
   FramePreparationOptions preparation;
 };
 
@@ -46,6 +66,7 @@ struct TrackedFrame {
   double golden = 0, prior = 0;  // energy parts of the kept fit (prior already × λ)
   int iterations = 0;
   bool initialized = false;  // seeded by the initializer (first frame, S1/S2 or re-init)
+  bool refined = false;      // the suspect-track refinement ran on this frame
   bool lost = false;         // the track-lost test fired on this frame
   double seconds = 0;
   CalibrationFrame tile;  // the observed tile and its camera, for overlays and metrics
@@ -54,6 +75,7 @@ struct TrackedFrame {
 struct TrackingResult {
   std::vector<TrackedFrame> frames;
   int reinitializations = 0;
+  int refinements = 0;
   double seconds = 0;
   double frames_per_second() const { return seconds > 0 ? frames.size() / seconds : 0; }
 };
@@ -84,6 +106,7 @@ class Tracker {
   TrackerOptions options_;
   TileRenderer renderer_;
   std::optional<Pose> previous_;
+  long frames_since_refine_ = 0;       // tracked frames since the last refinement
   std::vector<double> recent_golden_;  // golden energy of the last kept frames
 };
 

@@ -45,6 +45,7 @@ TrackingRun track_run(const std::string& setting, const HandModel& model,
     const TrackedFrame tf = tracker.step(seq.frames[f]);
     run.poses.push_back(tf.pose);
     run.reinitializations += tf.lost;
+    run.refinements += tf.refined;
   }
   run.seconds = since(t0);
   return run;
@@ -128,9 +129,10 @@ TrackingExperimentResult run_tracking_experiment(const PosePrior& prior,
       score_run(run, m, seq, label_renderer, o.marker_fraction);
       std::snprintf(buf, sizeof buf,
                     "subject %d %s (K = %d): marker error %.1f mm, parts %.3f, %.1f frames/s, "
-                    "%d re-inits",
+                    "%d refinements, %d re-inits",
                     s + 1, run.setting.c_str(), run.K, run.markers.mean_m * 1000,
-                    run.parts.accuracy(), run.frames_per_second(), run.reinitializations);
+                    run.parts.accuracy(), run.frames_per_second(), run.refinements,
+                    run.reinitializations);
       log(buf);
       subject.runs.push_back(std::move(run));
       return &subject.runs.back();
@@ -142,9 +144,20 @@ TrackingExperimentResult run_tracking_experiment(const PosePrior& prior,
       const HandModel& mk = models.at(K);
       const std::string name = K == 5 ? std::string("S4") : part_setting(K);
       Eigen::VectorXd beta = calibrate_from_run(mk, *s3, seq, prior, o);
+      auto log_round = [&](int round, const Eigen::VectorXd& b) {
+        std::string line = "subject " + std::to_string(s + 1) + " " + name + " round " +
+                           std::to_string(round) + ": beta";
+        for (Eigen::Index k = 0; k < b.size(); ++k) {
+          std::snprintf(buf, sizeof buf, " %.3f", b[k]);
+          line += buf;
+        }
+        log(line);
+      };
+      log_round(1, beta);
       for (int round = 2; round <= o.calibration_rounds; ++round) {
         const TrackingRun between = track_run(name, mk, beta, seq, all, true, prior, o);
         beta = calibrate_from_run(mk, between, seq, prior, o);
+        log_round(round, beta);
       }
       done(track_run(name, mk, beta, seq, all, true, prior, o), mk);
       s3 = subject.run("S3");  // runs may have moved
@@ -184,6 +197,7 @@ TrackingExperimentResult run_tracking_experiment(const PosePrior& prior,
       seconds += r->seconds;
       frames += static_cast<long>(r->frames.size());
       p.reinitializations += r->reinitializations;
+      p.refinements += r->refinements;
     }
     if (frames == 0) continue;
     p.marker_mean_mm = err_count > 0 ? 1000 * err_sum / err_count : 0;

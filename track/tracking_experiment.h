@@ -61,6 +61,7 @@ struct TrackingRun {
   PartAccuracy parts;
   double seconds = 0;
   int reinitializations = 0;
+  int refinements = 0;  // frames the tracker's refinement ran on (TrackerOptions::refine_every)
   double frames_per_second() const { return seconds > 0 ? frames.size() / seconds : 0; }
 };
 
@@ -78,6 +79,7 @@ struct PooledSetting {
   double part_accuracy = 0;            // pixels pooled
   double frames_per_second = 0;        // frames / seconds over all subjects
   int reinitializations = 0;
+  int refinements = 0;
 };
 
 struct TrackingExperimentResult {
