@@ -219,13 +219,19 @@ TEST(PoseInit, GlobalSearchRecoversATiltedPalm) {
   EXPECT_EQ(p, search_global(tile, model, model.mean_shape(), start, o));
 }
 
-TEST(PoseInit, DeterministicForASeed) {
-  const HandModel model = HandModel::load_default(5);
-  const LoadedFrame f = rendered_frame(model, facing_pose(model, 10.0));
+// A short search (seconds, not minutes) for the tests of the initializer's bookkeeping.
+PoseInitOptions light_init_options() {
   PoseInitOptions o;
   o.rounds = 2;
   o.refine = 1;
   o.lm_iterations = 3;
+  return o;
+}
+
+TEST(PoseInit, DeterministicForASeed) {
+  const HandModel model = HandModel::load_default(5);
+  const LoadedFrame f = rendered_frame(model, facing_pose(model, 10.0));
+  PoseInitOptions o = light_init_options();
   o.digit_rounds = 1;
   o.digit_prior_samples = 2;
   o.global_rounds = 2;
@@ -241,10 +247,7 @@ TEST(PoseInit, DeterministicForASeed) {
 TEST(PoseInit, RestartsKeepTheBestRun) {
   const HandModel model = HandModel::load_default(5);
   const LoadedFrame f = rendered_frame(model, facing_pose(model, 10.0));
-  PoseInitOptions o;
-  o.rounds = 2;
-  o.refine = 1;
-  o.lm_iterations = 3;
+  PoseInitOptions o = light_init_options();
   o.digit_rounds = 0;
   o.global_rounds = 0;
   PoseInitReport one, other, both;
