@@ -44,16 +44,17 @@ struct TrackerOptions {
   double lost_floor = 2e-5;  // ≈ a 5 % silhouette mismatch at √τ = 10 cm
   int lost_window = 15;
   // Suspect track, checked before the lost test: E_gold above refine_factor × the median of the
-  // last `lost_window` kept frames and above lost_floor. Then refine_pose (calibrate/pose_init.h:
-  // global search, digit search, LM) runs from the fitted pose and its result is kept when it
-  // lowers E_gold + λ·prior. It renders ~1/5 of the initializer's tiles and pulls back a finger
-  // or a palm that slid into a neighbouring basin, which a frame-to-frame LM cannot. <= 0: off.
+  // last `lost_window` kept frames and above lost_floor. Then refine_pose (calibrate/pose_init.h,
+  // with `refinement` below) runs from the fitted pose and its result is kept when it lowers
+  // E_gold + λ·prior. It pulls back a finger that slid into a neighbouring basin, which a
+  // frame-to-frame LM cannot. <= 0: off.
   double refine_factor = 1.5;
   // Also refine every n-th tracked frame whatever its energy (0: never): a track that started
   // wrong, or drifted slowly, raises its own reference and is not suspect by the test above.
   int refine_every = 10;
   // The refinement's searches and LM (calibrate/pose_init.h). Default: one digit-search pass
-  // (~500 tiles), no global search, 5 LM iterations; about 0.1 s at tile 128 on two cores.
+  // (~500 tiles), no global search, 5 LM iterations; about 0.15 s at tile 128 on two cores
+  // (5 x 300 frames: 25 -> 17 frames/s with ~37 refinements per 300).
   PoseInitOptions refinement = default_refinement_options();
   // The initializer (first frame, re-initialization, S1/S2); default_tracker_init_options().
   PoseInitOptions init = default_tracker_init_options();
