@@ -1,5 +1,6 @@
 // glove eval: evaluations. `glove eval real`: init + template + personalized fits on real frames
 // with masks (issue 4, §4); `glove eval robustness` lives in apps/eval_robustness.cpp.
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -34,6 +35,42 @@ nlohmann::ordered_json vec(const Eigen::VectorXd& v) {
   return std::vector<double>(v.data(), v.data() + v.size());
 }
 
+// The silhouette errors by hand part, summed over frames.
+SilhouetteErrorParts total_error_parts(const ModelEval& m) {
+  SilhouetteErrorParts t;
+  for (const SilhouetteErrorParts& e : m.error_parts) {
+    for (int k = 0; k < kNumHandParts; ++k)
+      t.model_only[k] += e.model_only[k], t.mask_only[k] += e.mask_only[k];
+    t.model_over_unknown += e.model_over_unknown;
+  }
+  return t;
+}
+
+nlohmann::ordered_json error_parts_json(const SilhouetteErrorParts& e) {
+  nlohmann::ordered_json over, missed;
+  for (int k = 1; k < kNumHandParts; ++k) over[hand_part_name(HandPart(k))] = e.model_only[k];
+  missed["no model part within 8 px"] = e.mask_only[0];
+  for (int k = 1; k < kNumHandParts; ++k) missed[hand_part_name(HandPart(k))] = e.mask_only[k];
+  return {{"model_over_free_space_by_part", over},
+          {"mask_missed_by_nearest_part", missed},
+          {"model_over_unknown", e.model_over_unknown}};
+}
+
+// "palm 812, index 203, ..." largest first; `with_none` adds the pixels with no part near.
+std::string part_list(const std::array<long, kNumHandParts>& n, bool with_none) {
+  std::vector<int> k;
+  for (int i = 1; i < kNumHandParts; ++i)
+    if (n[i] > 0) k.push_back(i);
+  std::stable_sort(k.begin(), k.end(), [&](int a, int b) { return n[a] > n[b]; });
+  std::string s;
+  for (int i : k)
+    s += (s.empty() ? "" : ", ") + std::string(hand_part_name(HandPart(i))) + " " +
+         std::to_string(n[i]);
+  if (with_none && n[0] > 0)
+    s += (s.empty() ? "" : ", ") + std::string("no part within 8 px ") + std::to_string(n[0]);
+  return s.empty() ? "no part" : s;
+}
+
 nlohmann::ordered_json model_json(const ModelEval& m, const RealEvalResult& r) {
   nlohmann::ordered_json frames = nlohmann::ordered_json::array();
   for (size_t f = 0; f < m.frames.size(); ++f)
@@ -45,14 +82,16 @@ nlohmann::ordered_json model_json(const ModelEval& m, const RealEvalResult& r) {
                       {"depth_pixels", m.frames[f].depth_pixels},
                       {"energy", m.frames[f].energy()},
                       {"golden", m.frames[f].golden},
-                      {"prior", m.frames[f].prior}});
+                      {"prior", m.frames[f].prior},
+                      {"silhouette_errors", error_parts_json(m.error_parts[f])}});
   return {{"total",
            {{"iou", m.iou_mean},
             {"iou_min", m.iou_min},
             {"iou_excluding_unknown", m.iou_known_mean},
             {"iou_tile", m.iou_tile_mean},
             {"depth_mae_mm", m.depth_mae_mm},
-            {"energy", m.energy}}},
+            {"energy", m.energy},
+            {"silhouette_errors", error_parts_json(total_error_parts(m))}}},
           {"beta", vec(m.result.beta)},
           {"seconds", m.seconds},
           {"iterations", m.result.summary.iterations},
@@ -148,7 +187,11 @@ void run_eval_real(const EvalRealArgs& a) {
       "blue where the mask has hand the model misses, red where the model covers free space "
       "(outside the mask, no depth or depth behind the hand), amber where it covers unknown "
       "pixels (the wrist and forearm the mask leaves out). The IoU counts red and amber against "
-      "the model; IoU* leaves amber out.";
+      "the model; IoU* leaves amber out. Summed over the frames, the personalized fit's red "
+      "pixels lie on " +
+      part_list(total_error_parts(P).model_only, false) + "; its blue pixels lie nearest to " +
+      part_list(total_error_parts(P).mask_only, true) +
+      " (metrics.json: silhouette_errors, per frame).";
   for (size_t f = 0; f < r.frames.size(); ++f) {
     const std::string file = "silhouette_" + std::to_string(f) + ".png";
     write_silhouette_png(dir + "/" + file, r.names[f], r.images[f].mask, r.images[f].observed,
@@ -175,6 +218,14 @@ void run_eval_real(const EvalRealArgs& a) {
       "over unknown non-mask pixels (wrist, forearm) left out; tile: IoU in the %dx%d fitting "
       "tile\nagainst the mask upsampled to it\n",
       a.tile, a.tile);
+  std::printf("silhouette errors, pixels over all frames (template / personalized), by part:\n");
+  std::printf("  %-9s %15s %15s\n", "part", "model over free", "mask missed");
+  const SilhouetteErrorParts Te = total_error_parts(T), Pe = total_error_parts(P);
+  for (int k = 0; k < kNumHandParts; ++k)
+    std::printf("  %-9s %7ld / %5ld %7ld / %5ld\n", k == 0 ? "(none)" : hand_part_name(HandPart(k)),
+                Te.model_only[k], Pe.model_only[k], Te.mask_only[k], Pe.mask_only[k]);
+  std::printf("  model over unknown (wrist, forearm): %ld / %ld\n", Te.model_over_unknown,
+              Pe.model_over_unknown);
   std::printf("beta  %s; init %.1f s, template %.1f s, personalized %.1f s\n",
               format_vector(P.result.beta).c_str(), r.init_seconds, T.seconds, P.seconds);
   if (r.reinit_run)

@@ -21,13 +21,19 @@ void measure(ModelEval& m, const HandModel& model, const RealEvalResult& r) {
   long n = 0;
   m.frames.clear();
   m.image_renders.clear();
+  m.error_parts.clear();
   m.iou_min = 1, m.iou_mean = 0, m.iou_known_mean = 0, m.iou_tile_mean = 0, m.energy = 0;
   for (size_t f = 0; f < r.frames.size(); ++f) {
     const Eigen::Matrix3Xf mesh = model.upsilon(m.result.poses[f], m.result.beta);
     const PreparedImage& im = r.images[f];
-    const TileRenderer image_renderer(model.triangles(), {}, im.camera.width, im.camera.height);
-    m.image_renders.push_back(image_renderer.render(mesh, im.camera));
+    const TileRenderer image_renderer(model.triangles(), model.triangle_parts(), im.camera.width,
+                                      im.camera.height);
+    DepthImage depth;
+    const LabelImage parts = image_renderer.render_labels(mesh, im.camera, &depth);
+    m.image_renders.push_back(std::move(depth));
     FitMetrics fm = fit_metrics(r.names[f], im.observed, im.mask, m.image_renders.back());
+    m.error_parts.push_back(
+        silhouette_error_parts(r.names[f], im.observed, im.mask, m.image_renders.back(), parts));
     fm.iou_tile = fit_metrics(r.names[f], r.frames[f].observed, r.tile_masks[f],
                               renderer.render(mesh, r.frames[f].camera))
                       .iou;
@@ -90,6 +96,43 @@ FitMetrics fit_metrics(const std::string& name, const DepthImage& obs, const Lab
   m.depth_pixels = n;
   m.depth_mae_mm = n ? 1000.0 * abs_sum / n : 0;
   return m;
+}
+
+SilhouetteErrorParts silhouette_error_parts(const std::string& name, const DepthImage& obs,
+                                            const LabelImage& mask, const DepthImage& rendered,
+                                            const LabelImage& labels, int radius) {
+  const int W = obs.width, H = obs.height;
+  for (const auto& [w, h] :
+       {std::pair{rendered.width, rendered.height}, std::pair{mask.width, mask.height},
+        std::pair{labels.width, labels.height}})
+    if (w != W || h != H) throw Error(name, "silhouette error parts: image sizes differ");
+  SilhouetteErrorParts out;
+  auto part_at = [&](int i) {
+    const int p = labels.label[i];
+    return p < kNumHandParts ? p : 0;
+  };
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const int i = y * W + x;
+      const bool hit = rendered.depth[i] < kBackgroundDepth, hand = mask.label[i] != 0;
+      if (hit && !hand) {
+        if (obs.depth[i] == 0)
+          ++out.model_over_unknown;
+        else
+          ++out.model_only[part_at(i)];
+      } else if (hand && !hit) {
+        // The nearest model pixel (Euclidean, within the radius) names the part that falls short.
+        int best = 0, best_d2 = radius * radius + 1;
+        for (int v = std::max(0, y - radius); v <= std::min(H - 1, y + radius); ++v)
+          for (int u = std::max(0, x - radius); u <= std::min(W - 1, x + radius); ++u) {
+            const int k = v * W + u, d2 = (u - x) * (u - x) + (v - y) * (v - y);
+            if (d2 < best_d2 && rendered.depth[k] < kBackgroundDepth)
+              best_d2 = d2, best = part_at(k);
+          }
+        ++out.mask_only[best];
+      }
+    }
+  return out;
 }
 
 RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& o) {

@@ -4,6 +4,7 @@
 // alone, and (ii) the personalized model, a full calibration of β and the poses. Both are
 // measured on what a real frame offers without ground truth: silhouette overlap with the mask
 // and the depth residual on mask pixels. See docs/init.md.
+#include <array>
 #include <functional>
 #include <string>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "calibrate/frame_preparation.h"
 #include "calibrate/pose_init.h"
 #include "io/frame_manifest.h"
+#include "model/hand_template.h"
 
 namespace glove {
 
@@ -68,9 +70,27 @@ struct FitMetrics {
   double energy() const { return golden + prior; }
 };
 
+// Where a fit's silhouette errors lie on the hand: the pixels the IoU counts against the model,
+// split by the model part (HandPart, indexed by its value) that causes them. model_only: pixels
+// where the model covers known free space, by the part drawn there. mask_only: mask pixels the
+// model misses, by the part of the nearest model pixel within `radius` pixels (index 0: none
+// that near). Model pixels over unknown pixels (the wrist and forearm outside the mask) are
+// counted apart in model_over_unknown.
+struct SilhouetteErrorParts {
+  std::array<long, kNumHandParts> model_only{};
+  std::array<long, kNumHandParts> mask_only{};
+  long model_over_unknown = 0;
+};
+// `labels` is the model's part render of `rendered` (TileRenderer::render_labels); `observed`
+// classified as for fit_metrics. Throws glove::Error naming `name` if the sizes differ.
+SilhouetteErrorParts silhouette_error_parts(const std::string& name, const DepthImage& observed,
+                                            const LabelImage& mask, const DepthImage& rendered,
+                                            const LabelImage& labels, int radius = 8);
+
 struct ModelEval {
   std::vector<FitMetrics> frames;
-  std::vector<DepthImage> image_renders;  // the fits rendered at the frames' own resolution
+  std::vector<SilhouetteErrorParts> error_parts;  // per frame, at the frame's own resolution
+  std::vector<DepthImage> image_renders;          // the fits rendered at the frames' own resolution
   CalibrationResult result;
   double seconds = 0;
   // Totals: IoU mean and minimum over frames, depth MAE pooled over all pixels, energy summed.

@@ -300,5 +300,43 @@ TEST(PoseInit, HadjustFrameOneSilhouette) {
   EXPECT_GE(m.iou, 0.80);
 }
 
+// A 12 x 8 frame drawn by hand: the model's palm covers free space, its index misses a mask pixel
+// next to it, a mask pixel far from the model has no part, and one model pixel is over unknown.
+TEST(RealEval, SilhouetteErrorPartsNameTheParts) {
+  const int W = 12, H = 8;
+  DepthImage obs(W, H), rendered(W, H);
+  LabelImage mask(W, H), labels(W, H);
+  std::fill(obs.depth.begin(), obs.depth.end(), kBackgroundDepth);
+  std::fill(rendered.depth.begin(), rendered.depth.end(), kBackgroundDepth);
+  auto at = [&](int x, int y) { return y * W + x; };
+  auto model = [&](int x, int y, HandPart p) {
+    rendered.depth[at(x, y)] = 0.5f;
+    labels.label[at(x, y)] = std::uint8_t(p);
+  };
+  auto hand = [&](int x, int y) { mask.label[at(x, y)] = 255, obs.depth[at(x, y)] = 0.5f; };
+  // Agreement: a 2 x 2 palm block and an index pixel.
+  for (int y = 2; y < 4; ++y)
+    for (int x = 2; x < 4; ++x) hand(x, y), model(x, y, HandPart::kPalm);
+  hand(5, 2), model(5, 2, HandPart::kIndex);
+  model(1, 2, HandPart::kPalm), model(1, 3, HandPart::kPalm);  // palm over free space
+  hand(6, 2);                                                  // missed, next to the index
+  hand(11, 7);                                                 // missed, far from everything
+  model(2, 4, HandPart::kForearm), obs.depth[at(2, 4)] = 0;    // over an unknown pixel
+  const SilhouetteErrorParts e =
+      silhouette_error_parts("hand-drawn", obs, mask, rendered, labels, 3);
+  EXPECT_EQ(e.model_only[int(HandPart::kPalm)], 2);
+  EXPECT_EQ(e.mask_only[int(HandPart::kIndex)], 1);
+  EXPECT_EQ(e.mask_only[0], 1);
+  EXPECT_EQ(e.model_over_unknown, 1);
+  long total = 0;
+  for (int k = 0; k < kNumHandParts; ++k) total += e.model_only[k] + e.mask_only[k];
+  EXPECT_EQ(total, 4);
+  // The counts are exactly the pixels the IoU holds against the model.
+  const FitMetrics m = fit_metrics("hand-drawn", obs, mask, rendered);
+  EXPECT_NEAR(m.iou, 5.0 / (5 + 4 + 1), 1e-12);
+  labels.width = 5;
+  EXPECT_THROW(silhouette_error_parts("hand-drawn", obs, mask, rendered, labels), Error);
+}
+
 }  // namespace
 }  // namespace glove
