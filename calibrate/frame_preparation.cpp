@@ -15,6 +15,29 @@ CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const HandM
   return prepare_calibration_frame(frame, *frame.initial_pose, model, beta, tile, o);
 }
 
+std::vector<char> enclosed_by_mask(const LabelImage& mask) {
+  const int W = mask.width, H = mask.height;
+  // Flood the non-mask pixels from the border; what the flood does not reach is enclosed.
+  std::vector<char> reached(mask.label.size(), 0);
+  std::vector<int> stack;
+  auto visit = [&](int i) {
+    if (!mask.label[i] && !reached[i]) reached[i] = 1, stack.push_back(i);
+  };
+  for (int x = 0; x < W; ++x) visit(x), visit((H - 1) * W + x);
+  for (int y = 0; y < H; ++y) visit(y * W), visit(y * W + W - 1);
+  while (!stack.empty()) {
+    const int i = stack.back(), x = i % W, y = i / W;
+    stack.pop_back();
+    if (x > 0) visit(i - 1);
+    if (x + 1 < W) visit(i + 1);
+    if (y > 0) visit(i - W);
+    if (y + 1 < H) visit(i + W);
+  }
+  std::vector<char> enclosed(mask.label.size());
+  for (size_t i = 0; i < enclosed.size(); ++i) enclosed[i] = !mask.label[i] && !reached[i];
+  return enclosed;
+}
+
 DepthImage classify_observation(const DepthImage& depth, const LabelImage& hand_mask,
                                 const FramePreparationOptions& o) {
   if (depth.width != hand_mask.width || depth.height != hand_mask.height)
@@ -28,9 +51,13 @@ DepthImage classify_observation(const DepthImage& depth, const LabelImage& hand_
   const float free_beyond = z_far + static_cast<float>(o.background_margin_m);
   DepthImage out = depth;
   std::vector<float>& d = out.depth;
+  const std::vector<char> enclosed =
+      o.enclosed_holes_unknown ? enclosed_by_mask(hand_mask) : std::vector<char>();
   for (size_t i = 0; i < d.size(); ++i) {
     if (hand_mask.label[i]) {
       // Hand: keep the measurement; a hole stays 0 (missing).
+    } else if (d[i] == 0 && !enclosed.empty() && enclosed[i]) {
+      // A hole the hand surrounds: a sensor shadow, not background. Unknown.
     } else if (d[i] == 0 || d[i] > free_beyond) {
       // Behind the hand (or beyond the sensor's range): the model may not be there.
       d[i] = kBackgroundDepth;

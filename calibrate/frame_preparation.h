@@ -3,6 +3,8 @@
 // lifted energy fits (calibrate/lifted_energy.h): a crop window around the hand, resampling, and
 // the classification of every tile pixel as hand depth, unknown (0, ignored) or known free space
 // (kBackgroundDepth). See docs/cli.md, "How frames are prepared".
+#include <vector>
+
 #include <Eigen/Core>
 
 #include "calibrate/lifted_energy.h"
@@ -16,6 +18,10 @@ struct FramePreparationOptions {
   // With a mask: non-hand pixels farther than the farthest masked depth plus this are known
   // free space; nearer ones (wrist, forearm, objects in front) are unknown.
   double background_margin_m = 0.03;
+  // With a mask: pixels without depth that the mask encloses (no 4-connected path of non-mask
+  // pixels to the image border), such as the sensor's shadow beside a finger bent in front of
+  // the palm, are unknown rather than free space: the palm lies behind them.
+  bool enclosed_holes_unknown = true;
 };
 
 // The frame as the calibration sees it. Needs frame.initial_pose (throws glove::Error naming the
@@ -36,6 +42,9 @@ struct PreparedImage {
 // Throws glove::Error naming the frame (and its mask or depth file) if the mask is empty or of
 // another size than the depth, or if it has no mask and segmentation finds no hand.
 PreparedImage prepare_image(const LoadedFrame& frame, const FramePreparationOptions& options = {});
+// Per pixel: 1 where the pixel is outside the mask and the mask encloses it (no 4-connected path
+// of non-mask pixels to the image border), else 0.
+std::vector<char> enclosed_by_mask(const LabelImage& mask);
 // The per-pixel classification of PreparedImage::observed. Throws if the sizes differ.
 DepthImage classify_observation(const DepthImage& depth, const LabelImage& hand_mask,
                                 const FramePreparationOptions& options = {});

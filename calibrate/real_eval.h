@@ -27,10 +27,12 @@ struct RealEvalOptions {
   // Three initializer restarts per frame (PoseInitOptions::restarts): on hadjust-user1 the
   // personalized IoU 0.907 -> 0.911 (min 0.863 -> 0.884), MAE 6.07 -> 5.88 mm, the init 3x
   // longer (docs/init.md). The search is stochastic; frame 4's best basin is found by one seed
-  // in three.
+  // in three. The initializer scores in tiles of the same size as the fit (`glove eval real
+  // --tile` sets both): the figures in docs/init.md are measured so.
   PoseInitOptions init = [] {
     PoseInitOptions o;
     o.restarts = 3;
+    o.tile = 256;
     return o;
   }();
   // Both fits run the LM at the paper's finite-difference steps, then at 1/2 and 1/4 of them

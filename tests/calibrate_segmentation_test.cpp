@@ -1,6 +1,7 @@
 // Hand segmentation (calibrate/segmentation.h): a synthetic hand with a forearm and a far
 // background, the real hadjust frames against their masks, and the empty-frame error; the
 // classification of frame pixels before tiling (calibrate/frame_preparation.h).
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -134,6 +135,43 @@ TEST(Segmentation, EmptyFrameIsAnErrorNamingTheFrame) {
 
 // Frame preparation (calibrate/frame_preparation.h): the classes of a hand-made frame at its
 // own resolution, and tiles that are those classes resampled.
+// A sensor's shadow beside a finger bent over the palm: a hole without depth that the mask
+// surrounds. It is unknown (the palm lies behind it); a gap open to the border stays free.
+TEST(FramePreparation, HolesTheMaskEnclosesAreUnknown) {
+  const int W = 20, H = 16;
+  DepthImage depth(W, H, 0.0f);
+  LabelImage mask(W, H);
+  for (int v = 3; v < 12; ++v)
+    for (int u = 4; u < 15; ++u) mask.label[size_t(v) * W + u] = 255, depth.depth[v * W + u] = 0.5f;
+  auto set = [&](int u, int v, std::uint8_t m) {
+    mask.label[size_t(v) * W + u] = m;
+    depth.depth[size_t(v) * W + u] = 0.0f;
+  };
+  set(8, 6, 0), set(9, 6, 0), set(8, 7, 0);   // enclosed hole, 3 pixels
+  for (int v = 3; v < 8; ++v) set(12, v, 0);  // a slit from the top edge of the mask: open
+  set(9, 9, 255);                             // a mask pixel without depth
+  const std::vector<char> enclosed = enclosed_by_mask(mask);
+  EXPECT_EQ(std::count(enclosed.begin(), enclosed.end(), 1), 3);
+  EXPECT_TRUE(enclosed[6 * W + 8] && enclosed[6 * W + 9] && enclosed[7 * W + 8]);
+  auto at = [&](const DepthImage& d, int u, int v) { return d.depth[size_t(v) * W + u]; };
+  const DepthImage on = classify_observation(depth, mask);
+  EXPECT_EQ(at(on, 8, 6), 0.0f);               // shadow: unknown
+  EXPECT_EQ(at(on, 12, 5), kBackgroundDepth);  // open slit: free
+  EXPECT_EQ(at(on, 9, 9), 0.0f);               // a mask hole stays missing
+  EXPECT_EQ(at(on, 0, 0), kBackgroundDepth);
+  FramePreparationOptions off;
+  off.enclosed_holes_unknown = false;
+  const DepthImage classic = classify_observation(depth, mask, off);
+  EXPECT_EQ(at(classic, 8, 6), kBackgroundDepth);
+  EXPECT_EQ(at(classic, 12, 5), kBackgroundDepth);
+  // A mask that touches the border everywhere leaves nothing enclosed there.
+  LabelImage full(W, H);
+  std::fill(full.label.begin(), full.label.end(), 255);
+  full.label[0] = 0;
+  const std::vector<char> none = enclosed_by_mask(full);
+  EXPECT_EQ(std::count(none.begin(), none.end(), 1), 0);
+}
+
 TEST(FramePreparation, ClassifiesAtTheFramesResolutionAndTilesSampleIt) {
   LoadedFrame f;
   f.name = "frame 3";
