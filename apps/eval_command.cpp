@@ -186,7 +186,8 @@ void run_eval_real(const EvalRealArgs& a) {
       "Each frame at its own resolution, cropped to the mask: grey where model and mask agree, "
       "blue where the mask has hand the model misses, red where the model covers free space "
       "(outside the mask, no depth or depth behind the hand), amber where it covers unknown "
-      "pixels (the wrist and forearm the mask leaves out). The IoU counts red and amber against "
+      "pixels (the wrist and forearm the mask leaves out, and holes without depth the mask "
+      "encloses: sensor shadows beside a bent finger). The IoU counts red and amber against "
       "the model; IoU* leaves amber out. Summed over the frames, the personalized fit's red "
       "pixels lie on " +
       part_list(total_error_parts(P).model_only, false) + "; its blue pixels lie nearest to " +
@@ -215,7 +216,8 @@ void run_eval_real(const EvalRealArgs& a) {
               P.iou_known_mean, P.iou_tile_mean, P.depth_mae_mm);
   std::printf(
       "IoU and MAE at the frames' own resolution against the masks as given; IoU*: model pixels\n"
-      "over unknown non-mask pixels (wrist, forearm) left out; tile: IoU in the %dx%d fitting "
+      "over unknown non-mask pixels (wrist, forearm, shadows) left out; tile: IoU in the %dx%d "
+      "fitting "
       "tile\nagainst the mask upsampled to it\n",
       a.tile, a.tile);
   std::printf("silhouette errors, pixels over all frames (template / personalized), by part:\n");
@@ -224,7 +226,7 @@ void run_eval_real(const EvalRealArgs& a) {
   for (int k = 0; k < kNumHandParts; ++k)
     std::printf("  %-9s %7ld / %5ld %7ld / %5ld\n", k == 0 ? "(none)" : hand_part_name(HandPart(k)),
                 Te.model_only[k], Pe.model_only[k], Te.mask_only[k], Pe.mask_only[k]);
-  std::printf("  model over unknown (wrist, forearm): %ld / %ld\n", Te.model_over_unknown,
+  std::printf("  model over unknown (wrist, forearm, shadows): %ld / %ld\n", Te.model_over_unknown,
               Pe.model_over_unknown);
   std::printf("beta  %s; init %.1f s, template %.1f s, personalized %.1f s\n",
               format_vector(P.result.beta).c_str(), r.init_seconds, T.seconds, P.seconds);

@@ -22,7 +22,7 @@ constexpr Rgb8 kClassColour[kClasses] = {
 };
 constexpr const char* kClassName[kClasses] = {"", "model and mask", "mask only (model misses)",
                                               "model only (free space)",
-                                              "model only (unknown: wrist)"};
+                                              "model only (unknown: wrist, shadow)"};
 
 }  // namespace
 
