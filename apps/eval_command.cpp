@@ -216,9 +216,8 @@ void run_eval_real(const EvalRealArgs& a) {
               P.iou_known_mean, P.iou_tile_mean, P.depth_mae_mm);
   std::printf(
       "IoU and MAE at the frames' own resolution against the masks as given; IoU*: model pixels\n"
-      "over unknown non-mask pixels (wrist, forearm, shadows) left out; tile: IoU in the %dx%d "
-      "fitting "
-      "tile\nagainst the mask upsampled to it\n",
+      "over unknown non-mask pixels (wrist, forearm, shadows) left out; tile: IoU in the %dx%d\n"
+      "fitting tile against the mask upsampled to it\n",
       a.tile, a.tile);
   std::printf("silhouette errors, pixels over all frames (template / personalized), by part:\n");
   std::printf("  %-9s %15s %15s\n", "part", "model over free", "mask missed");
