@@ -133,8 +133,6 @@ TEST(Segmentation, EmptyFrameIsAnErrorNamingTheFrame) {
   }
 }
 
-// Frame preparation (calibrate/frame_preparation.h): the classes of a hand-made frame at its
-// own resolution, and tiles that are those classes resampled.
 // A sensor's shadow beside a finger bent over the palm: a hole without depth that the mask
 // surrounds. It is unknown (the palm lies behind it); a gap open to the border stays free.
 TEST(FramePreparation, HolesTheMaskEnclosesAreUnknown) {
@@ -172,6 +170,8 @@ TEST(FramePreparation, HolesTheMaskEnclosesAreUnknown) {
   EXPECT_EQ(std::count(none.begin(), none.end(), 1), 0);
 }
 
+// Frame preparation (calibrate/frame_preparation.h): the classes of a hand-made frame at its
+// own resolution, and tiles that are those classes resampled.
 TEST(FramePreparation, ClassifiesAtTheFramesResolutionAndTilesSampleIt) {
   LoadedFrame f;
   f.name = "frame 3";

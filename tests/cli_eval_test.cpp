@@ -112,7 +112,7 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
     EXPECT_TRUE(t.contains("depth_mae_mm")) << model;
     EXPECT_EQ(m.at(model).at("frames").size(), 1u);
     EXPECT_EQ(m.at(model).at("beta").size(), 2u);
-    // The silhouette errors by part add up to the frame's errors, and the total to the frames'.
+    // The silhouette errors by part, per frame and in total: with one frame the two are equal.
     const json& e = m.at(model).at("frames").at(0).at("silhouette_errors");
     EXPECT_EQ(e.at("model_over_free_space_by_part").size(), 7u);
     EXPECT_EQ(e.at("mask_missed_by_nearest_part").size(), 8u);
