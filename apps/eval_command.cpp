@@ -42,6 +42,7 @@ SilhouetteErrorParts total_error_parts(const ModelEval& m) {
     for (int k = 0; k < kNumHandParts; ++k)
       t.model_only[k] += e.model_only[k], t.mask_only[k] += e.mask_only[k];
     t.model_over_unknown += e.model_over_unknown;
+    t.at_mask_edge += e.at_mask_edge;
   }
   return t;
 }
@@ -53,7 +54,18 @@ nlohmann::ordered_json error_parts_json(const SilhouetteErrorParts& e) {
   for (int k = 1; k < kNumHandParts; ++k) missed[hand_part_name(HandPart(k))] = e.mask_only[k];
   return {{"model_over_free_space_by_part", over},
           {"mask_missed_by_nearest_part", missed},
-          {"model_over_unknown", e.model_over_unknown}};
+          {"model_over_unknown", e.model_over_unknown},
+          {"at_mask_edge", e.at_mask_edge}};
+}
+
+// The share of a fit's silhouette error pixels (all frames) that `n` is, as "82 %".
+std::string percent(long n, const ModelEval& m) {
+  const SilhouetteErrorParts t = total_error_parts(m);
+  long all = t.model_over_unknown;
+  for (int k = 0; k < kNumHandParts; ++k) all += t.model_only[k] + t.mask_only[k];
+  char s[32];
+  std::snprintf(s, sizeof s, "%.0f %%", all ? 100.0 * double(n) / double(all) : 0.0);
+  return s;
 }
 
 // "palm 812, index 203, ..." largest first; `with_none` adds the pixels with no part near.
@@ -192,7 +204,9 @@ void run_eval_real(const EvalRealArgs& a) {
       "pixels lie on " +
       part_list(total_error_parts(P).model_only, false) + "; its blue pixels lie nearest to " +
       part_list(total_error_parts(P).mask_only, true) +
-      " (metrics.json: silhouette_errors, per frame).";
+      ". Of all its red, amber and blue pixels, " + percent(total_error_parts(P).at_mask_edge, P) +
+      " touch the mask's edge (a pixel across it among their 8 neighbours): a contour off by "
+      "one pixel rather than a misplaced part (metrics.json: silhouette_errors, per frame).";
   for (size_t f = 0; f < r.frames.size(); ++f) {
     const std::string file = "silhouette_" + std::to_string(f) + ".png";
     write_silhouette_png(dir + "/" + file, r.names[f], r.images[f].mask, r.images[f].observed,
@@ -227,6 +241,9 @@ void run_eval_real(const EvalRealArgs& a) {
                 Te.model_only[k], Pe.model_only[k], Te.mask_only[k], Pe.mask_only[k]);
   std::printf("  model over unknown (wrist, forearm, shadows): %ld / %ld\n", Te.model_over_unknown,
               Pe.model_over_unknown);
+  std::printf("  of all these, touching the mask's edge: %ld / %ld (%s / %s)\n", Te.at_mask_edge,
+              Pe.at_mask_edge, percent(Te.at_mask_edge, T).c_str(),
+              percent(Pe.at_mask_edge, P).c_str());
   std::printf("beta  %s; init %.1f s, template %.1f s, personalized %.1f s\n",
               format_vector(P.result.beta).c_str(), r.init_seconds, T.seconds, P.seconds);
   if (r.reinit_run)

@@ -111,10 +111,21 @@ SilhouetteErrorParts silhouette_error_parts(const std::string& name, const Depth
     const int p = labels.label[i];
     return p < kNumHandParts ? p : 0;
   };
+  // Whether a pixel across the mask's edge (outside the image counts as outside the mask) is
+  // among the 8 neighbours of (x, y).
+  auto at_edge = [&](int x, int y, bool hand) {
+    for (int v = y - 1; v <= y + 1; ++v)
+      for (int u = x - 1; u <= x + 1; ++u) {
+        const bool in = u >= 0 && v >= 0 && u < W && v < H && mask.label[v * W + u] != 0;
+        if (in != hand) return true;
+      }
+    return false;
+  };
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       const int i = y * W + x;
       const bool hit = rendered.depth[i] < kBackgroundDepth, hand = mask.label[i] != 0;
+      if (hit != hand && at_edge(x, y, hand)) ++out.at_mask_edge;
       if (hit && !hand) {
         if (obs.depth[i] == 0)
           ++out.model_over_unknown;

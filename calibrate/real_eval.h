@@ -77,11 +77,15 @@ struct FitMetrics {
 // where the model covers known free space, by the part drawn there. mask_only: mask pixels the
 // model misses, by the part of the nearest model pixel within `radius` pixels (index 0: none
 // that near). Model pixels over unknown pixels (the wrist and forearm outside the mask) are
-// counted apart in model_over_unknown.
+// counted apart in model_over_unknown. at_mask_edge counts the error pixels of all three kinds
+// that touch the mask's edge: a pixel across it (in the mask for a pixel outside, outside it for
+// a mask pixel) among their 8 neighbours. It tells a contour off by one pixel from a part that is
+// misplaced or missing.
 struct SilhouetteErrorParts {
   std::array<long, kNumHandParts> model_only{};
   std::array<long, kNumHandParts> mask_only{};
   long model_over_unknown = 0;
+  long at_mask_edge = 0;
 };
 // `labels` is the model's part render of `rendered` (TileRenderer::render_labels); `observed`
 // classified as for fit_metrics. Throws glove::Error naming `name` if the sizes differ.

@@ -301,7 +301,8 @@ TEST(PoseInit, HadjustFrameOneSilhouette) {
 }
 
 // A 12 x 8 frame drawn by hand: the model's palm covers free space, its index misses a mask pixel
-// next to it, a mask pixel far from the model has no part, and one model pixel is over unknown.
+// next to it, a mask pixel far from the model has no part, one model pixel is over unknown, and a
+// thumb pixel lies over free space away from the mask's edge.
 TEST(RealEval, SilhouetteErrorPartsNameTheParts) {
   const int W = 12, H = 8;
   DepthImage obs(W, H), rendered(W, H);
@@ -322,18 +323,23 @@ TEST(RealEval, SilhouetteErrorPartsNameTheParts) {
   hand(6, 2);                                                  // missed, next to the index
   hand(11, 7);                                                 // missed, far from everything
   model(2, 4, HandPart::kForearm), obs.depth[at(2, 4)] = 0;    // over an unknown pixel
+  model(9, 0, HandPart::kThumb);  // over free space, no mask pixel among its 8 neighbours
   const SilhouetteErrorParts e =
       silhouette_error_parts("hand-drawn", obs, mask, rendered, labels, 3);
   EXPECT_EQ(e.model_only[int(HandPart::kPalm)], 2);
   EXPECT_EQ(e.mask_only[int(HandPart::kIndex)], 1);
   EXPECT_EQ(e.mask_only[0], 1);
+  EXPECT_EQ(e.model_only[int(HandPart::kThumb)], 1);
   EXPECT_EQ(e.model_over_unknown, 1);
   long total = 0;
   for (int k = 0; k < kNumHandParts; ++k) total += e.model_only[k] + e.mask_only[k];
-  EXPECT_EQ(total, 4);
+  EXPECT_EQ(total, 5);
+  // All but the thumb pixel touch the mask's edge; the lone mask pixel in the corner touches
+  // its own edge (and the image's).
+  EXPECT_EQ(e.at_mask_edge, 5);
   // The counts are exactly the pixels the IoU holds against the model.
   const FitMetrics m = fit_metrics("hand-drawn", obs, mask, rendered);
-  EXPECT_NEAR(m.iou, 5.0 / (5 + 4 + 1), 1e-12);
+  EXPECT_NEAR(m.iou, 5.0 / (5 + 5 + 1), 1e-12);
   labels.width = 5;
   EXPECT_THROW(silhouette_error_parts("hand-drawn", obs, mask, rendered, labels), Error);
 }

@@ -116,6 +116,12 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
     const json& e = m.at(model).at("frames").at(0).at("silhouette_errors");
     EXPECT_EQ(e.at("model_over_free_space_by_part").size(), 7u);
     EXPECT_EQ(e.at("mask_missed_by_nearest_part").size(), 8u);
+    // Those touching the mask's edge are some of all the error pixels.
+    long errors = e.at("model_over_unknown").get<long>();
+    for (const char* k : {"model_over_free_space_by_part", "mask_missed_by_nearest_part"})
+      for (const auto& [part, n] : e.at(k).items()) errors += n.get<long>();
+    EXPECT_GT(e.at("at_mask_edge").get<long>(), 0) << model;
+    EXPECT_LE(e.at("at_mask_edge").get<long>(), errors) << model;
     EXPECT_EQ(t.at("silhouette_errors"), e) << model;
   }
   EXPECT_TRUE(fs::exists(path("eval/report.html")));
