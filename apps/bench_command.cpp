@@ -149,7 +149,9 @@ void add_bench_command(CLI::App& app) {
   cal->add_option("--frames", a->frames, "frames F per run")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
-  cal->add_option("--K", a->K, "shape basis size")->check(CLI::Range(1, 5))->capture_default_str();
+  cal->add_option("--K", a->K, "shape basis size")
+      ->check(CLI::Range(1, kMaxShapeDims))
+      ->capture_default_str();
   cal->add_option("--tile", a->tile, "tile size")
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();
@@ -163,7 +165,7 @@ void add_bench_command(CLI::App& app) {
       ->capture_default_str();
   speed->add_option("--first-seed", a->first_seed, "first seed")->capture_default_str();
   speed->add_option("--K", a->K, "shape basis size")
-      ->check(CLI::Range(1, 5))
+      ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();
   speed->add_option("--tile", a->tile, "tile size")
       ->check(CLI::Range(16, 1024))

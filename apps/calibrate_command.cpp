@@ -162,7 +162,9 @@ void add_calibrate_command(CLI::App& app) {
   c->add_option("--frames", a->frames,
                 "frame manifest JSON, or a folder with intrinsics.json and N/depth.png")
       ->required();
-  c->add_option("--K", a->K, "shape basis size K")->check(CLI::Range(1, 5))->capture_default_str();
+  c->add_option("--K", a->K, "shape basis size K")
+      ->check(CLI::Range(1, kMaxShapeDims))
+      ->capture_default_str();
   c->add_option("--out", a->out, "output directory")->capture_default_str();
   c->add_option("--tile", a->tile, "tile size W = H")
       ->check(CLI::Range(16, 1024))

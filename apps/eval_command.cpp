@@ -266,7 +266,9 @@ void add_eval_command(CLI::App& app) {
                 "frame manifest JSON, or a folder with intrinsics.json, N/depth.png, N/mask.png")
       ->required();
   c->add_option("--out", a->out, "output directory")->capture_default_str();
-  c->add_option("--K", a->K, "shape basis size K")->check(CLI::Range(1, 5))->capture_default_str();
+  c->add_option("--K", a->K, "shape basis size K")
+      ->check(CLI::Range(1, kMaxShapeDims))
+      ->capture_default_str();
   c->add_option("--tile", a->tile, "tile size W = H")
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();

@@ -70,7 +70,7 @@ void add_init_command(CLI::App& app) {
       ->required();
   c->add_option("--out", a->out, "output: a frame manifest with the poses")->capture_default_str();
   c->add_option("--K", a->K, "shape basis size K (beta = beta_mean)")
-      ->check(CLI::Range(1, 5))
+      ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();
   c->add_option("--seed", a->seed, "random seed of the hypothesis search")->capture_default_str();
   c->add_option("--tile", a->tile, "tile size of the scoring")

@@ -98,7 +98,9 @@ void add_synth_command(CLI::App& app) {
   c->add_option("--frames", a->frames, "number of frames F")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
-  c->add_option("--K", a->K, "shape basis size K")->check(CLI::Range(1, 5))->capture_default_str();
+  c->add_option("--K", a->K, "shape basis size K")
+      ->check(CLI::Range(1, kMaxShapeDims))
+      ->capture_default_str();
   c->add_option("--seed", a->seed, "random seed (same seed, same result)")->capture_default_str();
   c->add_option("--tile", a->tile, "tile size W = H")
       ->check(CLI::Range(16, 1024))

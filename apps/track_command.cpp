@@ -141,7 +141,7 @@ void add_track_command(CLI::App& app) {
                 "personalized.json from glove calibrate, or 'template' (beta_mean)")
       ->capture_default_str();
   c->add_option("--K", a->K, "shape basis size of the template")
-      ->check(CLI::Range(1, 5))
+      ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();
   c->add_option("--tile", a->tracker.tile, "tile size of the per-frame fit")
       ->check(CLI::Range(16, 1024))

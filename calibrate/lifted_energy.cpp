@@ -67,6 +67,8 @@ Eigen::VectorXd LiftedEnergy::lower_bounds() const {
   for (int f = 0; f < num_frames(); ++f) lo.segment<kPoseDims>(f * kPoseDims) = lower_;
   if (shape_dims() > 0) {
     lo.tail(shape_dims()).setConstant(-options_.beta_sd_limit);
+    for (int k = kGlobalShapeDims; k < shape_dims(); ++k)
+      lo[num_frames() * kPoseDims + k] = -options_.local_sd_limit;
     lo[num_frames() * kPoseDims] = options_.beta1_min;
   }
   return lo;
@@ -77,6 +79,8 @@ Eigen::VectorXd LiftedEnergy::upper_bounds() const {
   for (int f = 0; f < num_frames(); ++f) hi.segment<kPoseDims>(f * kPoseDims) = upper_;
   if (shape_dims() > 0) {
     hi.tail(shape_dims()).setConstant(options_.beta_sd_limit);
+    for (int k = kGlobalShapeDims; k < shape_dims(); ++k)
+      hi[num_frames() * kPoseDims + k] = options_.local_sd_limit;
     hi[num_frames() * kPoseDims] = options_.beta1_max;
   }
   return hi;

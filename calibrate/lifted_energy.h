@@ -38,10 +38,18 @@ struct LiftedEnergyOptions {
   double prior_weight = 1e-7;
   // Central-difference widths for β_k. β_1 (scale): 0.04, which moves a fingertip ~7.5 mm, like
   // the 10 mm translation step; β_2..β_5 are in population SDs: 1 SD moves surfaces by up to
-  // 4.4-4.7 mm (β_2, β_3) and 1.5-1.7 mm (β_4, β_5).
-  std::array<double, 5> shape_steps = {0.04, 1.0, 1.0, 1.0, 1.0};
-  // Box for β: scale within ±50 %, the other components within ±4 SD.
-  double beta1_min = 0.5, beta1_max = 1.5, beta_sd_limit = 4.0;
+  // 4.4-4.7 mm (β_2, β_3) and 1.5-1.7 mm (β_4, β_5); the local thickness components (K > 5) in
+  // SDs as well, 1 SD moving one bone's flesh by up to ~1.5 mm.
+  std::array<double, kMaxShapeDims> shape_steps = [] {
+    std::array<double, kMaxShapeDims> s{};
+    s.fill(1.0);
+    s[0] = 0.04;
+    return s;
+  }();
+  // Box for β: scale within ±50 %, β_2..β_5 within ±4 SD, the local components (K > 5) within
+  // ±2 SD: one bone's flesh free on its own fits the sensor's edge as readily as the hand, so it
+  // is held to the population's 95 % (docs/model.md).
+  double beta1_min = 0.5, beta1_max = 1.5, beta_sd_limit = 4.0, local_sd_limit = 2.0;
   bool optimize_shape = true;  // false: poses only (β held at its initial value)
   // Multiplies every central-difference width (the pose's Table 1 steps and shape_steps): 1 is
   // the paper's; CalibrationOptions::step_scales runs finer ones after it.

@@ -6,6 +6,7 @@
 
 #include "common/error.h"
 #include "io/file.h"
+#include "model/shape_basis.h"
 
 namespace glove {
 
@@ -21,7 +22,9 @@ PersonalizedModel parse_personalized_model(const std::string& text, const std::s
   if (!j.contains("K") || !j["K"].is_number_integer())
     throw Error(what, "\"K\" (the number of shape parameters) is missing or not an integer");
   m.K = j["K"].get<int>();
-  if (m.K < 1 || m.K > 5) throw Error(what, "\"K\" is " + std::to_string(m.K) + ", not in 1..5");
+  if (m.K < 1 || m.K > kMaxShapeDims)
+    throw Error(what,
+                "\"K\" is " + std::to_string(m.K) + ", not in 1.." + std::to_string(kMaxShapeDims));
   if (!j.contains("beta") || !j["beta"].is_array())
     throw Error(what, "\"beta\" is missing or not an array");
   const auto& b = j["beta"];

@@ -16,8 +16,8 @@ struct PersonalizedModel {
   Handedness handedness = Handedness::kRight;
 };
 
-// Throws glove::Error naming the file: missing or unreadable, not JSON, K not in 1..5, beta not
-// K finite numbers, β_1 not positive, handedness not "right"/"left".
+// Throws glove::Error naming the file: missing or unreadable, not JSON, K not in 1..25
+// (kMaxShapeDims), beta not K finite numbers, β_1 not positive, handedness not "right"/"left".
 PersonalizedModel read_personalized_model(const std::string& path);
 PersonalizedModel parse_personalized_model(const std::string& text, const std::string& what);
 

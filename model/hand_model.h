@@ -28,7 +28,8 @@ struct UpsilonWorkspace {
 
 class HandModel {
  public:
-  // The right hand compiled into the library (from @webxr-input-profiles/assets), K in 1..5.
+  // The right hand compiled into the library (from @webxr-input-profiles/assets), K in 1..25
+  // (1..5 the paper's global basis, 6..25 adding local thickness; model/shape_basis.h).
   static HandModel load_default(int num_shape = 5, Handedness hand = Handedness::kRight);
   // A hand from a glb file of a RIGHT hand with the WebXR generic-hand skeleton (names and flat
   // layout); `hand` = kLeft mirrors it.

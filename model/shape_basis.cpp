@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "common/error.h"
 
@@ -16,7 +17,7 @@ constexpr double kFingerRatioSd = 0.05;   // β_3: phalanx length as a fraction 
 constexpr double kThicknessSd = 0.06;     // β_4: radial thickness as a fraction (assumed)
 constexpr double kPalmBreadthSd = 0.040;  // β_5: palm breadth at fixed length, fraction
 
-constexpr std::array<ShapeComponentInfo, kMaxShapeDims> kComponents = {{
+constexpr std::array<ShapeComponentInfo, kGlobalShapeDims> kGlobalComponents = {{
     {"size", kSizeSd, "uniform scale about the wrist (the template is beta = [1, 0, ...])"},
     {"elongation", 1.0, "hand length up and breadth down by 2.3 % each (1 SD of L/B)"},
     {"finger_palm_ratio", 1.0,
@@ -78,9 +79,68 @@ Eigen::Matrix3Xd follow_bones(const HandTemplate& t,
   return out;
 }
 
+// The joints with flesh of their own, in joint order: all but the five tips.
+std::array<int, kLocalShapeDims> local_joints() {
+  std::array<int, kLocalShapeDims> out{};
+  int n = 0;
+  for (int j = 0; j < kNumJoints; ++j)
+    if (j == kWristJoint || joint_child(j) >= 0) out.at(n++) = j;
+  return out;
+}
+
+// V_4's field, the flesh moved radially away from the axis of each bone it is skinned to, but
+// only the parts carried by skin weights of joints with keep(j).
+template <class Keep>
+Eigen::Matrix3Xd flesh_thickness(const HandTemplate& t, Keep keep) {
+  const auto& L = t.joints;
+  const auto& parents = joint_parents();
+  Eigen::Matrix3Xd V = Eigen::Matrix3Xd::Zero(3, t.vertices.cols());
+  for (int v = 0; v < t.vertices.cols(); ++v) {
+    const Eigen::Vector3d p = t.vertices.col(v);
+    for (int i = 0; i < kMaxInfluences; ++i) {
+      const double w = t.skin_weights(i, v);
+      const int j = t.skin_joints(i, v);
+      if (w == 0 || !keep(j)) continue;
+      // A bone runs from joint j to its child; tips use the bone that ends at them, and the
+      // wrist (no single child) the bone to the middle finger's metacarpal.
+      int a = j, b = joint_child(j);
+      if (j == kWristJoint) b = digit_joint(kMiddle, 0);
+      if (b < 0) a = parents[j], b = j;
+      const Eigen::Vector3d axis = (L.col(b) - L.col(a)).normalized();
+      const Eigen::Vector3d rel = p - L.col(a);
+      V.col(v) += w * kThicknessSd * (rel - rel.dot(axis) * axis);
+    }
+  }
+  return V;
+}
+
 }  // namespace
 
-const std::array<ShapeComponentInfo, kMaxShapeDims>& shape_components() { return kComponents; }
+const std::array<ShapeComponentInfo, kMaxShapeDims>& shape_components() {
+  static const std::array<std::string, kLocalShapeDims> names = [] {
+    std::array<std::string, kLocalShapeDims> n;
+    const std::array<int, kLocalShapeDims> joints = local_joints();
+    for (int k = 0; k < kLocalShapeDims; ++k)
+      n[k] = std::string("thickness_") + joint_names()[joints[k]];
+    return n;
+  }();
+  static const std::array<ShapeComponentInfo, kMaxShapeDims> all = [] {
+    std::array<ShapeComponentInfo, kMaxShapeDims> a{};
+    for (int k = 0; k < kGlobalShapeDims; ++k) a[k] = kGlobalComponents[k];
+    for (int k = 0; k < kLocalShapeDims; ++k)
+      a[kGlobalShapeDims + k] = {names[k], 1.0,
+                                 "flesh 6 % further from the bone axis, on this joint's skin "
+                                 "weights only (a part of thickness)"};
+    return a;
+  }();
+  return all;
+}
+
+int ShapeBasis::local_component_joint(int k) {
+  if (k < kGlobalShapeDims || k >= kMaxShapeDims)
+    throw Error("shape basis", "component " + std::to_string(k) + " is not a local one");
+  return local_joints()[k - kGlobalShapeDims];
+}
 
 ShapeBasis::ShapeBasis(const HandTemplate& t, int num_components) {
   if (num_components < 1 || num_components > kMaxShapeDims)
@@ -136,28 +196,8 @@ ShapeBasis::ShapeBasis(const HandTemplate& t, int num_components) {
     joint_basis_.push_back(D);
   }
   // 4: thickness: flesh moves radially away from the axis of each bone it is skinned to.
-  {
-    Eigen::Matrix3Xd V = Eigen::Matrix3Xd::Zero(3, t.vertices.cols());
-    const auto& parents = joint_parents();
-    for (int v = 0; v < t.vertices.cols(); ++v) {
-      const Eigen::Vector3d p = t.vertices.col(v);
-      for (int i = 0; i < kMaxInfluences; ++i) {
-        const double w = t.skin_weights(i, v);
-        if (w == 0) continue;
-        int j = t.skin_joints(i, v);
-        // A bone runs from joint j to its child; tips use the bone that ends at them, and the
-        // wrist (no single child) the bone to the middle finger's metacarpal.
-        int a = j, b = joint_child(j);
-        if (j == kWristJoint) b = digit_joint(kMiddle, 0);
-        if (b < 0) a = parents[j], b = j;
-        const Eigen::Vector3d axis = (L.col(b) - L.col(a)).normalized();
-        const Eigen::Vector3d rel = p - L.col(a);
-        V.col(v) += w * kThicknessSd * (rel - rel.dot(axis) * axis);
-      }
-    }
-    vertex_basis_.push_back(V);
-    joint_basis_.push_back(JointMat::Zero());
-  }
+  vertex_basis_.push_back(flesh_thickness(t, [](int) { return true; }));
+  joint_basis_.push_back(JointMat::Zero());
   // 5: palm breadth: knuckles (and whole fingers with them) spread about the midline.
   {
     JointMat D = JointMat::Zero();
@@ -181,6 +221,15 @@ ShapeBasis::ShapeBasis(const HandTemplate& t, int num_components) {
           V.col(v) += t.skin_weights(i, v) * (spread(t.vertices.col(v)) - D.col(kWristJoint));
     vertex_basis_.push_back(V);
     joint_basis_.push_back(D);
+  }
+  // 6..25: thickness bone by bone. Their sum is component 4, tips included: a tip's weights
+  // belong to the last phalanx, whose bone ends at it (flesh_thickness), so they go with it.
+  for (const int j : local_joints()) {
+    const int tip = joint_child(j) >= 0 && joint_child(joint_child(j)) < 0 && j != kWristJoint
+                        ? joint_child(j)
+                        : -1;
+    vertex_basis_.push_back(flesh_thickness(t, [&](int i) { return i == j || i == tip; }));
+    joint_basis_.push_back(JointMat::Zero());
   }
   // β_1 scales about the wrist; keep the wrist fixed under every other component too, so the
   // global pose always pivots at the shaped wrist (a constant shift is still a linear field).

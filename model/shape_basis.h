@@ -1,7 +1,10 @@
 #pragma once
-// The linear shape basis of paper eq. (1): V(β) = Σ β_k V_k, L(β) = Σ β_k L_k, K = 1..5.
-// V_1, L_1 is the template; V_2..V_5 are displacement fields built from hand anthropometry,
-// scaled so that β_k = 1 is one population standard deviation (docs/model.md).
+// The linear shape basis of paper eq. (1): V(β) = Σ β_k V_k, L(β) = Σ β_k L_k.
+// V_1, L_1 is the template; V_2..V_5 are global displacement fields built from hand
+// anthropometry, scaled so that β_k = 1 is one population standard deviation (docs/model.md).
+// K = 1..5 is the paper's basis. K = 6..25 appends local components, one per bone: the flesh
+// thickness of V_4 split by the joint each vertex is skinned to (wrist, then digit by digit), so
+// single phalanges and metacarpals can be thinner or thicker than the rest of the hand.
 #include <array>
 #include <string_view>
 #include <vector>
@@ -13,7 +16,9 @@
 
 namespace glove {
 
-inline constexpr int kMaxShapeDims = 5;
+inline constexpr int kGlobalShapeDims = 5;  // the paper's K = 5
+inline constexpr int kLocalShapeDims = 20;  // one per joint with flesh: every joint but the tips
+inline constexpr int kMaxShapeDims = kGlobalShapeDims + kLocalShapeDims;
 
 struct ShapeComponentInfo {
   std::string_view name;
@@ -26,6 +31,8 @@ class ShapeBasis {
  public:
   ShapeBasis() = default;
   ShapeBasis(const HandTemplate& t, int num_components);
+  // The template joint whose flesh local component k (0-based, k >= kGlobalShapeDims) thickens.
+  static int local_component_joint(int k);
 
   int num_components() const { return static_cast<int>(vertex_basis_.size()); }
   const Eigen::Matrix3Xd& vertex_component(int k) const { return vertex_basis_[k]; }  // V_{k+1}

@@ -149,6 +149,28 @@ TEST(LiftedEnergy, LinearizeAgreesWithEvaluateAndSeesTheShape) {
   EXPECT_TRUE((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all());
 }
 
+// The box the solver sees for β: β_1 within [0.5, 1.5], β_2..β_5 within ±4 SD, the local
+// thickness components (K > 5) within ±2 SD.
+TEST(LiftedEnergy, LocalShapeComponentsHaveTheNarrowerBox) {
+  const HandModel model = HandModel::load_default(7);
+  SyntheticOptions so;
+  so.frames = 1;
+  so.shape_dims = 7;
+  so.tile_size = 32;
+  const SyntheticSubject s = make_synthetic_subject(model, PosePrior::default_prior(), so);
+  const TileRenderer r(model.triangles(), {}, 32, 32);
+  LiftedEnergy energy(model, r, s.frames, PosePrior::default_prior());
+  const Eigen::VectorXd lo = energy.lower_bounds(), hi = energy.upper_bounds();
+  ASSERT_EQ(lo.size(), kPoseDims + 7);
+  EXPECT_EQ(lo[kPoseDims], 0.5);
+  EXPECT_EQ(hi[kPoseDims], 1.5);
+  for (int k = 1; k < 7; ++k) {
+    const double limit = k < kGlobalShapeDims ? 4.0 : 2.0;
+    EXPECT_EQ(lo[kPoseDims + k], -limit) << k;
+    EXPECT_EQ(hi[kPoseDims + k], limit) << k;
+  }
+}
+
 // The normal equations linearize() accumulates (digit columns drawn as the moving triangles over
 // the rest, a fused residual pass, only informative pixels) equal those of the plain definition:
 // every stencil mesh rendered whole, eq. (12) per pixel, JᵀJ and Jᵀr summed in double.

@@ -192,9 +192,46 @@ TEST(ShapeBasis, MeanShapeIsTheTemplateAndBeta1Scales) {
   EXPECT_LT((basis.vertices(b) - 1.1 * m.hand_template().vertices).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_LT((basis.joints(b) - 1.1 * m.hand_template().joints).cwiseAbs().maxCoeff(), 1e-12);
   for (int k = 1; k <= 5; ++k) EXPECT_EQ(HandModel::load_default(k).num_shape_params(), k);
-  EXPECT_THROW(HandModel::load_default(6), Error);
+  EXPECT_EQ(HandModel::load_default(kMaxShapeDims).num_shape_params(), kMaxShapeDims);
+  EXPECT_THROW(HandModel::load_default(kMaxShapeDims + 1), Error);
   EXPECT_THROW(HandModel::load_default(0), Error);
   EXPECT_THROW(basis.vertices(Eigen::VectorXd::Ones(6)), Error);
+}
+
+// The local components (K > 5) split thickness (β_4) bone by bone: they add up to it exactly,
+// each moves only flesh skinned to its joint (or to the tip its last phalanx ends at), radially,
+// and none moves a joint.
+TEST(ShapeBasis, LocalComponentsSplitThicknessByBone) {
+  const HandModel m = HandModel::load_default(kMaxShapeDims);
+  const HandTemplate& t = m.hand_template();
+  const ShapeBasis& basis = m.shape_basis();
+  Eigen::Matrix3Xd sum = Eigen::Matrix3Xd::Zero(3, t.vertices.cols());
+  std::set<int> joints;
+  for (int k = kGlobalShapeDims; k < kMaxShapeDims; ++k) {
+    const int j = ShapeBasis::local_component_joint(k);
+    joints.insert(j);
+    EXPECT_TRUE(j == kWristJoint || joint_child(j) >= 0) << "a tip has no flesh of its own: " << j;
+    EXPECT_EQ(std::string(shape_components()[k].name),
+              std::string("thickness_") + joint_names()[j]);
+    const Eigen::Matrix3Xd& V = basis.vertex_component(k);
+    EXPECT_EQ(basis.joint_component(k).cwiseAbs().maxCoeff(), 0.0) << k;
+    EXPECT_GT(V.colwise().norm().maxCoeff(), 1e-4) << "component " << k << " moves nothing";
+    const int child = joint_child(j);
+    const int tip = j != kWristJoint && child >= 0 && joint_child(child) < 0 ? child : -1;
+    for (int v = 0; v < t.vertices.cols(); ++v) {
+      double w = 0;
+      for (int i = 0; i < kMaxInfluences; ++i)
+        if (t.skin_joints(i, v) == j || t.skin_joints(i, v) == tip) w += t.skin_weights(i, v);
+      if (w == 0) {
+        EXPECT_EQ(V.col(v).norm(), 0.0) << "component " << k << ", vertex " << v;
+      }
+    }
+    sum += V;
+  }
+  EXPECT_EQ(int(joints.size()), kLocalShapeDims);
+  EXPECT_LT((sum - basis.vertex_component(3)).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_THROW(ShapeBasis::local_component_joint(2), Error);
+  EXPECT_THROW(ShapeBasis::local_component_joint(kMaxShapeDims), Error);
 }
 
 TEST(ShapeBasis, ComponentsChangeTheDocumentedMeasurements) {

@@ -205,7 +205,7 @@ TEST(ModelFile, ParsesWhatCalibrateWritesAndRefusesBadFiles) {
   EXPECT_DOUBLE_EQ(m.beta[1], -0.5);
   EXPECT_EQ(m.handedness, Handedness::kLeft);
   for (const char* bad :
-       {"not json", "[1]", R"({"beta": [1]})", R"({"K": 6, "beta": [1]})",
+       {"not json", "[1]", R"({"beta": [1]})", R"({"K": 26, "beta": [1]})",
         R"({"K": 2, "beta": [1]})", R"({"K": 1, "beta": ["x"]})", R"({"K": 1, "beta": [-1]})",
         R"({"K": 1, "beta": [1], "handedness": 3})"}) {
     try {
