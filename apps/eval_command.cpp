@@ -27,6 +27,7 @@ struct EvalRealArgs {
   std::uint64_t seed = PoseInitOptions{}.seed;
   int init_restarts = RealEvalOptions{}.init.restarts;
   bool no_reinit = false;
+  bool holdout = false;
   std::vector<double> step_scales = RealEvalOptions{}.calibration.step_scales;
   int polish_rounds = RealEvalOptions{}.polish_rounds;
 };
@@ -133,6 +134,7 @@ void run_eval_real(const EvalRealArgs& a) {
   o.calibration.solver.max_iterations = a.max_iterations;
   o.calibration.step_scales = a.step_scales;
   o.polish_rounds = a.polish_rounds;
+  o.holdout = a.holdout;
   o.log = [](const std::string& s) { std::fprintf(stderr, "eval real: %s\n", s.c_str()); };
   const RealEvalResult r = evaluate_real_frames(set, o);
 
@@ -160,6 +162,30 @@ void run_eval_real(const EvalRealArgs& a) {
                                  {"kept", r.reinit_kept},
                                  {"first_energy", r.first_energy},
                                  {"reinit_energy", r.reinit_energy}};
+  if (r.holdout_run) {
+    const HoldoutEval& h = r.holdout;
+    nlohmann::ordered_json hf = nlohmann::ordered_json::array();
+    for (size_t f = 0; f < h.frames.size(); ++f)
+      hf.push_back({{"name", r.names[f]},
+                    {"iou", h.frames[f].iou},
+                    {"iou_excluding_unknown", h.frames[f].iou_known},
+                    {"depth_mae_mm", h.frames[f].depth_mae_mm},
+                    {"energy", h.frames[f].energy()},
+                    {"template_iou", T.frames[f].iou},
+                    {"beta", vec(h.betas[f])}});
+    m["holdout"] = {
+        {"protocol",
+         "per frame: beta calibrated on the other frames, then this frame's pose alone fitted "
+         "with it; the template fit (beta_mean) sees no frame's shape either"},
+        {"total",
+         {{"iou", h.iou_mean},
+          {"iou_min", h.iou_min},
+          {"depth_mae_mm", h.depth_mae_mm},
+          {"template_iou", T.iou_mean},
+          {"template_depth_mae_mm", T.depth_mae_mm}}},
+        {"seconds", h.seconds},
+        {"frames", hf}};
+  }
   m["targets"] = {{"personalized_iou_min_ge_0.90", iou_ok},
                   {"personalized_depth_mae_le_8mm", mae_ok},
                   {"personalized_better_than_template", better}};
@@ -184,6 +210,12 @@ void run_eval_real(const EvalRealArgs& a) {
                          {"overlays",
                           "before = template (beta_mean, poses fitted alone), after = "
                           "personalized"}};
+  if (r.holdout_run) {
+    // Leave one out: each frame fitted with the β of the other frames.
+    flat["held-out personalized IoU mean"] = r.holdout.iou_mean;
+    flat["held-out personalized IoU min"] = r.holdout.iou_min;
+    flat["held-out personalized depth MAE (mm)"] = r.holdout.depth_mae_mm;
+  }
   const HandModel model = HandModel::load_default(a.K, set.frames.front().camera.handedness);
   CalibrationReportInputs in;
   in.title = "Real-data evaluation of " + set.source;
@@ -249,6 +281,16 @@ void run_eval_real(const EvalRealArgs& a) {
   if (r.reinit_run)
     std::printf("re-initialized with the personalized beta: energy %.4g -> %.4g, %s\n",
                 r.first_energy, r.reinit_energy, r.reinit_kept ? "kept" : "first fit kept");
+  if (r.holdout_run) {
+    const HoldoutEval& h = r.holdout;
+    std::printf("held out (beta from the other frames, the pose alone), IoU / MAE mm:\n");
+    for (size_t f = 0; f < h.frames.size(); ++f)
+      std::printf("  %-12s %6.3f %7.2f   (template %6.3f %7.2f)\n", r.names[f].c_str(),
+                  h.frames[f].iou, h.frames[f].depth_mae_mm, T.frames[f].iou,
+                  T.frames[f].depth_mae_mm);
+    std::printf("  %-12s %6.3f %7.2f   (template %6.3f %7.2f), %.1f s\n", "total", h.iou_mean,
+                h.depth_mae_mm, T.iou_mean, T.depth_mae_mm, h.seconds);
+  }
   std::printf("targets: IoU >= 0.90 every frame: %s; MAE <= 8 mm: %s; better than template: %s\n",
               iou_ok ? "yes" : "NO", mae_ok ? "yes" : "NO", better ? "yes" : "NO");
   std::printf("wrote %s/metrics.json and report.html\n", dir.c_str());
@@ -290,6 +332,9 @@ void add_eval_command(CLI::App& app) {
                 "rounds of the derivative-free pose polish after each fit (0: off)")
       ->check(CLI::Range(0, 1000))
       ->capture_default_str();
+  c->add_flag("--holdout", a->holdout,
+              "also leave one out: per frame, beta from the other frames, then this frame's "
+              "pose alone (metrics.json: holdout)");
   c->add_flag("--no-reinit", a->no_reinit,
               "skip re-initializing the fingers with the personalized beta and calibrating again");
   c->callback([a] { run_eval_real(*a); });

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <span>
 
 #include "common/error.h"
 
@@ -14,9 +15,29 @@ double since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// Frame f fitted with (pose, β): its metrics at its own resolution and in the tile; the render
+// and its part labels at its own resolution go to `depth` and `parts` when given.
+FitMetrics frame_metrics(const HandModel& model, const RealEvalResult& r, size_t f,
+                         const Pose& pose, const Eigen::VectorXd& beta, DepthImage* depth = nullptr,
+                         LabelImage* parts = nullptr) {
+  const Eigen::Matrix3Xf mesh = model.upsilon(pose, beta);
+  const PreparedImage& im = r.images[f];
+  const TileRenderer image_renderer(model.triangles(), model.triangle_parts(), im.camera.width,
+                                    im.camera.height);
+  DepthImage d;
+  const LabelImage labels = image_renderer.render_labels(mesh, im.camera, &d);
+  FitMetrics fm = fit_metrics(r.names[f], im.observed, im.mask, d);
+  const TileRenderer renderer(model.triangles(), {}, r.frames[f].observed.width,
+                              r.frames[f].observed.height);
+  fm.iou_tile = fit_metrics(r.names[f], r.frames[f].observed, r.tile_masks[f],
+                            renderer.render(mesh, r.frames[f].camera))
+                    .iou;
+  if (depth) *depth = std::move(d);
+  if (parts) *parts = labels;
+  return fm;
+}
+
 void measure(ModelEval& m, const HandModel& model, const RealEvalResult& r) {
-  const TileRenderer renderer(model.triangles(), {}, r.frames[0].observed.width,
-                              r.frames[0].observed.height);
   double abs_sum = 0;
   long n = 0;
   m.frames.clear();
@@ -24,19 +45,13 @@ void measure(ModelEval& m, const HandModel& model, const RealEvalResult& r) {
   m.error_parts.clear();
   m.iou_min = 1, m.iou_mean = 0, m.iou_known_mean = 0, m.iou_tile_mean = 0, m.energy = 0;
   for (size_t f = 0; f < r.frames.size(); ++f) {
-    const Eigen::Matrix3Xf mesh = model.upsilon(m.result.poses[f], m.result.beta);
     const PreparedImage& im = r.images[f];
-    const TileRenderer image_renderer(model.triangles(), model.triangle_parts(), im.camera.width,
-                                      im.camera.height);
     DepthImage depth;
-    const LabelImage parts = image_renderer.render_labels(mesh, im.camera, &depth);
+    LabelImage parts;
+    FitMetrics fm = frame_metrics(model, r, f, m.result.poses[f], m.result.beta, &depth, &parts);
     m.image_renders.push_back(std::move(depth));
-    FitMetrics fm = fit_metrics(r.names[f], im.observed, im.mask, m.image_renders.back());
     m.error_parts.push_back(
         silhouette_error_parts(r.names[f], im.observed, im.mask, m.image_renders.back(), parts));
-    fm.iou_tile = fit_metrics(r.names[f], r.frames[f].observed, r.tile_masks[f],
-                              renderer.render(mesh, r.frames[f].camera))
-                      .iou;
     fm.golden = m.result.energies_final[f].golden;
     fm.prior = m.result.energies_final[f].prior;
     abs_sum += fm.depth_mae_mm * fm.depth_pixels;
@@ -52,19 +67,59 @@ void measure(ModelEval& m, const HandModel& model, const RealEvalResult& r) {
 }
 
 // polish_pose on every fitted pose with the fit's β; energies_final follows.
-void polish(CalibrationResult& res, const HandModel& model, const RealEvalResult& r,
-            const RealEvalOptions& o) {
+void polish(CalibrationResult& res, const HandModel& model,
+            std::span<const CalibrationFrame> frames, const RealEvalOptions& o) {
   if (o.polish_rounds <= 0) return;
   const PosePrior& prior = o.init.prior ? *o.init.prior : PosePrior::default_prior();
-  for (size_t f = 0; f < r.frames.size(); ++f) {
+  for (size_t f = 0; f < frames.size(); ++f) {
     double e = 0;
     const Pose p =
-        polish_pose(r.frames[f], model, res.beta, res.poses[f], o.polish_rounds, o.init, &e);
+        polish_pose(frames[f], model, res.beta, res.poses[f], o.polish_rounds, o.init, &e);
     const double pri = o.init.prior_weight * prior.energy(p);
     if (e >= res.energies_final[f].golden + res.energies_final[f].prior) continue;
     res.poses[f] = p;
     res.energies_final[f] = {e - pri, pri};
   }
+}
+
+// RealEvalOptions::holdout.
+template <class Log>
+void run_holdout(RealEvalResult& r, const HandModel& model, const PosePrior& prior,
+                 const RealEvalOptions& o, const Log& log) {
+  const auto t = std::chrono::steady_clock::now();
+  HoldoutEval& h = r.holdout;
+  CalibrationOptions pose_only = o.calibration;
+  pose_only.energy.optimize_shape = false;
+  double abs_sum = 0;
+  long n = 0;
+  h.iou_min = 1;
+  for (size_t f = 0; f < r.frames.size(); ++f) {
+    std::vector<CalibrationFrame> others;
+    for (size_t g = 0; g < r.frames.size(); ++g)
+      if (g != f) others.push_back(r.frames[g]);
+    const Eigen::VectorXd beta =
+        calibrate(model, others, prior, o.calibration, model.mean_shape()).beta;
+    const std::vector<CalibrationFrame> one{r.frames[f]};
+    CalibrationResult fit = calibrate(model, one, prior, pose_only, beta);
+    polish(fit, model, one, o);
+    FitMetrics fm = frame_metrics(model, r, f, fit.poses[0], beta);
+    fm.golden = fit.energies_final[0].golden;
+    fm.prior = fit.energies_final[0].prior;
+    char line[256];
+    std::snprintf(line, sizeof line, "held out %s: IoU %.3f, depth MAE %.2f mm (template %.3f)",
+                  r.names[f].c_str(), fm.iou, fm.depth_mae_mm, r.template_fit.frames[f].iou);
+    log(line);
+    abs_sum += fm.depth_mae_mm * fm.depth_pixels;
+    n += fm.depth_pixels;
+    h.iou_mean += fm.iou / r.frames.size();
+    h.iou_min = std::min(h.iou_min, fm.iou);
+    h.betas.push_back(beta);
+    h.poses.push_back(fit.poses[0]);
+    h.frames.push_back(fm);
+  }
+  h.depth_mae_mm = n ? abs_sum / n : 0;
+  h.seconds = since(t);
+  r.holdout_run = true;
 }
 
 }  // namespace
@@ -157,6 +212,9 @@ RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& 
     if (f.camera.handedness != hand)
       throw Error(set.source, f.name + "'s intrinsics say a different hand than " +
                                   set.frames.front().name + "'s; evaluate one hand at a time");
+  if (o.holdout && set.frames.size() < 2)
+    throw Error(set.source, "the leave-one-out evaluation needs at least two frames, got " +
+                                std::to_string(set.frames.size()));
   const HandModel model = HandModel::load_default(o.K, hand);
   const Eigen::VectorXd beta0 = model.mean_shape();
 
@@ -188,7 +246,7 @@ RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& 
   tco.energy.optimize_shape = false;
   auto t = std::chrono::steady_clock::now();
   r.template_fit.result = calibrate(model, r.frames, prior, tco, beta0);
-  polish(r.template_fit.result, model, r, o);
+  polish(r.template_fit.result, model, r.frames, o);
   r.template_fit.seconds = since(t);
   measure(r.template_fit, model, r);
   log("template: " + r.template_fit.result.summary.brief_report());
@@ -219,10 +277,11 @@ RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& 
         (r.reinit_kept ? "; kept" : "; first kept"));
     if (r.reinit_kept) r.personalized.result = std::move(second);
   }
-  polish(r.personalized.result, model, r, o);
+  polish(r.personalized.result, model, r.frames, o);
   r.personalized.seconds = since(t);
   measure(r.personalized, model, r);
   log("personalized: " + r.personalized.result.summary.brief_report());
+  if (o.holdout) run_holdout(r, model, prior, o, log);
   return r;
 }
 

@@ -51,6 +51,12 @@ struct RealEvalOptions {
   // Rounds of polish_pose for every fitted pose (template and personalized, each with its β),
   // where the LM stopped on a silhouette step (0: off).
   int polish_rounds = 10;
+  // Leave one out (`glove eval real --holdout`): for every frame, β calibrated on the other
+  // frames (from the initializer's poses, `calibration` as for the main fit, no
+  // re-initialization), then that frame's pose alone fitted with it and polished as the template
+  // fit's are. The template fit (β_mean, poses alone) sees no frame's shape either, so the two
+  // compare how well each shape explains a frame it was not fitted to. Needs two frames or more.
+  bool holdout = false;
   // Called with a line of progress ("init frame 3: ...", "template: ...").
   std::function<void(const std::string&)> log;
 };
@@ -104,6 +110,16 @@ struct ModelEval {
   double iou_known_mean = 0, iou_tile_mean = 0;
 };
 
+// RealEvalOptions::holdout's result: per frame, the shape calibrated on the other frames and the
+// metrics of the frame's own pose fit with it, at the frame's resolution (iou_tile included).
+struct HoldoutEval {
+  std::vector<Eigen::VectorXd> betas;
+  std::vector<Pose> poses;
+  std::vector<FitMetrics> frames;
+  double iou_mean = 0, iou_min = 0, depth_mae_mm = 0;  // depth MAE pooled over the frames
+  double seconds = 0;
+};
+
 struct RealEvalResult {
   std::string source;
   std::vector<std::string> names;
@@ -118,6 +134,8 @@ struct RealEvalResult {
   // personalized.seconds includes it.
   bool reinit_run = false, reinit_kept = false;
   double first_energy = 0, reinit_energy = 0;
+  bool holdout_run = false;
+  HoldoutEval holdout;
 };
 
 // The metrics of `rendered` against `observed` (classified as by classify_observation: hand
@@ -126,7 +144,8 @@ struct RealEvalResult {
 FitMetrics fit_metrics(const std::string& name, const DepthImage& observed, const LabelImage& mask,
                        const DepthImage& rendered);
 
-// Runs the evaluation. Throws glove::Error for unusable frames.
+// Runs the evaluation. Throws glove::Error for unusable frames, and for a leave-one-out
+// evaluation of fewer than two.
 RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& options = {});
 
 }  // namespace glove

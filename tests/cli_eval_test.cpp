@@ -127,6 +127,59 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
   EXPECT_TRUE(fs::exists(path("eval/report.html")));
 }
 
+// Leave one out on two frames of a larger hand than the template, in two poses: each frame is
+// fitted with the β of the other (so the two folds differ), and metrics.json says so beside the
+// template's figures.
+TEST_F(CliEval, EvalRealHoldoutFitsEachFrameWithTheOthersShape) {
+  const HandModel model = HandModel::load_default(2);
+  const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
+  const TileRenderer renderer(model.triangles(), {}, K.width, K.height);
+  Eigen::VectorXd beta = model.mean_shape();
+  beta[0] = 1.08;
+  json frames = json::array();
+  for (int f = 0; f < 2; ++f) {
+    Pose p = facing_pose(model);
+    p[digit_param(kMiddle, kSlotProximalFlexion)] = 0.5 * f;
+    const DepthImage d = renderer.render(model.upsilon(p, beta), K);
+    const std::string n = "big" + std::to_string(f);
+    fs::create_directories(dir_ / n);
+    write_depth_png_mm(path(n + "/depth.png"), d);
+    write_mask_png(path(n + "/mask.png"), coverage_mask(d));
+    frames.push_back({{"depth", n + "/depth.png"}, {"mask", n + "/mask.png"}});
+  }
+  std::ofstream(path("two.json")) << json{{"intrinsics", "cam.json"}, {"frames", frames}}.dump(2);
+  const RunResult r = run("eval real --frames '" + path("two.json") +
+                          "' --K 2 --tile 64 --max-iterations 2 --init-restarts 1 --holdout "
+                          "--no-reinit --out '" +
+                          path("eval") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("held out"), std::string::npos) << r.out;
+  const json m = json::parse(slurp(path("eval/metrics.json")));
+  const json& h = m.at("holdout");
+  ASSERT_EQ(h.at("frames").size(), 2u);
+  double mean = 0;
+  for (int f = 0; f < 2; ++f) {
+    const json& hf = h.at("frames").at(f);
+    EXPECT_GT(hf.at("iou").get<double>(), 0.7) << f;
+    EXPECT_EQ(hf.at("beta").size(), 2u);
+    EXPECT_EQ(hf.at("template_iou"), m.at("template").at("frames").at(f).at("iou"));
+    mean += hf.at("iou").get<double>() / 2;
+  }
+  EXPECT_NEAR(h.at("total").at("iou").get<double>(), mean, 1e-12);
+  // Each fold saw one frame only, and not the same one.
+  EXPECT_NE(h.at("frames").at(0).at("beta"), h.at("frames").at(1).at("beta"));
+  EXPECT_EQ(h.at("total").at("template_iou"), m.at("template").at("total").at("iou"));
+}
+
+TEST_F(CliEval, EvalRealHoldoutRefusesASingleFrame) {
+  const RunResult r = run("eval real --frames '" + path("manifest.json") + "' --holdout --out '" +
+                          path("eval") + "'");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("at least two frames"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(path("manifest.json")), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("eval")));
+}
+
 TEST_F(CliEval, EvalRealRefusesFramesWithoutMasks) {
   std::ofstream(path("manifest.json"))
       << json{{"intrinsics", "cam.json"}, {"frames", {{{"depth", "1/depth.png"}}}}}.dump(2);
