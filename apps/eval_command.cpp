@@ -59,13 +59,12 @@ nlohmann::ordered_json error_parts_json(const SilhouetteErrorParts& e) {
           {"at_mask_edge", e.at_mask_edge}};
 }
 
-// The share of a fit's silhouette error pixels (all frames) that `n` is, as "82 %".
-std::string percent(long n, const ModelEval& m) {
-  const SilhouetteErrorParts t = total_error_parts(m);
+// The share of the silhouette error pixels in `t` that touch the mask's edge, as "82 %".
+std::string edge_percent(const SilhouetteErrorParts& t) {
   long all = t.model_over_unknown;
   for (int k = 0; k < kNumHandParts; ++k) all += t.model_only[k] + t.mask_only[k];
   char s[32];
-  std::snprintf(s, sizeof s, "%.0f %%", all ? 100.0 * double(n) / double(all) : 0.0);
+  std::snprintf(s, sizeof s, "%.0f %%", all ? 100.0 * double(t.at_mask_edge) / double(all) : 0.0);
   return s;
 }
 
@@ -140,6 +139,7 @@ void run_eval_real(const EvalRealArgs& a) {
 
   // Targets of issue 4 §4.
   const ModelEval &T = r.template_fit, &P = r.personalized;
+  const SilhouetteErrorParts Te = total_error_parts(T), Pe = total_error_parts(P);
   const bool iou_ok = P.iou_min >= 0.90, mae_ok = P.depth_mae_mm <= 8.0,
              better = P.iou_mean > T.iou_mean && P.depth_mae_mm < T.depth_mae_mm;
   nlohmann::ordered_json m;
@@ -234,9 +234,9 @@ void run_eval_real(const EvalRealArgs& a) {
       "encloses: sensor shadows beside a bent finger). The IoU counts red and amber against "
       "the model; IoU* leaves amber out. Summed over the frames, the personalized fit's red "
       "pixels lie on " +
-      part_list(total_error_parts(P).model_only, false) + "; its blue pixels lie nearest to " +
-      part_list(total_error_parts(P).mask_only, true) +
-      ". Of all its red, amber and blue pixels, " + percent(total_error_parts(P).at_mask_edge, P) +
+      part_list(Pe.model_only, false) + "; its blue pixels lie nearest to " +
+      part_list(Pe.mask_only, true) + ". Of all its red, amber and blue pixels, " +
+      edge_percent(Pe) +
       " touch the mask's edge (a pixel across it among their 8 neighbours): a contour off by "
       "one pixel rather than a misplaced part (metrics.json: silhouette_errors, per frame).";
   for (size_t f = 0; f < r.frames.size(); ++f) {
@@ -267,15 +267,13 @@ void run_eval_real(const EvalRealArgs& a) {
       a.tile, a.tile);
   std::printf("silhouette errors, pixels over all frames (template / personalized), by part:\n");
   std::printf("  %-9s %15s %15s\n", "part", "model over free", "mask missed");
-  const SilhouetteErrorParts Te = total_error_parts(T), Pe = total_error_parts(P);
   for (int k = 0; k < kNumHandParts; ++k)
     std::printf("  %-9s %7ld / %5ld %7ld / %5ld\n", k == 0 ? "(none)" : hand_part_name(HandPart(k)),
                 Te.model_only[k], Pe.model_only[k], Te.mask_only[k], Pe.mask_only[k]);
   std::printf("  model over unknown (wrist, forearm, shadows): %ld / %ld\n", Te.model_over_unknown,
               Pe.model_over_unknown);
   std::printf("  of all these, touching the mask's edge: %ld / %ld (%s / %s)\n", Te.at_mask_edge,
-              Pe.at_mask_edge, percent(Te.at_mask_edge, T).c_str(),
-              percent(Pe.at_mask_edge, P).c_str());
+              Pe.at_mask_edge, edge_percent(Te).c_str(), edge_percent(Pe).c_str());
   std::printf("beta  %s; init %.1f s, template %.1f s, personalized %.1f s\n",
               format_vector(P.result.beta).c_str(), r.init_seconds, T.seconds, P.seconds);
   if (r.reinit_run)
