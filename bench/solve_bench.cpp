@@ -11,7 +11,7 @@ namespace {
 
 constexpr int kP = 28, kK = 5, kRows = 65536;
 
-void BM_AccumulateFloatRowMajor(benchmark::State& state) {
+void BM_AccumulateFloatColumnMajor(benchmark::State& state) {
   const int rows = static_cast<int>(state.range(0));
   std::mt19937 rng(1);
   std::uniform_real_distribution<float> U(-1, 1);
@@ -26,7 +26,7 @@ void BM_AccumulateFloatRowMajor(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * rows);
   state.SetBytesProcessed(state.iterations() * rows * (kP + kK + 1) * sizeof(float));
 }
-BENCHMARK(BM_AccumulateFloatRowMajor)->Arg(kRows)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_AccumulateFloatColumnMajor)->Arg(kRows)->Unit(benchmark::kMillisecond);
 
 void BM_AccumulateDoubleColMajor(benchmark::State& state) {
   const int rows = static_cast<int>(state.range(0));

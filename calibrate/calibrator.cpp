@@ -47,6 +47,11 @@ CalibrationResult calibrate(const HandModel& model, std::span<const CalibrationF
   energy.set_fixed_shape(out.beta_initial);
   for (const auto& f : frames) out.poses_initial.push_back(f.initial_pose);
   Eigen::VectorXd x = energy.pack(out.poses_initial, out.beta_initial);
+  // The solver starts from the start point projected onto the box (eq. 10's Π); the initial
+  // figures are of that point, so they match summary.initial_energy.
+  x = x.cwiseMax(energy.lower_bounds()).cwiseMin(energy.upper_bounds());
+  out.beta_initial = energy.beta(x);
+  for (int f = 0; f < energy.num_frames(); ++f) out.poses_initial[f] = energy.pose(x, f);
   out.energies_initial = energy.frame_energies(x);
   for (size_t i = 0; i < options.step_scales.size(); ++i) {
     LiftedEnergyOptions eo = options.energy;

@@ -296,7 +296,9 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
             tile_row(2 + 2 * k, v, d_hi);
             golden_residuals_signed(o, d_lo, len, trunc, r_lo);
             golden_residuals_signed(o, d_hi, len, trunc, r_hi);
-            const float s = scale / static_cast<float>(widths_[k]);
+            // A parameter whose box has no width (β_1 pinned by beta1_min = beta1_max) has no
+            // derivative: a zero column, not 0 · ∞.
+            const float s = widths_[k] > 0 ? scale / static_cast<float>(widths_[k]) : 0.0f;
             float* dk = roi_difference_.data() + size_t(k) * n_roi + idx;
             for (int p = 0; p < len; ++p) {
               dk[p] = (r_hi[p] - r_lo[p]) * s;
@@ -320,8 +322,15 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
       for (int i = 0; i < rows; ++i) jk[i] = dk[rows_[i]];
     }
     neq.add_rows(f, jacobian_, pixel_residual_);
-    double frame_energy = 0;
-    for (int p = 0; p < rows; ++p) frame_energy += double(pixel_residual_[p]) * pixel_residual_[p];
+    // From the unscaled residuals, squared in double and divided by WH, as golden_energy() does:
+    // the solver compares this E(x) with evaluate()'s, and the float 1/√(WH) is exact only when
+    // WH is a power of four.
+    double golden = 0;
+    for (int p = 0; p < rows; ++p) {
+      const double r = roi_residual_[rows_[p]];
+      golden += r * r;
+    }
+    double frame_energy = golden / P;
     // Pose prior rows: sqrt(λ) Lᵀ (θ_a − μ), Jacobian sqrt(λ) Lᵀ on the articulation columns.
     if (options_.prior_weight > 0) {
       Eigen::MatrixXd Jp = Eigen::MatrixXd::Zero(kArticulationDims, kPoseDims);

@@ -262,6 +262,7 @@ LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen
           ++sum.step_expansions;
         }
         rec.proposed_energy = best;
+        rec.step_norm = (x_prop - x).norm();  // of the step taken, expanded or not
         rel_decrease = (energy - best) / energy;
         x = x_prop;
         energy = best;

@@ -139,7 +139,7 @@ TEST(LiftedEnergy, LinearizeAgreesWithEvaluateAndSeesTheShape) {
   BlockArrowNormalEquations neq(energy.layout());
   const double e_lin = energy.linearize(x, neq);
   const double e_eval = energy.evaluate(x);
-  EXPECT_NEAR(e_lin, e_eval, 1e-6 * e_eval);  // float residual sums vs double
+  EXPECT_NEAR(e_lin, e_eval, 1e-12 * e_eval);  // the same residuals, summed in another order
   // Shrinking must lower the energy: the gradient Jᵀr on β_1 points that way (E'/2 gradient is
   // Jᵀr, and the step is x − δ).
   EXPECT_GT(neq.g_shape()[0], 0.0);
@@ -147,6 +147,79 @@ TEST(LiftedEnergy, LinearizeAgreesWithEvaluateAndSeesTheShape) {
   // Every bound of x is respected by the box the solver sees.
   const Eigen::VectorXd lo = energy.lower_bounds(), hi = energy.upper_bounds();
   EXPECT_TRUE((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all());
+}
+
+// The solver takes E(x0) from linearize() and compares it with evaluate()'s: they must agree at
+// a tile whose 1/√(WH) is not exact in float (96 x 96) as well.
+TEST(LiftedEnergy, LinearizeAgreesWithEvaluateAtAnyTileSize) {
+  const HandModel model = HandModel::load_default(2);
+  SyntheticOptions so;
+  so.frames = 2;
+  so.shape_dims = 2;
+  so.tile_size = 96;
+  so.seed = 9;
+  const PosePrior& prior = PosePrior::default_prior();
+  const SyntheticSubject s = make_synthetic_subject(model, prior, so);
+  const TileRenderer r(model.triangles(), {}, 96, 96);
+  LiftedEnergy energy(model, r, s.frames, prior);
+  std::vector<Pose> init;
+  for (const auto& f : s.frames) init.push_back(f.initial_pose);
+  Eigen::VectorXd b = model.mean_shape();
+  b[0] = 1.06;
+  const Eigen::VectorXd x = energy.pack(init, b);
+  BlockArrowNormalEquations neq(energy.layout());
+  const double e_lin = energy.linearize(x, neq);
+  const double e_eval = energy.evaluate(x);
+  ASSERT_GT(e_eval, 0.0);
+  EXPECT_NEAR(e_lin, e_eval, 1e-12 * e_eval);
+}
+
+// β_1 pinned (beta1_min = beta1_max, a known hand size): its column is zero, not NaN, so the
+// normal equations stay finite and the calibration still fits the poses and the other β.
+TEST(LiftedEnergy, APinnedScaleHasAZeroColumn) {
+  const HandModel model = HandModel::load_default(2);
+  const PosePrior& prior = PosePrior::default_prior();
+  const SyntheticSubject s = two_frame_subject(model, prior, 9);
+  const TileRenderer r(model.triangles(), {}, 64, 64);
+  LiftedEnergyOptions eo;
+  eo.beta1_min = eo.beta1_max = 1.0;
+  LiftedEnergy energy(model, r, s.frames, prior, eo);
+  std::vector<Pose> init;
+  for (const auto& f : s.frames) init.push_back(f.initial_pose);
+  const Eigen::VectorXd x = energy.pack(init, model.mean_shape());
+  BlockArrowNormalEquations neq(energy.layout());
+  energy.linearize(x, neq);
+  EXPECT_TRUE(neq.C().allFinite());
+  EXPECT_TRUE(neq.g_shape().allFinite());
+  EXPECT_EQ(neq.g_shape()[0], 0.0);
+  EXPECT_EQ(neq.C()(0, 0), 0.0);
+  for (int f = 0; f < 2; ++f) {
+    EXPECT_TRUE(neq.A(f).allFinite()) << f;
+    EXPECT_TRUE(neq.B(f).allFinite()) << f;
+  }
+  CalibrationOptions co;
+  co.energy = eo;
+  const CalibrationResult res = calibrate(model, s.frames, prior, co);
+  EXPECT_GT(res.summary.accepted_steps, 0);
+  EXPECT_LT(res.summary.final_energy, res.summary.initial_energy);
+  EXPECT_EQ(res.beta[0], 1.0);
+}
+
+// A start outside the box is projected before the solve; the initial figures the result reports
+// are of that projected start, so they add up to the summary's initial energy.
+TEST(Calibration, InitialFiguresAreOfTheProjectedStart) {
+  const HandModel model = HandModel::load_default(2);
+  const PosePrior& prior = PosePrior::default_prior();
+  const SyntheticSubject s = two_frame_subject(model, prior, 9);
+  Eigen::VectorXd b0 = model.mean_shape();
+  b0[1] = 6.0;  // beyond the ±4 SD box
+  CalibrationOptions co;
+  co.solver.max_iterations = 2;
+  const CalibrationResult res = calibrate(model, s.frames, prior, co, b0);
+  EXPECT_EQ(res.beta_initial[1], 4.0);
+  double e0 = 0;
+  for (const auto& e : res.energies_initial) e0 += e.golden + e.prior;
+  EXPECT_NEAR(e0, res.summary.initial_energy, 1e-12 * e0);
 }
 
 // The box the solver sees for β: β_1 within [0.5, 1.5], β_2..β_5 within ±4 SD, the local

@@ -288,6 +288,23 @@ TEST(ProjectedLM, TooManyRejections) {
   EXPECT_GT(s2.final_damping, o.max_damping);
 }
 
+// With step expansion the record's step length is that of the step taken (x − 2^e δ), so it is
+// the distance the iterate moved.
+TEST(ProjectedLM, StepNormIsThatOfTheExpandedStep) {
+  ExpProblem p(2);
+  const Eigen::VectorXd x0 = start_point(p);
+  Eigen::VectorXd x = x0;
+  LevenbergMarquardtOptions o = tight();
+  o.initial_damping = 1e3;  // a short first step, so lengthening it pays
+  o.max_step_expansions = 3;
+  o.max_iterations = 1;
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  ASSERT_EQ(s.accepted_steps, 1);
+  ASSERT_GT(s.step_expansions, 0);
+  ASSERT_EQ(s.history.size(), 2u);
+  EXPECT_NEAR(s.history[1].step_norm, (x - x0).norm(), 1e-12 * (x - x0).norm());
+}
+
 TEST(ProjectedLM, StartAtMinimumStopsImmediately) {
   ExpProblem p(2);
   Eigen::VectorXd x = p.truth_;
