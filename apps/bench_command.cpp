@@ -159,7 +159,9 @@ void add_bench_command(CLI::App& app) {
   cal->add_option("--json", a->out, "also write the figures to this JSON file");
   cal->callback([a] { bench_calibration(*a); });
   auto* speed = bench->add_subcommand("speed", "Calibration time for several frame counts");
-  speed->add_option("--frames", a->frame_counts, "frame counts F")->capture_default_str();
+  speed->add_option("--frames", a->frame_counts, "frame counts F")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
   speed->add_option("--repeats", a->repeats, "runs per F (median reported)")
       ->check(CLI::Range(1, 100))
       ->capture_default_str();

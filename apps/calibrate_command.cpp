@@ -45,9 +45,7 @@ void run_calibrate(const CalibrateArgs& a) {
       throw Error(set.source, f.name + "'s intrinsics say a different hand than " +
                                   set.frames.front().name + "'s; calibrate one hand at a time");
   }
-  std::error_code ec;
-  if (fs::exists(a.out, ec) && !fs::is_directory(a.out, ec))
-    throw Error(a.out, "--out exists and is not a directory");
+  check_output_dir(a.out);
 
   const HandModel model = HandModel::load_default(a.K, hand);
   const Eigen::VectorXd beta0 = model.mean_shape();
@@ -76,6 +74,11 @@ void run_calibrate(const CalibrateArgs& a) {
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   finish_progress();
+  if (r.summary.termination == TerminationReason::kNonFiniteEnergy)
+    throw Error(set.source,
+                "the lifted energy at the start is not finite (" +
+                    (a.prior.empty() ? std::string("the built-in prior") : "the prior " + a.prior) +
+                    ", lambda " + std::to_string(a.lambda) + "): nothing written");
 
   nlohmann::ordered_json energies = nlohmann::ordered_json::array();
   nlohmann::ordered_json poses = nlohmann::ordered_json::array();
@@ -128,7 +131,7 @@ void run_calibrate(const CalibrateArgs& a) {
   m["stop_reason"] = to_string(r.summary.termination);
   m["stop_message"] = r.summary.message;
 
-  fs::create_directories(a.out);
+  begin_output_dir(a.out, "personalized.json");
   const std::string dir = a.out;
   const Eigen::Matrix3Xf rest = model.upsilon(rest_pose(), r.beta);
   write_ply(dir + "/rest.ply", rest, model.triangles());
@@ -174,6 +177,7 @@ void add_calibrate_command(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--prior", a->prior, "pose prior JSON from `glove prior fit` (default: built in)");
   c->add_option("--lambda", a->lambda, "pose prior weight lambda_prior of eq. (8)")
+      ->check(kFiniteNumber)
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   c->callback([a] { run_calibrate(*a); });

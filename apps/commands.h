@@ -2,7 +2,21 @@
 // Subcommands of the glove CLI. Each registers itself on the app and runs when selected.
 #include <CLI/CLI.hpp>
 
+#include <cmath>
+#include <string>
+
 namespace glove::cli {
+
+// CLI11's number checks (NonNegativeNumber, Range, ...) let "nan" through, since every comparison
+// with NaN is false. Every floating-point option takes this check first.
+inline const CLI::Validator kFiniteNumber(
+    [](std::string& text) -> std::string {
+      double v = 0;
+      if (!CLI::detail::lexical_cast(text, v)) return "not a number: " + text;
+      if (!std::isfinite(v)) return "must be a finite number, got " + text;
+      return {};
+    },
+    "FINITE");
 
 void add_render_command(CLI::App& app);
 void add_synth_command(CLI::App& app);

@@ -119,9 +119,7 @@ void run_eval_real(const EvalRealArgs& a) {
       throw Error(set.source, f.name +
                                   " has no mask; `glove eval real` measures the fit against "
                                   "the mask, so every frame needs one");
-  std::error_code ec;
-  if (fs::exists(a.out, ec) && !fs::is_directory(a.out, ec))
-    throw Error(a.out, "--out exists and is not a directory");
+  check_output_dir(a.out);
 
   RealEvalOptions o;
   o.K = a.K;
@@ -190,7 +188,7 @@ void run_eval_real(const EvalRealArgs& a) {
                   {"personalized_depth_mae_le_8mm", mae_ok},
                   {"personalized_better_than_template", better}};
 
-  fs::create_directories(a.out);
+  begin_output_dir(a.out, "report.html");
   const std::string dir = a.out;
   write_json(dir + "/metrics.json", nlohmann::json::parse(m.dump()));
   // The report's "before" is the template fit (β_mean, poses fitted alone) and its "after" the
@@ -324,6 +322,7 @@ void add_eval_command(CLI::App& app) {
                 "finite-difference width scales the LM runs in turn, comma separated (1 = the "
                 "paper's Table 1 steps)")
       ->delimiter(',')
+      ->check(kFiniteNumber)
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   c->add_option("--polish-rounds", a->polish_rounds,

@@ -35,6 +35,7 @@ struct EvalMarkersArgs {
 
 void run_eval_markers(const EvalMarkersArgs& a) {
   namespace fs = std::filesystem;
+  check_output_dir(a.out);
   const FrameSet set = load_frames(a.frames);
   const Handedness hand = set.frames.front().camera.handedness;
   MarkerTrack gt;
@@ -84,9 +85,14 @@ void run_eval_markers(const EvalMarkersArgs& a) {
     for (const TrackedFrame& f : r.frames) poses.push_back(f.pose);
     track_seconds = r.seconds;
   }
-  const MarkerEvaluation ev = evaluate_markers(model, beta, poses, gt.positions, a.fraction);
+  MarkerEvaluation ev;
+  try {
+    ev = evaluate_markers(model, beta, poses, gt.positions, a.fraction);
+  } catch (const Error& e) {
+    throw Error(a.joints, e.what());  // the ground truth is what lacks the marker
+  }
   const MarkerErrors& e = ev.errors;
-  fs::create_directories(a.out);
+  begin_output_dir(a.out);
   LinePlot plot;
   plot.title = "Marker localization";
   plot.xlabel = "D (mm)";
@@ -139,7 +145,10 @@ void add_eval_markers_subcommand(CLI::App& eval) {
                 "text (x y z per joint) or nyu-uvd (NYU joint_data CSV export: u v d per joint)")
       ->check(CLI::IsMember({"text", "nyu-uvd"}))
       ->capture_default_str();
-  c->add_option("--unit", a->unit, "text format: metres per file unit")->capture_default_str();
+  c->add_option("--unit", a->unit, "text format: metres per file unit")
+      ->check(kFiniteNumber)
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   c->add_flag("--y-up", a->y_up, "text format: the file's y axis points up");
   c->add_option("--skip-columns", a->skip_columns, "leading columns per line to ignore")
       ->capture_default_str();
@@ -150,6 +159,7 @@ void add_eval_markers_subcommand(CLI::App& eval) {
                 "poses.json from glove track (default: track the frames here)");
   c->add_option("--model", a->model, "personalized.json, or 'template'")->capture_default_str();
   c->add_option("--fraction", a->fraction, "fraction of frames the markers are fitted on")
+      ->check(kFiniteNumber)
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   c->add_option("--tile", a->tracker.tile, "tracker tile size")

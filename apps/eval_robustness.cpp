@@ -23,6 +23,7 @@ struct RobustnessArgs {
 
 void run_robustness(const RobustnessArgs& a) {
   const RobustnessOptions& o = a.options;
+  check_output_dir(a.out);
   const HandModel model = HandModel::load_default(o.K);
   const PosePrior& prior = PosePrior::default_prior();
   std::printf(
@@ -67,7 +68,7 @@ void run_robustness(const RobustnessArgs& a) {
     s.x.push_back(static_cast<double>(s.x.size()));
     s.y.push_back(r.success_rate);
   }
-  std::filesystem::create_directories(a.out);
+  begin_output_dir(a.out);
   write_json(a.out + "/robustness.json", {{"frames", o.frames},
                                           {"K", o.K},
                                           {"tile", o.tile},

@@ -7,6 +7,7 @@
 
 #include "apps/commands.h"
 #include "apps/output.h"
+#include "common/error.h"
 #include "report/tracking_report.h"
 #include "track/tracking_experiment.h"
 
@@ -19,7 +20,12 @@ struct EvalTrackingArgs {
 };
 
 void run_eval_tracking(EvalTrackingArgs a) {
+  check_output_dir(a.out);
   TrackingExperimentOptions& o = a.options;
+  if (o.calibration_frames > o.frames)
+    throw Error("--calibration-frames", std::to_string(o.calibration_frames) +
+                                            " is more than the " + std::to_string(o.frames) +
+                                            " frames per subject (--frames)");
   o.log = [](const std::string& s) {
     std::fprintf(stderr, "%s\n", s.c_str());
     std::fflush(stderr);
@@ -97,6 +103,7 @@ void run_eval_tracking(EvalTrackingArgs a) {
                       {"settings", settings},
                       {"targets", targets},
                       {"per_subject", subjects}};
+  begin_output_dir(a.out, "metrics.json");
   write_tracking_report(a.out, r, {{"targets", targets}, {"seconds", r.seconds}});
   write_json(a.out + "/metrics.json", m);
   std::printf("%.1f s; wrote %s/metrics.json, marker_curves.png, part_accuracy.png, report.html\n",

@@ -4,7 +4,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <system_error>
 
+#include "common/error.h"
 #include "io/file.h"
 
 namespace glove::cli {
@@ -46,6 +49,37 @@ std::string format_vector(const Eigen::VectorXd& v) {
     s += buf;
   }
   return s + "]";
+}
+
+void check_output_dir(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::path p(dir.empty() ? "." : dir);
+  if (fs::exists(p, ec)) {
+    if (!fs::is_directory(p, ec)) throw Error(dir, "--out exists and is not a directory");
+    if (::access(p.c_str(), W_OK | X_OK) != 0) throw Error(dir, "--out is not writable");
+    return;
+  }
+  fs::path q = p.parent_path();
+  while (!q.empty() && !fs::exists(q, ec)) q = q.parent_path();
+  if (q.empty()) q = ".";
+  if (!fs::is_directory(q, ec))
+    throw Error(dir, "cannot create --out: " + q.string() + " is not a directory");
+  if (::access(q.c_str(), W_OK | X_OK) != 0)
+    throw Error(dir, "cannot create --out: " + q.string() + " is not writable");
+}
+
+void begin_output_dir(const std::string& dir, const std::string& marker) {
+  namespace fs = std::filesystem;
+  check_output_dir(dir);
+  std::error_code ec;
+  fs::create_directories(dir, ec);
+  if (ec) throw Error(dir, "cannot create the output directory: " + ec.message());
+  if (!marker.empty()) {
+    fs::remove(fs::path(dir) / marker, ec);
+    if (ec)
+      throw Error(dir + "/" + marker, "cannot remove the previous run's file: " + ec.message());
+  }
 }
 
 void write_json(const std::string& path, const nlohmann::json& j) {

@@ -17,6 +17,15 @@ std::function<bool(const IterationRecord&)> progress_printer(const std::string& 
 void finish_progress();
 
 std::string format_vector(const Eigen::VectorXd& v);
+
+// --out DIR, checked before any work (a bad --out must not surface after minutes of fitting):
+// DIR is a writable directory, or its nearest existing ancestor is one, so it can be created.
+// Throws glove::Error naming DIR otherwise.
+void check_output_dir(const std::string& dir);
+// Just before the first file is written: checks and creates DIR and removes `marker` (the file
+// whose presence says a run finished, written last), so a run that fails part way through a
+// rerun leaves no finished-looking mix of old and new files.
+void begin_output_dir(const std::string& dir, const std::string& marker = "");
 void write_json(const std::string& path, const nlohmann::json& j);
 
 // report.html and its figures in dir.

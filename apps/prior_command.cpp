@@ -34,7 +34,8 @@ std::vector<Pose> read_pose_csv(const std::string& path) {
   constexpr double kDeg = 3.14159265358979323846 / 180.0;
   while (std::getline(in, line)) {
     ++lineno;
-    if (line.empty() || line[0] == '#') continue;
+    if (!line.empty() && line.back() == '\r') line.pop_back();  // CRLF files
+    if (line.find_first_not_of(" \t") == std::string::npos || line[0] == '#') continue;
     // An optional header of parameter names on the first line that is not a comment.
     const bool header = first && line.find("global_tx") != std::string::npos;
     first = false;
@@ -58,10 +59,22 @@ std::vector<Pose> read_pose_csv(const std::string& path) {
                             " values, a pose has " + std::to_string(kPoseDims));
     Pose p;
     for (int i = 0; i < kPoseDims; ++i) {
+      const PoseParamInfo& info = pose_params()[i];
       if (!std::isfinite(v[i]))
-        throw Error(path, "line " + std::to_string(lineno) + ": " +
-                              std::string(pose_params()[i].name) + " is not finite");
-      p[i] = pose_params()[i].kind == ParamKind::kTranslation ? v[i] : v[i] * kDeg;
+        throw Error(path, "line " + std::to_string(lineno) + ": " + std::string(info.name) +
+                              " is not finite");
+      const bool angle = info.kind != ParamKind::kTranslation;
+      p[i] = angle ? v[i] * kDeg : v[i];
+      // The same limits a pose file is held to: a prior fitted to impossible poses would pull
+      // every fit towards them.
+      if (p[i] < info.min || p[i] > info.max) {
+        const double s = angle ? 1 / kDeg : 1;
+        char text[160];
+        std::snprintf(text, sizeof text, "%s = %g %s is outside its limits [%g, %g] %s",
+                      std::string(info.name).c_str(), v[i], angle ? "deg" : "m", info.min * s,
+                      info.max * s, angle ? "deg" : "m");
+        throw Error(path, "line " + std::to_string(lineno) + ": " + text);
+      }
     }
     poses.push_back(p);
   }
@@ -113,6 +126,20 @@ PosePrior read_prior_json(const std::string& path) {
           number(row[c], "covariance[" + std::to_string(r) + "][" + std::to_string(c) + "]");
   }
   if (!cov.isApprox(cov.transpose(), 1e-9)) fail("covariance is not symmetric");
+  // A mean outside the joint limits, or a spread wider than any angle can take, is not a prior
+  // of hands: it would only make the energy overflow.
+  for (int r = 0; r < kArticulationDims; ++r) {
+    const PoseParamInfo& info = pose_params()[r + kGlobalPoseDims];
+    if (mean[r] < info.min || mean[r] > info.max)
+      fail("mean[" + std::to_string(r) + "] (" + std::string(info.name) +
+           ") = " + std::to_string(mean[r]) + " rad is outside the joint's limits [" +
+           std::to_string(info.min) + ", " + std::to_string(info.max) + "] rad");
+    constexpr double kMaxVariance = 16 * 3.14159265358979323846 * 3.14159265358979323846;
+    if (!(cov(r, r) > 0) || cov(r, r) > kMaxVariance)
+      fail("covariance[" + std::to_string(r) + "][" + std::to_string(r) + "] (" +
+           std::string(info.name) + ") = " + std::to_string(cov(r, r)) +
+           " rad^2 must be positive and at most (4 pi)^2");
+  }
   try {
     return PosePrior(mean, cov);
   } catch (const Error& e) {
@@ -143,10 +170,18 @@ void add_prior_command(CLI::App& app) {
       ->required();
   fit->add_option("--out", a->out, "output prior JSON")->capture_default_str();
   fit->add_option("--regularization", a->regularization, "added to diag(Sigma), rad^2")
+      ->check(kFiniteNumber)
+      ->check(CLI::PositiveNumber)
       ->capture_default_str();
   fit->callback([a] {
     const std::vector<Pose> poses = read_pose_csv(a->poses);
-    const PosePrior p = PosePrior::fit(poses, {.diagonal_regularization = a->regularization});
+    PosePrior p;
+    try {
+      p = PosePrior::fit(poses, {.diagonal_regularization = a->regularization});
+    } catch (const Error& e) {
+      throw Error(a->poses, e.problem() + " (raise --regularization, now " +
+                                std::to_string(a->regularization) + " rad^2)");
+    }
     write_json(a->out, prior_to_json(p));
     std::printf("fitted the pose prior to %zu poses; wrote %s\n", poses.size(), a->out.c_str());
   });

@@ -4,6 +4,8 @@
 #include <memory>
 
 #include "apps/commands.h"
+#include "apps/output.h"
+#include "common/error.h"
 #include "io/depth_io.h"
 #include "io/intrinsics_io.h"
 #include "io/mesh_io.h"
@@ -20,6 +22,7 @@ struct RenderArgs {
 };
 
 void run_render(const RenderArgs& a) {
+  check_output_dir(a.out);
   const Intrinsics K = read_intrinsics_json(a.intrinsics);
   const Pose theta = read_pose_json(a.pose);
   const HandModel model = HandModel::load_default(a.K, K.handedness);
@@ -28,11 +31,15 @@ void run_render(const RenderArgs& a) {
   const Eigen::Matrix3Xf mesh = model.upsilon(theta, beta);
   const TileRenderer renderer(model.triangles(), model.triangle_parts(), K.width, K.height);
   const DepthImage depth = renderer.render(mesh, K);
-  std::filesystem::create_directories(a.out);
-  write_depth_png_mm(a.out + "/depth.png", depth);
-  write_ply(a.out + "/mesh.ply", mesh, model.triangles());
   int hits = 0;
   for (float z : depth.depth) hits += z < kBackgroundDepth;
+  // An all-background depth.png is a file every other command refuses as an empty frame.
+  if (hits == 0)
+    throw Error(a.pose, "the posed hand is not in view of the camera of " + a.intrinsics +
+                            " (behind it or outside the image): nothing written");
+  begin_output_dir(a.out);
+  write_depth_png_mm(a.out + "/depth.png", depth);
+  write_ply(a.out + "/mesh.ply", mesh, model.triangles());
   std::printf(
       "rendered %dx%d, %d hand pixels; wrote %s/depth.png (16-bit mm) and %s/mesh.ply "
       "(%d vertices, %d triangles)\n",

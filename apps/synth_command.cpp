@@ -27,6 +27,7 @@ nlohmann::json vec(const Eigen::VectorXd& v) {
 }
 
 int run_synth(const SynthArgs& a, bool is_demo) {
+  check_output_dir(a.out);
   const HandModel model = HandModel::load_default(a.K);
   const PosePrior& prior = PosePrior::default_prior();
   SyntheticOptions so;
@@ -75,7 +76,7 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   m["per_frame"] = per_frame;
   m["stop_reason"] = to_string(r.summary.termination);
   m["stop_message"] = r.summary.message;
-  std::filesystem::create_directories(a.out);
+  begin_output_dir(a.out, "report.html");
   write_json(a.out + "/metrics.json", m);
   write_report(a.out, is_demo ? "Glove demo: synthetic calibration" : "Synthetic calibration",
                model, run.subject.frames, r, run.subject.beta_gt, m);
@@ -106,7 +107,9 @@ void add_synth_command(CLI::App& app) {
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();
   c->add_flag("--noise", a->noise, "apply the sensor-noise model");
-  c->add_option("--max-iterations", a->max_iterations, "LM iteration cap")->capture_default_str();
+  c->add_option("--max-iterations", a->max_iterations, "LM iteration cap")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
   c->add_option("--out", a->out, "output directory")->capture_default_str();
   c->callback([a] { run_synth(*a, false); });
 }

@@ -32,6 +32,7 @@ struct TrackArgs {
 
 void run_track(const TrackArgs& a) {
   namespace fs = std::filesystem;
+  check_output_dir(a.out);
   const FrameSet set = load_frames(a.frames);
   const Handedness hand = set.frames.front().camera.handedness;
   int K = a.K;
@@ -64,7 +65,7 @@ void run_track(const TrackArgs& a) {
                      f.lost ? ", lost: re-initialized" : "", f.seconds);
         (void)i;
       });
-  fs::create_directories(a.out);
+  begin_output_dir(a.out, "poses.json");
   nlohmann::ordered_json frames = nlohmann::ordered_json::array();
   Series golden;
   golden.label = "golden energy";
@@ -153,6 +154,8 @@ void add_track_command(CLI::App& app) {
               "every frame on its own, seeded by the initializer (paper setting S1)");
   c->add_option("--lost-factor", a->tracker.lost_factor,
                 "re-initialize when the golden energy exceeds this x the recent median (0: never)")
+      ->check(kFiniteNumber)
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   c->add_option("--refine-every", a->tracker.refine_every,
                 "digit search + LM from the tracked pose every n-th frame (0: never)")
@@ -160,6 +163,8 @@ void add_track_command(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--refine-factor", a->tracker.refine_factor,
                 "the same when the golden energy exceeds this x the recent median (0: never)")
+      ->check(kFiniteNumber)
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   c->add_option("--seed", a->seed, "random seed of the initializer")->capture_default_str();
   c->add_option("--out", a->out, "output directory")->capture_default_str();

@@ -399,7 +399,12 @@ LabelImage initialization_mask(const LoadedFrame& frame, const PoseInitOptions& 
   }
   // No mask: the segmentation's hand (nearest depth blob, forearm cut at the wrist), the same
   // that prepare_calibration_frame uses.
-  LabelImage m = segment_hand(D, frame.camera, o.segmentation, nullptr, frame.name);
+  LabelImage m;
+  try {
+    m = segment_hand(D, frame.camera, o.segmentation, nullptr, frame.name);
+  } catch (const Error& e) {
+    throw Error(frame.depth_path, e.what());  // the file the user can look at
+  }
   for (size_t i = 0; i < m.label.size(); ++i) m.label[i] = (m.label[i] && D.depth[i] > 0) ? 1 : 0;
   return m;
 }

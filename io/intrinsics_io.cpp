@@ -1,9 +1,11 @@
 #include "io/intrinsics_io.h"
 
 #include <cmath>
+#include <cstdio>
 #include <set>
 
 #include "common/error.h"
+#include "common/limits.h"
 #include "io/file.h"
 #include "io/json_util.h"
 
@@ -26,13 +28,23 @@ int positive_int(const json& j, const char* key, const std::string& what) {
   if (x <= 0)
     throw Error(what, std::string("field '") + key + "' must be positive, got " +
                           required(j, key, what).dump());
+  if (x > kMaxImageSide)
+    throw Error(what, std::string("field '") + key + "' = " + required(j, key, what).dump() +
+                          " pixels is larger than the " + std::to_string(kMaxImageSide) +
+                          " Glove reads and renders");
   return static_cast<int>(x);
 }
 
-double positive(const json& v, const char* key, const std::string& what) {
+// A number within [lo, hi]: values a real camera cannot have (fx = 1e-300 px, a depth unit that
+// rounds to 0 as a float) are refused here rather than failing later without the file's name.
+double within(const json& v, const char* key, const std::string& what, double lo, double hi,
+              const char* unit) {
   const double x = json_util::finite_number(v, what, key);
-  if (x <= 0)
-    throw Error(what, std::string("field '") + key + "' must be positive, got " + v.dump());
+  if (x < lo || x > hi) {
+    char range[96];
+    std::snprintf(range, sizeof range, "between %g and %g %s", lo, hi, unit);
+    throw Error(what, std::string("field '") + key + "' must be " + range + ", got " + v.dump());
+  }
   return x;
 }
 
@@ -52,14 +64,16 @@ Intrinsics parse_intrinsics_json(const std::string& text, const std::string& wha
   Intrinsics K;
   K.width = positive_int(j, "width", what);
   K.height = positive_int(j, "height", what);
-  K.fx = positive(required(j, "fx", what), "fx", what);
-  K.fy = positive(required(j, "fy", what), "fy", what);
-  K.cx = json_util::finite_number(required(j, "cx", what), what, "cx");
-  K.cy = json_util::finite_number(required(j, "cy", what), what, "cy");
+  // Focal lengths from 1 px (a 180° view) to 1e5 px; the principal point within an image's
+  // width (height) of the image.
+  K.fx = within(required(j, "fx", what), "fx", what, 1, 1e5, "pixels");
+  K.fy = within(required(j, "fy", what), "fy", what, 1, 1e5, "pixels");
+  K.cx = within(required(j, "cx", what), "cx", what, -K.width, 2.0 * K.width, "pixels");
+  K.cy = within(required(j, "cy", what), "cy", what, -K.height, 2.0 * K.height, "pixels");
   if (j.contains("depth_unit") && j.contains("depth_unit_m"))
     throw Error(what, "give either 'depth_unit' or 'depth_unit_m', not both");
   for (const char* key : {"depth_unit", "depth_unit_m"})
-    if (j.contains(key)) K.depth_unit = positive(j.at(key), key, what);
+    if (j.contains(key)) K.depth_unit = within(j.at(key), key, what, 1e-6, 10, "metres");
   if (j.contains("handedness")) {
     const json& h = j.at("handedness");
     if (h == "right") {

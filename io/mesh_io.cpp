@@ -35,6 +35,7 @@ void write_ply_impl(const std::string& path,
                     const Eigen::Matrix<Scalar, 3, Eigen::Dynamic>& vertices,
                     const Eigen::Matrix3Xi& triangles, std::span<const std::uint8_t> rgb) {
   check_mesh(path, vertices.cols(), triangles, rgb.size());
+  if (!vertices.allFinite()) throw Error(path, "the mesh has non-finite vertex coordinates");
   std::string s = "ply\nformat ascii 1.0\ncomment glove hand mesh, metres\nelement vertex " +
                   std::to_string(vertices.cols()) +
                   "\nproperty float x\nproperty float y\n"
@@ -61,6 +62,7 @@ void write_obj_impl(const std::string& path,
                     const Eigen::Matrix<Scalar, 3, Eigen::Dynamic>& vertices,
                     const Eigen::Matrix3Xi& triangles) {
   check_mesh(path, vertices.cols(), triangles, 0);
+  if (!vertices.allFinite()) throw Error(path, "the mesh has non-finite vertex coordinates");
   std::string s = "# glove hand mesh, metres\n";
   for (Eigen::Index i = 0; i < vertices.cols(); ++i) {
     s += 'v';

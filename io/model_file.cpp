@@ -21,10 +21,12 @@ PersonalizedModel parse_personalized_model(const std::string& text, const std::s
   PersonalizedModel m;
   if (!j.contains("K") || !j["K"].is_number_integer())
     throw Error(what, "\"K\" (the number of shape parameters) is missing or not an integer");
-  m.K = j["K"].get<int>();
-  if (m.K < 1 || m.K > kMaxShapeDims)
+  // Read wide, then range-checked: get<int>() would wrap 4294967298 to 2.
+  const long long K = j["K"].get<long long>();
+  if (K < 1 || K > kMaxShapeDims)
     throw Error(what,
-                "\"K\" is " + std::to_string(m.K) + ", not in 1.." + std::to_string(kMaxShapeDims));
+                "\"K\" is " + std::to_string(K) + ", not in 1.." + std::to_string(kMaxShapeDims));
+  m.K = static_cast<int>(K);
   if (!j.contains("beta") || !j["beta"].is_array())
     throw Error(what, "\"beta\" is missing or not an array");
   const auto& b = j["beta"];
@@ -38,6 +40,8 @@ PersonalizedModel parse_personalized_model(const std::string& text, const std::s
     m.beta[k] = b[k].get<double>();
   }
   if (!(m.beta[0] > 0)) throw Error(what, "\"beta\"[0] (the scale) must be positive");
+  if (const std::string problem = shape_vector_problem(m.beta); !problem.empty())
+    throw Error(what, "\"beta\": " + problem);
   if (j.contains("handedness")) {
     const auto& h = j["handedness"];
     if (!h.is_string() || (h != "right" && h != "left"))

@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "common/error.h"
+#include "common/limits.h"
 #include "io/file.h"
 
 namespace glove {
@@ -19,6 +20,7 @@ namespace {
 // trivially destructible objects live between the two (see decode/encode).
 struct PngErrorSink {
   char message[256] = {0};
+  char warning[256] = {0};  // the first warning: libpng explains some errors only there
 };
 
 [[noreturn]] void on_png_error(png_structp png, png_const_charp msg) {
@@ -27,7 +29,13 @@ struct PngErrorSink {
   png_longjmp(png, 1);
 }
 
-void on_png_warning(png_structp, png_const_charp) {}  // e.g. bad ancillary chunks: harmless
+// Warnings (e.g. a bad ancillary chunk) do not stop the read; the first is kept because an
+// error that follows may say only "Invalid IHDR data" where the warning says why.
+void on_png_warning(png_structp png, png_const_charp msg) {
+  auto* sink = static_cast<PngErrorSink*>(png_get_error_ptr(png));
+  if (sink && !sink->warning[0] && msg)
+    std::snprintf(sink->warning, sizeof sink->warning, "%s", msg);
+}
 
 struct MemoryReader {
   const unsigned char* data;
@@ -110,7 +118,7 @@ DecodeResult decode(const std::string& file, Want want, DecodeInfo& info,
   }
   png_set_read_fn(png, &reader, read_from_memory);
   // A corrupt header must not make us allocate gigabytes.
-  png_set_user_limits(png, 1 << 15, 1 << 15);
+  png_set_user_limits(png, kMaxImageSide, kMaxImageSide);
   png_read_info(png, pinfo);
   info.width = png_get_image_width(png, pinfo);
   info.height = png_get_image_height(png, pinfo);
@@ -119,6 +127,17 @@ DecodeResult decode(const std::string& file, Want want, DecodeInfo& info,
   if (!format_matches(want, info.bit_depth, info.color_type)) {
     png_destroy_read_struct(&png, &pinfo, nullptr);
     return DecodeResult::kWrongFormat;
+  }
+  // Deflate compresses at most ~1032:1, so a few bytes cannot hold a large image: refuse before
+  // allocating what the header claims.
+  const double claimed = double(info.height) * (double(png_get_rowbytes(png, pinfo)) + 1);
+  if (claimed > 1100.0 * double(file.size()) + 4096) {
+    std::snprintf(sink.message, sizeof sink.message,
+                  "the header claims %ux%u pixels, which %zu bytes of file cannot hold",
+                  static_cast<unsigned>(info.width), static_cast<unsigned>(info.height),
+                  file.size());
+    png_destroy_read_struct(&png, &pinfo, nullptr);
+    return DecodeResult::kCorrupt;
   }
   if (info.bit_depth < 8) png_set_expand_gray_1_2_4_to_8(png);
   if (info.bit_depth == 16 && std::endian::native == std::endian::little) png_set_swap(png);
@@ -144,7 +163,8 @@ PngImage<T> read_png(const std::string& path, Want want, int channels) {
   PngErrorSink sink;
   switch (decode(file, want, info, raw, sink)) {
     case DecodeResult::kCorrupt:
-      throw Error(path, std::string("corrupt PNG: ") + sink.message);
+      throw Error(path, std::string("corrupt PNG: ") + sink.message +
+                            (sink.warning[0] ? std::string(" (") + sink.warning + ")" : ""));
     case DecodeResult::kWrongFormat:
       throw Error(path, "expected a " + std::string(want_name(want)) + " PNG, got " +
                             png_format_name(info.bit_depth, info.color_type));

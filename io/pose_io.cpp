@@ -10,6 +10,7 @@
 #include "common/error.h"
 #include "io/file.h"
 #include "io/json_util.h"
+#include "model/shape_basis.h"
 
 namespace glove {
 namespace {
@@ -186,6 +187,8 @@ Eigen::VectorXd parse_beta(const std::string& csv, int K, const std::string& wha
   Eigen::VectorXd beta = Eigen::VectorXd::Zero(K);
   beta[0] = 1.0;  // β_mean
   for (size_t i = 0; i < values.size(); ++i) beta[i] = values[i];
+  if (const std::string problem = shape_vector_problem(beta); !problem.empty())
+    throw Error(what, problem);
   return beta;
 }
 

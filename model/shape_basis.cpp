@@ -2,11 +2,30 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "common/error.h"
 
 namespace glove {
+
+std::string shape_vector_problem(const Eigen::VectorXd& beta) {
+  char text[160];
+  for (Eigen::Index k = 0; k < beta.size(); ++k) {
+    const double b = beta[k];
+    const bool ok = k == 0 ? b >= kShapeScaleMin && b <= kShapeScaleMax
+                           : std::isfinite(b) && std::abs(b) <= kShapeSdMax;
+    if (ok) continue;
+    if (k == 0)
+      std::snprintf(text, sizeof text, "beta_1 (the scale) = %g is not in [%g, %g]", b,
+                    kShapeScaleMin, kShapeScaleMax);
+    else
+      std::snprintf(text, sizeof text, "beta_%d = %g is not within +-%g population SD",
+                    static_cast<int>(k + 1), b, kShapeSdMax);
+    return text;
+  }
+  return {};
+}
 namespace {
 
 // docs/model.md derives these standard deviations (ANSUR II hand length 193.3 ± 9.9 mm men,

@@ -20,6 +20,13 @@ inline constexpr int kGlobalShapeDims = 5;  // the paper's K = 5
 inline constexpr int kLocalShapeDims = 20;  // one per joint with flesh: every joint but the tips
 inline constexpr int kMaxShapeDims = kGlobalShapeDims + kLocalShapeDims;
 
+// What any shape vector read from a user (a model file, --beta) must satisfy: a scale β_1 from
+// 0.2 to 5 times the template, every other β_k within ±10 population SD (the calibration's box is
+// far inside: β_1 ∈ [0.5, 1.5], ±4 / ±2 SD). Beyond that the mesh turns inside out or overflows.
+inline constexpr double kShapeScaleMin = 0.2, kShapeScaleMax = 5.0, kShapeSdMax = 10.0;
+// Empty if beta is such a shape, else what is wrong with it ("β_1 = 1e+300 is not in ...").
+std::string shape_vector_problem(const Eigen::VectorXd& beta);
+
 struct ShapeComponentInfo {
   std::string_view name;
   double population_sd;  // SD of β_k in the population (β_1 ~ N(1, sd^2), others ~ N(0, sd^2))

@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "common/error.h"
+#include "common/limits.h"
 
 namespace glove {
 namespace {
@@ -339,9 +340,11 @@ TileRenderer::TileRenderer(const Eigen::Matrix3Xi& triangles,
                            std::vector<std::uint8_t> triangle_labels, int tile_width,
                            int tile_height, float near_m)
     : width_(tile_width), height_(tile_height), near_(near_m) {
-  if (tile_width <= 0 || tile_height <= 0 || tile_width > 8192 || tile_height > 8192)
+  if (tile_width <= 0 || tile_height <= 0 || tile_width > kMaxImageSide ||
+      tile_height > kMaxImageSide)
     throw Error("TileRenderer", "tile size " + std::to_string(tile_width) + "x" +
-                                    std::to_string(tile_height) + " is not in 1..8192");
+                                    std::to_string(tile_height) + " is not in 1.." +
+                                    std::to_string(kMaxImageSide));
   if (!(near_m > 0)) throw Error("TileRenderer", "near plane must be positive");
   if (!triangle_labels.empty() && triangle_labels.size() != size_t(triangles.cols()))
     throw Error("TileRenderer", std::to_string(triangle_labels.size()) + " labels for " +

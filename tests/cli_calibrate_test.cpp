@@ -173,6 +173,52 @@ TEST_F(CliCalibrate, InitializesFramesWithoutPoses) {
   EXPECT_TRUE(std::filesystem::exists(path("out") + "/personalized.json"));
 }
 
+// CLI11's number checks let "nan" through; every floating-point option refuses it.
+TEST_F(CliCalibrate, RefusesANaNLambda) {
+  const RunResult r = run(calibrate_args(path("manifest.json"), path("out")) + " --lambda nan");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("--lambda"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("finite"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
+// A prior whose mean lies outside the joint limits would make the energy overflow: refused
+// naming the file, before any work.
+TEST_F(CliCalibrate, RefusesANonsensePrior) {
+  ASSERT_EQ(run("prior default --out '" + path("prior.json") + "'").exit_code, 0);
+  json p = json::parse(slurp(path("prior.json")));
+  p["mean"][0] = 1e300;
+  write_text("prior.json", p.dump());
+  const RunResult r = run(calibrate_args(path("manifest.json"), path("out")) + " --prior '" +
+                          path("prior.json") + "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find(path("prior.json")), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("outside the joint's limits"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
+// --out below a file cannot be created: said before the calibration runs, not after.
+TEST_F(CliCalibrate, RefusesAnOutputBelowAFile) {
+  write_text("afile", "not a folder");
+  const RunResult r = run(calibrate_args(path("manifest.json"), path("afile/sub")));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("cannot create --out"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("calibrate: 2 frames"), std::string::npos) << "it calibrated first";
+}
+
+// A rerun into a finished folder that fails part way leaves no personalized.json (the file that
+// says a run finished) beside its partial files.
+TEST_F(CliCalibrate, AFailedRerunLeavesNoFinishedMarker) {
+  const std::string out = path("out");
+  ASSERT_EQ(run(calibrate_args(path("manifest.json"), out)).exit_code, 0);
+  ASSERT_TRUE(fs::exists(out + "/personalized.json"));
+  fs::create_directories(out + "/frame_0.obj.tmp");  // the atomic write of frame_0.obj fails
+  const RunResult r = run(calibrate_args(path("manifest.json"), out));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("frame_0.obj"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out + "/personalized.json"));
+}
+
 TEST_F(CliCalibrate, RefusesAnOutputThatIsAFile) {
   write_text("out", "not a folder");
   const RunResult r = run(calibrate_args(path("manifest.json"), path("out")));

@@ -88,6 +88,44 @@ TEST_F(CliCommands, RenderRefusesABetaLongerThanK) {
   EXPECT_FALSE(fs::exists(path("out/depth.png")));
 }
 
+// A finite but impossible shape (an overflowing scale) is refused before anything is written.
+TEST_F(CliCommands, RenderRefusesANonsenseBeta) {
+  const RunResult r = run(render_args(path("pose.json"), path("cam.json"), "--beta=1e300"));
+  expect_failure(r, "--beta");
+  EXPECT_NE(r.err.find("beta_1"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
+// A hand behind the camera renders nothing: an all-background depth.png would be a file every
+// other command refuses as an empty frame, so none is written.
+TEST_F(CliCommands, RenderRefusesAHandOutOfView) {
+  write_pose_json(path("behind.json"), rest_pose(0, 0, -1));
+  const RunResult r = run(render_args(path("behind.json"), path("cam.json")));
+  expect_failure(r, path("behind.json"));
+  EXPECT_NE(r.err.find("not in view"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
+// CRLF line ends and blank lines are read; an angle outside the joint's limits is refused, as a
+// pose file's would be.
+TEST_F(CliCommands, PriorFitReadsCrlfAndRefusesImpossibleAngles) {
+  std::string line = "0";
+  for (int i = 1; i < 28; ++i) line.append(i == 14 ? ",20" : ",0");
+  write_text("crlf.csv", line + "\r\n\r\n" + line + "\r\n" + line + "\r\n");
+  RunResult r = run("prior fit --poses '" + path("crlf.csv") + "' --out '" + path("p.json") + "'");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(path("p.json")));
+  std::string bad = "0";
+  for (int i = 1; i < 28; ++i) bad.append(i == 14 ? ",500" : ",0");
+  write_text("bad.csv", line + "\n" + bad + "\n");
+  r = run("prior fit --poses '" + path("bad.csv") + "' --out '" + path("q.json") + "'");
+  expect_failure(r, path("bad.csv"));
+  EXPECT_NE(r.err.find("line 2: index_pip_flexion = 500 deg is outside its limits"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(path("q.json")));
+}
+
 TEST_F(CliCommands, PriorFitRefusesAMalformedCsv) {
   std::string good_line = "0";
   for (int i = 1; i < 28; ++i) good_line.append(",0");

@@ -103,12 +103,19 @@ TEST_F(IoFormats, IntrinsicsBadFields) {
       {"fx", "\"287\"", "'fx' must be a number"},
       {"fx", "null", "'fx' must be a number, got null"},
       {"fy", "\"NaN\"", "'fy' must be a number"},
-      {"fx", "0", "'fx' must be positive"},
-      {"fy", "-287", "'fy' must be positive"},
+      {"fx", "0", "'fx' must be between 1 and 100000 pixels, got 0"},
+      {"fy", "-287", "'fy' must be between 1 and 100000 pixels"},
+      {"fx", "1e-300", "'fx' must be between 1 and 100000 pixels"},
+      {"fy", "2e5", "'fy' must be between 1 and 100000 pixels"},
+      {"cx", "1e300", "'cx' must be between -320 and 640 pixels"},
+      {"cy", "-500", "'cy' must be between -240 and 480 pixels"},
+      {"width", "40000", "'width' = 40000 pixels is larger than the 8192"},
       {"width", "-320", "'width' must be positive"},
       {"height", "0", "'height' must be positive"},
       {"width", "320.5", "'width' must be a whole number"},
-      {"depth_unit", "0", "'depth_unit' must be positive"},
+      {"depth_unit", "0", "'depth_unit' must be between 1e-06 and 10 metres"},
+      {"depth_unit", "1e-300", "'depth_unit' must be between 1e-06 and 10 metres"},
+      {"depth_unit", "1e300", "'depth_unit' must be between 1e-06 and 10 metres"},
       {"handedness", "\"both\"", "'handedness'"},
       {"fxx", "1", "unknown field 'fxx'"},
       {"depth_unit_m", "0.001", "not both"},
@@ -228,6 +235,11 @@ TEST(IoBeta, Errors) {
   expect_error([] { parse_beta("1,inf", 5, "--beta"); }, "--beta", {"not finite"});
   expect_error([] { parse_beta("1e400", 5, "--beta"); }, "--beta", {"out of range"});
   expect_error([] { parse_beta("1,0,0,0,0,0", 5, "--beta"); }, "--beta", {"6 entries", "K = 5"});
+  // Finite but no hand: an overflowing or mirrored scale, a component far outside the population.
+  expect_error([] { parse_beta("1e300", 5, "--beta"); }, "--beta", {"beta_1", "not in [0.2, 5]"});
+  expect_error([] { parse_beta("-1", 5, "--beta"); }, "--beta", {"beta_1", "not in [0.2, 5]"});
+  expect_error([] { parse_beta("0", 5, "--beta"); }, "--beta", {"beta_1"});
+  expect_error([] { parse_beta("1,0,11", 5, "--beta"); }, "--beta", {"beta_3 = 11", "10"});
 }
 
 TEST_F(IoFormats, PlyAndObj) {

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <unistd.h>
+#include <zlib.h>
 #include "tests/test_support.h"
 
 #include <cmath>
@@ -102,6 +103,30 @@ TEST_F(IoPng, TruncatedAndBitFlipped) {
   flipped[good.size() / 2] ^= 0x55;  // inside IDAT: the chunk CRC no longer matches
   write_bytes(path("flip.png"), flipped);
   expect_error([&] { read_png_grey16(path("flip.png")); }, path("flip.png"), {"corrupt PNG"});
+}
+
+// A header that claims far more pixels than the file could hold is refused before anything of
+// that size is allocated; one beyond the largest side Glove reads is refused by libpng's limits.
+TEST_F(IoPng, HeaderClaimingAHugeImage) {
+  std::vector<std::uint16_t> px(16 * 16, 500);
+  write_png_grey16(path("small.png"), 16, 16, px.data());
+  const std::string good = read_file(path("small.png"));
+  auto with_size = [&](std::uint32_t w, std::uint32_t h) {
+    std::string b = good;  // IHDR data starts at byte 16: width, height (big-endian)
+    for (int i = 0; i < 4; ++i) {
+      b[16 + i] = static_cast<char>((w >> (24 - 8 * i)) & 0xff);
+      b[20 + i] = static_cast<char>((h >> (24 - 8 * i)) & 0xff);
+    }
+    const uLong crc = crc32(0L, reinterpret_cast<const Bytef*>(b.data() + 12), 17);
+    for (int i = 0; i < 4; ++i) b[29 + i] = static_cast<char>((crc >> (24 - 8 * i)) & 0xff);
+    return b;
+  };
+  write_bytes(path("claims.png"), with_size(8000, 8000));
+  expect_error([&] { read_png_grey16(path("claims.png")); }, path("claims.png"),
+               {"corrupt PNG", "claims 8000x8000 pixels"});
+  write_bytes(path("beyond.png"), with_size(30000, 30000));
+  expect_error([&] { read_png_grey16(path("beyond.png")); }, path("beyond.png"),
+               {"corrupt PNG", "limit"});
 }
 
 TEST_F(IoPng, WrongFormat) {

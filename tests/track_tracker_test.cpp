@@ -207,7 +207,8 @@ TEST(ModelFile, ParsesWhatCalibrateWritesAndRefusesBadFiles) {
   for (const char* bad :
        {"not json", "[1]", R"({"beta": [1]})", R"({"K": 26, "beta": [1]})",
         R"({"K": 2, "beta": [1]})", R"({"K": 1, "beta": ["x"]})", R"({"K": 1, "beta": [-1]})",
-        R"({"K": 1, "beta": [1], "handedness": 3})"}) {
+        R"({"K": 1, "beta": [1], "handedness": 3})", R"({"K": 4294967298, "beta": [1, 0]})",
+        R"({"K": 2, "beta": [1e300, 0.1]})", R"({"K": 2, "beta": [1, 50]})"}) {
     try {
       parse_personalized_model(bad, "bad.json");
       ADD_FAILURE() << bad;

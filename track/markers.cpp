@@ -45,7 +45,9 @@ MarkerModel fit_marker_model(std::span<const Eigen::Matrix3Xd> posed, const Mark
       dist += (posed[f].colwise() - truth[f].col(t)).colwise().norm().transpose();
     }
     if (seen.empty())
-      throw Error("marker fit", "marker " + std::to_string(t) + " has no ground truth in H");
+      throw Error("marker fit", "marker " + std::to_string(t) +
+                                    " is visible in none of the frames it is fitted on (every "
+                                    "position missing or NaN)");
     std::vector<int> order(M);
     std::iota(order.begin(), order.end(), 0);
     std::partial_sort(order.begin(), order.begin() + 4, order.end(),
