@@ -44,12 +44,14 @@ TEST(Calibration, SmallSyntheticSubjectRecoversShape) {
 namespace glove {
 namespace {
 
-// Two 64 x 64 frames of a K = 2 synthetic subject (the small problem of the tests below).
-SyntheticSubject two_frame_subject(const HandModel& model, const PosePrior& prior, int seed) {
+// Two frames of a synthetic subject, 64 x 64 and K = 2 unless given (the small problem of the
+// tests below).
+SyntheticSubject two_frame_subject(const HandModel& model, const PosePrior& prior, int seed,
+                                   int tile = 64, int K = 2) {
   SyntheticOptions so;
   so.frames = 2;
-  so.shape_dims = 2;
-  so.tile_size = 64;
+  so.shape_dims = K;
+  so.tile_size = tile;
   so.seed = seed;
   return make_synthetic_subject(model, prior, so);
 }
@@ -153,13 +155,8 @@ TEST(LiftedEnergy, LinearizeAgreesWithEvaluateAndSeesTheShape) {
 // a tile whose 1/√(WH) is not exact in float (96 x 96) as well.
 TEST(LiftedEnergy, LinearizeAgreesWithEvaluateAtAnyTileSize) {
   const HandModel model = HandModel::load_default(2);
-  SyntheticOptions so;
-  so.frames = 2;
-  so.shape_dims = 2;
-  so.tile_size = 96;
-  so.seed = 9;
   const PosePrior& prior = PosePrior::default_prior();
-  const SyntheticSubject s = make_synthetic_subject(model, prior, so);
+  const SyntheticSubject s = two_frame_subject(model, prior, 9, 96);
   const TileRenderer r(model.triangles(), {}, 96, 96);
   LiftedEnergy energy(model, r, s.frames, prior);
   std::vector<Pose> init;
@@ -249,13 +246,8 @@ TEST(LiftedEnergy, LocalShapeComponentsHaveTheNarrowerBox) {
 // every stencil mesh rendered whole, eq. (12) per pixel, JᵀJ and Jᵀr summed in double.
 TEST(LiftedEnergy, NormalEquationsMatchBruteForceCentralDifferences) {
   const HandModel model = HandModel::load_default(3);
-  SyntheticOptions so;
-  so.frames = 2;
-  so.shape_dims = 3;
-  so.tile_size = 96;
-  so.seed = 21;
   const PosePrior& prior = PosePrior::default_prior();
-  const SyntheticSubject s = make_synthetic_subject(model, prior, so);
+  const SyntheticSubject s = two_frame_subject(model, prior, 21, 96, 3);
   const TileRenderer r(model.triangles(), {}, 96, 96);
   LiftedEnergyOptions opt;
   opt.prior_weight = 0;  // the image part alone
