@@ -13,6 +13,7 @@
 #include "common/error.h"
 #include "energy/pose_prior.h"
 #include "io/file.h"
+#include "io/json_util.h"
 
 namespace glove::cli {
 namespace {
@@ -86,12 +87,7 @@ std::vector<Pose> read_pose_csv(const std::string& path) {
 }  // namespace
 
 PosePrior read_prior_json(const std::string& path) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(read_file(path));
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(path, std::string("not valid JSON: ") + e.what());
-  }
+  nlohmann::json j = json_util::parse(read_file(path), path);
   const auto fail = [&](const std::string& what) { throw Error(path, what); };
   if (!j.is_object() || !j.contains("mean") || !j.contains("covariance") ||
       !j.contains("parameters"))

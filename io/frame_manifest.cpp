@@ -79,7 +79,15 @@ LoadedFrame load_frame(const FrameSpec& s, const std::string& source) {
 // An "intrinsics" value: a path (relative to base) or an inline object.
 Intrinsics intrinsics_value(const json& v, const fs::path& base, const std::string& manifest,
                             const std::string& field) {
-  if (v.is_string()) return read_intrinsics_json(resolve(base, v.get<std::string>()));
+  if (v.is_string()) {
+    const std::string file = resolve(base, v.get<std::string>());
+    try {
+      return read_intrinsics_json(file);
+    } catch (const Error& e) {
+      // Say where the path came from: the file alone does not tell which manifest named it.
+      throw Error(file, e.problem() + " (" + field + " of " + manifest + ")");
+    }
+  }
   if (v.is_object()) {
     try {
       return parse_intrinsics_json(v.dump(), manifest);
@@ -96,6 +104,9 @@ std::string string_field(const json& entry, const char* key, const std::string& 
   if (!v.is_string() || v.get<std::string>().empty())
     throw Error(manifest,
                 where + ": field '" + key + "' must be a non-empty path string, got " + v.dump());
+  // JSON allows \u0000 in a string; a C path would silently end there.
+  if (v.get<std::string>().find('\0') != std::string::npos)
+    throw Error(manifest, where + ": field '" + key + "' contains a NUL character");
   return v.get<std::string>();
 }
 

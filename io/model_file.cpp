@@ -6,17 +6,13 @@
 
 #include "common/error.h"
 #include "io/file.h"
+#include "io/json_util.h"
 #include "model/shape_basis.h"
 
 namespace glove {
 
 PersonalizedModel parse_personalized_model(const std::string& text, const std::string& what) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(what, std::string("not valid JSON: ") + e.what());
-  }
+  nlohmann::json j = json_util::parse(text, what);
   if (!j.is_object()) throw Error(what, "expected a JSON object with \"K\" and \"beta\"");
   PersonalizedModel m;
   if (!j.contains("K") || !j["K"].is_number_integer())

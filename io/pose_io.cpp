@@ -128,12 +128,7 @@ void write_pose_json(const std::string& path, const Pose& theta) {
 }
 
 std::vector<Pose> read_pose_sequence_json(const std::string& path) {
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(read_file(path));
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(path, std::string("not valid JSON: ") + e.what());
-  }
+  nlohmann::json j = json_util::parse(read_file(path), path);
   const nlohmann::json* entries = &j;
   if (j.is_object() && j.contains("frames")) entries = &j["frames"];
   if (!entries->is_array())

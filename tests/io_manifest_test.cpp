@@ -204,7 +204,12 @@ TEST_F(IoManifest, RefusesMissingFiles) {
   j = good_manifest();
   j["intrinsics"] = "nocam.json";
   expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("nocam.json"),
-               {"cannot open"});
+               {"cannot open", "field 'intrinsics' of", "manifest.json"});
+  // A NUL inside a path (legal in JSON) must not cut it short to another file.
+  j = good_manifest();
+  j["frames"][0]["depth"] = std::string("1/depth.png\0junk", 16);
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("manifest.json"),
+               {"frames[0]", "NUL"});
 }
 
 TEST_F(IoManifest, RefusesMissingIntrinsics) {
