@@ -194,8 +194,15 @@ void run_eval_real(const EvalRealArgs& a) {
   // The report's "before" is the template fit (β_mean, poses fitted alone) and its "after" the
   // personalized one, so every overlay compares the two on the same data.
   CalibrationResult shown = P.result;
+  shown.beta_initial = T.result.beta;  // β_mean, not the first calibration's start
   shown.poses_initial = T.result.poses;
   shown.energies_initial = T.result.energies_final;
+  // E′ before → after as the frames table gives them: the template fit and the personalized
+  // one, both after the pose polish (the LM summary's own figures predate the polish).
+  shown.summary.initial_energy = 0;
+  for (const auto& e : T.result.energies_final) shown.summary.initial_energy += e.golden + e.prior;
+  shown.summary.final_energy = 0;
+  for (const auto& e : P.result.energies_final) shown.summary.final_energy += e.golden + e.prior;
   nlohmann::json flat = {{"template IoU mean", T.iou_mean},
                          {"template IoU min", T.iou_min},
                          {"template depth MAE (mm)", T.depth_mae_mm},

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 #include <vector>
@@ -182,7 +183,7 @@ Eigen::Matrix3d pose_rotation(const Pose& p) {
 // Pattern search over the global pose and the wrist around `start`, the fingers fixed: turns
 // about the camera axes through the model's coarse centroid (single axes at ±{3, 7, 15, 30}°,
 // axis pairs at ±8°), the wrist's two angles at ±{5, 12, 25}°, shifts of the centroid
-// (±{3, 8, 15} mm across, ±{5, 12, 25} mm in depth) and o.global_samples random moves of all of
+// (±{3, 8, 15} mm across, ±{5, 13.3, 25} mm in depth) and o.global_samples random moves of all of
 // them, in one render call a round. The best strictly improving candidate is taken; a round
 // without one halves every step, twice at most. Never raises the score.
 // Candidates around `cur` (see global_pattern_search), steps × scale.
@@ -242,7 +243,7 @@ std::vector<Pose> global_candidates(const Pose& cur, const HandModel& model,
 // Pattern search over the global pose and the wrist around `start`, the fingers fixed: turns
 // about the camera axes through the model's coarse centroid (single axes at ±{3, 7, 15, 30}°,
 // axis pairs at ±8°), the wrist's two angles at ±{5, 12, 25}°, shifts of the centroid
-// (±{3, 8, 15} mm across, ±{5, 13, 25} mm in depth) and o.global_samples random moves of all of
+// (±{3, 8, 15} mm across, ±{5, 13.3, 25} mm in depth) and o.global_samples random moves of all of
 // them, in one render call a round. The best strictly improving candidate is taken; a round
 // without one halves every step, twice at most. Never raises the score.
 Pose global_pattern_search(TileScorer& scorer, const HandModel& model, const Eigen::VectorXd& beta,
@@ -571,11 +572,14 @@ Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eig
     // After two rounds, sign combinations far behind the best stop drawing hypotheses, and the
     // round's budget goes to the rest.
     std::vector<int> active;
-    double best_score = elites[0].front().score;
-    for (const auto& e : elites) best_score = std::min(best_score, e.front().score);
+    const auto allowed = [&](int g) { return !length_known || (g & 1) == 0; };
+    // The best of the groups that may still draw: a better group the forearm cue ruled out must
+    // not leave none active.
+    double best_score = std::numeric_limits<double>::infinity();
     for (int g = 0; g < groups; ++g)
-      if ((!length_known || (g & 1) == 0) &&
-          (round < 2 || elites[g].front().score <= 1.5 * best_score))
+      if (allowed(g)) best_score = std::min(best_score, elites[g].front().score);
+    for (int g = 0; g < groups; ++g)
+      if (allowed(g) && (round < 2 || elites[g].front().score <= 1.5 * best_score))
         active.push_back(g);
     const int per_active = std::max(1, o.hypotheses / int(active.size()));
     for (int g : active)

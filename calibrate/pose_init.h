@@ -72,10 +72,11 @@ struct PoseInitReport {
   Eigen::Vector3d length_axis = Eigen::Vector3d::Zero(), normal_axis = Eigen::Vector3d::Zero();
   int cloud_points = 0;
   bool length_from_forearm = false;  // the forearm cue decided the length direction
-  double search_energy = 0;          // best score after the global search (golden + λ prior)
-  double digit_energy = 0;           // the LM winner's score after its digit search
-  double energy = 0;                 // after the LM (golden + λ prior)
-  double golden = 0;                 // golden part of `energy`
+  double search_energy = 0;  // best score of the hypothesis search (step 4), before the digit
+                             // search, the LM and the global search (golden + λ prior)
+  double digit_energy = 0;   // the LM winner's score after its digit search
+  double energy = 0;         // after the LM (golden + λ prior)
+  double golden = 0;         // golden part of `energy`
   int hypotheses_rendered = 0;
   double seconds = 0;
 };
@@ -120,9 +121,10 @@ Pose polish_pose(const CalibrationFrame& tile, const HandModel& model, const Eig
                  const Pose& pose, int rounds, const PoseInitOptions& o = {},
                  double* score = nullptr);
 
-// Steps 3-4 of initialize_pose from a given pose: digit search, then the pose-only LM, in
-// `tile`. For re-initializing with another β (calibrate/real_eval.cpp uses the personalized one).
-// Fills report's digit_energy, energy, golden, hypotheses_rendered and seconds.
+// The later steps of initialize_pose from a given pose, in `tile`: the global pattern search (when
+// o.global_rounds > 0, the default), the digit search, the pose-only LM, and the polish (when
+// o.polish_iterations > 0). For re-initializing with another β (calibrate/real_eval.cpp uses the
+// personalized one). Fills report's digit_energy, energy, golden, hypotheses_rendered and seconds.
 Pose refine_pose(const CalibrationFrame& tile, const HandModel& model, const Eigen::VectorXd& beta,
                  const Pose& pose, const PoseInitOptions& o = {}, PoseInitReport* report = nullptr);
 

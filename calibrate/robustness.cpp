@@ -19,11 +19,11 @@ double median(std::vector<double> v) {
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
-// Whether some hand pixel lies within Chebyshev distance r of (u, v).
-bool hand_within(const DepthImage& d, int u, int v, int r) {
-  for (int y = std::max(0, v - r); y <= std::min(d.height - 1, v + r); ++y)
-    for (int x = std::max(0, u - r); x <= std::min(d.width - 1, u + r); ++x)
-      if (is_hand(d.at(x, y))) return true;
+// Whether some pixel of `hand` (width w, height h) lies within Chebyshev distance r of (u, v).
+bool hand_within(const std::vector<char>& hand, int w, int h, int u, int v, int r) {
+  for (int y = std::max(0, v - r); y <= std::min(h - 1, v + r); ++y)
+    for (int x = std::max(0, u - r); x <= std::min(w - 1, u + r); ++x)
+      if (hand[size_t(y) * w + x]) return true;
   return false;
 }
 
@@ -91,16 +91,23 @@ long long add_background_blobs(DepthImage& tile, const Intrinsics& camera, int b
   if (hand.empty() || blobs <= 0) return 0;
   std::nth_element(hand.begin(), hand.begin() + hand.size() / 2, hand.end());
   const double z_hand = hand[hand.size() / 2];
+  // The hand as it was before any blob: later blobs are placed next to it, not next to the
+  // blobs painted before them.
+  std::vector<char> hand_px(tile.depth.size());
+  for (size_t i = 0; i < hand_px.size(); ++i) hand_px[i] = is_hand(tile.depth[i]);
   std::uniform_int_distribution<int> pu(0, tile.width - 1), pv(0, tile.height - 1);
   std::uniform_real_distribution<double> radius_m(0.015, 0.03), dz(-0.01, 0.03);
   long long changed = 0;
   for (int b = 0; b < blobs; ++b) {
-    // A background pixel 2-10 px from the hand: next to it, as a segmentation would leak.
+    // A background pixel 3-10 px (Chebyshev) from the hand: next to it, as a segmentation
+    // would leak.
     int cu = -1, cv = -1;
     for (int attempt = 0; attempt < 2000 && cu < 0; ++attempt) {
       const int u = pu(rng), v = pv(rng);
       if (tile.at(u, v) < kBackgroundDepth) continue;
-      if (hand_within(tile, u, v, 10) && !hand_within(tile, u, v, 2)) cu = u, cv = v;
+      if (hand_within(hand_px, tile.width, tile.height, u, v, 10) &&
+          !hand_within(hand_px, tile.width, tile.height, u, v, 2))
+        cu = u, cv = v;
     }
     if (cu < 0) continue;
     const double r_px = radius_m(rng) * camera.fx / z_hand;

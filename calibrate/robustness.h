@@ -63,8 +63,8 @@ RobustnessRow run_robustness_level(const HandModel& model, const PosePrior& prio
 long long apply_random_dropout(DepthImage& tile, double fraction, std::mt19937_64& rng);
 
 // A wrong mask: `blobs` discs (radius 1.5-3 cm at the hand's depth) of depth within
-// [-1, +3] cm of the hand's median depth, centred on background pixels 2-10 px from the hand,
-// painted over background pixels only (free space becomes "hand"). `camera`: the tile's
+// [-1, +3] cm of the hand's median depth, centred on background pixels 3-10 px (Chebyshev) from the
+// hand, painted over background pixels only (free space becomes "hand"). `camera`: the tile's
 // intrinsics. Returns the pixels changed.
 long long add_background_blobs(DepthImage& tile, const Intrinsics& camera, int blobs,
                                std::mt19937_64& rng);

@@ -26,7 +26,8 @@ namespace glove {
 struct SegmentationOptions {
   double min_depth_m = 0.1;      // nearer depths are sensor artefacts
   double max_depth_m = 4.0;      // farther ones are background
-  double seed_fraction = 0.005;  // z0 = this quantile of the valid depths (at least 10 pixels)
+  double seed_fraction = 0.005;  // z0 = this quantile of the valid depths, with at least
+                                 // 10 valid pixels nearer than z0
   double depth_band_m = 0.20;    // the hand lies within this depth behind z0
   double step_m = 0.02;          // max depth step between 8-neighbours of one blob
   int min_blob_pixels = 30;      // fewer: not a hand

@@ -65,6 +65,13 @@ void HandModel::upsilon_batch(std::span<const Pose> thetas, std::span<const Eige
   if (betas.size() != thetas.size() && betas.size() != 1)
     throw Error("upsilon_batch", "need one beta per pose or a single shared beta");
   if (out.size() != thetas.size()) throw Error("upsilon_batch", "need one output per pose");
+  // Checked here: an exception thrown inside the parallel loop would terminate the process.
+  for (const Eigen::VectorXd& b : betas)
+    if (b.size() != num_shape_params())
+      throw Error("upsilon_batch", "a beta has " + std::to_string(b.size()) +
+                                       " entries, K = " + std::to_string(num_shape_params()));
+  for (float* const p : out)
+    if (!p) throw Error("upsilon_batch", "an output pointer is null");
   const int threads = omp_get_max_threads();
   if (static_cast<int>(batch.workspaces.size()) < threads) batch.workspaces.resize(threads);
 #pragma omp parallel for schedule(static)

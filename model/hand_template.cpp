@@ -244,10 +244,33 @@ HandTemplate parse_hand_glb(std::span<const unsigned char> glb, const std::strin
         slot_to_joint[s] = j;
       }
   }
+  // Every node's parent, to check that nothing above a joint moves it.
+  std::vector<int> parent(model.nodes.size(), -1);
+  for (size_t i = 0; i < model.nodes.size(); ++i)
+    for (int c : model.nodes[i].children)
+      if (c >= 0 && c < static_cast<int>(model.nodes.size())) parent[c] = static_cast<int>(i);
+  const auto untransformed = [](const tinygltf::Node& nd) {
+    const auto near = [](const std::vector<double>& v, std::initializer_list<double> want) {
+      if (v.empty()) return true;
+      if (v.size() != want.size()) return false;
+      size_t i = 0;
+      for (double w : want)
+        if (std::abs(v[i++] - w) > 1e-6) return false;
+      return true;
+    };
+    return nd.matrix.empty() && near(nd.translation, {0, 0, 0}) &&
+           near(nd.rotation, {0, 0, 0, 1}) && near(nd.scale, {1, 1, 1});
+  };
   HandTemplate t;
   for (int j = 0; j < kNumJoints; ++j) {
     if (node_of[j] < 0)
       throw Error(what, std::string("skeleton has no joint '") + kJointNames[j] + "'");
+    for (int a = parent[node_of[j]]; a >= 0; a = parent[a])
+      if (!untransformed(model.nodes[a]))
+        throw Error(what, std::string("joint '") + kJointNames[j] + "' hangs under node '" +
+                              model.nodes[a].name +
+                              "', which has a transform: only the flat WebXR skeleton layout "
+                              "(untransformed parents) is supported");
     // Joint translations are taken as rest positions, which holds for the WebXR layout: every
     // joint a childless sibling under untransformed parents. Refuse anything else.
     const auto& sc = model.nodes[node_of[j]].scale;

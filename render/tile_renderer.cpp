@@ -133,11 +133,12 @@ inline int max3(int a, int b, int c) { return std::max(a, std::max(b, c)); }
 inline int floor_sub(int a) { return a >> kSubBits; }
 inline int ceil_sub(int a) { return -((-a) >> kSubBits); }
 
-// Top-left rule as a tie-break: a sample exactly on edge a -> b (counter-clockwise in the y-down
-// image, i.e. positive area) counts when the sample nudged by (-e, -e^2) would be inside, which
-// holds for dy > 0, or dy == 0 and dx < 0. The two triangles sharing an edge see it with opposite
-// directions, so exactly one of them takes the sample.
-inline int edge_bias(int dx, int dy) { return (dy > 0 || (dy == 0 && dx < 0)) ? 0 : -1; }
+// Top-left rule as a tie-break: a sample exactly on edge a -> b (positive area in the y-down
+// image) counts when the sample nudged by (+e, +e^2), down and to the right, would be inside:
+// E(p + (e, e^2)) = dx e^2 - dy e > 0, i.e. dy < 0, or dy == 0 and dx > 0. The triangle then lies
+// below or right of the edge, so the edge is a top or left one. The two triangles sharing an edge
+// see it with opposite directions, so exactly one of them takes the sample.
+inline int edge_bias(int dx, int dy) { return (dy < 0 || (dy == 0 && dx > 0)) ? 0 : -1; }
 
 template <bool kLabels>
 void render_tile(const std::int32_t* tris, const std::int32_t* tri_labels, int num_tris,
@@ -323,8 +324,10 @@ void render_tile(const std::int32_t* tris, const std::int32_t* tri_labels, int n
       out[u] = iz > 0 ? 1.0f / iz : kBackgroundDepth;
     }
     if constexpr (kLabels) {
-      std::memset(lout, 0, du0);
-      std::memset(lout + du1 + 1, 0, W - du1 - 1);
+      if (!hit_bounds_only) {
+        std::memset(lout, 0, du0);
+        std::memset(lout + du1 + 1, 0, W - du1 - 1);
+      }
       const std::int32_t* lp = lbuf + size_t(v) * stride;
       for (int u = du0; u <= du1; ++u) lout[u] = zp[u] > 0 ? std::uint8_t(lp[u]) : 0;
     }

@@ -68,6 +68,23 @@ TEST(Robustness, BackgroundBlobsAddHandDepthPixelsNextToTheHand) {
       }
     }
   EXPECT_EQ(outside, changed);
+  // Every blob is centred next to the hand itself, not next to an earlier blob: no blob pixel
+  // lies farther than 10 px plus the largest radius (3 cm at 0.5 m, 150 px/m: 9 px) from it.
+  int farthest = 0;
+  for (int seed = 1; seed <= 20; ++seed) {
+    DepthImage d3 = square_tile(n);
+    std::mt19937_64 rng3(seed);
+    ASSERT_GT(add_background_blobs(d3, K, 3, rng3), 0);
+    for (int v = 0; v < n; ++v)
+      for (int u = 0; u < n; ++u) {
+        const bool in_square = u >= n / 3 && u < 2 * n / 3 && v >= n / 3 && v < 2 * n / 3;
+        if (in_square || d3.at(u, v) >= kBackgroundDepth) continue;
+        const int du = std::max({n / 3 - u, u - (2 * n / 3 - 1), 0});
+        const int dv = std::max({n / 3 - v, v - (2 * n / 3 - 1), 0});
+        farthest = std::max(farthest, std::max(du, dv));
+      }
+  }
+  EXPECT_LE(farthest, 10 + 10);
 }
 
 TEST(Robustness, RandomDropoutMissesAboutTheFraction) {

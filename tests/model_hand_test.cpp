@@ -304,6 +304,12 @@ TEST(Upsilon, SubdividedCountsAndBatchAgree) {
   m.upsilon_batch(poses, betas, ptrs, batch);
   for (int i = 0; i < 5; ++i)
     EXPECT_LT((out[i] - m.upsilon(poses[i], m.mean_shape())).cwiseAbs().maxCoeff(), 1e-7);
+  // Bad arguments throw before the parallel loop (a throw inside it would end the process).
+  std::vector<Eigen::VectorXd> short_beta = {Eigen::VectorXd::Ones(3)};
+  EXPECT_THROW(m.upsilon_batch(poses, short_beta, ptrs, batch), Error);
+  std::vector<float*> with_null = ptrs;
+  with_null[2] = nullptr;
+  EXPECT_THROW(m.upsilon_batch(poses, betas, with_null, batch), Error);
 }
 
 // The split the calibration's fast Jacobian relies on: moving one digit's parameters leaves the
@@ -439,6 +445,28 @@ TEST(HandTemplateErrors, NonManifoldMeshIsRefused) {
   const std::string path = temp_path("holed.glb");
   ASSERT_TRUE(io.WriteGltfSceneToFile(&gm, path, true, true, false, true));
   expect_error(path, "not a closed, consistently oriented 2-manifold");
+}
+
+// Joint positions are read as the joints' own translations, which holds only when nothing above
+// them in the node tree moves them: a rotated and scaled parent is refused, not ignored.
+TEST(HandTemplateErrors, TransformedParentOfTheJointsIsRefused) {
+  tinygltf::Model gm;
+  tinygltf::TinyGLTF io;
+  std::string err, warn;
+  auto glb = embedded_template_glb();
+  ASSERT_TRUE(
+      io.LoadBinaryFromMemory(&gm, &err, &warn, glb.data(), static_cast<unsigned>(glb.size())));
+  const int joint = gm.skins[0].joints[0];
+  int parent = -1;
+  for (size_t i = 0; i < gm.nodes.size(); ++i)
+    for (int c : gm.nodes[i].children)
+      if (c == joint) parent = static_cast<int>(i);
+  ASSERT_GE(parent, 0) << "the template's joints hang under a node";
+  gm.nodes[parent].rotation = {0, 0, 0.7071067811865476, 0.7071067811865476};
+  gm.nodes[parent].scale = {2, 2, 2};
+  const std::string path = temp_path("transformed.glb");
+  ASSERT_TRUE(io.WriteGltfSceneToFile(&gm, path, true, true, false, true));
+  expect_error(path, "which has a transform");
 }
 
 }  // namespace

@@ -317,6 +317,39 @@ TEST(RenderRaster, SharedEdgesAreWatertight) {
     }
 }
 
+// The top-left rule: a square whose corners sit on pixel centres (1, 1) and (5, 5) takes the
+// samples on its top and left edges and leaves those on its bottom and right edges to the
+// neighbours, so it covers exactly columns and rows 1..4, and a triangle with two edges on
+// pixel rows/columns takes the samples of its top and left edges.
+TEST(RenderRaster, TopLeftRuleTakesTopAndLeftEdges) {
+  Intrinsics K;
+  K.width = K.height = 8;
+  K.fx = K.fy = 8;
+  K.cx = K.cy = 0;
+  // On the plane z = 1, pixel (u, v) is at (u / 8, v / 8).
+  const auto at = [](float u, float v) { return Eigen::Vector3f(u / 8, v / 8, 1); };
+  Eigen::Matrix3Xf V(3, 4);
+  V << at(1, 1), at(5, 1), at(5, 5), at(1, 5);
+  Eigen::Matrix3Xi T(3, 2);
+  T.col(0) << 0, 2, 1;  // front-facing (the camera looks along +z)
+  T.col(1) << 0, 3, 2;
+  const DepthImage square = TileRenderer(T, {}, 8, 8).render(V, K);
+  for (int v = 0; v < 8; ++v)
+    for (int u = 0; u < 8; ++u) {
+      const bool inside = u >= 1 && u <= 4 && v >= 1 && v <= 4;
+      EXPECT_EQ(square.depth[v * 8 + u] != kBackgroundDepth, inside) << u << "," << v;
+    }
+  // The triangle (1, 1), (1, 5), (5, 1): its top edge (v = 1) and left edge (u = 1) are taken,
+  // the diagonal's samples (u + v = 6) are not: 4 + 3 + 2 + 1 = 10 samples.
+  Eigen::Matrix3Xi one(3, 1);
+  one.col(0) << 0, 3, 1;
+  const DepthImage tri = TileRenderer(one, {}, 8, 8).render(V.leftCols(4), K);
+  int n = 0;
+  for (float z : tri.depth) n += z != kBackgroundDepth;
+  EXPECT_EQ(n, 10);
+  EXPECT_NE(tri.depth[1 * 8 + 1], kBackgroundDepth);  // the top-left corner sample
+}
+
 TEST(RenderRaster, CullsBackFacesAndNearTriangles) {
   Intrinsics K;
   K.width = K.height = 64;
@@ -474,6 +507,30 @@ TEST(RenderRaster, ComplementarySubsetsComposeToTheFullRender) {
         hits += at(0) < kBackgroundDepth;
       }
     EXPECT_GT(hits, 128 * 128 / 20);
+  }
+  // hit_bounds_only leaves depth and labels outside the hit rectangle as they were.
+  {
+    const Eigen::Matrix3Xf V = hand.upsilon(rest_pose(0, 0, 0.4), hand.mean_shape());
+    const Intrinsics K = tile_around(V.rowwise().mean().cast<double>(), 0.3, 128);
+    std::vector<float> d(128 * 128, -2.0f);
+    std::vector<std::uint8_t> l(128 * 128, 77);
+    const float* meshes[1] = {V.data()};
+    float* outs[1] = {d.data()};
+    std::uint8_t* labs[1] = {l.data()};
+    std::array<TileRenderer::Workspace::HitBounds, 1> hb;
+    TileRenderer::Workspace ws;
+    r.render(meshes, std::span(&K, 1), outs, labs, ws, hb, /*hit_bounds_only=*/true);
+    ASSERT_FALSE(hb[0].empty());
+    int outside = 0, kept = 0;
+    for (int v = 0; v < 128; ++v)
+      for (int u = 0; u < 128; ++u) {
+        const auto& h = hb[0];
+        if (u >= h.u0 && u <= h.u1 && v >= h.v0 && v <= h.v1) continue;
+        ++outside;
+        kept += d[v * 128 + u] == -2.0f && l[v * 128 + u] == 77;
+      }
+    EXPECT_GT(outside, 0);
+    EXPECT_EQ(kept, outside);
   }
   const std::vector<int> bad = {0, r.num_triangles()};
   EXPECT_THROW(r.subset(bad), Error);

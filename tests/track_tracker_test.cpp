@@ -102,7 +102,16 @@ TEST(Tracker, ReinitializesWhenTheTrackIsLost) {
     }
   const TrackedFrame b = tracker.step(moved);
   EXPECT_TRUE(b.lost);
-  EXPECT_LT(b.golden, 4 * a.golden + 2e-5);
+  // Against the same two frames tracked without the re-initialization (lost_factor 0): the
+  // frame-to-frame fit from the last pose stays lost, the re-initialized one finds the hand.
+  TrackerOptions never = o;
+  never.lost_factor = 0;
+  Tracker stays(model, seq.beta_gt, PosePrior::default_prior(), never);
+  stays.step(first);
+  const TrackedFrame lost = stays.step(moved);
+  EXPECT_FALSE(lost.lost);
+  EXPECT_LT(b.golden, 0.25 * lost.golden) << "lost: " << lost.golden << ", first: " << a.golden;
+  EXPECT_LT(b.golden, 6 * a.golden + 2e-5);
   EXPECT_THROW(Tracker(model, Eigen::VectorXd::Ones(3), PosePrior::default_prior(), o), Error);
 }
 

@@ -15,7 +15,7 @@ std::vector<int> equally_spaced_subset(int n, double fraction) {
   if (n <= 0) return {};
   const int count = std::clamp(static_cast<int>(std::lround(fraction * n)), 1, n);
   std::vector<int> out(count);
-  // Centred in equal parts, so a 5 % sample of 300 frames is 7, 27, ..., 287.
+  // Centred in equal parts, so a 5 % sample of 300 frames (15) is 10, 30, ..., 290.
   for (int i = 0; i < count; ++i) out[i] = static_cast<int>((i + 0.5) * n / count);
   return out;
 }

@@ -80,7 +80,11 @@ TrackedFrame Tracker::fit(const LoadedFrame& frame, const Pose& start) const {
 TrackedFrame Tracker::step(const LoadedFrame& frame) {
   const Clock::time_point t0 = Clock::now();
   auto initialized_fit = [&] {
-    TrackedFrame f = fit(frame, initialize_pose(frame, model_, beta_, options_.init));
+    // The initializer scores with the tracker's own prior and weight, as the refinement does.
+    PoseInitOptions io = options_.init;
+    io.prior = &prior_;
+    io.prior_weight = options_.prior_weight;
+    TrackedFrame f = fit(frame, initialize_pose(frame, model_, beta_, io));
     f.initialized = true;
     return f;
   };
@@ -118,7 +122,9 @@ TrackedFrame Tracker::step(const LoadedFrame& frame) {
   if (have_reference && options_.lost_factor > 0 &&
       out.golden > std::max(options_.lost_floor, options_.lost_factor * reference)) {
     TrackedFrame again = initialized_fit();
+    const bool refined = out.refined;  // the refinement ran on this frame either way
     if (again.golden + again.prior < out.golden + out.prior) out = std::move(again);
+    out.refined = refined;
     out.lost = true;
   }
   previous_ = out.pose;
