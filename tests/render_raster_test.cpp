@@ -339,6 +339,26 @@ TEST(RenderRaster, TopLeftRuleTakesTopAndLeftEdges) {
       const bool inside = u >= 1 && u <= 4 && v >= 1 && v <= 4;
       EXPECT_EQ(square.depth[v * 8 + u] != kBackgroundDepth, inside) << u << "," << v;
     }
+  // The same for squares whose triangles take the chunked and the large-triangle paths.
+  for (const int side : {40, 100}) {
+    const int n = side + 3;
+    Intrinsics Kn = K;
+    Kn.width = Kn.height = n;
+    Kn.fx = Kn.fy = n;
+    const auto atn = [&](float u, float v) { return Eigen::Vector3f(u / n, v / n, 1); };
+    Eigen::Matrix3Xf Vn(3, 4);
+    Vn << atn(1, 1), atn(1 + side, 1), atn(1 + side, 1 + side), atn(1, 1 + side);
+    const DepthImage big = TileRenderer(T, {}, n, n).render(Vn, Kn);
+    int covered = 0, wrong = 0;
+    for (int v = 0; v < n; ++v)
+      for (int u = 0; u < n; ++u) {
+        const bool hit = big.depth[v * n + u] != kBackgroundDepth;
+        covered += hit;
+        wrong += hit != (u >= 1 && u <= side && v >= 1 && v <= side);
+      }
+    EXPECT_EQ(covered, side * side) << side;
+    EXPECT_EQ(wrong, 0) << side;
+  }
   // The triangle (1, 1), (1, 5), (5, 1): its top edge (v = 1) and left edge (u = 1) are taken,
   // the diagonal's samples (u + v = 6) are not: 4 + 3 + 2 + 1 = 10 samples.
   Eigen::Matrix3Xi one(3, 1);
