@@ -18,7 +18,7 @@ namespace glove {
 namespace {
 
 // Vertex positions are snapped to 1/256 pixel so that edge functions are exact integers: the
-// top-left rule then decides every sample on a shared edge for exactly one triangle.
+// bottom-right rule then decides every sample on a shared edge for exactly one triangle.
 constexpr int kSubBits = 8;
 constexpr int kSub = 1 << kSubBits;
 constexpr float kInvSub = 1.0f / kSub;
@@ -133,12 +133,14 @@ inline int max3(int a, int b, int c) { return std::max(a, std::max(b, c)); }
 inline int floor_sub(int a) { return a >> kSubBits; }
 inline int ceil_sub(int a) { return -((-a) >> kSubBits); }
 
-// Top-left rule as a tie-break: a sample exactly on edge a -> b (positive area in the y-down
-// image) counts when the sample nudged by (+e, +e^2), down and to the right, would be inside:
-// E(p + (e, e^2)) = dx e^2 - dy e > 0, i.e. dy < 0, or dy == 0 and dx > 0. The triangle then lies
-// below or right of the edge, so the edge is a top or left one. The two triangles sharing an edge
-// see it with opposite directions, so exactly one of them takes the sample.
-inline int edge_bias(int dx, int dy) { return (dy < 0 || (dy == 0 && dx > 0)) ? 0 : -1; }
+// Bottom-right rule as a tie-break: a sample exactly on edge a -> b (positive area in the y-down
+// image) counts when the sample nudged by (-e, -e^2), up and to the left, would be inside:
+// E(p - (e, e^2)) = dy e - dx e^2 > 0, i.e. dy > 0, or dy == 0 and dx < 0. The triangle then lies
+// above or left of the edge, so the edge is a bottom or right one (in a y-up frame: the top-left
+// rule). The two triangles sharing an edge see it with opposite directions, so exactly one of
+// them takes the sample. Kept rather than switched to the y-down top-left rule: the calibration's
+// figures (docs/benchmarks.md) were measured with it, and switching moves each of them by noise.
+inline int edge_bias(int dx, int dy) { return (dy > 0 || (dy == 0 && dx < 0)) ? 0 : -1; }
 
 template <bool kLabels>
 void render_tile(const std::int32_t* tris, const std::int32_t* tri_labels, int num_tris,

@@ -1,7 +1,7 @@
 #pragma once
 // CPU z-buffer rasterizer for the golden energy: renders many posed meshes into small depth tiles
 // (256 x 256 by default) in one call, in parallel over tiles. See docs/render.md for the rules:
-// samples at integer pixel centres, top-left fill rule on 1/256-pixel fixed point, perspective-
+// samples at integer pixel centres, bottom-right fill rule on 1/256-pixel fixed point, perspective-
 // correct depth (1/z interpolated in screen space), back faces and triangles with a vertex nearer
 // than `near_m` dropped, kBackgroundDepth where nothing is hit.
 #include <cstdint>

@@ -317,11 +317,11 @@ TEST(RenderRaster, SharedEdgesAreWatertight) {
     }
 }
 
-// The top-left rule: a square whose corners sit on pixel centres (1, 1) and (5, 5) takes the
-// samples on its top and left edges and leaves those on its bottom and right edges to the
-// neighbours, so it covers exactly columns and rows 1..4, and a triangle with two edges on
-// pixel rows/columns takes the samples of its top and left edges.
-TEST(RenderRaster, TopLeftRuleTakesTopAndLeftEdges) {
+// The bottom-right rule (docs/render.md): a square whose corners sit on pixel centres (1, 1) and
+// (5, 5) takes the samples on its bottom and right edges and leaves those on its top and left
+// edges to the neighbours, so it covers exactly columns and rows 2..5; a triangle with two edges
+// on pixel rows/columns takes the samples of its bottom-right edge only.
+TEST(RenderRaster, BottomRightRuleTakesBottomAndRightEdges) {
   Intrinsics K;
   K.width = K.height = 8;
   K.fx = K.fy = 8;
@@ -336,7 +336,7 @@ TEST(RenderRaster, TopLeftRuleTakesTopAndLeftEdges) {
   const DepthImage square = TileRenderer(T, {}, 8, 8).render(V, K);
   for (int v = 0; v < 8; ++v)
     for (int u = 0; u < 8; ++u) {
-      const bool inside = u >= 1 && u <= 4 && v >= 1 && v <= 4;
+      const bool inside = u >= 2 && u <= 5 && v >= 2 && v <= 5;
       EXPECT_EQ(square.depth[v * 8 + u] != kBackgroundDepth, inside) << u << "," << v;
     }
   // The same for squares whose triangles take the chunked and the large-triangle paths.
@@ -354,20 +354,21 @@ TEST(RenderRaster, TopLeftRuleTakesTopAndLeftEdges) {
       for (int u = 0; u < n; ++u) {
         const bool hit = big.depth[v * n + u] != kBackgroundDepth;
         covered += hit;
-        wrong += hit != (u >= 1 && u <= side && v >= 1 && v <= side);
+        wrong += hit != (u >= 2 && u <= side + 1 && v >= 2 && v <= side + 1);
       }
     EXPECT_EQ(covered, side * side) << side;
     EXPECT_EQ(wrong, 0) << side;
   }
-  // The triangle (1, 1), (1, 5), (5, 1): its top edge (v = 1) and left edge (u = 1) are taken,
-  // the diagonal's samples (u + v = 6) are not: 4 + 3 + 2 + 1 = 10 samples.
+  // The triangle (1, 1), (1, 5), (5, 1): its top edge (v = 1) and left edge (u = 1) are left to
+  // the neighbours, the diagonal's samples (u + v = 6) are taken: 1 + 2 + 3 = 6 samples.
   Eigen::Matrix3Xi one(3, 1);
   one.col(0) << 0, 3, 1;
   const DepthImage tri = TileRenderer(one, {}, 8, 8).render(V.leftCols(4), K);
   int n = 0;
   for (float z : tri.depth) n += z != kBackgroundDepth;
-  EXPECT_EQ(n, 10);
-  EXPECT_NE(tri.depth[1 * 8 + 1], kBackgroundDepth);  // the top-left corner sample
+  EXPECT_EQ(n, 6);
+  EXPECT_EQ(tri.depth[1 * 8 + 1], kBackgroundDepth);  // the top-left corner sample
+  EXPECT_NE(tri.depth[3 * 8 + 3], kBackgroundDepth);  // on the diagonal
 }
 
 TEST(RenderRaster, CullsBackFacesAndNearTriangles) {

@@ -111,7 +111,7 @@ TEST(Tracker, ReinitializesWhenTheTrackIsLost) {
   const TrackedFrame lost = stays.step(moved);
   EXPECT_FALSE(lost.lost);
   EXPECT_LT(b.golden, 0.25 * lost.golden) << "lost: " << lost.golden << ", first: " << a.golden;
-  EXPECT_LT(b.golden, 6 * a.golden + 2e-5);
+  EXPECT_LT(b.golden, 4 * a.golden + 2e-5);
   EXPECT_THROW(Tracker(model, Eigen::VectorXd::Ones(3), PosePrior::default_prior(), o), Error);
 }
 
