@@ -4,11 +4,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <numbers>
 #include <random>
 #include <set>
 
 #include <gtest/gtest.h>
+
 #include <tiny_gltf.h>
 
 #include "common/error.h"
@@ -433,40 +435,43 @@ TEST(HandTemplateErrors, MissingEmptyCorruptAndTruncated) {
   expect_error(garb, "corrupt glb");
 }
 
-TEST(HandTemplateErrors, NonManifoldMeshIsRefused) {
-  // Rewrite the real template with one triangle dropped: a hole.
+// The real template, edited by `edit`, written to `name` and loaded: refused with `message`.
+void expect_edited_template_refused(const std::function<void(tinygltf::Model&)>& edit,
+                                    const std::string& name, const std::string& message) {
   tinygltf::Model gm;
   tinygltf::TinyGLTF io;
   std::string err, warn;
   auto glb = embedded_template_glb();
   ASSERT_TRUE(
       io.LoadBinaryFromMemory(&gm, &err, &warn, glb.data(), static_cast<unsigned>(glb.size())));
-  gm.accessors[gm.meshes[0].primitives[0].indices].count -= 3;
-  const std::string path = temp_path("holed.glb");
+  edit(gm);
+  const std::string path = temp_path(name);
   ASSERT_TRUE(io.WriteGltfSceneToFile(&gm, path, true, true, false, true));
-  expect_error(path, "not a closed, consistently oriented 2-manifold");
+  expect_error(path, message);
+}
+
+TEST(HandTemplateErrors, NonManifoldMeshIsRefused) {
+  // One triangle dropped: a hole.
+  expect_edited_template_refused(
+      [](tinygltf::Model& gm) { gm.accessors[gm.meshes[0].primitives[0].indices].count -= 3; },
+      "holed.glb", "not a closed, consistently oriented 2-manifold");
 }
 
 // Joint positions are read as the joints' own translations, which holds only when nothing above
 // them in the node tree moves them: a rotated and scaled parent is refused, not ignored.
 TEST(HandTemplateErrors, TransformedParentOfTheJointsIsRefused) {
-  tinygltf::Model gm;
-  tinygltf::TinyGLTF io;
-  std::string err, warn;
-  auto glb = embedded_template_glb();
-  ASSERT_TRUE(
-      io.LoadBinaryFromMemory(&gm, &err, &warn, glb.data(), static_cast<unsigned>(glb.size())));
-  const int joint = gm.skins[0].joints[0];
-  int parent = -1;
-  for (size_t i = 0; i < gm.nodes.size(); ++i)
-    for (int c : gm.nodes[i].children)
-      if (c == joint) parent = static_cast<int>(i);
-  ASSERT_GE(parent, 0) << "the template's joints hang under a node";
-  gm.nodes[parent].rotation = {0, 0, 0.7071067811865476, 0.7071067811865476};
-  gm.nodes[parent].scale = {2, 2, 2};
-  const std::string path = temp_path("transformed.glb");
-  ASSERT_TRUE(io.WriteGltfSceneToFile(&gm, path, true, true, false, true));
-  expect_error(path, "which has a transform");
+  expect_edited_template_refused(
+      [](tinygltf::Model& gm) {
+        const int joint = gm.skins[0].joints[0];
+        int parent = -1;
+        for (size_t i = 0; i < gm.nodes.size(); ++i)
+          for (int c : gm.nodes[i].children)
+            if (c == joint) parent = static_cast<int>(i);
+        ASSERT_GE(parent, 0) << "the template's joints hang under a node";
+        gm.nodes[parent].rotation = {0, 0, 0.7071067811865476, 0.7071067811865476};
+        gm.nodes[parent].scale = {2, 2, 2};
+      },
+      "transformed.glb", "which has a transform");
 }
 
 }  // namespace
