@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 
 #include <cmath>
+#include <cstdlib>
 #include <string>
 
 namespace glove::cli {
@@ -11,8 +12,10 @@ namespace glove::cli {
 // with NaN is false. Every floating-point option takes this check first.
 inline const CLI::Validator kFiniteNumber(
     [](std::string& text) -> std::string {
-      double v = 0;
-      if (!CLI::detail::lexical_cast(text, v)) return "not a number: " + text;
+      // strtod reads what CLI11 reads ("nan", "inf", 1e400 -> inf), without its detail namespace.
+      char* end = nullptr;
+      const double v = std::strtod(text.c_str(), &end);
+      if (end == text.c_str() || *end != '\0') return "not a number: " + text;
       if (!std::isfinite(v)) return "must be a finite number, got " + text;
       return {};
     },
