@@ -1,14 +1,34 @@
 #include "io/json_util.h"
 
 #include <cmath>
+#include <set>
+#include <string>
+#include <vector>
 
 #include "common/error.h"
 
 namespace glove::json_util {
 
 nlohmann::json parse(const std::string& text, const std::string& what) {
+  // nlohmann keeps the last of repeated keys; a file that names a field twice is ambiguous, so
+  // the parser callback records the first repeat (one key set per open object).
+  std::vector<std::set<std::string>> keys;
+  std::string repeated;
+  const auto note_keys = [&](int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
+    using E = nlohmann::json::parse_event_t;
+    if (event == E::object_start) {
+      keys.emplace_back();
+    } else if (event == E::object_end) {
+      keys.pop_back();
+    } else if (event == E::key && !keys.empty() &&
+               !keys.back().insert(parsed.get<std::string>()).second && repeated.empty()) {
+      repeated = parsed.get<std::string>();
+    }
+    return true;
+  };
+  nlohmann::json j;
   try {
-    return nlohmann::json::parse(text);
+    j = nlohmann::json::parse(text, note_keys);
   } catch (const nlohmann::json::exception& e) {
     // Drop nlohmann's "[json.exception.parse_error.101] " tag; keep the position and reason.
     std::string msg = e.what();
@@ -16,6 +36,9 @@ nlohmann::json parse(const std::string& text, const std::string& what) {
       msg = msg.substr(msg.find("] ") + 2);
     throw Error(what, "invalid JSON: " + msg);
   }
+  if (!repeated.empty())
+    throw Error(what, "invalid JSON: the key '" + repeated + "' appears twice in one object");
+  return j;
 }
 
 double finite_number(const nlohmann::json& v, const std::string& what, const std::string& field) {

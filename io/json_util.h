@@ -7,8 +7,8 @@
 
 namespace glove::json_util {
 
-// Parses `text`; syntax errors and numbers out of double range (nlohmann rejects 1e400) become
-// glove::Error(what, ...).
+// Parses `text`; syntax errors, numbers out of double range (nlohmann rejects 1e400) and a key
+// repeated within one object become glove::Error(what, ...).
 nlohmann::json parse(const std::string& text, const std::string& what);
 
 // A finite number (integer or floating point). `field` names it in messages.

@@ -17,6 +17,7 @@
 #include "io/depth_io.h"
 #include "io/file.h"
 #include "io/intrinsics_io.h"
+#include "io/json_util.h"
 #include "io/mesh_io.h"
 #include "io/pose_io.h"
 
@@ -131,6 +132,10 @@ TEST_F(IoFormats, IntrinsicsBadFields) {
   expect_error([&] { read_intrinsics_json(p); }, p, {"invalid JSON"});
   const std::string q = write_text("array.json", "[1, 2]");
   expect_error([&] { read_intrinsics_json(q); }, q, {"must be a JSON object"});
+  // A field given twice is ambiguous (nlohmann alone would keep the last).
+  const std::string d =
+      write_text("dup.json", R"({"width":64,"height":48,"fx":50,"fy":51,"cx":31.5,"cy":23.5,"fx":60})");
+  expect_error([&] { read_intrinsics_json(d); }, d, {"invalid JSON", "'fx' appears twice"});
 }
 
 TEST_F(IoFormats, PoseRoundTripNamedDegrees) {
@@ -171,6 +176,16 @@ TEST_F(IoFormats, PoseThetaArray) {
   EXPECT_NEAR(theta[digit_param(kMiddle, kSlotMiddleFlexion)], std::numbers::pi / 2, 1e-12);
 }
 
+// A repeat is a key twice in one object: the same key in an object nested in it, or in sibling
+// objects of an array, is not.
+TEST(IoJson, KeysRepeatOnlyWithinOneObject) {
+  const nlohmann::json j =
+      json_util::parse(R"({"a": {"a": 1}, "b": [{"c": 1}, {"c": 2}], "c": 3})", "ok.json");
+  EXPECT_EQ(j["b"][1]["c"], 2);
+  expect_error([] { json_util::parse(R"({"a": [{"c": 1, "d": {}, "c": 2}]})", "nest.json"); },
+               "nest.json", {"'c' appears twice"});
+}
+
 TEST_F(IoFormats, PoseBadFiles) {
   std::vector<std::string> v(kPoseDims, "0");
   auto with = [&](int i, const std::string& x) {
@@ -199,6 +214,8 @@ TEST_F(IoFormats, PoseBadFiles) {
       {R"({})", {"missing field"}},
       {R"({"pose": {}, "theta": []})", {"not both"}},
       {R"({"units": {"translation": "m", "angle": "rad"}, "theta": []})", {"'units'", "degrees"}},
+      {R"({"pose": {"global_tx": 0, "global_tx": 1}})", {"'global_tx' appears twice"}},
+      {R"({"theta": [], "units": {}, "theta": []})", {"'theta' appears twice"}},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.text);

@@ -18,6 +18,7 @@
 #include "report/overlay.h"
 #include "report/plots.h"
 #include "report/silhouette.h"
+#include "report/tracking_report.h"
 
 namespace glove {
 namespace {
@@ -259,6 +260,25 @@ TEST(Report, SilhouetteAgreement) {
                                     CropWindow{10, 5, 40, 30}),
                Error);
   EXPECT_FALSE(fs::exists(dir / "t.png"));
+  cleanup(dir);
+}
+
+// The tracking report states the marker fraction the experiment ran with, not a fixed 5 %.
+TEST(Report, TrackingReportStatesItsMarkerFraction) {
+  TrackingExperimentResult r;
+  r.marker_fraction = 0.1;
+  PooledSetting p;
+  p.setting = "S3";
+  p.d_mm = {0, 40, 80};
+  p.fraction = {0, 0.6, 1};
+  p.part_accuracy = 0.8;
+  r.pooled = {p};
+  const fs::path dir = temp_dir("tracking");
+  write_tracking_report(dir.string(), r, {});
+  const std::string html = read_file((dir / "report.html").string());
+  EXPECT_NE(html.find("equally spaced 10 % of its frames"), std::string::npos);
+  EXPECT_EQ(html.find("equally spaced 5 %"), std::string::npos);
+  expect_png(dir / "marker_curves.png");
   cleanup(dir);
 }
 

@@ -202,6 +202,7 @@ TEST(TrackingExperiment, RunsEverySettingDeterministically) {
   EXPECT_EQ(st.run("GT")->beta, st.beta_gt);
   EXPECT_EQ(st.run("S3")->beta, HandModel::load_default(5).mean_shape());
   EXPECT_EQ(st.run("S1"), nullptr);
+  EXPECT_EQ(a.marker_fraction, o.marker_fraction);
   const TrackingExperimentResult b = run_tracking_experiment(PosePrior::default_prior(), o);
   EXPECT_EQ(b.subjects[0].run("S4")->beta, st.run("S4")->beta);
   EXPECT_EQ(b.setting("S4")->marker_mean_mm, a.setting("S4")->marker_mean_mm);

@@ -215,6 +215,7 @@ TrackingExperimentResult run_tracking_experiment(const PosePrior& prior,
     }
     result.pooled.push_back(std::move(p));
   }
+  result.marker_fraction = o.marker_fraction;
   result.seconds = since(t0);
   return result;
 }

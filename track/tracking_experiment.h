@@ -9,7 +9,8 @@
 //   S2  as S4 but from S1's poses, tracked like S1;
 //   and the part accuracy of models calibrated with K = 1..5 components (S4's procedure);
 //   GT  tracking with the subject's true β (K = 5), the floor for S4.
-// Markers are fitted per run on an equally spaced 5 % of its frames (track/markers.h).
+// Markers are fitted per run on an equally spaced fraction of its frames (track/markers.h;
+// TrackingExperimentOptions::marker_fraction, the paper's 5 % by default).
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -86,6 +87,7 @@ struct TrackingExperimentResult {
   std::vector<std::string> marker_names;
   std::vector<SubjectTracking> subjects;
   std::vector<PooledSetting> pooled;  // S1..S4 (those run), GT, then K1..K4
+  double marker_fraction = 0;         // the options' |H| / N the markers were fitted on
   double seconds = 0;
   const PooledSetting* setting(const std::string& name) const;
 };
