@@ -26,6 +26,7 @@ double median(std::vector<double> v) {
 
 struct BenchArgs {
   int seeds = 10, frames = 40, K = 5, tile = 256, repeats = 5;
+  int max_iterations = CalibrationOptions::default_solver_options().max_iterations;
   std::uint64_t first_seed = 1;
   bool noise = false;
   std::vector<int> frame_counts = {5, 20, 40};
@@ -36,9 +37,10 @@ void bench_calibration(const BenchArgs& a) {
   const HandModel model = HandModel::load_default(a.K);
   const PosePrior& prior = PosePrior::default_prior();
   std::printf(
-      "Synthetic calibration: F = %d, K = %d, %dx%d tiles, %d seeds from %llu%s, %d threads\n",
+      "Synthetic calibration: F = %d, K = %d, %dx%d tiles, %d seeds from %llu%s, at most %d "
+      "iterations, %d threads\n",
       a.frames, a.K, a.tile, a.tile, a.seeds, (unsigned long long)a.first_seed,
-      a.noise ? ", sensor noise" : "", omp_get_max_threads());
+      a.noise ? ", sensor noise" : "", a.max_iterations, omp_get_max_threads());
   std::printf("%5s %10s %10s %12s %12s %10s %6s %6s %8s %s\n", "seed", "beta1_gt", "|db1|",
               "vtx_mean_mm", "vtx_max_mm", "E_ratio", "iters", "acc", "seconds", "stop");
   std::vector<double> db1, vmean, vmax, secs;
@@ -51,7 +53,9 @@ void bench_calibration(const BenchArgs& a) {
     so.seed = a.first_seed + i;
     so.tile_size = a.tile;
     so.noise.enabled = a.noise;
-    const SyntheticRun run = run_synthetic_experiment(model, prior, so);
+    CalibrationOptions co;
+    co.solver.max_iterations = a.max_iterations;
+    const SyntheticRun run = run_synthetic_experiment(model, prior, so, co);
     const auto& s = run.result.summary;
     db1.push_back(run.beta1_abs_err);
     vmean.push_back(1e3 * run.vertex_err_final_mean);
@@ -86,6 +90,7 @@ void bench_calibration(const BenchArgs& a) {
                         {"K", a.K},
                         {"tile", a.tile},
                         {"noise", a.noise},
+                        {"max_iterations", a.max_iterations},
                         {"median_beta1_abs_err", median(db1)},
                         {"median_vertex_err_final_mean_mm", median(vmean)},
                         {"median_vertex_err_final_max_mm", median(vmax)},
@@ -156,6 +161,9 @@ void add_bench_command(CLI::App& app) {
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();
   cal->add_flag("--noise", a->noise, "apply the sensor-noise model");
+  cal->add_option("--max-iterations", a->max_iterations, "LM iteration cap of each run")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
   cal->add_option("--json", a->out, "also write the figures to this JSON file");
   cal->callback([a] { bench_calibration(*a); });
   auto* speed = bench->add_subcommand("speed", "Calibration time for several frame counts");

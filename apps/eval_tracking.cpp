@@ -17,11 +17,13 @@ namespace {
 struct EvalTrackingArgs {
   TrackingExperimentOptions options;
   std::string out = "tracking-out";
+  bool no_oracle = false;
 };
 
 void run_eval_tracking(EvalTrackingArgs a) {
   check_output_dir(a.out);
   TrackingExperimentOptions& o = a.options;
+  o.oracle = !a.no_oracle;
   if (o.calibration_frames > o.frames)
     throw Error("--calibration-frames", std::to_string(o.calibration_frames) +
                                             " is more than the " + std::to_string(o.frames) +
@@ -135,7 +137,8 @@ void add_eval_tracking_subcommand(CLI::App& eval) {
                 "track -> calibrate rounds of the personalization (1: calibrate on S3's track)")
       ->check(CLI::Range(1, 10))
       ->capture_default_str();
-  c->add_flag("!--no-oracle", o.oracle, "skip the run with the subjects' true shape (GT)");
+  // A plain flag: CLI11's "!--no-oracle" form would print the negated default as "{false}".
+  c->add_flag("--no-oracle", a->no_oracle, "skip the run with the subjects' true shape (GT)");
   c->add_option("--tile", o.tracker.tile, "tracker tile size")
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();

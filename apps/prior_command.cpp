@@ -40,7 +40,28 @@ std::vector<Pose> read_pose_csv(const std::string& path) {
     // An optional header of parameter names on the first line that is not a comment.
     const bool header = first && line.find("global_tx") != std::string::npos;
     first = false;
-    if (header) continue;
+    if (header) {
+      // Columns are read in θ order, so a header must name exactly that order: a file whose
+      // columns are in another order would otherwise be fitted with them swapped.
+      std::stringstream hs(line);
+      std::string name;
+      int col = 0;
+      while (std::getline(hs, name, ',')) {
+        const size_t b = name.find_first_not_of(" \t"), e = name.find_last_not_of(" \t");
+        name = b == std::string::npos ? "" : name.substr(b, e - b + 1);
+        if (col >= kPoseDims || name != pose_params()[col].name)
+          throw Error(path, "line " + std::to_string(lineno) + ": header column " +
+                                std::to_string(col + 1) + " is '" + name + "', expected " +
+                                (col < kPoseDims ? "'" + std::string(pose_params()[col].name) + "'"
+                                                 : std::string("no more than 28 columns")) +
+                                " (the columns are read in theta order)");
+        ++col;
+      }
+      if (col != kPoseDims)
+        throw Error(path, "line " + std::to_string(lineno) + ": the header names " +
+                              std::to_string(col) + " columns, a pose has 28");
+      continue;
+    }
     std::stringstream ss(line);
     std::string cell;
     std::vector<double> v;
@@ -87,7 +108,10 @@ std::vector<Pose> read_pose_csv(const std::string& path) {
 }  // namespace
 
 PosePrior read_prior_json(const std::string& path) {
-  nlohmann::json j = json_util::parse(read_file(path), path);
+  return prior_from_json(json_util::parse(read_file(path), path), path);
+}
+
+PosePrior prior_from_json(const nlohmann::json& j, const std::string& path) {
   const auto fail = [&](const std::string& what) { throw Error(path, what); };
   if (!j.is_object() || !j.contains("mean") || !j.contains("covariance") ||
       !j.contains("parameters"))
@@ -176,6 +200,14 @@ void add_prior_command(CLI::App& app) {
       p = PosePrior::fit(poses, {.diagonal_regularization = a->regularization});
     } catch (const Error& e) {
       throw Error(a->poses, e.problem() + " (raise --regularization, now " +
+                                std::to_string(a->regularization) + " rad^2)");
+    }
+    // What is written must be a prior `calibrate --prior` accepts (the reader's bounds).
+    try {
+      prior_from_json(prior_to_json(p), a->out);
+    } catch (const Error& e) {
+      throw Error(a->poses, "the fitted prior would be refused: " + e.problem() +
+                                " (lower --regularization, now " +
                                 std::to_string(a->regularization) + " rad^2)");
     }
     write_json(a->out, prior_to_json(p));

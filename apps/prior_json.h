@@ -13,5 +13,7 @@ nlohmann::json prior_to_json(const PosePrior& prior);
 // Throws glove::Error naming the file for a missing file, bad JSON, wrong parameter names or
 // sizes, NaN, or a covariance that is not positive definite.
 PosePrior read_prior_json(const std::string& path);
+// The same checks on a parsed file; `path` names it in messages.
+PosePrior prior_from_json(const nlohmann::json& j, const std::string& path);
 
 }  // namespace glove::cli

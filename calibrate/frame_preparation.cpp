@@ -38,6 +38,20 @@ std::vector<char> enclosed_by_mask(const LabelImage& mask) {
   return enclosed;
 }
 
+float farthest_hand_depth(const DepthImage& depth, const LabelImage& hand_mask) {
+  std::vector<float> z;
+  for (size_t i = 0; i < hand_mask.label.size(); ++i)
+    if (hand_mask.label[i] && depth.depth[i] > 0) z.push_back(depth.depth[i]);
+  if (z.empty()) return 0;
+  std::sort(z.begin(), z.end());
+  // A hand's surface is sampled densely in depth, so its sorted depths have no gap wider than
+  // kHandDepthGap; mask pixels beyond such a gap (the mask bleeding onto the background) would
+  // otherwise turn the whole background into unknown.
+  size_t k = z.size() / 2;
+  while (k + 1 < z.size() && z[k + 1] - z[k] <= kHandDepthGapM) ++k;
+  return z[k];
+}
+
 DepthImage classify_observation(const DepthImage& depth, const LabelImage& hand_mask,
                                 const FramePreparationOptions& o) {
   if (depth.width != hand_mask.width || depth.height != hand_mask.height)
@@ -45,9 +59,7 @@ DepthImage classify_observation(const DepthImage& depth, const LabelImage& hand_
                 "the mask is " + std::to_string(hand_mask.width) + "x" +
                     std::to_string(hand_mask.height) + " but the depth image is " +
                     std::to_string(depth.width) + "x" + std::to_string(depth.height));
-  float z_far = 0;  // farthest measured hand depth
-  for (size_t i = 0; i < hand_mask.label.size(); ++i)
-    if (hand_mask.label[i] && depth.depth[i] > 0) z_far = std::max(z_far, depth.depth[i]);
+  const float z_far = farthest_hand_depth(depth, hand_mask);
   const float free_beyond = z_far + static_cast<float>(o.background_margin_m);
   DepthImage out = depth;
   std::vector<float>& d = out.depth;

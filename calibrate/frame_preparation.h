@@ -15,8 +15,8 @@ namespace glove {
 struct FramePreparationOptions {
   // With a mask: the mask's bounding box grown by this fraction on every side.
   double mask_pad_fraction = 0.1;
-  // With a mask: non-hand pixels farther than the farthest masked depth plus this are known
-  // free space; nearer ones (wrist, forearm, objects in front) are unknown.
+  // With a mask: non-hand pixels farther than the farthest masked depth (farthest_hand_depth)
+  // plus this are known free space; nearer ones (wrist, forearm, objects in front) are unknown.
   double background_margin_m = 0.03;
   // With a mask: pixels without depth that the mask encloses (no 4-connected path of non-mask
   // pixels to the image border), such as the sensor's shadow beside a finger bent in front of
@@ -45,6 +45,13 @@ PreparedImage prepare_image(const LoadedFrame& frame, const FramePreparationOpti
 // Per pixel: 1 where the pixel is outside the mask and the mask encloses it (no 4-connected path
 // of non-mask pixels to the image border), else 0.
 std::vector<char> enclosed_by_mask(const LabelImage& mask);
+// The widest gap between consecutive sorted depths of one hand surface (the depth of a hand's
+// pixels is continuous well below this at any sensor resolution Glove accepts).
+inline constexpr float kHandDepthGapM = 0.03f;
+// The farthest depth of the mask's pixels with depth that is reached from their median without
+// a gap wider than kHandDepthGapM: the farthest hand depth, robust to mask pixels that bleed
+// onto the background. 0 when no mask pixel has depth.
+float farthest_hand_depth(const DepthImage& depth, const LabelImage& hand_mask);
 // The per-pixel classification of PreparedImage::observed. Throws if the sizes differ.
 DepthImage classify_observation(const DepthImage& depth, const LabelImage& hand_mask,
                                 const FramePreparationOptions& options = {});

@@ -479,9 +479,11 @@ Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eig
   }
 
   // The tile the hypotheses are scored in: cropped from the mask's bounding box, so it does not
-  // depend on any pose.
+  // depend on any pose. It is classified from the mask as given (its pixels without depth stay
+  // missing hand, as in calibration), not from the cloud's reduced mask, whose dropped pixels
+  // could otherwise become free space the model is pushed out of.
   LoadedFrame masked = frame;
-  masked.mask = mask;
+  masked.mask = frame.mask ? *frame.mask : mask;
   masked.initial_pose = rest_pose(c.x(), c.y(), c.z());
   const CalibrationFrame tile =
       prepare_calibration_frame(masked, model, beta, o.tile, o.preparation);

@@ -158,6 +158,9 @@ RobustnessRow run_robustness_level(const HandModel& model, const PosePrior& prio
     run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     run.vertex_err_mean_mm = 1e3 * rest_vertex_errors(model, r.beta, s.beta_gt).mean();
     run.beta1_abs_err = std::abs(r.beta[0] - s.beta_gt[0]);
+    run.template_vertex_err_mm =
+        1e3 * rest_vertex_errors(model, model.mean_shape(), s.beta_gt).mean();
+    run.template_beta1_abs_err = std::abs(1.0 - s.beta_gt[0]);
     run.success =
         run.vertex_err_mean_mm < o.vertex_tolerance_mm && run.beta1_abs_err < o.beta1_tolerance;
     ok += run.success;

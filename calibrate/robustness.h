@@ -39,6 +39,8 @@ struct RobustnessOptions {
 struct RobustnessRun {
   std::uint64_t seed = 0;
   double vertex_err_mean_mm = 0, beta1_abs_err = 0, seconds = 0;
+  // The same errors of the template (β_mean) against the subject: what the fit starts from.
+  double template_vertex_err_mm = 0, template_beta1_abs_err = 0;
   long long blob_pixels = 0;  // background-blob pixels injected, all frames
   bool success = false;
 };

@@ -13,6 +13,10 @@ PosePrior::PosePrior(const ArticulationVector& mean, const ArticulationMatrix& c
     : mean_(mean), covariance_(covariance) {
   if (!mean.allFinite() || !covariance.allFinite())
     throw Error("pose prior", "mean or covariance holds NaN or infinity");
+  // LLT reads only the lower triangle: an asymmetric Σ would be stored as one matrix and used
+  // as another.
+  if (!covariance.isApprox(covariance.transpose(), 1e-9))
+    throw Error("pose prior", "covariance is not symmetric");
   Eigen::LLT<ArticulationMatrix> llt(covariance_);
   if (llt.info() != Eigen::Success)
     throw Error("pose prior", "covariance is not symmetric positive definite");

@@ -37,7 +37,9 @@ void signed_residuals(const float* observed, const float* rendered, int n, float
 }
 
 void diverging_colour(float s, float truncation, std::uint8_t rgb[3]) {
-  const float t = std::clamp(s / truncation, -1.0f, 1.0f);  // −1 .. 1
+  // A NaN ratio (s NaN, or 0/0) would index the map at INT_MIN: draw it as agreement.
+  const float q = s / truncation;
+  const float t = std::isnan(q) ? 0.0f : std::clamp(q, -1.0f, 1.0f);  // −1 .. 1
   const float x = (t + 1.0f) * 0.5f * (kCoolWarm.size() - 1);
   const int i = std::min(static_cast<int>(x), static_cast<int>(kCoolWarm.size()) - 2);
   const float f = x - i;
@@ -48,6 +50,9 @@ void diverging_colour(float s, float truncation, std::uint8_t rgb[3]) {
 
 void residual_rgb(const float* observed, const float* rendered, int n, float truncation,
                   ResidualView view, std::uint8_t* rgb_out) {
+  if (!(truncation > 0.0f) || !std::isfinite(truncation))
+    throw Error("residual image", "the truncation sqrt(tau) must be a positive finite depth, got " +
+                                      std::to_string(truncation));
   for (int i = 0; i < n; ++i) {
     std::uint8_t* px = rgb_out + 3 * size_t(i);
     if (!(observed[i] > 0.0f)) {

@@ -24,10 +24,11 @@ inline constexpr std::uint8_t kIgnoredGrey = 128;  // R = G = B of ignored pixel
 void signed_residuals(const float* observed, const float* rendered, int n, float truncation,
                       float* out);
 
-// Colour of a signed residual s in [−√τ, √τ] (clamped) on the diverging map.
+// Colour of a signed residual s in [−√τ, √τ] (clamped) on the diverging map; NaN (s or s/√τ)
+// is drawn as agreement.
 void diverging_colour(float s, float truncation, std::uint8_t rgb[3]);
 
-// rgb_out: 3 n bytes.
+// rgb_out: 3 n bytes. Throws glove::Error unless truncation is positive and finite.
 void residual_rgb(const float* observed, const float* rendered, int n, float truncation,
                   ResidualView view, std::uint8_t* rgb_out);
 // Image form; sizes must match (glove::Error otherwise). Returns 3 W H bytes.

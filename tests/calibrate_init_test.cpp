@@ -264,6 +264,38 @@ TEST(PoseInit, RestartsKeepTheBestRun) {
   EXPECT_THROW(initialize_pose(f, model, model.mean_shape(), o), Error);
 }
 
+// Mask pixels without depth (a sensor that drops the silhouette's edge) are missing hand in the
+// tile the initializer scores in, as in the calibration's tile: the energy the initializer
+// reports is the calibration tile's energy of the pose it returns.
+TEST(PoseInit, ScoresInTheTileCalibrationSees) {
+  const HandModel model = HandModel::load_default(5);
+  LoadedFrame f = rendered_frame(model, facing_pose(model, 0.0));
+  const int W = f.camera.width, H = f.camera.height;
+  const LabelImage& m = *f.mask;
+  long dropped = 0;
+  for (int v = 1; v + 1 < H; ++v)
+    for (int u = 1; u + 1 < W; ++u) {
+      const size_t i = size_t(v) * W + u;
+      if (m.label[i] && (!m.label[i - 1] || !m.label[i + 1] || !m.label[i - W] || !m.label[i + W]))
+        f.depth.depth[i] = 0, ++dropped;
+    }
+  ASSERT_GT(dropped, 200);
+  PoseInitOptions o;
+  o.rounds = 2;
+  o.digit_rounds = 0;
+  o.global_rounds = 0;
+  o.lm_iterations = 5;
+  PoseInitReport rep;
+  const Pose p = initialize_pose(f, model, model.mean_shape(), o, &rep);
+  LoadedFrame g = f;
+  g.initial_pose = p;
+  const CalibrationFrame tile = prepare_calibration_frame(g, model, model.mean_shape(), o.tile);
+  const TileRenderer tr(model.triangles(), {}, o.tile, o.tile);
+  const double golden =
+      golden_energy(tile.observed, tr.render(model.upsilon(p, model.mean_shape()), tile.camera));
+  EXPECT_NEAR(rep.golden, golden, 1e-9 * golden);
+}
+
 TEST(PoseInit, EmptyFrameIsAClearError) {
   const HandModel model = HandModel::load_default(5);
   LoadedFrame f = rendered_frame(model, facing_pose(model, 0.0));

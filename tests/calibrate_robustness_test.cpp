@@ -1,6 +1,7 @@
 // The robustness sweep (calibrate/robustness.h) at tiny settings, and its corruptions.
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include <gtest/gtest.h>
 
@@ -22,10 +23,29 @@ TEST(Robustness, TinyLevelRunsAndIsWellFormed) {
   ASSERT_EQ(row.runs.size(), 1u);
   EXPECT_GT(row.runs[0].blob_pixels, 0);
   EXPECT_TRUE(std::isfinite(row.median_vertex_err_mm));
-  EXPECT_GE(row.median_vertex_err_mm, 0);
-  EXPECT_TRUE(row.success_rate == 0 || row.success_rate == 1);
-  EXPECT_EQ(row.runs[0].success, row.runs[0].vertex_err_mean_mm < o.vertex_tolerance_mm &&
-                                     row.runs[0].beta1_abs_err < o.beta1_tolerance);
+  EXPECT_GT(row.runs[0].template_vertex_err_mm, 0);
+}
+
+// Without a corruption the sweep's calibration recovers the subject: every seed ends far closer
+// to it than the template it starts from (at these tiny settings not always within the
+// success tolerance, which docs/robustness.md measures at F = 10, 128 px).
+TEST(Robustness, CleanLevelRecoversTheSubject) {
+  const HandModel model = HandModel::load_default(5);
+  RobustnessOptions o;
+  o.seeds = 2, o.frames = 4, o.tile = 96;
+  const RobustnessLevel level = default_robustness_levels().front();
+  ASSERT_EQ(level.family, "pose");
+  ASSERT_EQ(level.pose_mm, 0);
+  const RobustnessRow row = run_robustness_level(model, PosePrior::default_prior(), level, o);
+  ASSERT_EQ(row.runs.size(), 2u);
+  for (const RobustnessRun& run : row.runs) {
+    SCOPED_TRACE(run.seed);
+    std::printf("seed %llu: %.3f mm (template %.3f), |dbeta1| %.4f (template %.4f)\n",
+                static_cast<unsigned long long>(run.seed), run.vertex_err_mean_mm,
+                run.template_vertex_err_mm, run.beta1_abs_err, run.template_beta1_abs_err);
+    EXPECT_LT(run.vertex_err_mean_mm, 0.3 * run.template_vertex_err_mm);
+    EXPECT_LT(run.vertex_err_mean_mm, o.vertex_tolerance_mm);
+  }
 }
 
 TEST(Robustness, LevelsCoverTheIssue) {

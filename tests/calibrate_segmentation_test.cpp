@@ -133,6 +133,32 @@ TEST(Segmentation, EmptyFrameIsAnErrorNamingTheFrame) {
   }
 }
 
+// A mask that bleeds onto the background by one pixel must not turn the background behind the
+// hand into unknown: the farthest hand depth ignores mask depths beyond a 3 cm gap.
+TEST(FramePreparation, AMaskPixelOnTheBackgroundKeepsItFree) {
+  const int W = 24, H = 16;
+  DepthImage depth(W, H, 1.0f);  // a wall at 1 m
+  LabelImage mask(W, H);
+  for (int v = 4; v < 12; ++v)
+    for (int u = 6; u < 16; ++u) {
+      mask.label[size_t(v) * W + u] = 255;
+      depth.depth[size_t(v) * W + u] = 0.45f + 0.002f * u;  // a tilted palm, 0.462-0.48 m
+    }
+  EXPECT_FLOAT_EQ(farthest_hand_depth(depth, mask), 0.48f);
+  mask.label[size_t(4) * W + 16] = 255;  // one mask pixel on the wall
+  EXPECT_FLOAT_EQ(farthest_hand_depth(depth, mask), 0.48f);
+  const DepthImage c = classify_observation(depth, mask);
+  EXPECT_EQ(c.depth[0], kBackgroundDepth);
+  EXPECT_EQ(c.depth[size_t(8) * W + 20], kBackgroundDepth);
+  // A hand whose depth really extends that far has no gap: it all counts.
+  for (int u = 16; u < 24; ++u) {
+    mask.label[size_t(6) * W + u] = 255;
+    depth.depth[size_t(6) * W + u] = 0.48f + 0.02f * (u - 15);  // 2 cm steps up to 0.66 m
+  }
+  EXPECT_FLOAT_EQ(farthest_hand_depth(depth, mask), 0.64f);
+  EXPECT_EQ(farthest_hand_depth(DepthImage(W, H, 0.0f), mask), 0.0f);
+}
+
 // A sensor's shadow beside a finger bent over the palm: a hole without depth that the mask
 // surrounds. It is unknown (the palm lies behind it); a gap open to the border stays free.
 TEST(FramePreparation, HolesTheMaskEnclosesAreUnknown) {

@@ -17,6 +17,7 @@
 
 #include "io/intrinsics_io.h"
 #include "io/pose_io.h"
+#include "model/pose.h"
 
 namespace glove {
 namespace {
@@ -126,6 +127,40 @@ TEST_F(CliCommands, PriorFitReadsCrlfAndRefusesImpossibleAngles) {
   EXPECT_FALSE(fs::exists(path("q.json")));
 }
 
+// A header names the columns; columns are read in θ order, so a header in another order is
+// refused, as is a regularization that makes a prior `calibrate --prior` would refuse.
+TEST_F(CliCommands, PriorFitChecksTheHeaderAndWhatItWrites) {
+  std::string header = "global_tx", swapped = "global_tx";
+  for (int i = 1; i < 28; ++i) {
+    header += std::string(",") + std::string(pose_params()[i].name);
+    const int j = i == 10 ? 11 : i == 11 ? 10 : i;  // two articulation columns swapped
+    swapped += std::string(",") + std::string(pose_params()[j].name);
+  }
+  std::string a = "0", b = "0";
+  for (int i = 1; i < 28; ++i) a.append(i < 3 ? ",0" : ",10"), b.append(i < 3 ? ",0" : ",12");
+  write_text("ok.csv", "# comment\n" + header + "\n" + a + "\n" + b + "\n");
+  RunResult r = run("prior fit --poses '" + path("ok.csv") + "' --out '" + path("p.json") + "'");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  write_text("swapped.csv", swapped + "\n" + a + "\n" + b + "\n");
+  r = run("prior fit --poses '" + path("swapped.csv") + "' --out '" + path("q.json") + "'");
+  expect_failure(r, path("swapped.csv"));
+  EXPECT_NE(r.err.find("header column 11 is '" + std::string(pose_params()[11].name) +
+                       "', expected '" + std::string(pose_params()[10].name) + "'"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(path("q.json")));
+  r = run("prior fit --poses '" + path("ok.csv") + "' --regularization 200 --out '" +
+          path("q.json") + "'");
+  expect_failure(r, path("ok.csv"));
+  EXPECT_NE(r.err.find("would be refused"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("lower --regularization"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("q.json")));
+  // What it does write, calibrate reads.
+  r = run("prior fit --poses '" + path("ok.csv") + "' --regularization 100 --out '" +
+          path("q.json") + "'");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+}
+
 TEST_F(CliCommands, PriorFitRefusesAMalformedCsv) {
   std::string good_line = "0";
   for (int i = 1; i < 28; ++i) good_line.append(",0");
@@ -140,6 +175,25 @@ TEST_F(CliCommands, PriorFitRefusesAMalformedCsv) {
   EXPECT_NE(r.err.find("3 values"), std::string::npos) << r.err;
   r = run("prior fit --poses '" + path("absent.csv") + "' --out '" + path("p.json") + "'");
   expect_failure(r, path("absent.csv"));
+}
+
+// Every command's help shows each flag as it is typed and each default as a value: CLI11's
+// negated-flag form ("!--no-x") printed "--no-oracle{false}".
+TEST_F(CliCommands, HelpOfEveryCommandIsPlain) {
+  for (const char* cmd : {"demo", "synth", "render", "calibrate", "init", "track", "prior fit",
+                          "prior default", "bench calibration", "bench speed", "eval real",
+                          "eval robustness", "eval tracking", "eval markers"}) {
+    SCOPED_TRACE(cmd);
+    const RunResult r = run(std::string(cmd) + " --help");
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.out.find("--help"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("{false}"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("{true}"), std::string::npos) << r.out;
+  }
+  const RunResult r =
+      run("eval tracking --frames 4 --calibration-frames 5 --out '" + path("trk") + "'");
+  expect_failure(r, "--calibration-frames");
+  EXPECT_FALSE(fs::exists(path("trk/metrics.json")));
 }
 
 }  // namespace

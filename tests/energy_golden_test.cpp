@@ -135,6 +135,27 @@ TEST(GoldenEnergy, Errors) {
   EXPECT_EQ(golden_energy(nullptr, nullptr, 0), 0.0);
 }
 
+// The signed residuals the solver's Jacobian differentiates, on fixed values: observed − rendered
+// within ±√τ; +√τ where the model covers free space (or its depth is NaN); −√τ on an uncovered
+// hand pixel; 0 where the observation is missing. Squared, they average to golden_energy.
+TEST(GoldenEnergy, SignedResidualsOnFixedValues) {
+  const float nan = std::nanf("");
+  const float obs[] = {0.5f, kBackgroundDepth, 0.5f, 0.0f, 0.5f, 0.5f, 0.5f};
+  const float ren[] = {0.47f, 0.45f, kBackgroundDepth, 0.45f, nan, 0.7f, 0.5f + kT};
+  float r[7];
+  golden_residuals_signed(obs, ren, 7, kT, r);
+  EXPECT_FLOAT_EQ(r[0], 0.5f - 0.47f);
+  EXPECT_EQ(r[1], kT);
+  EXPECT_EQ(r[2], -kT);
+  EXPECT_EQ(r[3], 0.0f);
+  EXPECT_EQ(r[4], kT);
+  EXPECT_EQ(r[5], -kT);
+  EXPECT_FLOAT_EQ(r[6], 0.5f - (0.5f + kT));  // on the truncation: kept as it is
+  double sum = 0;
+  for (const float x : r) sum += double(x) * double(x);
+  EXPECT_NEAR(golden_energy(obs, ren, 7), sum / 7, 1e-12);
+}
+
 TEST(ResidualImage, Colours) {
   const float obs[] = {0.0f, 0.5f, kBackgroundDepth, 0.5f};
   const float ren[] = {0.5f, 0.5f, 0.45f, kBackgroundDepth};
@@ -158,6 +179,14 @@ TEST(ResidualImage, Colours) {
   const DepthImage a(2, 2, 0.5f);
   EXPECT_EQ(residual_rgb(a, a).size(), 12u);
   EXPECT_THROW(residual_rgb(a, DepthImage(2, 3, 0.5f)), Error);
+  // A NaN ratio is drawn as agreement, not read out of the map; a nonsense truncation is refused.
+  std::uint8_t c[3];
+  diverging_colour(std::nanf(""), kT, c);
+  EXPECT_EQ(c[0], rgb[3]);
+  diverging_colour(0.0f, 0.0f, c);
+  EXPECT_EQ(c[1], rgb[4]);
+  EXPECT_THROW(residual_rgb(obs, ren, 4, 0.0f, ResidualView::kSigned, rgb), Error);
+  EXPECT_THROW(residual_rgb(obs, ren, 4, std::nanf(""), ResidualView::kSigned, rgb), Error);
 }
 
 }  // namespace

@@ -53,6 +53,12 @@ TEST(PosePrior, RegularizationKeepsADegenerateFitInvertible) {
   std::vector<Pose> bad(3, Pose::Zero());
   bad[1][10] = std::nan("");
   EXPECT_THROW(PosePrior::fit(bad), Error);
+  // LLT would read only the lower triangle of an asymmetric Σ: refused, not half used.
+  ArticulationMatrix asym = ArticulationMatrix::Identity();
+  asym(0, 1) = 5;
+  EXPECT_THROW(PosePrior(ArticulationVector::Zero(), asym), Error);
+  asym(1, 0) = 0.5, asym(0, 1) = 0.5;
+  EXPECT_NO_THROW(PosePrior(ArticulationVector::Zero(), asym));
 }
 
 TEST(PoseCorpus, DeterministicInsideLimitsAndCoupled) {

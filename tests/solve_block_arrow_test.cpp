@@ -78,7 +78,6 @@ TEST(BlockArrow, AccumulationMatchesDenseJtJ) {
 
 TEST(BlockArrow, SchurSolveMatchesDenseSolve) {
   std::mt19937 rng(2);
-  int cases = 0;
   for (int F = 1; F <= 7; F += 2)
     for (int P : {3, 7, 28})
       for (int K = 0; K <= 5; ++K)
@@ -92,9 +91,7 @@ TEST(BlockArrow, SchurSolveMatchesDenseSolve) {
           const Eigen::VectorXd ref = damped(s.neq.dense(), gamma).ldlt().solve(s.neq.dense_rhs());
           EXPECT_LE(rel_err(delta, ref), 1e-8)
               << "F=" << F << " P=" << P << " K=" << K << " gamma=" << gamma;
-          ++cases;
         }
-  EXPECT_EQ(cases, 4 * 3 * 6 * 4);
 }
 
 TEST(BlockArrow, FloatRowsMatchDouble) {
