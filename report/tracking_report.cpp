@@ -93,7 +93,8 @@ std::vector<std::string> write_tracking_report(const std::string& dir,
   b << "<figure><img src=\"marker_curves.png\" alt=\"marker curves\"><figcaption>For each D, the "
        "fraction of frames whose worst marker is closer than D to its ground truth (higher is "
        "better). Markers are fitted per run on an equally spaced "
-    << fmt("%.3g", 100 * r.marker_fraction) << " % of its frames (paper Sec. 8: 5 %).</figcaption></figure>\n";
+    << fmt("%.3g", 100 * r.marker_fraction)
+    << " % of its frames (paper Sec. 8).</figcaption></figure>\n";
   b << "<figure><img src=\"part_accuracy.png\" alt=\"part accuracy\"><figcaption>Pixels whose "
        "rendered part label (5 digits, palm, forearm) matches the ground truth, over all "
        "ground-truth hand pixels.</figcaption></figure>\n";
