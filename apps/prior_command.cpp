@@ -36,6 +36,8 @@ std::vector<Pose> read_pose_csv(const std::string& path) {
   while (std::getline(in, line)) {
     ++lineno;
     if (!line.empty() && line.back() == '\r') line.pop_back();  // CRLF files
+    // Spreadsheets write "CSV UTF-8" with a byte-order mark before the first cell.
+    if (lineno == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
     if (line.find_first_not_of(" \t") == std::string::npos || line[0] == '#') continue;
     // An optional header of parameter names on the first line that is not a comment.
     const bool header = first && line.find("global_tx") != std::string::npos;

@@ -39,16 +39,24 @@ std::vector<char> enclosed_by_mask(const LabelImage& mask) {
 }
 
 float farthest_hand_depth(const DepthImage& depth, const LabelImage& hand_mask) {
+  if (depth.width != hand_mask.width || depth.height != hand_mask.height ||
+      depth.depth.size() != hand_mask.label.size())
+    throw Error("farthest_hand_depth",
+                "the mask is " + std::to_string(hand_mask.width) + "x" +
+                    std::to_string(hand_mask.height) + " but the depth image is " +
+                    std::to_string(depth.width) + "x" + std::to_string(depth.height));
   std::vector<float> z;
   for (size_t i = 0; i < hand_mask.label.size(); ++i)
     if (hand_mask.label[i] && depth.depth[i] > 0) z.push_back(depth.depth[i]);
   if (z.empty()) return 0;
   std::sort(z.begin(), z.end());
   // A hand's surface is sampled densely in depth, so its sorted depths have no gap wider than
-  // kHandDepthGap; mask pixels beyond such a gap (the mask bleeding onto the background) would
-  // otherwise turn the whole background into unknown.
-  size_t k = z.size() / 2;
-  while (k + 1 < z.size() && z[k + 1] - z[k] <= kHandDepthGapM) ++k;
+  // kHandDepthGapM; mask pixels beyond such a gap (the mask bleeding onto the background) would
+  // otherwise turn the whole background into unknown. Mixed-depth pixels at a depth edge can
+  // bridge the gap, so the walk also stops kHandDepthExtentM beyond the median.
+  size_t k = (z.size() - 1) / 2;
+  const float limit = z[k] + kHandDepthExtentM;
+  while (k + 1 < z.size() && z[k + 1] - z[k] <= kHandDepthGapM && z[k + 1] <= limit) ++k;
   return z[k];
 }
 

@@ -46,11 +46,15 @@ PreparedImage prepare_image(const LoadedFrame& frame, const FramePreparationOpti
 // of non-mask pixels to the image border), else 0.
 std::vector<char> enclosed_by_mask(const LabelImage& mask);
 // The widest gap between consecutive sorted depths of one hand surface (the depth of a hand's
-// pixels is continuous well below this at any sensor resolution Glove accepts).
+// pixels is continuous well below this at any sensor resolution Glove accepts), and the farthest
+// a hand pixel lies behind the median hand depth (a hand is about 0.19 m long; the mask leaves
+// the forearm out).
 inline constexpr float kHandDepthGapM = 0.03f;
+inline constexpr float kHandDepthExtentM = 0.2f;
 // The farthest depth of the mask's pixels with depth that is reached from their median without
-// a gap wider than kHandDepthGapM: the farthest hand depth, robust to mask pixels that bleed
-// onto the background. 0 when no mask pixel has depth.
+// a gap wider than kHandDepthGapM and at most kHandDepthExtentM beyond it: the farthest hand
+// depth, robust to mask pixels that bleed onto the background. 0 when no mask pixel has depth.
+// Throws glove::Error if the sizes differ.
 float farthest_hand_depth(const DepthImage& depth, const LabelImage& hand_mask);
 // The per-pixel classification of PreparedImage::observed. Throws if the sizes differ.
 DepthImage classify_observation(const DepthImage& depth, const LabelImage& hand_mask,

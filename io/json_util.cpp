@@ -1,6 +1,7 @@
 #include "io/json_util.h"
 
 #include <cmath>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -13,7 +14,7 @@ nlohmann::json parse(const std::string& text, const std::string& what) {
   // nlohmann keeps the last of repeated keys; a file that names a field twice is ambiguous, so
   // the parser callback records the first repeat (one key set per open object).
   std::vector<std::set<std::string>> keys;
-  std::string repeated;
+  std::optional<std::string> repeated;  // "" is a key like any other
   const auto note_keys = [&](int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
     using E = nlohmann::json::parse_event_t;
     if (event == E::object_start) {
@@ -21,7 +22,7 @@ nlohmann::json parse(const std::string& text, const std::string& what) {
     } else if (event == E::object_end) {
       keys.pop_back();
     } else if (event == E::key && !keys.empty() &&
-               !keys.back().insert(parsed.get<std::string>()).second && repeated.empty()) {
+               !keys.back().insert(parsed.get<std::string>()).second && !repeated) {
       repeated = parsed.get<std::string>();
     }
     return true;
@@ -36,8 +37,8 @@ nlohmann::json parse(const std::string& text, const std::string& what) {
       msg = msg.substr(msg.find("] ") + 2);
     throw Error(what, "invalid JSON: " + msg);
   }
-  if (!repeated.empty())
-    throw Error(what, "invalid JSON: the key '" + repeated + "' appears twice in one object");
+  if (repeated)
+    throw Error(what, "invalid JSON: the key '" + *repeated + "' appears twice in one object");
   return j;
 }
 

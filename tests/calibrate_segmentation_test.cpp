@@ -157,6 +157,18 @@ TEST(FramePreparation, AMaskPixelOnTheBackgroundKeepsItFree) {
   }
   EXPECT_FLOAT_EQ(farthest_hand_depth(depth, mask), 0.64f);
   EXPECT_EQ(farthest_hand_depth(DepthImage(W, H, 0.0f), mask), 0.0f);
+  EXPECT_THROW(farthest_hand_depth(DepthImage(2, 2, 0.5f), mask), Error);
+  // Mixed-depth pixels between the hand's edge and the wall bridge every 3 cm gap: the walk
+  // still stops 20 cm behind the median, and the wall stays free space.
+  for (int u = 0; u < W; ++u) {
+    const size_t i = size_t(13) * W + u;
+    mask.label[i] = 255;
+    depth.depth[i] = 0.48f + 0.52f * u / (W - 1);  // 0.48 .. 1.0 m in 2.3 cm steps
+  }
+  const float far = farthest_hand_depth(depth, mask);
+  EXPECT_LT(far, 0.5f + kHandDepthExtentM);
+  EXPECT_GT(far, 0.6f);
+  EXPECT_EQ(classify_observation(depth, mask).depth[0], kBackgroundDepth);
 }
 
 // A sensor's shadow beside a finger bent over the palm: a hole without depth that the mask

@@ -155,10 +155,17 @@ TEST_F(CliCommands, PriorFitChecksTheHeaderAndWhatItWrites) {
   EXPECT_NE(r.err.find("would be refused"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("lower --regularization"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("q.json")));
-  // What it does write, calibrate reads.
-  r = run("prior fit --poses '" + path("ok.csv") + "' --regularization 100 --out '" +
+  // Within the bound it writes the fit: each variance is the sample variance plus the
+  // regularization (angles of 10° and 12°: (2°)² / 2 in rad²). A header after a byte-order mark
+  // (a spreadsheet's "CSV UTF-8") is read like any other.
+  write_text("bom.csv", "\xEF\xBB\xBF" + header + "\n" + a + "\n" + b + "\n");
+  r = run("prior fit --poses '" + path("bom.csv") + "' --regularization 100 --out '" +
           path("q.json") + "'");
-  EXPECT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json q = nlohmann::json::parse(slurp(path("q.json")));
+  const double rad = 3.14159265358979323846 / 180;
+  EXPECT_NEAR(q["covariance"][5][5].get<double>(), 100 + 2 * rad * 2 * rad / 2, 1e-9);
+  EXPECT_NEAR(q["mean"][5].get<double>(), 11 * rad, 1e-12);
 }
 
 TEST_F(CliCommands, PriorFitRefusesAMalformedCsv) {

@@ -133,8 +133,8 @@ TEST_F(IoFormats, IntrinsicsBadFields) {
   const std::string q = write_text("array.json", "[1, 2]");
   expect_error([&] { read_intrinsics_json(q); }, q, {"must be a JSON object"});
   // A field given twice is ambiguous (nlohmann alone would keep the last).
-  const std::string d =
-      write_text("dup.json", R"({"width":64,"height":48,"fx":50,"fy":51,"cx":31.5,"cy":23.5,"fx":60})");
+  const std::string d = write_text(
+      "dup.json", R"({"width":64,"height":48,"fx":50,"fy":51,"cx":31.5,"cy":23.5,"fx":60})");
   expect_error([&] { read_intrinsics_json(d); }, d, {"invalid JSON", "'fx' appears twice"});
 }
 
@@ -184,6 +184,8 @@ TEST(IoJson, KeysRepeatOnlyWithinOneObject) {
   EXPECT_EQ(j["b"][1]["c"], 2);
   expect_error([] { json_util::parse(R"({"a": [{"c": 1, "d": {}, "c": 2}]})", "nest.json"); },
                "nest.json", {"'c' appears twice"});
+  expect_error([] { json_util::parse(R"({"": 1, "": 2})", "empty.json"); }, "empty.json",
+               {"'' appears twice"});
 }
 
 TEST_F(IoFormats, PoseBadFiles) {
