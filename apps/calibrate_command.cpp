@@ -45,7 +45,9 @@ void run_calibrate(const CalibrateArgs& a) {
       throw Error(set.source, f.name + "'s intrinsics say a different hand than " +
                                   set.frames.front().name + "'s; calibrate one hand at a time");
   }
-  check_output_dir(a.out);
+  check_output_dir(a.out, {a.frames, a.prior},
+                   {"personalized.json", "metrics.json", "report.html", "rest.ply", "rest.obj",
+                    "convergence.png", "heatmap_initial.png", "heatmap_final.png"});
 
   const HandModel model = HandModel::load_default(a.K, hand);
   const Eigen::VectorXd beta0 = model.mean_shape();

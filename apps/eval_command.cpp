@@ -119,7 +119,9 @@ void run_eval_real(const EvalRealArgs& a) {
       throw Error(set.source, f.name +
                                   " has no mask; `glove eval real` measures the fit against "
                                   "the mask, so every frame needs one");
-  check_output_dir(a.out);
+  check_output_dir(a.out, {a.frames},
+                   {"metrics.json", "report.html", "convergence.png", "heatmap_initial.png",
+                    "heatmap_final.png"});
 
   RealEvalOptions o;
   o.K = a.K;

@@ -35,7 +35,8 @@ struct EvalMarkersArgs {
 
 void run_eval_markers(const EvalMarkersArgs& a) {
   namespace fs = std::filesystem;
-  check_output_dir(a.out);
+  check_output_dir(a.out, {a.frames, a.joints, a.poses, a.model == "template" ? "" : a.model},
+                   {"metrics.json", "marker_curve.png", "report.html"});
   const FrameSet set = load_frames(a.frames);
   const Handedness hand = set.frames.front().camera.handedness;
   MarkerTrack gt;

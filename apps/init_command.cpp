@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/output.h"
 #include "calibrate/pose_init.h"
 #include "common/error.h"
 #include "io/file.h"
@@ -25,15 +26,17 @@ struct InitArgs {
 
 void run_init(const InitArgs& a) {
   namespace fs = std::filesystem;
+  // Before any work: a folder to write into, and not the manifest being read.
+  check_output_file(a.out, {a.frames});
   const FrameSet set = load_frames(a.frames);
-  std::error_code ec;
-  if (fs::is_directory(a.out, ec)) throw Error(a.out, "--out is a directory, expected a file");
   PoseInitOptions o;
   o.seed = a.seed;
   o.tile = a.tile;
   // The output is itself a frame manifest (absolute paths, inline intrinsics and poses), so
   // `glove calibrate --frames poses.json` takes the initialized poses as they are.
   nlohmann::ordered_json manifest;
+  // The depth files are referenced, not rewritten: keep how they are decoded.
+  if (set.depth_format == DepthFormat::kNyu) manifest["depth_format"] = "nyu";
   manifest["frames"] = nlohmann::ordered_json::array();
   for (const LoadedFrame& f : set.frames) {
     const HandModel model = HandModel::load_default(a.K, f.camera.handedness);

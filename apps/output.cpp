@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -55,6 +56,11 @@ void check_output_dir(const std::string& dir) {
   namespace fs = std::filesystem;
   std::error_code ec;
   const fs::path p(dir.empty() ? "." : dir);
+  // A name too long fails only at the first write, after the work; say so now.
+  if (dir.size() >= PATH_MAX) throw Error(dir.substr(0, 80) + "...", "--out is too long a path");
+  for (const fs::path& part : p)
+    if (part.native().size() > NAME_MAX)
+      throw Error(dir, "--out has a name longer than " + std::to_string(NAME_MAX) + " bytes");
   if (fs::exists(p, ec)) {
     if (!fs::is_directory(p, ec)) throw Error(dir, "--out exists and is not a directory");
     if (::access(p.c_str(), W_OK | X_OK) != 0) throw Error(dir, "--out is not writable");
@@ -67,6 +73,45 @@ void check_output_dir(const std::string& dir) {
     throw Error(dir, "cannot create --out: " + q.string() + " is not a directory");
   if (::access(q.c_str(), W_OK | X_OK) != 0)
     throw Error(dir, "cannot create --out: " + q.string() + " is not writable");
+}
+
+namespace {
+
+bool same_file(const std::filesystem::path& a, const std::string& b) {
+  std::error_code ec;
+  return !b.empty() && std::filesystem::exists(a, ec) && std::filesystem::exists(b, ec) &&
+         std::filesystem::equivalent(a, b, ec);
+}
+
+}  // namespace
+
+void check_output_dir(const std::string& dir, const std::vector<std::string>& inputs,
+                      const std::vector<std::string>& outputs) {
+  check_output_dir(dir);
+  const std::filesystem::path d(dir.empty() ? "." : dir);
+  for (const std::string& name : outputs)
+    for (const std::string& in : inputs)
+      if (same_file(d / name, in))
+        throw Error(in, "is an input, and --out " + dir + " would overwrite it with " + name +
+                            "; choose another --out");
+}
+
+void check_output_file(const std::string& file, const std::vector<std::string>& inputs) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::is_directory(file, ec)) throw Error(file, "--out is a directory; give a file name");
+  // The file is written into an existing folder (nothing creates it).
+  const fs::path parent =
+      fs::path(file).parent_path().empty() ? fs::path(".") : fs::path(file).parent_path();
+  if (!fs::is_directory(parent, ec))
+    throw Error(file, "cannot write --out: " + parent.string() + " is not an existing folder");
+  if (::access(parent.c_str(), W_OK | X_OK) != 0)
+    throw Error(file, "cannot write --out: " + parent.string() + " is not writable");
+  if (fs::path(file).filename().native().size() > NAME_MAX)
+    throw Error(file, "--out has a name longer than " + std::to_string(NAME_MAX) + " bytes");
+  for (const std::string& in : inputs)
+    if (same_file(file, in))
+      throw Error(in, "is an input, and --out would overwrite it; choose another --out");
 }
 
 void begin_output_dir(const std::string& dir, const std::string& marker) {

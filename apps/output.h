@@ -3,6 +3,7 @@
 #include <functional>
 #include <span>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <nlohmann/json.hpp>
@@ -22,6 +23,15 @@ std::string format_vector(const Eigen::VectorXd& v);
 // DIR is a writable directory, or its nearest existing ancestor is one, so it can be created.
 // Throws glove::Error naming DIR otherwise.
 void check_output_dir(const std::string& dir);
+// The same, and refuses when one of the files the command writes into DIR (`outputs`, names
+// relative to DIR) is one of its input files (`inputs`; empty entries ignored): `glove track
+// --frames poses.json --out .` would otherwise replace its manifest with its results. Each
+// path component of DIR must also fit the file system's name limit.
+void check_output_dir(const std::string& dir, const std::vector<std::string>& inputs,
+                      const std::vector<std::string>& outputs);
+// --out FILE: its folder exists and is writable, FILE is no folder, and FILE is none of
+// `inputs`.
+void check_output_file(const std::string& file, const std::vector<std::string>& inputs);
 // Just before the first file is written: checks and creates DIR and removes `marker` (the file
 // whose presence says a run finished, written last), so a run that fails part way through a
 // rerun leaves no finished-looking mix of old and new files.

@@ -26,8 +26,7 @@ struct PriorArgs {
 // poses.csv: one pose per line, 28 numbers in θ order (metres, degrees), comma separated; an
 // optional header line of parameter names; '#' starts a comment line.
 std::vector<Pose> read_pose_csv(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(path, "cannot open the pose file");
+  std::istringstream in(read_file(path));  // refuses folders, devices and FIFOs by name
   std::vector<Pose> poses;
   std::string line;
   int lineno = 0;
@@ -38,7 +37,12 @@ std::vector<Pose> read_pose_csv(const std::string& path) {
     if (!line.empty() && line.back() == '\r') line.pop_back();  // CRLF files
     // Spreadsheets write "CSV UTF-8" with a byte-order mark before the first cell.
     if (lineno == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
-    if (line.find_first_not_of(" \t") == std::string::npos || line[0] == '#') continue;
+    const size_t first_char = line.find_first_not_of(" \t");
+    if (first_char == std::string::npos || line[first_char] == '#') continue;
+    // getline(',') drops an empty last cell: "…,0," would pass as 28 values.
+    if (line.find_last_not_of(" \t") != std::string::npos &&
+        line[line.find_last_not_of(" \t")] == ',')
+      throw Error(path, "line " + std::to_string(lineno) + " ends with a comma (an empty value)");
     // An optional header of parameter names on the first line that is not a comment.
     const bool header = first && line.find("global_tx") != std::string::npos;
     first = false;
@@ -196,6 +200,7 @@ void add_prior_command(CLI::App& app) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   fit->callback([a] {
+    check_output_file(a->out, {a->poses});
     const std::vector<Pose> poses = read_pose_csv(a->poses);
     PosePrior p;
     try {
@@ -219,6 +224,7 @@ void add_prior_command(CLI::App& app) {
       "default", "Write Glove's default prior (fitted to the generated corpus)");
   show->add_option("--out", a->out, "output prior JSON")->capture_default_str();
   show->callback([a] {
+    check_output_file(a->out, {});
     write_json(a->out, prior_to_json(PosePrior::default_prior()));
     std::printf("wrote %s\n", a->out.c_str());
   });

@@ -22,7 +22,7 @@ struct RenderArgs {
 };
 
 void run_render(const RenderArgs& a) {
-  check_output_dir(a.out);
+  check_output_dir(a.out, {a.pose, a.intrinsics}, {"depth.png", "mesh.ply"});
   const Intrinsics K = read_intrinsics_json(a.intrinsics);
   const Pose theta = read_pose_json(a.pose);
   const HandModel model = HandModel::load_default(a.K, K.handedness);

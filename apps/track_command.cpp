@@ -32,7 +32,8 @@ struct TrackArgs {
 
 void run_track(const TrackArgs& a) {
   namespace fs = std::filesystem;
-  check_output_dir(a.out);
+  check_output_dir(a.out, {a.frames, a.model == "template" ? "" : a.model},
+                   {"poses.json", "summary.json", "energy.png", "report.html"});
   const FrameSet set = load_frames(a.frames);
   const Handedness hand = set.frames.front().camera.handedness;
   int K = a.K;

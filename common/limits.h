@@ -6,4 +6,11 @@ namespace glove {
 // below it; a header claiming more is corrupt, and a tile this large is 256 MiB of depth.
 inline constexpr int kMaxImageSide = 8192;
 
+// The largest input file read_file accepts. The biggest real inputs (a joints file or a pose
+// sequence of 100 000 frames) are tens of MB; beyond this a file is not one of Glove's.
+inline constexpr long long kMaxInputFileBytes = 1LL << 30;
+
+// The deepest nesting of arrays and objects a JSON input may have; Glove's formats need 4.
+inline constexpr int kMaxJsonDepth = 64;
+
 }  // namespace glove

@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "common/error.h"
+#include "common/limits.h"
 
 namespace glove {
 namespace {
@@ -23,12 +24,27 @@ std::string errno_text() { return std::strerror(errno); }
 std::string read_file(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) throw Error(path, "is a directory, not a file");
+  const std::filesystem::file_status st = std::filesystem::status(path, ec);
+  // A device or FIFO (/dev/zero, a pipe) would be read without end, or block.
+  if (!ec && std::filesystem::exists(st) && !std::filesystem::is_regular_file(st))
+    throw Error(path, "is not a regular file");
+  if (!ec && std::filesystem::is_regular_file(st)) {
+    const auto size = std::filesystem::file_size(path, ec);
+    if (!ec && size > static_cast<std::uintmax_t>(kMaxInputFileBytes))
+      throw Error(path, "is " + std::to_string(size) + " bytes, more than the " +
+                            std::to_string(kMaxInputFileBytes) + " an input file may have");
+  }
   FilePtr f(std::fopen(path.c_str(), "rb"));
   if (!f) throw Error(path, "cannot open for reading: " + errno_text());
   std::string bytes;
   char buf[1 << 16];
   size_t got;
-  while ((got = std::fread(buf, 1, sizeof buf, f.get())) > 0) bytes.append(buf, got);
+  while ((got = std::fread(buf, 1, sizeof buf, f.get())) > 0) {
+    bytes.append(buf, got);
+    if (bytes.size() > static_cast<size_t>(kMaxInputFileBytes))  // grew while being read
+      throw Error(path, "is more than the " + std::to_string(kMaxInputFileBytes) +
+                            " bytes an input file may have");
+  }
   if (std::ferror(f.get())) throw Error(path, "read failed: " + errno_text());
   return bytes;
 }

@@ -145,6 +145,7 @@ FrameSet load_frame_manifest(const std::string& path) {
 
   FrameSet set;
   set.source = path;
+  set.depth_format = format;
   static const std::set<std::string> known_frame = {"depth", "mask", "pose", "intrinsics", "name"};
   for (size_t i = 0; i < frames.size(); ++i) {
     const json& e = frames[i];
@@ -189,6 +190,13 @@ FrameSet load_frame_manifest(const std::string& path) {
       }
     }
     s.format = format;
+    // The same depth file twice would weigh that frame double without a word.
+    for (size_t k = 0; k < set.frames.size(); ++k) {
+      std::error_code ec;
+      if (fs::equivalent(set.frames[k].depth_path, s.depth_path, ec))
+        throw Error(path, s.where + ": its depth file " + s.depth_path + " is also " +
+                              set.frames[k].name + "'s");
+    }
     set.frames.push_back(load_frame(s, path));
   }
   return set;
@@ -207,15 +215,20 @@ FrameSet load_frame_folder(const std::string& dir) {
   std::vector<std::pair<unsigned long long, fs::path>> numbered;
   for (const auto& entry : fs::directory_iterator(root, ec)) {
     const std::string n = entry.path().filename().string();
-    if (!entry.is_directory() || n.empty() || n.size() > 9 ||
+    if (!entry.is_directory() || n.empty() ||
         n.find_first_not_of("0123456789") != std::string::npos)
       continue;
+    if (n.size() > 9) throw Error(entry.path().string(), "a frame number of more than 9 digits");
     numbered.emplace_back(std::stoull(n), entry.path());
   }
   if (ec) throw Error(dir, "cannot list the folder: " + ec.message());
+  std::sort(numbered.begin(), numbered.end());  // numerically: 2 before 10
+  for (size_t i = 1; i < numbered.size(); ++i)
+    if (numbered[i].first == numbered[i - 1].first)  // "1" and "01"
+      throw Error(dir, "frame folders " + numbered[i - 1].second.filename().string() + "/ and " +
+                           numbered[i].second.filename().string() + "/ have the same number");
   if (numbered.empty())
     throw Error(dir, "no frames: expected numbered subfolders 1/, 2/, ... each with depth.png");
-  std::sort(numbered.begin(), numbered.end());  // numerically: 2 before 10
 
   FrameSet set;
   set.source = dir;
@@ -227,8 +240,18 @@ FrameSet load_frame_folder(const std::string& dir) {
     s.depth_path = (sub / "depth.png").string();
     if (!fs::exists(s.depth_path, ec))
       throw Error(s.depth_path, "missing: every numbered frame folder needs a depth.png");
-    if (fs::exists(sub / "mask.png", ec)) s.mask_path = (sub / "mask.png").string();
-    if (fs::exists(sub / "pose.json", ec)) s.pose_path = (sub / "pose.json").string();
+    // Optional files: absent is fine; present but unreachable (a dangling or looping link) is
+    // an error, not silently "absent" (a frame would be segmented instead of masked).
+    const auto optional_file = [&](const char* name) {
+      const fs::path f = sub / name;
+      std::error_code lec;
+      if (!fs::exists(fs::symlink_status(f, lec))) return std::string();
+      if (!fs::exists(f, lec))
+        throw Error(f.string(), "is there but cannot be reached (a broken link?)");
+      return f.string();
+    };
+    s.mask_path = optional_file("mask.png");
+    s.pose_path = optional_file("pose.json");
     set.frames.push_back(load_frame(s, dir));
   }
   return set;

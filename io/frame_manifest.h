@@ -37,8 +37,9 @@ struct LoadedFrame {
 };
 
 struct FrameSet {
-  std::string source;               // the manifest or folder it was loaded from
-  std::vector<LoadedFrame> frames;  // at least one
+  std::string source;                              // the manifest or folder it was loaded from
+  DepthFormat depth_format = DepthFormat::kPng16;  // how its depth PNGs were decoded
+  std::vector<LoadedFrame> frames;                 // at least one
 };
 
 // A manifest JSON file.

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "common/error.h"
+#include "common/limits.h"
 
 namespace glove::json_util {
 
@@ -15,8 +16,14 @@ nlohmann::json parse(const std::string& text, const std::string& what) {
   // the parser callback records the first repeat (one key set per open object).
   std::vector<std::set<std::string>> keys;
   std::optional<std::string> repeated;  // "" is a key like any other
-  const auto note_keys = [&](int, nlohmann::json::parse_event_t event, nlohmann::json& parsed) {
+  const auto note_keys = [&](int depth, nlohmann::json::parse_event_t event,
+                             nlohmann::json& parsed) {
     using E = nlohmann::json::parse_event_t;
+    // nlohmann parses iteratively but serializes recursively: a file nested 100 000 deep would
+    // overflow the stack when a message quotes it. No Glove format nests more than a few levels.
+    if ((event == E::object_start || event == E::array_start) && depth >= kMaxJsonDepth)
+      throw Error(
+          what, "invalid JSON: nested more than " + std::to_string(kMaxJsonDepth) + " levels deep");
     if (event == E::object_start) {
       keys.emplace_back();
     } else if (event == E::object_end) {

@@ -2,6 +2,7 @@
 // file or option, never a crash or a silent default.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include "tests/cli_run.h"
@@ -64,6 +65,20 @@ TEST_F(CliCommands, RenderWorks) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::exists(path("out/depth.png")));
   EXPECT_TRUE(fs::exists(path("out/mesh.ply")));
+}
+
+// Output problems that would only show at the first write are found before any work: a name
+// longer than the file system allows, and an output that is one of the inputs.
+TEST_F(CliCommands, RenderRefusesAnUnwritableOrOverwritingOutput) {
+  RunResult r = run("render --pose '" + path("pose.json") + "' --intrinsics '" + path("cam.json") +
+                    "' --out '" + path(std::string(300, 'o')) + "'");
+  expect_failure(r, "longer than 255 bytes");
+  fs::create_directories(path("frames"));
+  fs::copy_file(path("pose.json"), path("frames/depth.png"));  // an input named like an output
+  r = run("render --pose '" + path("frames/depth.png") + "' --intrinsics '" + path("cam.json") +
+          "' --out '" + path("frames") + "'");
+  expect_failure(r, "would overwrite it with depth.png");
+  EXPECT_EQ(slurp(path("frames/depth.png")), slurp(path("pose.json")));
 }
 
 TEST_F(CliCommands, RenderRefusesMissingIntrinsics) {
@@ -182,6 +197,24 @@ TEST_F(CliCommands, PriorFitRefusesAMalformedCsv) {
   EXPECT_NE(r.err.find("3 values"), std::string::npos) << r.err;
   r = run("prior fit --poses '" + path("absent.csv") + "' --out '" + path("p.json") + "'");
   expect_failure(r, path("absent.csv"));
+  // A trailing comma is an empty 29th value; an indented '#' line is a comment; a folder or a
+  // FIFO is no CSV (a FIFO would block the read).
+  write_text("trail.csv", good_line + ",\n" + good_line + "\n");
+  r = run("prior fit --poses '" + path("trail.csv") + "' --out '" + path("p.json") + "'");
+  expect_failure(r, path("trail.csv"));
+  EXPECT_NE(r.err.find("line 1 ends with a comma"), std::string::npos) << r.err;
+  write_text("indent.csv", "  # two rest poses\n" + good_line + "\n" + good_line + "\n");
+  r = run("prior fit --poses '" + path("indent.csv") + "' --out '" + path("p.json") + "'");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  fs::create_directories(path("csvdir"));
+  r = run("prior fit --poses '" + path("csvdir") + "' --out '" + path("q.json") + "'");
+  expect_failure(r, path("csvdir"));
+  EXPECT_NE(r.err.find("is a directory"), std::string::npos) << r.err;
+  ASSERT_EQ(::mkfifo(path("fifo.csv").c_str(), 0600), 0);
+  r = run("prior fit --poses '" + path("fifo.csv") + "' --out '" + path("q.json") + "'");
+  expect_failure(r, path("fifo.csv"));
+  EXPECT_NE(r.err.find("not a regular file"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("q.json")));
 }
 
 // Every command's help shows each flag as it is typed and each default as a value: CLI11's

@@ -6,18 +6,22 @@
 #include "tests/cli_run.h"
 #include "tests/test_support.h"
 
+#include <cmath>
+#include <cstdint>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 
 #include "io/depth_io.h"
 #include "io/intrinsics_io.h"
+#include "io/png.h"
 #include "io/pose_io.h"
 #include "model/hand_model.h"
 #include "render/tile_renderer.h"
@@ -89,6 +93,40 @@ TEST_F(CliEval, InitWritesAManifestThatCalibrateTakes) {
                           "' --K 2 --tile 64 --max-iterations 2 --out '" + path("cal") + "'");
   ASSERT_EQ(c.exit_code, 0) << c.err;
   EXPECT_TRUE(fs::exists(path("cal/personalized.json")));
+}
+
+// A manifest of NYU-format depth (8-bit RGB, G << 8 | B mm): init's manifest keeps the format,
+// so calibrate decodes the same files the same way.
+TEST_F(CliEval, InitKeepsTheDepthFormat) {
+  const DepthImage d = read_depth_png(path("1/depth.png"), read_intrinsics_json(path("cam.json")));
+  std::vector<std::uint8_t> rgb(3 * d.depth.size(), 0);
+  for (size_t i = 0; i < d.depth.size(); ++i) {
+    const int mm = static_cast<int>(std::lround(d.depth[i] * 1000));
+    rgb[3 * i + 1] = static_cast<std::uint8_t>(mm >> 8);
+    rgb[3 * i + 2] = static_cast<std::uint8_t>(mm & 255);
+  }
+  write_png_rgb8(path("1/nyu.png"), d.width, d.height, rgb.data());
+  std::ofstream(path("nyu.json")) << json{
+      {"intrinsics", "cam.json"},
+      {"depth_format", "nyu"},
+      {"frames",
+       {{{"depth", "1/nyu.png"},
+         {"mask", "1/mask.png"}}}}}.dump(2);
+  RunResult r =
+      run("init --frames '" + path("nyu.json") + "' --out '" + path("nyu_init.json") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(json::parse(slurp(path("nyu_init.json"))).at("depth_format"), "nyu");
+  r = run("calibrate --frames '" + path("nyu_init.json") +
+          "' --K 2 --tile 32 --max-iterations 1 --out '" + path("cal") + "'");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  // Reading the manifest it writes back in place would replace it: refused before any work.
+  r = run("init --frames '" + path("nyu.json") + "' --out '" + path("nyu.json") + "'");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("is an input"), std::string::npos) << r.err;
+  r = run("init --frames '" + path("nyu.json") + "' --out '" + path("absent/x.json") + "'");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("not an existing folder"), std::string::npos) << r.err;
+  EXPECT_EQ(r.out.find("energy"), std::string::npos) << "refused only after the work: " << r.out;
 }
 
 TEST_F(CliEval, InitRefusesAMissingFolder) {

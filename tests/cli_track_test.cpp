@@ -79,6 +79,18 @@ TEST_F(CliTrack, TrackThenEvalMarkers) {
 }
 
 TEST_F(CliTrack, BadInputsAreClearErrors) {
+  // `glove init`'s default output is poses.json, track's own result file: tracking it into its
+  // own folder would replace the manifest with the results. Refused before any work.
+  {
+    std::ofstream m(path("seq/poses.json"));
+    m << R"({"intrinsics": "intrinsics.json", "frames": [{"depth": "1/depth.png"}]})";
+  }
+  const std::string before = slurp(path("seq/poses.json"));
+  RunResult t = run("track --frames '" + path("seq/poses.json") + "' --out '" + path("seq") + "'");
+  EXPECT_EQ(t.exit_code, 2);
+  EXPECT_NE(t.err.find("is an input, and --out"), std::string::npos) << t.err;
+  EXPECT_EQ(slurp(path("seq/poses.json")), before);
+  fs::remove(path("seq/poses.json"));
   // Joints for fewer frames than the sequence.
   {
     std::ofstream j(path("short.txt"));

@@ -307,6 +307,34 @@ TEST_F(IoManifest, RefusesBadFolders) {
   expect_error([&] { load_frame_folder(dir_.string()); }, dir_.string(), {"no frames"});
 }
 
+// Inputs that would be read "successfully" into something the user did not mean: a frame twice,
+// two folders with one number, a link where an optional file should be, a 10-digit folder name,
+// a JSON nested without end, a device instead of a file.
+TEST_F(IoManifest, RefusesAmbiguousOrUnreadableInputs) {
+  const std::string m = path("manifest.json");
+  json twice = good_manifest();
+  twice["frames"][1]["depth"] = "1/../1/depth.png";
+  expect_error([&] { load_frame_manifest(write_manifest(twice)); }, m,
+               {"frame 2", "is also frame 1's"});
+  fs::copy_file(path("cam.json"), path("intrinsics.json"));
+  fs::create_directories(dir_ / "01");
+  write_depth_png_mm(path("01/depth.png"), rendered().b);
+  expect_error([&] { load_frame_folder(dir_.string()); }, dir_.string(),
+               {"01/ and 1/ have the same number"});
+  fs::remove_all(dir_ / "01");
+  fs::create_directory_symlink(dir_ / "absent", dir_ / "2" / "mask.png");
+  expect_error([&] { load_frame_folder(dir_.string()); }, path("2/mask.png"),
+               {"cannot be reached"});
+  fs::remove(dir_ / "2" / "mask.png");
+  fs::create_directories(dir_ / "1234567890");
+  expect_error([&] { load_frame_folder(dir_.string()); }, path("1234567890"),
+               {"more than 9 digits"});
+  write_text("deep.json", "{\"frames\": " + std::string(5000, '[') + std::string(5000, ']') + "}");
+  expect_error([&] { load_frame_manifest(path("deep.json")); }, path("deep.json"),
+               {"nested more than 64 levels"});
+  expect_error([] { load_frame_manifest("/dev/zero"); }, "/dev/zero", {"not a regular file"});
+}
+
 // The real frames of ../shared/data/hadjust-user1 (third-party data, not in the repository).
 TEST(IoManifestHadjust, LoadsTheFolder) {
   const std::string dir = GLOVE_SOURCE_DIR "/../shared/data/hadjust-user1";
