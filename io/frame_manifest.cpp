@@ -242,16 +242,17 @@ FrameSet load_frame_folder(const std::string& dir) {
       throw Error(s.depth_path, "missing: every numbered frame folder needs a depth.png");
     // Optional files: absent is fine; present but unreachable (a dangling or looping link) is
     // an error, not silently "absent" (a frame would be segmented instead of masked).
-    const auto optional_file = [&](const char* name) {
-      const fs::path f = sub / name;
+    // (sub is passed in: a lambda capturing a structured binding needs clang 16.)
+    const auto optional_file = [](const fs::path& folder, const char* name) {
+      const fs::path f = folder / name;
       std::error_code lec;
       if (!fs::exists(fs::symlink_status(f, lec))) return std::string();
       if (!fs::exists(f, lec))
         throw Error(f.string(), "is there but cannot be reached (a broken link?)");
       return f.string();
     };
-    s.mask_path = optional_file("mask.png");
-    s.pose_path = optional_file("pose.json");
+    s.mask_path = optional_file(sub, "mask.png");
+    s.pose_path = optional_file(sub, "pose.json");
     set.frames.push_back(load_frame(s, dir));
   }
   return set;
