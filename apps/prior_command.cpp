@@ -1,7 +1,6 @@
 // glove prior fit: fit the pose prior's μ and Σ (eq. 7) to a set of poses.
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <memory>
 #include <sstream>
 
@@ -40,8 +39,7 @@ std::vector<Pose> read_pose_csv(const std::string& path) {
     const size_t first_char = line.find_first_not_of(" \t");
     if (first_char == std::string::npos || line[first_char] == '#') continue;
     // getline(',') drops an empty last cell: "…,0," would pass as 28 values.
-    if (line.find_last_not_of(" \t") != std::string::npos &&
-        line[line.find_last_not_of(" \t")] == ',')
+    if (line[line.find_last_not_of(" \t")] == ',')  // the line has a non-blank (first_char)
       throw Error(path, "line " + std::to_string(lineno) + " ends with a comma (an empty value)");
     // An optional header of parameter names on the first line that is not a comment.
     const bool header = first && line.find("global_tx") != std::string::npos;
@@ -210,14 +208,15 @@ void add_prior_command(CLI::App& app) {
                                 std::to_string(a->regularization) + " rad^2)");
     }
     // What is written must be a prior `calibrate --prior` accepts (the reader's bounds).
+    const nlohmann::json j = prior_to_json(p);
     try {
-      prior_from_json(prior_to_json(p), a->out);
+      prior_from_json(j, a->out);
     } catch (const Error& e) {
       throw Error(a->poses, "the fitted prior would be refused: " + e.problem() +
                                 " (lower --regularization, now " +
                                 std::to_string(a->regularization) + " rad^2)");
     }
-    write_json(a->out, prior_to_json(p));
+    write_json(a->out, j);
     std::printf("fitted the pose prior to %zu poses; wrote %s\n", poses.size(), a->out.c_str());
   });
   auto* show = prior->add_subcommand(

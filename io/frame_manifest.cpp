@@ -1,8 +1,12 @@
 #include "io/frame_manifest.h"
 
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <filesystem>
+#include <map>
 #include <set>
+#include <utility>
 
 #include "common/error.h"
 #include "io/depth_io.h"
@@ -147,6 +151,7 @@ FrameSet load_frame_manifest(const std::string& path) {
   set.source = path;
   set.depth_format = format;
   static const std::set<std::string> known_frame = {"depth", "mask", "pose", "intrinsics", "name"};
+  std::map<std::pair<dev_t, ino_t>, std::string> depth_files;  // (device, inode) -> frame name
   for (size_t i = 0; i < frames.size(); ++i) {
     const json& e = frames[i];
     FrameSpec s;
@@ -190,12 +195,14 @@ FrameSet load_frame_manifest(const std::string& path) {
       }
     }
     s.format = format;
-    // The same depth file twice would weigh that frame double without a word.
-    for (size_t k = 0; k < set.frames.size(); ++k) {
-      std::error_code ec;
-      if (fs::equivalent(set.frames[k].depth_path, s.depth_path, ec))
-        throw Error(path, s.where + ": its depth file " + s.depth_path + " is also " +
-                              set.frames[k].name + "'s");
+    // The same depth file twice would weigh that frame double without a word. Files are
+    // identified as fs::equivalent does (device and inode), in one lookup per frame.
+    struct stat st {};
+    if (::stat(s.depth_path.c_str(), &st) == 0) {
+      const auto [it, fresh] = depth_files.emplace(std::pair(st.st_dev, st.st_ino), s.name);
+      if (!fresh)
+        throw Error(path,
+                    s.where + ": its depth file " + s.depth_path + " is also " + it->second + "'s");
     }
     set.frames.push_back(load_frame(s, path));
   }
