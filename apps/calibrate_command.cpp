@@ -16,6 +16,7 @@
 #include "io/frame_manifest.h"
 #include "io/mesh_io.h"
 #include "io/pose_io.h"
+#include "report/html_report.h"
 
 namespace glove::cli {
 namespace {
@@ -45,9 +46,23 @@ void run_calibrate(const CalibrateArgs& a) {
       throw Error(set.source, f.name + "'s intrinsics say a different hand than " +
                                   set.frames.front().name + "'s; calibrate one hand at a time");
   }
-  check_output_dir(a.out, {a.frames, a.prior},
-                   {"personalized.json", "metrics.json", "report.html", "rest.ply", "rest.obj",
-                    "convergence.png", "heatmap_initial.png", "heatmap_final.png"});
+  {
+    std::vector<std::string> inputs = frame_set_files(set), outputs = {"personalized.json",
+                                                                       "metrics.json",
+                                                                       "report.html",
+                                                                       "rest.ply",
+                                                                       "rest.obj",
+                                                                       "convergence.png",
+                                                                       "heatmap_initial.png",
+                                                                       "heatmap_final.png"};
+    inputs.push_back(a.prior);
+    const int F = static_cast<int>(set.frames.size());
+    for (const char* ext : {".ply", ".obj"})
+      for (std::string& n : numbered_names("frame_", F, ext)) outputs.push_back(std::move(n));
+    for (const int f : evenly_spaced_frames(F, CalibrationReportInputs{}.max_overlays))
+      outputs.push_back("overlay_" + std::to_string(f) + ".png");
+    check_output_dir(a.out, inputs, outputs);
+  }
 
   const HandModel model = HandModel::load_default(a.K, hand);
   const Eigen::VectorXd beta0 = model.mean_shape();

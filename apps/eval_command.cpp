@@ -119,9 +119,14 @@ void run_eval_real(const EvalRealArgs& a) {
       throw Error(set.source, f.name +
                                   " has no mask; `glove eval real` measures the fit against "
                                   "the mask, so every frame needs one");
-  check_output_dir(a.out, {a.frames},
-                   {"metrics.json", "report.html", "convergence.png", "heatmap_initial.png",
-                    "heatmap_final.png"});
+  {
+    std::vector<std::string> outputs = {"metrics.json", "report.html", "convergence.png",
+                                        "heatmap_initial.png", "heatmap_final.png"};
+    const int F = static_cast<int>(set.frames.size());
+    for (const char* stem : {"overlay_", "silhouette_"})
+      for (std::string& n : numbered_names(stem, F, ".png")) outputs.push_back(std::move(n));
+    check_output_dir(a.out, frame_set_files(set), outputs);
+  }
 
   RealEvalOptions o;
   o.K = a.K;

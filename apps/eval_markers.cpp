@@ -38,6 +38,12 @@ void run_eval_markers(const EvalMarkersArgs& a) {
   check_output_dir(a.out, {a.frames, a.joints, a.poses, a.model == "template" ? "" : a.model},
                    {"metrics.json", "marker_curve.png", "report.html"});
   const FrameSet set = load_frames(a.frames);
+  {
+    std::vector<std::string> inputs = frame_set_files(set);
+    for (const std::string* p : {&a.joints, &a.poses, &a.model})
+      if (*p != "template") inputs.push_back(*p);
+    check_output_dir(a.out, inputs, {"metrics.json", "marker_curve.png", "report.html"});
+  }
   const Handedness hand = set.frames.front().camera.handedness;
   MarkerTrack gt;
   if (a.format == "nyu-uvd") {

@@ -29,6 +29,7 @@ void run_init(const InitArgs& a) {
   // Before any work: a folder to write into, and not the manifest being read.
   check_output_file(a.out, {a.frames});
   const FrameSet set = load_frames(a.frames);
+  check_output_file(a.out, frame_set_files(set));
   PoseInitOptions o;
   o.seed = a.seed;
   o.tile = a.tile;

@@ -1,12 +1,16 @@
 #include "apps/output.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <climits>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <map>
+#include <optional>
 #include <system_error>
+#include <utility>
 
 #include "common/error.h"
 #include "io/file.h"
@@ -77,23 +81,50 @@ void check_output_dir(const std::string& dir) {
 
 namespace {
 
-bool same_file(const std::filesystem::path& a, const std::string& b) {
-  std::error_code ec;
-  return !b.empty() && std::filesystem::exists(a, ec) && std::filesystem::exists(b, ec) &&
-         std::filesystem::equivalent(a, b, ec);
+// A file's identity (device, inode), or nothing when it does not exist: two names of one file
+// (a link, "a/../b") compare equal.
+std::optional<std::pair<dev_t, ino_t>> file_id(const std::string& path) {
+  struct stat st {};
+  if (path.empty() || ::stat(path.c_str(), &st) != 0) return std::nullopt;
+  return std::make_pair(st.st_dev, st.st_ino);
 }
 
 }  // namespace
 
+std::vector<std::string> frame_set_files(const FrameSet& set) {
+  std::vector<std::string> files;
+  std::error_code ec;
+  if (!std::filesystem::is_directory(set.source, ec)) files.push_back(set.source);
+  for (const LoadedFrame& f : set.frames)
+    for (const std::string* p : {&f.depth_path, &f.mask_path, &f.pose_path})
+      if (!p->empty()) files.push_back(*p);
+  return files;
+}
+
+std::vector<std::string> numbered_names(const std::string& stem, int count,
+                                        const std::string& ext) {
+  std::vector<std::string> names;
+  for (int i = 0; i < count; ++i) names.push_back(stem + std::to_string(i) + ext);
+  return names;
+}
+
 void check_output_dir(const std::string& dir, const std::vector<std::string>& inputs,
                       const std::vector<std::string>& outputs) {
   check_output_dir(dir);
+  // One stat per input and per output (a sequence has thousands of each).
+  std::map<std::pair<dev_t, ino_t>, const std::string*> input_ids;
+  for (const std::string& in : inputs)
+    if (const auto id = file_id(in)) input_ids.emplace(*id, &in);
+  if (input_ids.empty()) return;
   const std::filesystem::path d(dir.empty() ? "." : dir);
-  for (const std::string& name : outputs)
-    for (const std::string& in : inputs)
-      if (same_file(d / name, in))
-        throw Error(in, "is an input, and --out " + dir + " would overwrite it with " + name +
-                            "; choose another --out");
+  for (const std::string& name : outputs) {
+    const auto id = file_id((d / name).string());
+    if (!id) continue;
+    const auto it = input_ids.find(*id);
+    if (it != input_ids.end())
+      throw Error(*it->second, "is an input, and --out " + dir + " would overwrite it with " +
+                                   name + "; choose another --out");
+  }
 }
 
 void check_output_file(const std::string& file, const std::vector<std::string>& inputs) {
@@ -109,8 +140,9 @@ void check_output_file(const std::string& file, const std::vector<std::string>& 
     throw Error(file, "cannot write --out: " + parent.string() + " is not writable");
   if (fs::path(file).filename().native().size() > NAME_MAX)
     throw Error(file, "--out has a name longer than " + std::to_string(NAME_MAX) + " bytes");
+  const auto out_id = file_id(file);
   for (const std::string& in : inputs)
-    if (same_file(file, in))
+    if (out_id && file_id(in) == out_id)
       throw Error(in, "is an input, and --out would overwrite it; choose another --out");
 }
 

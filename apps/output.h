@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "calibrate/calibrator.h"
+#include "io/frame_manifest.h"
 
 namespace glove::cli {
 
@@ -29,6 +30,11 @@ void check_output_dir(const std::string& dir);
 // path component of DIR must also fit the file system's name limit.
 void check_output_dir(const std::string& dir, const std::vector<std::string>& inputs,
                       const std::vector<std::string>& outputs);
+// Every file a frame set was read from: the manifest (not a folder) and each frame's depth, mask
+// and pose file. These are inputs to check outputs against.
+std::vector<std::string> frame_set_files(const FrameSet& set);
+// The per-frame output names `<stem><i><ext>` for i in [0, count).
+std::vector<std::string> numbered_names(const std::string& stem, int count, const std::string& ext);
 // --out FILE: its folder exists and is writable, FILE is no folder, and FILE is none of
 // `inputs`.
 void check_output_file(const std::string& file, const std::vector<std::string>& inputs);

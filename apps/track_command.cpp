@@ -22,6 +22,9 @@
 namespace glove::cli {
 namespace {
 
+// Frames of the sequence drawn as overlays in the report.
+constexpr int kOverlays = 4;
+
 struct TrackArgs {
   std::string frames, model = "template", out = "track-out";
   int K = 5;
@@ -35,6 +38,15 @@ void run_track(const TrackArgs& a) {
   check_output_dir(a.out, {a.frames, a.model == "template" ? "" : a.model},
                    {"poses.json", "summary.json", "energy.png", "report.html"});
   const FrameSet set = load_frames(a.frames);
+  {
+    // Now that the frames are known: none of their files, nor the model, is an output.
+    std::vector<std::string> inputs = frame_set_files(set);
+    inputs.push_back(a.model == "template" ? "" : a.model);
+    std::vector<std::string> outputs = {"poses.json", "summary.json", "energy.png", "report.html"};
+    for (const int i : evenly_spaced_frames(static_cast<int>(set.frames.size()), kOverlays))
+      outputs.push_back("overlay_" + std::to_string(i) + ".png");
+    check_output_dir(a.out, inputs, outputs);
+  }
   const Handedness hand = set.frames.front().camera.handedness;
   int K = a.K;
   Eigen::VectorXd beta;
@@ -110,7 +122,7 @@ void run_track(const TrackArgs& a) {
                      (o.temporal_coherence ? "temporal coherence" : "every frame on its own") +
                      "</p>\n<pre>" + html_escape(summary.dump(2)) +
                      "</pre>\n<figure><img src=\"energy.png\" alt=\"energy\"></figure>\n";
-  for (const int i : evenly_spaced_frames(static_cast<int>(r.frames.size()), 4)) {
+  for (const int i : evenly_spaced_frames(static_cast<int>(r.frames.size()), kOverlays)) {
     const TrackedFrame& f = r.frames[i];
     const std::string name = "overlay_" + std::to_string(i) + ".png";
     write_frame_overlay_png(a.out + "/" + name, model, f.tile, f.tile.initial_pose, beta, f.pose,

@@ -219,6 +219,25 @@ TEST_F(CliCalibrate, AFailedRerunLeavesNoFinishedMarker) {
   EXPECT_FALSE(fs::exists(out + "/personalized.json"));
 }
 
+// The per-frame outputs (frame_<i>.ply/.obj, overlay_<i>.png) are checked against every file
+// the frames were read from, not only against the manifest: here frame 1's mask is named like
+// the overlay the report would draw over it, in the folder the run would write to.
+TEST_F(CliCalibrate, RefusesAnOutputThatWouldOverwriteAFrameFile) {
+  fs::create_directories(path("out"));
+  fs::copy_file(path("1/mask.png"), path("out/overlay_0.png"));
+  manifest_["frames"][0]["mask"] = "out/overlay_0.png";
+  write_manifest(manifest_);
+  const std::string mask = slurp(path("out/overlay_0.png"));
+  const RunResult r = run(calibrate_args(path("manifest.json"), path("out")));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("would overwrite it with overlay_0.png"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("out/overlay_0.png"), std::string::npos) << r.err;
+  EXPECT_EQ(slurp(path("out/overlay_0.png")), mask);
+  EXPECT_FALSE(fs::exists(path("out/personalized.json")));
+  // Into another folder the same frames calibrate.
+  EXPECT_EQ(run(calibrate_args(path("manifest.json"), path("out2"))).exit_code, 0);
+}
+
 TEST_F(CliCalibrate, RefusesAnOutputThatIsAFile) {
   write_text("out", "not a folder");
   const RunResult r = run(calibrate_args(path("manifest.json"), path("out")));

@@ -123,6 +123,12 @@ TEST_F(CliEval, InitKeepsTheDepthFormat) {
   r = run("init --frames '" + path("nyu.json") + "' --out '" + path("nyu.json") + "'");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("is an input"), std::string::npos) << r.err;
+  // Nor a frame's own depth file.
+  const std::string depth = slurp(path("1/nyu.png"));
+  r = run("init --frames '" + path("nyu.json") + "' --out '" + path("1/nyu.png") + "'");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(path("1/nyu.png") + ": is an input"), std::string::npos) << r.err;
+  EXPECT_EQ(slurp(path("1/nyu.png")), depth);
   r = run("init --frames '" + path("nyu.json") + "' --out '" + path("absent/x.json") + "'");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("not an existing folder"), std::string::npos) << r.err;
