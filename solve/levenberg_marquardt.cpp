@@ -17,6 +17,14 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+std::string solve_failure_message(const LinearSolveStats& s, int num_frames) {
+  const std::string block = s.failed_block == num_frames
+                                ? "the shape block (Schur complement)"
+                                : "frame " + std::to_string(s.failed_block) + "'s pose block";
+  return s.non_finite ? block + " holds NaN or Inf (a non-finite Jacobian or residual)"
+                      : block + " is not positive definite";
+}
+
 }  // namespace
 
 Eigen::VectorXd LeastSquaresProblem::lower_bounds() const {
@@ -214,6 +222,7 @@ LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen
 
   Eigen::VectorXd delta, x_prop;
   int consecutive_rejections = 0;
+  int consecutive_solve_failures = 0;  // of those rejections, failed factorizations
   while (true) {
     if (sum.iterations >= options.max_iterations) {
       return finish(TerminationReason::kMaxIterations, energy);
@@ -253,7 +262,7 @@ LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen
         // energies, so try the same direction 2x, 4x, ... further while the energy keeps falling.
         double best = e_prop;
         for (int e = 0; e < options.max_step_expansions; ++e) {
-          const double scale = double(2 << e);
+          const double scale = std::ldexp(1.0, e + 1);
           Eigen::VectorXd x_far = project(x - scale * delta);
           const double e_far = evaluate(x_far);
           if (!(e_far < best)) break;
@@ -269,6 +278,15 @@ LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen
       }
     } else {
       ++sum.linear_solver_failures;
+      // NaN or Inf in the system: damping cannot mend it, so do not retry with more.
+      if (stats.non_finite) {
+        rec.energy = energy;
+        ++sum.rejected_steps;
+        record(rec);
+        return finish(TerminationReason::kLinearSolverFailure, energy,
+                      solve_failure_message(stats, neq.num_frames()));
+      }
+      ++consecutive_solve_failures;
     }
     rec.accepted = accepted;
     rec.energy = energy;
@@ -276,6 +294,7 @@ LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen
     if (accepted) {
       ++sum.accepted_steps;
       consecutive_rejections = 0;
+      consecutive_solve_failures = 0;
       gamma = std::max(gamma * options.damping_decrease, options.min_damping);
       if (!record(rec)) return finish(TerminationReason::kUserAbort, energy);
       if (rel_decrease < options.function_tolerance || energy == 0) {
@@ -292,11 +311,15 @@ LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen
       if (gamma > options.max_damping) {
         if (!solved) {
           return finish(TerminationReason::kLinearSolverFailure, energy,
-                        "block " + std::to_string(stats.failed_block) + " not positive definite");
+                        solve_failure_message(stats, neq.num_frames()));
         }
         return finish(TerminationReason::kDampingTooLarge, energy);
       }
       if (consecutive_rejections >= options.max_consecutive_rejections) {
+        // Every one of them a failed factorization: say so, not "no progress".
+        if (consecutive_solve_failures == consecutive_rejections)
+          return finish(TerminationReason::kLinearSolverFailure, energy,
+                        solve_failure_message(stats, neq.num_frames()));
         return finish(TerminationReason::kTooManyRejections, energy);
       }
     }

@@ -45,7 +45,7 @@ enum class TerminationReason {
   kDampingTooLarge,      // no progress: γ rose above max_damping
   kTooManyRejections,    // no progress: max_consecutive_rejections rejected steps in a row
   kUserAbort,            // the callback returned false
-  kLinearSolverFailure,  // the damped system could not be factored even at max damping
+  kLinearSolverFailure,  // the damped system held NaN/Inf, or could not be factored at any γ tried
   kNonFiniteEnergy,      // E(x0) is NaN/inf: nothing sensible can be done
 };
 const char* to_string(TerminationReason reason);

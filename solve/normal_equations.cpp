@@ -256,7 +256,7 @@ bool BlockArrowNormalEquations::solve(double gamma, Eigen::VectorXd& delta,
 
   // Per frame: D_f = A_f + γ·clamp(diag A_f); Y_f = D_f⁻¹ [B_f g_f] (P×(K+1)).
   std::vector<Eigen::MatrixXd> Y(F);
-  std::vector<char> ok(F, 1);
+  std::vector<char> ok(F, 1), non_finite(F, 0);
   std::vector<int> fallbacks(F, 0);
   // Serial on purpose: a frame costs ~3 µs (P = 28), so an OpenMP fork costs more than it saves
   // and thrashes on a loaded machine; the callers' parallel work is in linearize().
@@ -275,11 +275,20 @@ bool BlockArrowNormalEquations::solve(double gamma, Eigen::VectorXd& delta,
     } else {
       Y[f].leftCols(K) = frames_[f].B;
     }
+    // LLT passes NaN pivots (it tests x <= 0), so non-finite input is caught here, by frame.
+    if (!D.allFinite() || !Y[f].allFinite()) {
+      ok[f] = 0;
+      non_finite[f] = 1;
+      continue;
+    }
     ok[f] = spd_solve_in_place(D, Y[f], fallbacks[f]);
   }
   for (int f = 0; f < F; ++f) {
     st.ldlt_fallbacks += fallbacks[f];
-    if (!ok[f] && st.failed_block < 0) st.failed_block = f;
+    if (!ok[f] && st.failed_block < 0) {
+      st.failed_block = f;
+      st.non_finite = non_finite[f] != 0;
+    }
   }
   if (st.failed_block >= 0) return false;
 
@@ -304,6 +313,11 @@ bool BlockArrowNormalEquations::solve(double gamma, Eigen::VectorXd& delta,
         rhs.noalias() -= frames_[f].B.transpose() * Y[f].col(K);
       }
     }
+    if (!S.allFinite() || !rhs.allFinite()) {
+      st.failed_block = F;
+      st.non_finite = true;
+      return false;
+    }
     // Round-off leaves S slightly asymmetric; the factorizations read one triangle only.
     if (!spd_solve_in_place(S, rhs, st.ldlt_fallbacks)) {
       st.failed_block = F;
@@ -318,8 +332,11 @@ bool BlockArrowNormalEquations::solve(double gamma, Eigen::VectorXd& delta,
     if (K > 0) d.noalias() -= Y[f].leftCols(K) * d_shape;
   }
   delta.tail(K) = d_shape;
-  if (!delta.allFinite()) {
+  if (!delta.allFinite()) {  // finite blocks, yet an overflow: name the first frame it shows in
     st.failed_block = F;
+    for (int f = 0; f < F && st.failed_block == F; ++f)
+      if (!delta.segment(layout_.pose_offset(f), P).allFinite()) st.failed_block = f;
+    st.non_finite = true;
     return false;
   }
   st.ok = true;

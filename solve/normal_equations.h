@@ -39,7 +39,9 @@ struct DampingOptions {
 // What happened inside BlockArrowNormalEquations::solve.
 struct LinearSolveStats {
   bool ok = false;
-  int failed_block = -1;   // frame index whose D_f failed, F for the Schur complement, -1 if none
+  int failed_block = -1;  // frame index whose D_f failed, F for the Schur complement, -1 if none
+  // The failed block (or the solution) holds NaN or Inf: no damping can mend it.
+  bool non_finite = false;
   int ldlt_fallbacks = 0;  // blocks where Cholesky failed (round-off) and LDLT was used instead
 };
 

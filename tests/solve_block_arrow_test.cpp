@@ -109,14 +109,21 @@ TEST(BlockArrow, FloatRowsMatchDouble) {
   EXPECT_LE((a.dense() - b.dense()).norm(), 1e-6 * b.dense().norm());
   EXPECT_LE((a.dense_rhs() - b.dense_rhs()).norm(), 1e-5 * b.dense_rhs().norm());
   EXPECT_NEAR(a.energy(), b.energy(), 1e-9 * b.energy());
-  // A block of a larger row-major buffer (outer stride > cols) is accepted without a copy.
-  Eigen::MatrixXf wide = Eigen::MatrixXf::NullaryExpr(100, P + K + 3, [&] { return U(rng); });
+  // Rows of a larger column-major buffer (outer stride > rows) and a row-major matrix (copied
+  // to column-major) give the same sums as the double path.
+  Eigen::MatrixXf tall = Eigen::MatrixXf::NullaryExpr(130, P + K, [&] { return U(rng); });
   Eigen::VectorXf r = Eigen::VectorXf::NullaryExpr(100, [&] { return U(rng); });
-  BlockArrowNormalEquations c(1, P, K), d(1, P, K);
-  c.add_rows(0, wide.leftCols(P + K), r);
-  const Eigen::MatrixXd Wd = wide.leftCols(P + K).cast<double>();
+  const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> row_major =
+      tall.middleRows(20, 100);
+  BlockArrowNormalEquations c(1, P, K), d(1, P, K), e(1, P, K);
+  ASSERT_GT(tall.middleRows(20, 100).outerStride(), 100);
+  c.add_rows(0, tall.middleRows(20, 100), r);
+  e.add_rows(0, row_major, r);
+  const Eigen::MatrixXd Wd = tall.middleRows(20, 100).cast<double>();
   d.add_rows(0, Wd.leftCols(P), Wd.rightCols(K), r.cast<double>());
   EXPECT_LE((c.dense() - d.dense()).norm(), 1e-6 * d.dense().norm());
+  EXPECT_LE((e.dense() - d.dense()).norm(), 1e-6 * d.dense().norm());
+  EXPECT_LE((c.dense_rhs() - d.dense_rhs()).norm(), 1e-5 * d.dense_rhs().norm());
 }
 
 TEST(BlockArrow, ParallelFramesAndMergeMatchSerial) {
@@ -204,6 +211,36 @@ TEST(BlockArrow, ZeroColumnStillSolvesFinitely) {
   LinearSolveStats st;
   EXPECT_FALSE(neq.solve(0.0, delta, {}, &st));
   EXPECT_EQ(st.failed_block, 1);
+  EXPECT_FALSE(st.non_finite);  // finite, only singular: more damping would mend it
+}
+
+// NaN passes Eigen's LLT (its pivot test is x <= 0), so without a check of its own a NaN block
+// showed only in δ and was blamed on the Schur complement (block F), even with K = 0.
+TEST(BlockArrow, NonFiniteBlocksAreNamed) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (const int K : {0, 5}) {
+    std::mt19937 rng(11);
+    RandomSystem s = make_system(3, 28, K, 40, rng);
+    s.neq.A(1)(2, 2) = nan;
+    Eigen::VectorXd delta;
+    LinearSolveStats st;
+    EXPECT_FALSE(s.neq.solve(1e-3, delta, {}, &st)) << K;
+    EXPECT_EQ(st.failed_block, 1) << K;
+    EXPECT_TRUE(st.non_finite) << K;
+  }
+  std::mt19937 rng(12);
+  RandomSystem s = make_system(3, 28, 5, 40, rng);
+  s.neq.g(2)(0) = std::numeric_limits<double>::infinity();
+  Eigen::VectorXd delta;
+  LinearSolveStats st;
+  EXPECT_FALSE(s.neq.solve(1e-3, delta, {}, &st));
+  EXPECT_EQ(st.failed_block, 2);
+  EXPECT_TRUE(st.non_finite);
+  s = make_system(3, 28, 5, 40, rng);
+  s.neq.shared_C()(1, 1) = nan;
+  EXPECT_FALSE(s.neq.solve(1e-3, delta, {}, &st));
+  EXPECT_EQ(st.failed_block, 3);  // F: the shape block
+  EXPECT_TRUE(st.non_finite);
 }
 
 TEST(BlockArrow, PoseOnlyProblem) {

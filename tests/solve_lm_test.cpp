@@ -58,7 +58,7 @@ class ExpProblem : public LeastSquaresProblem {
       }
       neq.add_rows(f, Jp, Js, model(x, f) - data_[f]);
     }
-    if (poison_linearization) neq.A(0)(0, 0) = std::numeric_limits<double>::quiet_NaN();
+    if (poison_linearization) neq.A(0)(0, 0) = poison;
     return neq.energy();
   }
 
@@ -85,6 +85,7 @@ class ExpProblem : public LeastSquaresProblem {
   int fail_first_evaluations = 0;
   int sleep_ms = 0;
   bool poison_linearization = false;
+  double poison = std::numeric_limits<double>::quiet_NaN();  // what A_0(0, 0) becomes
 };
 
 Eigen::VectorXd start_point(const ExpProblem& p) {
@@ -271,6 +272,40 @@ TEST(ProjectedLM, LinearSolverFailure) {
   EXPECT_EQ(s.linearizations, 1);
   EXPECT_EQ(s.evaluations, 0);
   EXPECT_EQ(x, x0);  // untouched
+}
+
+// A NaN in JᵀJ stops the run at the first solve, naming the block, instead of six damped
+// retries that ended as "no progress: too many rejected steps".
+TEST(ProjectedLM, NonFiniteSystemStopsAtOnce) {
+  ExpProblem p(2);
+  p.poison_linearization = true;
+  Eigen::VectorXd x = start_point(p);
+  const Eigen::VectorXd x0 = x;
+  LevenbergMarquardtOptions o = tight();
+  o.max_consecutive_rejections = 6;
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  EXPECT_EQ(s.termination, TerminationReason::kLinearSolverFailure) << s.full_report();
+  EXPECT_EQ(s.linear_solver_failures, 1);
+  EXPECT_EQ(s.iterations, 1);
+  EXPECT_EQ(s.accepted_steps + s.rejected_steps, s.iterations);
+  EXPECT_NE(s.message.find("NaN or Inf"), std::string::npos) << s.message;
+  EXPECT_EQ(x, x0);
+}
+
+// A finite system that no damping in reach makes positive definite: each rejection is a failed
+// factorization, and the run says so rather than "no progress".
+TEST(ProjectedLM, RejectionsThatAreAllFailedSolvesAreASolverFailure) {
+  ExpProblem p(2);
+  p.poison_linearization = true;
+  p.poison = -1e12;
+  Eigen::VectorXd x = start_point(p);
+  LevenbergMarquardtOptions o = tight();
+  o.max_consecutive_rejections = 6;
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  EXPECT_EQ(s.termination, TerminationReason::kLinearSolverFailure) << s.full_report();
+  EXPECT_EQ(s.linear_solver_failures, 6);
+  EXPECT_NE(s.message.find("frame 0's pose block is not positive definite"), std::string::npos)
+      << s.message;
 }
 
 TEST(ProjectedLM, TooManyRejections) {
