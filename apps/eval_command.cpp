@@ -166,7 +166,9 @@ void run_eval_real(const EvalRealArgs& a) {
   m["personalized"]["reinit"] = {{"run", r.reinit_run},
                                  {"kept", r.reinit_kept},
                                  {"first_energy", r.first_energy},
-                                 {"reinit_energy", r.reinit_energy}};
+                                 {"reinit_energy", r.reinit_energy},
+                                 {"first_iterations", r.first_iterations},
+                                 {"reinit_iterations", r.reinit_iterations}};
   if (r.holdout_run) {
     const HoldoutEval& h = r.holdout;
     nlohmann::ordered_json hf = nlohmann::ordered_json::array();

@@ -272,10 +272,23 @@ RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& 
     r.reinit_run = true;
     r.first_energy = first.summary.final_energy;
     r.reinit_energy = second.summary.final_energy;
+    r.first_iterations = first.summary.iterations;
+    r.reinit_iterations = second.summary.iterations;
     r.reinit_kept = r.reinit_energy < r.first_energy;
     log("personalized (re-initialized): " + second.summary.brief_report() +
         (r.reinit_kept ? "; kept" : "; first kept"));
-    if (r.reinit_kept) r.personalized.result = std::move(second);
+    if (r.reinit_kept) {
+      // The fit kept is both runs: its summary (iterations, steps, history) and its start are
+      // the first run's followed by the second's, so the report shows the whole LM effort.
+      LevenbergMarquardtSummary both = first.summary;
+      both.append(second.summary);
+      second.summary = std::move(both);
+      second.beta_initial = first.beta_initial;
+      second.poses_initial = first.poses_initial;
+      second.energies_initial = first.energies_initial;
+      second.tiles_rendered += first.tiles_rendered;
+      r.personalized.result = std::move(second);
+    }
   }
   polish(r.personalized.result, model, r.frames, o);
   r.personalized.seconds = since(t);

@@ -134,6 +134,7 @@ struct RealEvalResult {
   // personalized.seconds includes it.
   bool reinit_run = false, reinit_kept = false;
   double first_energy = 0, reinit_energy = 0;
+  int first_iterations = 0, reinit_iterations = 0;  // LM iterations of each run
   bool holdout_run = false;
   HoldoutEval holdout;
 };

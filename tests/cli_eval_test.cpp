@@ -169,6 +169,14 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
     EXPECT_EQ(t.at("silhouette_errors"), e) << model;
   }
   EXPECT_TRUE(fs::exists(path("eval/report.html")));
+  // The personalized fit's iterations are those of the runs that made it: both when the
+  // re-initialized run was kept (it continues the first), the first alone otherwise.
+  const json& re = m.at("personalized").at("reinit");
+  ASSERT_TRUE(re.at("run").get<bool>());
+  const int first = re.at("first_iterations"), second = re.at("reinit_iterations");
+  EXPECT_GT(first, 0);
+  EXPECT_EQ(m.at("personalized").at("iterations").get<int>(),
+            re.at("kept").get<bool>() ? first + second : first);
 }
 
 // Leave one out on two frames of a larger hand than the template, in two poses: each frame is
