@@ -239,6 +239,7 @@ void run_eval_real(const EvalRealArgs& a) {
   in.metrics = flat;
   in.max_overlays = int(r.frames.size());
   in.truncation = o.calibration.energy.golden.truncation;
+  in.overlay_labels = {"template", "personalized"};
   in.extra_title = "Silhouettes against the masks";
   in.extra_text =
       "Each frame at its own resolution, cropped to the mask: grey where model and mask agree, "

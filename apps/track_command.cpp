@@ -68,14 +68,28 @@ void run_track(const TrackArgs& a) {
   TrackerOptions o = a.tracker;
   o.temporal_coherence = !a.independent;
   o.init.seed = a.seed;
+  // A frame with a pose in the manifest starts from it whatever the mode (docs/track.md): a
+  // manifest from `glove init` has one for every frame, so its frames do not follow each other.
+  int from_manifest = 0;
+  for (size_t i = 1; i < set.frames.size(); ++i)
+    from_manifest += set.frames[i].initial_pose ? 1 : 0;
+  const std::string mode =
+      !o.temporal_coherence ? "every frame on its own"
+      : from_manifest == 0  ? "temporal coherence"
+      : from_manifest + 1 == static_cast<int>(set.frames.size())
+          ? "every frame from its manifest pose (no temporal coherence)"
+          : "temporal coherence, but " + std::to_string(from_manifest) +
+                (from_manifest == 1 ? " later frame from its" : " later frames from their") +
+                " manifest pose";
   std::fprintf(stderr, "tracking %zu frames of %s with %s (K = %d), %s\n", set.frames.size(),
                set.source.c_str(), a.model == "template" ? "the template" : a.model.c_str(), K,
-               o.temporal_coherence ? "temporal coherence" : "every frame on its own");
+               mode.c_str());
   const TrackingResult r = track_sequence(
       model, beta, set.frames, PosePrior::default_prior(), o, [&](int i, const TrackedFrame& f) {
-        std::fprintf(stderr, "  %s: golden %.3g, %d iterations%s%s, %.2f s\n", f.name.c_str(),
+        std::fprintf(stderr, "  %s: golden %.3g, %d iterations%s%s%s, %.2f s\n", f.name.c_str(),
                      f.golden, f.iterations, f.initialized ? ", initialized" : "",
-                     f.lost ? ", lost: re-initialized" : "", f.seconds);
+                     f.refined ? ", refined" : "", f.lost ? ", lost: re-initialized" : "",
+                     f.seconds);
         (void)i;
       });
   begin_output_dir(a.out, "poses.json");
@@ -90,6 +104,7 @@ void run_track(const TrackArgs& a) {
                       {"golden", f.golden},
                       {"prior", f.prior},
                       {"iterations", f.iterations},
+                      {"from_manifest_pose", set.frames[i].initial_pose.has_value()},
                       {"initialized", f.initialized},
                       {"refined", f.refined},
                       {"lost", f.lost},
@@ -102,6 +117,8 @@ void run_track(const TrackArgs& a) {
                                     {"K", K},
                                     {"beta", std::vector<double>(beta.data(), beta.data() + K)},
                                     {"temporal_coherence", o.temporal_coherence},
+                                    {"mode", mode},
+                                    {"later_frames_from_manifest_pose", from_manifest},
                                     {"tile", o.tile},
                                     {"frames", r.frames.size()},
                                     {"reinitializations", r.reinitializations},
@@ -119,14 +136,13 @@ void run_track(const TrackArgs& a) {
   std::string body = "<h1>Tracking of " + html_escape(set.source) + "</h1>\n<p class=\"sub\">" +
                      std::to_string(r.frames.size()) + " frames, " +
                      html_escape(a.model == "template" ? "template" : a.model) + ", " +
-                     (o.temporal_coherence ? "temporal coherence" : "every frame on its own") +
-                     "</p>\n<pre>" + html_escape(summary.dump(2)) +
+                     html_escape(mode) + "</p>\n<pre>" + html_escape(summary.dump(2)) +
                      "</pre>\n<figure><img src=\"energy.png\" alt=\"energy\"></figure>\n";
   for (const int i : evenly_spaced_frames(static_cast<int>(r.frames.size()), kOverlays)) {
     const TrackedFrame& f = r.frames[i];
     const std::string name = "overlay_" + std::to_string(i) + ".png";
     write_frame_overlay_png(a.out + "/" + name, model, f.tile, f.tile.initial_pose, beta, f.pose,
-                            beta);
+                            beta, GoldenEnergyOptions{}.truncation, {"start pose", "tracked"});
     body += "<figure><img src=\"" + name + "\" alt=\"" + name + "\"><figcaption>" +
             html_escape(f.name) + ": start pose (before) and tracked pose (after)" +
             "</figcaption></figure>\n";

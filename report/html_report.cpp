@@ -187,7 +187,7 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
   for (int f : shown) {
     const std::string name = format("overlay_%d.png", f);
     write_frame_overlay_png(at(name), model, in.frames[f], res.poses_initial[f], res.beta_initial,
-                            res.poses[f], res.beta, in.truncation);
+                            res.poses[f], res.beta, in.truncation, in.overlay_labels);
     written.push_back(name);
   }
 

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "calibrate/calibrator.h"
+#include "report/overlay.h"
 
 namespace glove {
 
@@ -19,9 +20,10 @@ struct CalibrationReportInputs {
   std::span<const CalibrationFrame> frames;   // the calibration's frames, in its order
   const CalibrationResult* result = nullptr;  // required
   std::optional<Eigen::VectorXd> beta_gt;     // known ground truth (synthetic runs)
-  nlohmann::json metrics;   // extra key/values shown as a table (objects are flattened)
-  int max_overlays = 4;     // per-frame figures, for frames spread evenly over the sequence
-  double truncation = 0.1;  // √τ of the golden energy the calibration used, metres
+  nlohmann::json metrics;        // extra key/values shown as a table (objects are flattened)
+  int max_overlays = 4;          // per-frame figures, for frames spread evenly over the sequence
+  double truncation = 0.1;       // √τ of the golden energy the calibration used, metres
+  OverlayLabels overlay_labels;  // what "before" and "after" are called in the overlays
   // Figures the caller wrote into dir, shown in a section of their own after the frames.
   struct Figure {
     std::string file, caption;  // file relative to dir

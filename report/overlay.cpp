@@ -43,7 +43,8 @@ void trace_silhouette(cairo_t* cr, const DepthImage& img, double x0, double y0, 
 void write_frame_overlay_png(const std::string& path, const HandModel& model,
                              const CalibrationFrame& frame, const Pose& before,
                              const Eigen::VectorXd& beta_before, const Pose& after,
-                             const Eigen::VectorXd& beta_after, double truncation) {
+                             const Eigen::VectorXd& beta_after, double truncation,
+                             const OverlayLabels& labels) {
   const DepthImage& obs = frame.observed;
   if (obs.width <= 0 || obs.height <= 0 || obs.depth.size() != size_t(obs.width) * obs.height)
     throw Error(path, "frame '" + frame.name + "' has an empty or inconsistent observed tile");
@@ -91,11 +92,11 @@ void write_frame_overlay_png(const std::string& path, const HandModel& model,
     std::string label, note;
   };
   const Panel panels[2][3] = {{{&obs_rgb, "observed depth", ""},
-                               {&r0_rgb, "model, initial", ""},
-                               {&r1_rgb, "model, calibrated", ""}},
+                               {&r0_rgb, "model, " + labels.before, ""},
+                               {&r1_rgb, "model, " + labels.after, ""}},
                               {{&obs_rgb, "silhouettes over observation", ""},
-                               {&res0, "residual, initial", format("E_gold = %.3g", e0)},
-                               {&res1, "residual, calibrated", format("E_gold = %.3g", e1)}}};
+                               {&res0, "residual, " + labels.before, format("E_gold = %.3g", e0)},
+                               {&res1, "residual, " + labels.after, format("E_gold = %.3g", e1)}}};
   for (int row = 0; row < 2; ++row) {
     const double y = head + row * (label_h + ph + foot);
     for (int col = 0; col < 3; ++col) {
@@ -132,13 +133,13 @@ void write_frame_overlay_png(const std::string& path, const HandModel& model,
         cairo_stroke(cr);
         cairo_set_dash(cr, nullptr, 0, 0);
         set_colour(cr, kTextColour);
-        draw_text(cr, "initial", x + 34, ky, 12, 0, 0.5);
+        draw_text(cr, labels.before, x + 34, ky, 12, 0, 0.5);
         cairo_set_source_rgb(cr, 1, 1, 1);
         cairo_move_to(cr, x + 0.5 * pw + 4, ky);
         cairo_line_to(cr, x + 0.5 * pw + 26, ky);
         cairo_stroke(cr);
         set_colour(cr, kTextColour);
-        draw_text(cr, "calibrated", x + 0.5 * pw + 34, ky, 12, 0, 0.5);
+        draw_text(cr, labels.after, x + 0.5 * pw + 34, ky, 12, 0, 0.5);
       }
       cairo_set_line_width(cr, 1);
       set_colour(cr, {0.6, 0.6, 0.6});

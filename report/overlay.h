@@ -16,9 +16,15 @@ namespace glove {
 // signed residual maps before and after (energy/residual_image.h, ±truncation, colour bar in mm)
 // with each one's golden energy. Renders at the frame's tile size with its camera.
 // Throws glove::Error on bad inputs or write failures.
+// What the two fits are called in the panel titles and the outline key.
+struct OverlayLabels {
+  std::string before = "initial";    // e.g. "template" (eval real), "start pose" (track)
+  std::string after = "calibrated";  // e.g. "personalized", "tracked"
+};
 void write_frame_overlay_png(const std::string& path, const HandModel& model,
                              const CalibrationFrame& frame, const Pose& before,
                              const Eigen::VectorXd& beta_before, const Pose& after,
-                             const Eigen::VectorXd& beta_after, double truncation = 0.1);
+                             const Eigen::VectorXd& beta_after, double truncation = 0.1,
+                             const OverlayLabels& labels = {});
 
 }  // namespace glove

@@ -67,6 +67,10 @@ TEST_F(CliTrack, TrackThenEvalMarkers) {
   EXPECT_TRUE(fs::exists(path("trk/report.html")));
   const nlohmann::json sum = nlohmann::json::parse(slurp(path("trk/summary.json")));
   EXPECT_GT(sum["frames_per_second"].get<double>(), 0);
+  EXPECT_EQ(sum["mode"], "temporal coherence");
+  EXPECT_EQ(sum["later_frames_from_manifest_pose"], 0);
+  EXPECT_TRUE(poses[0]["from_manifest_pose"].get<bool>());
+  EXPECT_FALSE(poses[1]["from_manifest_pose"].get<bool>());
   const RunResult e =
       run("eval markers --frames '" + path("seq") + "' --joints '" + path("joints.txt") +
           "' --poses '" + path("trk/poses.json") + "' --fraction 0.4 --out '" + path("mk") + "'");
@@ -76,6 +80,25 @@ TEST_F(CliTrack, TrackThenEvalMarkers) {
   // Template shape, a tracked sequence, markers fitted on 2 of 5 frames: within a centimetre.
   EXPECT_LT(m["mean_marker_error_mm"].get<double>(), 10.0);
   EXPECT_TRUE(fs::exists(path("mk/marker_curve.png")));
+}
+
+// A later frame with a pose in the manifest starts from it, not from the previous frame: the
+// run says so instead of calling itself temporally coherent.
+TEST_F(CliTrack, SaysWhichFramesStartFromTheManifest) {
+  fs::copy_file(path("seq/1/pose.json"), path("seq/3/pose.json"));
+  const RunResult t = run("track --frames '" + path("seq") +
+                          "' --tile 64 --max-iterations 2 --out '" + path("trk") + "'");
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  EXPECT_NE(t.err.find("temporal coherence, but 1 later frame from its manifest pose"),
+            std::string::npos)
+      << t.err;
+  const nlohmann::json sum = nlohmann::json::parse(slurp(path("trk/summary.json")));
+  EXPECT_EQ(sum["later_frames_from_manifest_pose"], 1);
+  const nlohmann::json poses = nlohmann::json::parse(slurp(path("trk/poses.json")));
+  for (int f = 0; f < kFrames; ++f)
+    EXPECT_EQ(poses[f]["from_manifest_pose"].get<bool>(), f == 0 || f == 2) << f;
+  EXPECT_NE(slurp(path("trk/report.html")).find("1 later frame from its manifest pose"),
+            std::string::npos);
 }
 
 TEST_F(CliTrack, BadInputsAreClearErrors) {
