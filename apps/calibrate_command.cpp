@@ -195,7 +195,7 @@ void add_calibrate_command(CLI::App& app) {
   c->add_option("--prior", a->prior, "pose prior JSON from `glove prior fit` (default: built in)");
   c->add_option("--lambda", a->lambda, "pose prior weight lambda_prior of eq. (8)")
       ->check(kFiniteNumber)
-      ->check(CLI::NonNegativeNumber)
+      ->check(kNonNegativeNumber)
       ->capture_default_str();
   c->callback([a] { run_calibrate(*a); });
 }

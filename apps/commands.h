@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 
@@ -20,6 +21,23 @@ inline const CLI::Validator kFiniteNumber(
       return {};
     },
     "FINITE");
+
+// Sign checks for floating-point options, after kFiniteNumber. CLI11's NonNegativeNumber and
+// PositiveNumber print their range's upper end, DBL_MAX, in 300 digits.
+inline CLI::Validator number_at_least(double lo, bool strict, const char* name) {
+  return CLI::Validator(
+      [lo, strict](std::string& text) -> std::string {
+        const double v = std::strtod(text.c_str(), nullptr);
+        if (strict ? v > lo : v >= lo) return {};
+        char bound[32];
+        std::snprintf(bound, sizeof bound, "%g", lo);
+        return std::string("must be ") + (strict ? "more than " : "at least ") + bound + ", got " +
+               text;
+      },
+      name);
+}
+inline const CLI::Validator kNonNegativeNumber = number_at_least(0, false, "NONNEGATIVE");
+inline const CLI::Validator kPositiveNumber = number_at_least(0, true, "POSITIVE");
 
 void add_render_command(CLI::App& app);
 void add_synth_command(CLI::App& app);

@@ -340,7 +340,7 @@ void add_eval_command(CLI::App& app) {
                 "paper's Table 1 steps)")
       ->delimiter(',')
       ->check(kFiniteNumber)
-      ->check(CLI::PositiveNumber)
+      ->check(kPositiveNumber)
       ->capture_default_str();
   c->add_option("--polish-rounds", a->polish_rounds,
                 "rounds of the derivative-free pose polish after each fit (0: off)")

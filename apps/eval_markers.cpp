@@ -154,7 +154,7 @@ void add_eval_markers_subcommand(CLI::App& eval) {
       ->capture_default_str();
   c->add_option("--unit", a->unit, "text format: metres per file unit")
       ->check(kFiniteNumber)
-      ->check(CLI::PositiveNumber)
+      ->check(kPositiveNumber)
       ->capture_default_str();
   c->add_flag("--y-up", a->y_up, "text format: the file's y axis points up");
   c->add_option("--skip-columns", a->skip_columns, "leading columns per line to ignore")

@@ -195,7 +195,7 @@ void add_prior_command(CLI::App& app) {
   fit->add_option("--out", a->out, "output prior JSON")->capture_default_str();
   fit->add_option("--regularization", a->regularization, "added to diag(Sigma), rad^2")
       ->check(kFiniteNumber)
-      ->check(CLI::PositiveNumber)
+      ->check(kPositiveNumber)
       ->capture_default_str();
   fit->callback([a] {
     check_output_file(a->out, {a->poses});

@@ -184,7 +184,7 @@ void add_track_command(CLI::App& app) {
   c->add_option("--lost-factor", a->tracker.lost_factor,
                 "re-initialize when the golden energy exceeds this x the recent median (0: never)")
       ->check(kFiniteNumber)
-      ->check(CLI::NonNegativeNumber)
+      ->check(kNonNegativeNumber)
       ->capture_default_str();
   c->add_option("--refine-every", a->tracker.refine_every,
                 "digit search + LM from the tracked pose every n-th frame (0: never)")
@@ -193,7 +193,7 @@ void add_track_command(CLI::App& app) {
   c->add_option("--refine-factor", a->tracker.refine_factor,
                 "the same when the golden energy exceeds this x the recent median (0: never)")
       ->check(kFiniteNumber)
-      ->check(CLI::NonNegativeNumber)
+      ->check(kNonNegativeNumber)
       ->capture_default_str();
   c->add_option("--seed", a->seed, "random seed of the initializer")->capture_default_str();
   c->add_option("--out", a->out, "output directory")->capture_default_str();

@@ -182,6 +182,15 @@ TEST_F(CliCalibrate, RefusesANaNLambda) {
   EXPECT_FALSE(fs::exists(path("out")));
 }
 
+// A negative weight is refused in one short line (CLI11's own check printed DBL_MAX in full).
+TEST_F(CliCalibrate, RefusesANegativeLambdaInOneLine) {
+  const RunResult r = run(calibrate_args(path("manifest.json"), path("out")) + " --lambda -1");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("--lambda: must be at least 0, got -1"), std::string::npos) << r.err;
+  EXPECT_LT(r.err.size(), 200u) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
 // A prior whose mean lies outside the joint limits would make the energy overflow: refused
 // naming the file, before any work.
 TEST_F(CliCalibrate, RefusesANonsensePrior) {
