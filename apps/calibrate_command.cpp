@@ -106,9 +106,11 @@ void run_calibrate(const CalibrateArgs& a) {
                         {"prior_initial", r.energies_initial[f].prior},
                         {"prior_final", r.energies_final[f].prior}});
     poses.push_back(nlohmann::ordered_json::parse(pose_to_json(r.poses[f])));
-    frame_info.push_back({{"name", set.frames[f].name},
-                          {"depth", set.frames[f].depth_path},
-                          {"mesh", "frame_" + std::to_string(f) + ".ply"}});
+    frame_info.push_back(
+        {{"name", set.frames[f].name},
+         // Absolute, as `glove init` writes them: valid from any folder.
+         {"depth", fs::absolute(set.frames[f].depth_path).lexically_normal().string()},
+         {"mesh", "frame_" + std::to_string(f) + ".ply"}});
   }
   nlohmann::ordered_json summary = {{"termination", to_string(r.summary.termination)},
                                     {"message", r.summary.message},

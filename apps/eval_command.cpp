@@ -128,6 +128,13 @@ void run_eval_real(const EvalRealArgs& a) {
     check_output_dir(a.out, frame_set_files(set), outputs);
   }
 
+  int with_pose = 0;
+  for (const LoadedFrame& f : set.frames) with_pose += f.initial_pose ? 1 : 0;
+  if (with_pose > 0)
+    std::fprintf(stderr,
+                 "eval real: note: %d frame(s) of %s have a pose; eval real measures the whole "
+                 "pipeline, so it initializes every frame itself and does not use them\n",
+                 with_pose, set.source.c_str());
   RealEvalOptions o;
   o.K = a.K;
   o.tile = a.tile;

@@ -118,6 +118,12 @@ std::string string_field(const json& entry, const char* key, const std::string& 
 
 FrameSet load_frame_manifest(const std::string& path) {
   const json j = json_util::parse(read_file(path), path);
+  // The results of `glove track` (poses.json) are a list: the likeliest file passed by mistake.
+  if (j.is_array())
+    throw Error(path,
+                "is a JSON list, not a frame manifest (an object with \"intrinsics\" and "
+                "\"frames\", docs/io.md); `glove track` writes its poses.json as such a list, "
+                "`glove init` writes a manifest");
   json_util::require_object(j, path, "");
   static const std::set<std::string> known_top = {"intrinsics", "frames", "depth_format"};
   for (const auto& [key, value] : j.items())

@@ -121,6 +121,19 @@ TEST_F(CliCalibrate, CalibratesATinyManifest) {
   EXPECT_EQ(p.at("frames")[0].at("name"), "frame 1");
 }
 
+// Given relative paths, personalized.json still names the depth files absolutely, as `glove
+// init` does, so it is valid from any folder.
+TEST_F(CliCalibrate, NamesTheFramesAbsolutely) {
+  const RunResult r = testing_cli::run_glove(
+      "calibrate --frames manifest.json --K 2 --tile 64 --max-iterations 1 --out rel",
+      path("stdout"), path("stderr"), dir_.string());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json p = json::parse(slurp(path("rel/personalized.json")));
+  const fs::path depth = p.at("frames")[1].at("depth").get<std::string>();
+  EXPECT_TRUE(depth.is_absolute()) << depth;
+  EXPECT_TRUE(fs::equivalent(depth, path("2/depth.png"))) << depth;
+}
+
 TEST_F(CliCalibrate, RefusesAMissingManifest) {
   const std::string out = path("out");
   const RunResult r = run(calibrate_args(path("absent.json"), out));

@@ -22,11 +22,12 @@ inline std::string slurp(const std::filesystem::path& p) {
   return ss.str();
 }
 
-// Runs `glove ARGS` (GLOVE_CLI), capturing its output in the two given files.
+// Runs `glove ARGS` (GLOVE_CLI), capturing its output in the two given files; in folder `cwd`
+// when one is given.
 inline RunResult run_glove(const std::string& args, const std::string& stdout_path,
-                           const std::string& stderr_path) {
-  const std::string cmd = std::string("'") + GLOVE_CLI + "' " + args + " >'" + stdout_path +
-                          "' 2>'" + stderr_path + "'";
+                           const std::string& stderr_path, const std::string& cwd = "") {
+  const std::string cmd = (cwd.empty() ? std::string() : "cd '" + cwd + "' && ") + "'" + GLOVE_CLI +
+                          "' " + args + " >'" + stdout_path + "' 2>'" + stderr_path + "'";
   const int status = std::system(cmd.c_str());
   RunResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

@@ -156,7 +156,9 @@ TEST_F(IoManifest, RefusesBadManifests) {
                {"cannot open"});
   write_text("manifest.json", "{\"frames\": [");
   expect_error([&] { load_frame_manifest(m); }, m, {"invalid JSON"});
-  write_text("manifest.json", "[1, 2]");
+  write_text("manifest.json", "[1, 2]");  // e.g. the poses.json `glove track` writes
+  expect_error([&] { load_frame_manifest(m); }, m, {"is a JSON list, not a frame manifest"});
+  write_text("manifest.json", "\"frames\"");
   expect_error([&] { load_frame_manifest(m); }, m, {"must be a JSON object"});
   expect_error(
       [&] {
