@@ -46,23 +46,17 @@ void run_calibrate(const CalibrateArgs& a) {
       throw Error(set.source, f.name + "'s intrinsics say a different hand than " +
                                   set.frames.front().name + "'s; calibrate one hand at a time");
   }
-  {
-    std::vector<std::string> inputs = frame_set_files(set), outputs = {"personalized.json",
-                                                                       "metrics.json",
-                                                                       "report.html",
-                                                                       "rest.ply",
-                                                                       "rest.obj",
-                                                                       "convergence.png",
-                                                                       "heatmap_initial.png",
-                                                                       "heatmap_final.png"};
-    inputs.push_back(a.prior);
-    const int F = static_cast<int>(set.frames.size());
-    for (const char* ext : {".ply", ".obj"})
-      for (std::string& n : numbered_names("frame_", F, ext)) outputs.push_back(std::move(n));
-    for (const int f : evenly_spaced_frames(F, CalibrationReportInputs{}.max_overlays))
-      outputs.push_back("overlay_" + std::to_string(f) + ".png");
-    check_output_dir(a.out, inputs, outputs);
-  }
+  std::vector<std::string> inputs = frame_set_files(set);
+  std::vector<std::string> outputs = {
+      "personalized.json", "metrics.json",    "report.html",         "rest.ply",
+      "rest.obj",          "convergence.png", "heatmap_initial.png", "heatmap_final.png"};
+  inputs.push_back(a.prior);
+  const int F = static_cast<int>(set.frames.size());
+  for (const char* ext : {".ply", ".obj"})
+    for (std::string& n : numbered_names("frame_", F, ext)) outputs.push_back(std::move(n));
+  for (const int f : evenly_spaced_frames(F, CalibrationReportInputs{}.max_overlays))
+    outputs.push_back("overlay_" + std::to_string(f) + ".png");
+  check_output_dir(a.out, inputs, outputs);
 
   const HandModel model = HandModel::load_default(a.K, hand);
   const Eigen::VectorXd beta0 = model.mean_shape();
@@ -151,6 +145,8 @@ void run_calibrate(const CalibrateArgs& a) {
   m["stop_message"] = r.summary.message;
 
   begin_output_dir(a.out, "personalized.json");
+  remove_stale_frame_outputs(a.out, {{"frame_", ".ply"}, {"frame_", ".obj"}, {"overlay_", ".png"}},
+                             outputs, inputs);
   const std::string dir = a.out;
   const Eigen::Matrix3Xf rest = model.upsilon(rest_pose(), r.beta);
   write_ply(dir + "/rest.ply", rest, model.triangles());

@@ -119,14 +119,12 @@ void run_eval_real(const EvalRealArgs& a) {
       throw Error(set.source, f.name +
                                   " has no mask; `glove eval real` measures the fit against "
                                   "the mask, so every frame needs one");
-  {
-    std::vector<std::string> outputs = {"metrics.json", "report.html", "convergence.png",
-                                        "heatmap_initial.png", "heatmap_final.png"};
-    const int F = static_cast<int>(set.frames.size());
-    for (const char* stem : {"overlay_", "silhouette_"})
-      for (std::string& n : numbered_names(stem, F, ".png")) outputs.push_back(std::move(n));
-    check_output_dir(a.out, frame_set_files(set), outputs);
-  }
+  std::vector<std::string> outputs = {"metrics.json", "report.html", "convergence.png",
+                                      "heatmap_initial.png", "heatmap_final.png"};
+  for (const char* stem : {"overlay_", "silhouette_"})
+    for (std::string& n : numbered_names(stem, static_cast<int>(set.frames.size()), ".png"))
+      outputs.push_back(std::move(n));
+  check_output_dir(a.out, frame_set_files(set), outputs);
 
   int with_pose = 0;
   for (const LoadedFrame& f : set.frames) with_pose += f.initial_pose ? 1 : 0;
@@ -205,6 +203,8 @@ void run_eval_real(const EvalRealArgs& a) {
                   {"personalized_better_than_template", better}};
 
   begin_output_dir(a.out, "report.html");
+  remove_stale_frame_outputs(a.out, {{"overlay_", ".png"}, {"silhouette_", ".png"}}, outputs,
+                             frame_set_files(set));
   const std::string dir = a.out;
   write_json(dir + "/metrics.json", nlohmann::json::parse(m.dump()));
   // The report's "before" is the template fit (β_mean, poses fitted alone) and its "after" the

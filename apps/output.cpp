@@ -3,12 +3,14 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <climits>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
 #include <optional>
+#include <set>
 #include <system_error>
 #include <utility>
 
@@ -156,6 +158,41 @@ void begin_output_dir(const std::string& dir, const std::string& marker) {
     fs::remove(fs::path(dir) / marker, ec);
     if (ec)
       throw Error(dir + "/" + marker, "cannot remove the previous run's file: " + ec.message());
+  }
+}
+
+void remove_stale_frame_outputs(const std::string& dir,
+                                const std::vector<std::pair<std::string, std::string>>& families,
+                                const std::vector<std::string>& outputs,
+                                const std::vector<std::string>& inputs) {
+  namespace fs = std::filesystem;
+  const std::set<std::string> keep(outputs.begin(), outputs.end());
+  std::set<std::pair<dev_t, ino_t>> input_ids;
+  for (const std::string& in : inputs)
+    if (const auto id = file_id(in)) input_ids.insert(*id);
+  auto is_family = [&](const std::string& name) {
+    for (const auto& [stem, ext] : families) {
+      if (name.size() <= stem.size() + ext.size() || name.compare(0, stem.size(), stem) != 0 ||
+          name.compare(name.size() - ext.size(), ext.size(), ext) != 0)
+        continue;
+      const std::string digits = name.substr(stem.size(), name.size() - stem.size() - ext.size());
+      if (std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; }))
+        return true;
+    }
+    return false;
+  };
+  std::error_code ec;
+  std::vector<fs::path> stale;
+  for (const fs::directory_entry& e : fs::directory_iterator(dir.empty() ? "." : dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (!e.is_regular_file(ec) || keep.count(name) || !is_family(name)) continue;
+    if (const auto id = file_id(e.path().string()); id && input_ids.count(*id)) continue;
+    stale.push_back(e.path());
+  }
+  if (ec) throw Error(dir, "cannot list the output directory: " + ec.message());
+  for (const fs::path& p : stale) {
+    fs::remove(p, ec);
+    if (ec) throw Error(p.string(), "cannot remove the previous run's file: " + ec.message());
   }
 }
 

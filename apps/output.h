@@ -42,6 +42,15 @@ void check_output_file(const std::string& file, const std::vector<std::string>& 
 // whose presence says a run finished, written last), so a run that fails part way through a
 // rerun leaves no finished-looking mix of old and new files.
 void begin_output_dir(const std::string& dir, const std::string& marker = "");
+// After begin_output_dir: removes the files in DIR named like a per-frame output
+// (`<stem><digits><ext>` for one of `families`) that this run does not write (`outputs`), so a
+// rerun with fewer or other frames leaves no figure or mesh of the old run beside the new ones.
+// Inputs (`inputs`, compared by device and inode) are never removed. Throws glove::Error naming
+// a file it cannot remove.
+void remove_stale_frame_outputs(const std::string& dir,
+                                const std::vector<std::pair<std::string, std::string>>& families,
+                                const std::vector<std::string>& outputs,
+                                const std::vector<std::string>& inputs);
 void write_json(const std::string& path, const nlohmann::json& j);
 
 // report.html and its figures in dir.

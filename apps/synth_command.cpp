@@ -8,6 +8,7 @@
 #include "apps/commands.h"
 #include "apps/output.h"
 #include "calibrate/synthetic.h"
+#include "report/html_report.h"
 
 namespace glove::cli {
 namespace {
@@ -77,6 +78,13 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   m["stop_reason"] = to_string(r.summary.termination);
   m["stop_message"] = r.summary.message;
   begin_output_dir(a.out, "report.html");
+  {
+    std::vector<std::string> overlays;
+    for (const int f : evenly_spaced_frames(static_cast<int>(r.energies_final.size()),
+                                            CalibrationReportInputs{}.max_overlays))
+      overlays.push_back("overlay_" + std::to_string(f) + ".png");
+    remove_stale_frame_outputs(a.out, {{"overlay_", ".png"}}, overlays, {});
+  }
   write_json(a.out + "/metrics.json", m);
   write_report(a.out, is_demo ? "Glove demo: synthetic calibration" : "Synthetic calibration",
                model, run.subject.frames, r, run.subject.beta_gt, m);

@@ -38,15 +38,13 @@ void run_track(const TrackArgs& a) {
   check_output_dir(a.out, {a.frames, a.model == "template" ? "" : a.model},
                    {"poses.json", "summary.json", "energy.png", "report.html"});
   const FrameSet set = load_frames(a.frames);
-  {
-    // Now that the frames are known: none of their files, nor the model, is an output.
-    std::vector<std::string> inputs = frame_set_files(set);
-    inputs.push_back(a.model == "template" ? "" : a.model);
-    std::vector<std::string> outputs = {"poses.json", "summary.json", "energy.png", "report.html"};
-    for (const int i : evenly_spaced_frames(static_cast<int>(set.frames.size()), kOverlays))
-      outputs.push_back("overlay_" + std::to_string(i) + ".png");
-    check_output_dir(a.out, inputs, outputs);
-  }
+  // Now that the frames are known: none of their files, nor the model, is an output.
+  std::vector<std::string> inputs = frame_set_files(set);
+  inputs.push_back(a.model == "template" ? "" : a.model);
+  std::vector<std::string> outputs = {"poses.json", "summary.json", "energy.png", "report.html"};
+  for (const int i : evenly_spaced_frames(static_cast<int>(set.frames.size()), kOverlays))
+    outputs.push_back("overlay_" + std::to_string(i) + ".png");
+  check_output_dir(a.out, inputs, outputs);
   const Handedness hand = set.frames.front().camera.handedness;
   int K = a.K;
   Eigen::VectorXd beta;
@@ -93,6 +91,7 @@ void run_track(const TrackArgs& a) {
         (void)i;
       });
   begin_output_dir(a.out, "poses.json");
+  remove_stale_frame_outputs(a.out, {{"overlay_", ".png"}}, outputs, inputs);
   nlohmann::ordered_json frames = nlohmann::ordered_json::array();
   Series golden;
   golden.label = "golden energy";
