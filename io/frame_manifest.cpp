@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -42,6 +43,32 @@ struct FrameSpec {
   std::optional<Pose> inline_pose;
 };
 
+// A wrong depth_unit (1 for millimetre data: the hand at 400 m) would fail much later as "no hand
+// pixels", or fit a hand metres away. The hand's distance (the masked pixels' median depth, or
+// without a mask the nearest percent of all measured pixels, where segmentation looks) must be
+// one a depth camera sees a hand at.
+constexpr double kNearestHandM = 0.05, kFarthestHandM = 20.0;
+
+void check_hand_distance(const LoadedFrame& f, const FrameSpec& s, const std::string& source) {
+  std::vector<float> z;
+  for (size_t i = 0; i < f.depth.depth.size(); ++i)
+    if (f.depth.depth[i] > 0 && (!f.mask || f.mask->label[i])) z.push_back(f.depth.depth[i]);
+  if (z.empty()) return;
+  const size_t k = f.mask ? z.size() / 2 : z.size() / 100;
+  std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(k), z.end());
+  const double at = z[k];
+  if (at >= kNearestHandM && at <= kFarthestHandM) return;
+  char msg[320];
+  std::snprintf(
+      msg, sizeof msg,
+      "the hand would lie %.4g m from the camera (%s, with depth_unit %g m per stored "
+      "unit), where no depth camera sees a hand (%.2g to %.0f m); check depth_unit in the "
+      "intrinsics (millimetres: 0.001)",
+      at, f.mask ? "median of the mask's depths" : "nearest percent of the depths",
+      s.camera.depth_unit, kNearestHandM, kFarthestHandM);
+  throw Error(s.depth_path, std::string(msg) + " (" + s.where + " of " + source + ")");
+}
+
 LoadedFrame load_frame(const FrameSpec& s, const std::string& source) {
   LoadedFrame f;
   f.name = s.name;
@@ -77,6 +104,7 @@ LoadedFrame load_frame(const FrameSpec& s, const std::string& source) {
                                    " hand pixels has a depth measurement in " + s.depth_path +
                                    " (" + s.where + " of " + source + ")");
   }
+  check_hand_distance(f, s, source);
   return f;
 }
 

@@ -275,6 +275,18 @@ TEST_F(IoManifest, RefusesSizeMismatchesAndEmptyFrames) {
   write_depth_png_mm(path("2/depth.png"), DepthImage(160, 120, 0.0f));
   expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("2/depth.png"),
                {"empty frame", "frames[1]"});
+  // Millimetre depth read with depth_unit 1 (metres): the hand 500 m away, and with 1e-5 5 mm
+  // away. Refused naming the unit, not later as "no hand pixels".
+  write_depth_png_mm(path("2/depth.png"), rendered().b);
+  for (const double unit : {1.0, 1e-5}) {
+    Intrinsics wrong = small_camera();
+    wrong.depth_unit = unit;
+    write_intrinsics_json(path("cam.json"), wrong);
+    expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("1/depth.png"),
+                 {"check depth_unit", "median of the mask's depths", "frames[0]"});
+  }
+  write_intrinsics_json(path("cam.json"), small_camera());
+  EXPECT_NO_THROW(load_frame_manifest(write_manifest(j)));
   // Corrupt PNG bytes.
   write_text("2/depth.png", "\x89PNG\r\n\x1a\nnot really a png");
   expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("2/depth.png"), {"frames[1]"});
