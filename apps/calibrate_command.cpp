@@ -9,6 +9,7 @@
 #include "apps/commands.h"
 #include "apps/output.h"
 #include "apps/prior_json.h"
+#include "calibrate/fit_checks.h"
 #include "calibrate/frame_preparation.h"
 #include "calibrate/pose_init.h"
 #include "common/error.h"
@@ -143,6 +144,10 @@ void run_calibrate(const CalibrateArgs& a) {
   m["per_frame"] = nlohmann::json::parse(energies.dump());
   m["stop_reason"] = to_string(r.summary.termination);
   m["stop_message"] = r.summary.message;
+  std::vector<std::string> names;
+  for (const LoadedFrame& f : set.frames) names.push_back(f.name);
+  const std::vector<std::string> warnings = check_fit(r, names);
+  m["warnings"] = warnings;
 
   begin_output_dir(a.out, "personalized.json");
   remove_stale_frame_outputs(a.out, {{"frame_", ".ply"}, {"frame_", ".obj"}, {"overlay_", ".png"}},
@@ -163,6 +168,7 @@ void run_calibrate(const CalibrateArgs& a) {
   write_file_atomic(dir + "/personalized.json", personalized.dump(2) + "\n");
 
   std::printf("%s\n", r.summary.brief_report().c_str());
+  for (const std::string& w : warnings) std::fprintf(stderr, "calibrate: warning: %s\n", w.c_str());
   std::printf("beta  %s  (%zu frames, %.3f s)\n", format_vector(r.beta).c_str(), frames.size(),
               seconds);
   std::printf(

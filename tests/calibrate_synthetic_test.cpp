@@ -5,11 +5,37 @@
 #include <gtest/gtest.h>
 
 #include "calibrate/calibrator.h"
+#include "calibrate/fit_checks.h"
 #include "calibrate/synthetic.h"
 #include "common/error.h"
 
 namespace glove {
 namespace {
+
+// A rare shape and a frame the shape does not explain are named; a plausible fit gives nothing.
+TEST(FitChecks, NameARareShapeAndAnUnexplainedFrame) {
+  CalibrationResult r;
+  r.beta = Eigen::VectorXd::Zero(5);
+  r.beta << 1.05, 0.4, -2.9, 1.2, -0.3;  // β_1 0.6 SD, the rest within 3 SD
+  r.energies_final.assign(4, {2e-4, 1e-6});
+  EXPECT_TRUE(check_fit(r, {"a", "b", "c", "d"}).empty());
+  r.beta[3] = 3.49;                     // thickness 3.5 SD
+  r.beta[0] = 1.0 - 3.2 * 0.087;        // size 3.2 SD small
+  r.energies_final[2].golden = 9.7e-4;  // 4.85 x the median
+  const std::vector<std::string> w = check_fit(r, {"a", "b", "c", "d"});
+  ASSERT_EQ(w.size(), 3u);
+  EXPECT_NE(w[0].find("beta_1 (size)"), std::string::npos) << w[0];
+  EXPECT_NE(w[0].find("3.2 population SDs"), std::string::npos) << w[0];
+  EXPECT_NE(w[1].find("beta_4 (thickness) = 3.490"), std::string::npos) << w[1];
+  EXPECT_NE(w[2].find("c ends with a golden energy of 0.00097, 4.8 times"), std::string::npos)
+      << w[2];
+  // With two frames there is no median to speak of; NaN is never plausible.
+  r.energies_final.resize(2);
+  r.beta << 1.0, std::nan(""), 0, 0, 0;
+  const std::vector<std::string> w2 = check_fit(r, {});
+  ASSERT_EQ(w2.size(), 1u);
+  EXPECT_NE(w2[0].find("beta_2"), std::string::npos) << w2[0];
+}
 
 TEST(Calibration, SmallSyntheticSubjectRecoversShape) {
   const HandModel model = HandModel::load_default(2);

@@ -1,0 +1,53 @@
+#include "calibrate/fit_checks.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "model/shape_basis.h"
+
+namespace glove {
+
+std::vector<std::string> check_fit(const CalibrationResult& result,
+                                   const std::vector<std::string>& frame_names,
+                                   const FitCheckOptions& options) {
+  std::vector<std::string> out;
+  char buf[400];
+  const auto& components = shape_components();
+  for (int k = 0; k < result.beta.size() && k < static_cast<int>(components.size()); ++k) {
+    const double mean = k == 0 ? 1.0 : 0.0;
+    const double z = (result.beta[k] - mean) / components[k].population_sd;
+    if (!(std::abs(z) <= options.max_shape_sd)) {
+      std::snprintf(buf, sizeof buf,
+                    "beta_%d (%.*s) = %.3f lies %.1f population SDs from its mean: a rare hand. "
+                    "Check the frames' overlays: a wrong initial pose, a mask of another frame "
+                    "or a wrong depth_unit bends the shape this way",
+                    k + 1, static_cast<int>(components[k].name.size()), components[k].name.data(),
+                    result.beta[k], z);
+      out.emplace_back(buf);
+    }
+  }
+  const size_t F = result.energies_final.size();
+  if (F >= 3) {
+    std::vector<double> golden;
+    for (const auto& e : result.energies_final) golden.push_back(e.golden);
+    std::vector<double> sorted = golden;
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(F / 2),
+                     sorted.end());
+    const double median = sorted[F / 2];
+    for (size_t f = 0; f < F; ++f) {
+      if (!(golden[f] > options.max_frame_energy_ratio * median)) continue;
+      const std::string name =
+          f < frame_names.size() ? frame_names[f] : "frame " + std::to_string(f + 1);
+      std::snprintf(buf, sizeof buf,
+                    "%s ends with a golden energy of %.3g, %.1f times the frames' median (%.3g): "
+                    "the shape does not explain it; its pose may be wrong or its mask off (see "
+                    "its overlay)",
+                    name.c_str(), golden[f], golden[f] / median, median);
+      out.emplace_back(buf);
+    }
+  }
+  return out;
+}
+
+}  // namespace glove

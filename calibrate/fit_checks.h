@@ -1,0 +1,28 @@
+#pragma once
+// Plausibility checks of a finished calibration. The LM ends "converged" at whatever minimum it
+// reached, and a wrong initial pose or a mask of another frame gives one too: a shape no hand
+// has, or one frame the shape does not explain. These checks turn such fits into warnings a user
+// sees (stderr, metrics.json) instead of a silent exit 0.
+#include <string>
+#include <vector>
+
+#include "calibrate/calibrator.h"
+
+namespace glove {
+
+struct FitCheckOptions {
+  // A shape component this many population SDs from its mean (shape_components()) is rare
+  // enough to name: 3 SD is one hand in 370 per component.
+  double max_shape_sd = 3.0;
+  // A frame whose final golden energy exceeds this multiple of the frames' median is named (with
+  // three frames or more): its pose is likely wrong or its mask off.
+  double max_frame_energy_ratio = 4.0;
+};
+
+// One sentence per finding, empty when the fit looks plausible. `frame_names[f]` names frame f
+// (the result's order); `frame_names` may be empty, then frames are numbered from 1.
+std::vector<std::string> check_fit(const CalibrationResult& result,
+                                   const std::vector<std::string>& frame_names,
+                                   const FitCheckOptions& options = {});
+
+}  // namespace glove
