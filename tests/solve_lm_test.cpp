@@ -260,49 +260,49 @@ TEST(ProjectedLM, UserAbort) {
   EXPECT_EQ(s.iterations, 2);
 }
 
-TEST(ProjectedLM, LinearSolverFailure) {
+// Runs the LM on a problem whose A_0(0, 0) is `poison` after every linearization, from the
+// start point, which the failed run must leave untouched.
+LevenbergMarquardtSummary run_poisoned(double poison, int max_consecutive_rejections,
+                                       LevenbergMarquardtOptions& o) {
   ExpProblem p(2);
   p.poison_linearization = true;
+  p.poison = poison;
   Eigen::VectorXd x = start_point(p);
   const Eigen::VectorXd x0 = x;
-  LevenbergMarquardtOptions o = tight();
-  o.max_consecutive_rejections = 1000;
+  o = tight();
+  o.max_consecutive_rejections = max_consecutive_rejections;
   const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  EXPECT_EQ(x, x0);
   EXPECT_EQ(s.termination, TerminationReason::kLinearSolverFailure) << s.full_report();
   EXPECT_EQ(s.linearizations, 1);
   EXPECT_EQ(s.evaluations, 0);
-  EXPECT_EQ(x, x0);  // untouched
+  EXPECT_EQ(s.accepted_steps + s.rejected_steps, s.iterations);
+  return s;
+}
+
+// Finite but indefinite at every γ up to max_damping: a solver failure once γ passes it.
+TEST(ProjectedLM, LinearSolverFailureAtMaxDamping) {
+  LevenbergMarquardtOptions o;
+  const LevenbergMarquardtSummary s = run_poisoned(-1e12, 1000, o);
+  EXPECT_GT(s.final_damping, o.max_damping);
 }
 
 // A NaN in JᵀJ stops the run at the first solve, naming the block, instead of six damped
 // retries that ended as "no progress: too many rejected steps".
 TEST(ProjectedLM, NonFiniteSystemStopsAtOnce) {
-  ExpProblem p(2);
-  p.poison_linearization = true;
-  Eigen::VectorXd x = start_point(p);
-  const Eigen::VectorXd x0 = x;
-  LevenbergMarquardtOptions o = tight();
-  o.max_consecutive_rejections = 6;
-  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
-  EXPECT_EQ(s.termination, TerminationReason::kLinearSolverFailure) << s.full_report();
+  LevenbergMarquardtOptions o;
+  const LevenbergMarquardtSummary s = run_poisoned(std::nan(""), 6, o);
   EXPECT_EQ(s.linear_solver_failures, 1);
   EXPECT_EQ(s.iterations, 1);
-  EXPECT_EQ(s.accepted_steps + s.rejected_steps, s.iterations);
-  EXPECT_NE(s.message.find("NaN or Inf"), std::string::npos) << s.message;
-  EXPECT_EQ(x, x0);
+  EXPECT_NE(s.message.find("frame 0's pose block holds NaN or Inf"), std::string::npos)
+      << s.message;
 }
 
 // A finite system that no damping in reach makes positive definite: each rejection is a failed
 // factorization, and the run says so rather than "no progress".
 TEST(ProjectedLM, RejectionsThatAreAllFailedSolvesAreASolverFailure) {
-  ExpProblem p(2);
-  p.poison_linearization = true;
-  p.poison = -1e12;
-  Eigen::VectorXd x = start_point(p);
-  LevenbergMarquardtOptions o = tight();
-  o.max_consecutive_rejections = 6;
-  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
-  EXPECT_EQ(s.termination, TerminationReason::kLinearSolverFailure) << s.full_report();
+  LevenbergMarquardtOptions o;
+  const LevenbergMarquardtSummary s = run_poisoned(-1e12, 6, o);
   EXPECT_EQ(s.linear_solver_failures, 6);
   EXPECT_NE(s.message.find("frame 0's pose block is not positive definite"), std::string::npos)
       << s.message;
