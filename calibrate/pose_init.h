@@ -104,7 +104,7 @@ Pose search_digits(const CalibrationFrame& tile, const HandModel& model,
 
 // Pattern search over the global pose and the wrist around `pose` in `tile`, the fingers fixed:
 // turns about the camera axes through the model's coarse centroid, the wrist's two angles,
-// shifts of the centroid, and o.global_samples random moves of all of them, ~110 candidates in
+// shifts of the centroid, and o.global_samples random moves of all of them, 98 candidates in
 // one render call a round, scored by golden + λ·prior; the best strict improvement is taken, a
 // round without one halves the steps (twice at most); o.global_rounds rounds at most. For a palm
 // tilted wrongly where the LM stops on silhouette steps. Never raises the score.
