@@ -22,7 +22,7 @@ const json& required(const json& j, const char* key, const std::string& what) {
 
 int positive_int(const json& j, const char* key, const std::string& what) {
   const double x = json_util::finite_number(required(j, key, what), what, key);
-  if (x != std::floor(x) || x > 1e6)
+  if (x != std::floor(x))
     throw Error(what, std::string("field '") + key + "' must be a whole number of pixels, got " +
                           required(j, key, what).dump());
   if (x <= 0)
@@ -86,7 +86,9 @@ Intrinsics parse_intrinsics_json(const std::string& text, const std::string& wha
   }
   if (j.contains("pixel_origin")) {
     const json& o = j.at("pixel_origin");
-    if (!o.is_string() || o.get<std::string>().find("0-based") == std::string::npos)
+    // A note that also says "1-based" ("1-based (not 0-based)") is not one to trust either way.
+    if (!o.is_string() || o.get<std::string>().find("0-based") == std::string::npos ||
+        o.get<std::string>().find("1-based") != std::string::npos)
       throw Error(what,
                   "field 'pixel_origin' must describe 0-based pixel centres (\"0-based\"), "
                   "got " +

@@ -111,6 +111,7 @@ TEST_F(IoFormats, IntrinsicsBadFields) {
       {"cx", "1e300", "'cx' must be between -320 and 640 pixels"},
       {"cy", "-500", "'cy' must be between -240 and 480 pixels"},
       {"width", "40000", "'width' = 40000 pixels is larger than the 8192"},
+      {"width", "2000000", "'width' = 2000000 pixels is larger than the 8192"},
       {"width", "-320", "'width' must be positive"},
       {"height", "0", "'height' must be positive"},
       {"width", "320.5", "'width' must be a whole number"},
@@ -121,6 +122,7 @@ TEST_F(IoFormats, IntrinsicsBadFields) {
       {"fxx", "1", "unknown field 'fxx'"},
       {"depth_unit_m", "0.001", "not both"},
       {"pixel_origin", "\"1-based\"", "pixel_origin"},
+      {"pixel_origin", "\"1-based (not 0-based)\"", "must describe 0-based pixel centres"},
       {"cx", "1e400", "invalid JSON"},
   };
   for (const Case& c : cases) {
