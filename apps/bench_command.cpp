@@ -34,6 +34,7 @@ struct BenchArgs {
 };
 
 void bench_calibration(const BenchArgs& a) {
+  if (!a.out.empty()) check_output_file(a.out, {});  // before minutes of runs
   const HandModel model = HandModel::load_default(a.K);
   const PosePrior& prior = PosePrior::default_prior();
   std::printf(
@@ -102,6 +103,7 @@ void bench_calibration(const BenchArgs& a) {
 }
 
 void bench_speed(const BenchArgs& a) {
+  if (!a.out.empty()) check_output_file(a.out, {});
   const HandModel model = HandModel::load_default(a.K);
   const PosePrior& prior = PosePrior::default_prior();
   std::printf("Calibration speed: K = %d, %dx%d tiles, %d runs (seeds %llu..) per F, %d threads\n",
@@ -150,7 +152,7 @@ void add_bench_command(CLI::App& app) {
   cal->add_option("--seeds", a->seeds, "number of seeds")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
-  cal->add_option("--first-seed", a->first_seed, "first seed")->capture_default_str();
+  cal->add_option("--first-seed", a->first_seed, "first seed")->check(kSeed)->capture_default_str();
   cal->add_option("--frames", a->frames, "frames F per run")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
@@ -173,7 +175,9 @@ void add_bench_command(CLI::App& app) {
   speed->add_option("--repeats", a->repeats, "runs per F (median reported)")
       ->check(CLI::Range(1, 100))
       ->capture_default_str();
-  speed->add_option("--first-seed", a->first_seed, "first seed")->capture_default_str();
+  speed->add_option("--first-seed", a->first_seed, "first seed")
+      ->check(kSeed)
+      ->capture_default_str();
   speed->add_option("--K", a->K, "shape basis size")
       ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();

@@ -36,6 +36,14 @@ inline CLI::Validator number_at_least(double lo, bool strict, const char* name) 
       },
       name);
 }
+// Seeds are unsigned 64-bit: CLI11 would read "-1" as 18446744073709551615.
+inline const CLI::Validator kSeed(
+    [](std::string& text) -> std::string {
+      if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos)
+        return "a seed is a whole number 0 or more, got " + text;
+      return {};
+    },
+    "SEED");
 inline const CLI::Validator kNonNegativeNumber = number_at_least(0, false, "NONNEGATIVE");
 inline const CLI::Validator kPositiveNumber = number_at_least(0, true, "POSITIVE");
 

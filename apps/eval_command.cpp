@@ -337,7 +337,9 @@ void add_eval_command(CLI::App& app) {
   c->add_option("--max-iterations", a->max_iterations, "LM iteration cap of each fit")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
-  c->add_option("--seed", a->seed, "seed of the pose initializer")->capture_default_str();
+  c->add_option("--seed", a->seed, "seed of the pose initializer")
+      ->check(kSeed)
+      ->capture_default_str();
   c->add_option("--init-restarts", a->init_restarts,
                 "independent runs of the pose initializer per frame, the best kept")
       ->check(CLI::Range(1, 100))

@@ -99,7 +99,7 @@ void run_eval_markers(const EvalMarkersArgs& a) {
     throw Error(a.joints, e.what());  // the ground truth is what lacks the marker
   }
   const MarkerErrors& e = ev.errors;
-  begin_output_dir(a.out);
+  begin_output_dir(a.out, "metrics.json");  // written last
   LinePlot plot;
   plot.title = "Marker localization";
   plot.xlabel = "D (mm)";

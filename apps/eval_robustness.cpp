@@ -97,7 +97,9 @@ void add_eval_robustness_subcommand(CLI::App& eval) {
   cmd->add_option("--seeds", a->options.seeds, "seeds per level")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
-  cmd->add_option("--first-seed", a->options.first_seed, "first seed")->capture_default_str();
+  cmd->add_option("--first-seed", a->options.first_seed, "first seed")
+      ->check(kSeed)
+      ->capture_default_str();
   cmd->add_option("--frames", a->options.frames, "frames F per calibration")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();

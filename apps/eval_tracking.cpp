@@ -125,7 +125,7 @@ void add_eval_tracking_subcommand(CLI::App& eval) {
   c->add_option("--frames", o.frames, "frames per subject")
       ->check(CLI::Range(2, 100000))
       ->capture_default_str();
-  c->add_option("--seed", o.seed, "random seed")->capture_default_str();
+  c->add_option("--seed", o.seed, "random seed")->check(kSeed)->capture_default_str();
   c->add_option("--calibration-frames", o.calibration_frames, "F of the personalization")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();

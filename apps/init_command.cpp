@@ -76,7 +76,9 @@ void add_init_command(CLI::App& app) {
   c->add_option("--K", a->K, "shape basis size K (beta = beta_mean)")
       ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();
-  c->add_option("--seed", a->seed, "random seed of the hypothesis search")->capture_default_str();
+  c->add_option("--seed", a->seed, "random seed of the hypothesis search")
+      ->check(kSeed)
+      ->capture_default_str();
   c->add_option("--tile", a->tile, "tile size of the scoring")
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();

@@ -16,6 +16,7 @@
 
 #include "common/error.h"
 #include "io/file.h"
+#include "io/json_util.h"
 
 namespace glove::cli {
 namespace {
@@ -35,8 +36,10 @@ std::function<bool(const IterationRecord&)> progress_printer(const std::string& 
                    r.iteration == 0 ? "" : (r.accepted ? "accepted" : "rejected"));
       g_bar_open = true;
     } else {
-      std::fprintf(stderr, "%s: iteration %d  E' %.6e  proposed %.6e  gamma %.1e  %s  %.3f s\n",
-                   label.c_str(), r.iteration, r.energy, r.proposed_energy, r.damping,
+      char proposed[32] = "-";  // iteration 0 proposes nothing
+      if (r.iteration > 0) std::snprintf(proposed, sizeof proposed, "%.6e", r.proposed_energy);
+      std::fprintf(stderr, "%s: iteration %d  E' %.6e  proposed %s  gamma %.1e  %s  %.3f s\n",
+                   label.c_str(), r.iteration, r.energy, proposed, r.damping,
                    r.iteration == 0 ? "start" : (r.accepted ? "accepted" : "rejected"), r.seconds);
     }
     return true;
@@ -58,12 +61,35 @@ std::string format_vector(const Eigen::VectorXd& v) {
   return s + "]";
 }
 
+namespace {
+
+// The longest name a command writes into --out (e.g. "silhouette_<frame>.png.tmp"), with room.
+constexpr size_t kLongestOutputName = 64;
+
+// Every output JSON names its inputs (metrics.json's source, personalized.json's depth files,
+// init's manifest), and JSON holds only UTF-8: a path that is not would fail at the first write,
+// after the work.
+void require_utf8_path(const std::string& path, const char* what) {
+  if (!json_util::valid_utf8(path))
+    throw Error(path, std::string(what) +
+                          " is not valid UTF-8, which the JSON outputs that name it cannot "
+                          "hold; rename it");
+}
+
+}  // namespace
+
 void check_output_dir(const std::string& dir) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  const fs::path p(dir.empty() ? "." : dir);
-  // A name too long fails only at the first write, after the work; say so now.
-  if (dir.size() >= PATH_MAX) throw Error(dir.substr(0, 80) + "...", "--out is too long a path");
+  // Each of these would fail only at the first write, after the work; say so now.
+  if (dir.empty()) throw Error("--out", "is empty; give a folder (\".\" for this one)");
+  require_utf8_path(dir, "--out");
+  const fs::path p(dir);
+  // Room for the longest file name a command writes into it, and its ".tmp".
+  if (dir.size() + kLongestOutputName >= PATH_MAX)
+    throw Error(dir.substr(0, 80) + "...", "--out is too long a path");
+  if (fs::is_symlink(fs::symlink_status(p, ec)) && !fs::exists(p, ec))
+    throw Error(dir, "--out is a symbolic link to nothing");
   for (const fs::path& part : p)
     if (part.native().size() > NAME_MAX)
       throw Error(dir, "--out has a name longer than " + std::to_string(NAME_MAX) + " bytes");
@@ -98,7 +124,7 @@ std::vector<std::string> frame_set_files(const FrameSet& set) {
   std::error_code ec;
   if (!std::filesystem::is_directory(set.source, ec)) files.push_back(set.source);
   for (const LoadedFrame& f : set.frames)
-    for (const std::string* p : {&f.depth_path, &f.mask_path, &f.pose_path})
+    for (const std::string* p : {&f.depth_path, &f.mask_path, &f.pose_path, &f.intrinsics_path})
       if (!p->empty()) files.push_back(*p);
   return files;
 }
@@ -113,6 +139,8 @@ std::vector<std::string> numbered_names(const std::string& stem, int count,
 void check_output_dir(const std::string& dir, const std::vector<std::string>& inputs,
                       const std::vector<std::string>& outputs) {
   check_output_dir(dir);
+  for (const std::string& in : inputs)
+    if (!in.empty()) require_utf8_path(in, "an input's path");
   // One stat per input and per output (a sequence has thousands of each).
   std::map<std::pair<dev_t, ino_t>, const std::string*> input_ids;
   for (const std::string& in : inputs)
@@ -132,6 +160,10 @@ void check_output_dir(const std::string& dir, const std::vector<std::string>& in
 void check_output_file(const std::string& file, const std::vector<std::string>& inputs) {
   namespace fs = std::filesystem;
   std::error_code ec;
+  if (file.empty()) throw Error("--out", "is empty; give a file name");
+  require_utf8_path(file, "--out");
+  for (const std::string& in : inputs)
+    if (!in.empty()) require_utf8_path(in, "an input's path");
   if (fs::is_directory(file, ec)) throw Error(file, "--out is a directory; give a file name");
   // The file is written into an existing folder (nothing creates it).
   const fs::path parent =
@@ -140,8 +172,10 @@ void check_output_file(const std::string& file, const std::vector<std::string>& 
     throw Error(file, "cannot write --out: " + parent.string() + " is not an existing folder");
   if (::access(parent.c_str(), W_OK | X_OK) != 0)
     throw Error(file, "cannot write --out: " + parent.string() + " is not writable");
-  if (fs::path(file).filename().native().size() > NAME_MAX)
-    throw Error(file, "--out has a name longer than " + std::to_string(NAME_MAX) + " bytes");
+  // The atomic write goes through "<name>.tmp".
+  if (fs::path(file).filename().native().size() + 4 > NAME_MAX)
+    throw Error(file, "--out has a name longer than " + std::to_string(NAME_MAX - 4) +
+                          " bytes (it is written through <name>.tmp)");
   const auto out_id = file_id(file);
   for (const std::string& in : inputs)
     if (out_id && file_id(in) == out_id)

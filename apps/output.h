@@ -30,8 +30,8 @@ void check_output_dir(const std::string& dir);
 // path component of DIR must also fit the file system's name limit.
 void check_output_dir(const std::string& dir, const std::vector<std::string>& inputs,
                       const std::vector<std::string>& outputs);
-// Every file a frame set was read from: the manifest (not a folder) and each frame's depth, mask
-// and pose file. These are inputs to check outputs against.
+// Every file a frame set was read from: the manifest (not a folder) and each frame's depth, mask,
+// pose and intrinsics file. These are inputs to check outputs against.
 std::vector<std::string> frame_set_files(const FrameSet& set);
 // The per-frame output names `<stem><i><ext>` for i in [0, count).
 std::vector<std::string> numbered_names(const std::string& stem, int count, const std::string& ext);

@@ -110,7 +110,9 @@ void add_synth_command(CLI::App& app) {
   c->add_option("--K", a->K, "shape basis size K")
       ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();
-  c->add_option("--seed", a->seed, "random seed (same seed, same result)")->capture_default_str();
+  c->add_option("--seed", a->seed, "random seed (same seed, same result)")
+      ->check(kSeed)
+      ->capture_default_str();
   c->add_option("--tile", a->tile, "tile size W = H")
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();
@@ -129,7 +131,7 @@ void add_demo_command(CLI::App& app) {
   auto* c = app.add_subcommand(
       "demo",
       "Calibrate the embedded hand to 5 synthetic frames and write a report (no data needed)");
-  c->add_option("--seed", a->seed, "random seed")->capture_default_str();
+  c->add_option("--seed", a->seed, "random seed")->check(kSeed)->capture_default_str();
   c->add_option("--out", a->out, "output directory")->capture_default_str();
   c->callback([a] { run_synth(*a, true); });
 }

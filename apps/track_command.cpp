@@ -194,7 +194,9 @@ void add_track_command(CLI::App& app) {
       ->check(kFiniteNumber)
       ->check(kNonNegativeNumber)
       ->capture_default_str();
-  c->add_option("--seed", a->seed, "random seed of the initializer")->capture_default_str();
+  c->add_option("--seed", a->seed, "random seed of the initializer")
+      ->check(kSeed)
+      ->capture_default_str();
   c->add_option("--out", a->out, "output directory")->capture_default_str();
   c->callback([a] { run_track(*a); });
 }

@@ -99,7 +99,7 @@ PreparedImage prepare_image(const LoadedFrame& frame, const FramePreparationOpti
     out.mask = *frame.mask;
   } else {
     try {
-      out.mask = segment_hand(frame.depth, frame.camera, {}, nullptr, frame.name);
+      out.mask = segment_hand(frame.depth, frame.camera, o.segmentation, nullptr, frame.name);
     } catch (const Error& e) {
       throw Error(frame.depth_path, e.what());
     }

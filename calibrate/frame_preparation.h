@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 
 #include "calibrate/lifted_energy.h"
+#include "calibrate/segmentation.h"
 #include "io/frame_manifest.h"
 
 namespace glove {
@@ -22,6 +23,9 @@ struct FramePreparationOptions {
   // pixels to the image border), such as the sensor's shadow beside a finger bent in front of
   // the palm, are unknown rather than free space: the palm lies behind them.
   bool enclosed_holes_unknown = true;
+  // Without a mask: how the hand is segmented (calibrate/segmentation.h). The initializer reads
+  // the same field (PoseInitOptions::preparation), so both see one mask.
+  SegmentationOptions segmentation;
 };
 
 // The frame as the calibration sees it. Needs frame.initial_pose (throws glove::Error naming the

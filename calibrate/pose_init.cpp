@@ -402,7 +402,7 @@ LabelImage initialization_mask(const LoadedFrame& frame, const PoseInitOptions& 
   // that prepare_calibration_frame uses.
   LabelImage m;
   try {
-    m = segment_hand(D, frame.camera, o.segmentation, nullptr, frame.name);
+    m = segment_hand(D, frame.camera, o.preparation.segmentation, nullptr, frame.name);
   } catch (const Error& e) {
     throw Error(frame.depth_path, e.what());  // the file the user can look at
   }
@@ -611,7 +611,8 @@ Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eig
 
   // 3-4. Digit search, then the pose-only LM with the prior, from the best few.
   Pose winner = best.front().pose;
-  double winner_e = best.front().score, winner_gold = 0, winner_digit = best.front().score;
+  double winner_e = best.front().score, winner_digit = best.front().score;
+  double winner_gold = winner_e - o.prior_weight * prior.energy(winner);  // kept if refine = 0
   bool refined = false;
   for (int i = 0; i < std::min<int>(o.refine, int(best.size())); ++i) {
     double digit_score = best[i].score;

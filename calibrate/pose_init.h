@@ -63,7 +63,8 @@ struct PoseInitOptions {
   // wrongly-bent basin; a second run rarely does the same.
   int restarts = 1;
   const PosePrior* prior = nullptr;  // nullptr: PosePrior::default_prior()
-  SegmentationOptions segmentation;  // without a mask (calibrate/segmentation.h)
+  // The scoring tile's preparation, and without a mask its segmentation: pass calibration the
+  // same options so both fit one mask.
   FramePreparationOptions preparation;
 };
 

@@ -66,16 +66,24 @@ void measure(ModelEval& m, const HandModel& model, const RealEvalResult& r) {
   m.depth_mae_mm = n ? abs_sum / n : 0;
 }
 
-// polish_pose on every fitted pose with the fit's β; energies_final follows.
+// The pose prior of the whole evaluation: the initializer's, and the calibrations' with it.
+const PosePrior& eval_prior(const RealEvalOptions& o) {
+  return o.init.prior ? *o.init.prior : PosePrior::default_prior();
+}
+
+// polish_pose on every fitted pose with the fit's β; energies_final follows. It scores with the
+// calibration's prior and λ, so its energies compare with the fit's.
 void polish(CalibrationResult& res, const HandModel& model,
             std::span<const CalibrationFrame> frames, const RealEvalOptions& o) {
   if (o.polish_rounds <= 0) return;
-  const PosePrior& prior = o.init.prior ? *o.init.prior : PosePrior::default_prior();
+  const PosePrior& prior = eval_prior(o);
+  PoseInitOptions po = o.init;
+  po.prior = &prior;
+  po.prior_weight = o.calibration.energy.prior_weight;
   for (size_t f = 0; f < frames.size(); ++f) {
     double e = 0;
-    const Pose p =
-        polish_pose(frames[f], model, res.beta, res.poses[f], o.polish_rounds, o.init, &e);
-    const double pri = o.init.prior_weight * prior.energy(p);
+    const Pose p = polish_pose(frames[f], model, res.beta, res.poses[f], o.polish_rounds, po, &e);
+    const double pri = po.prior_weight * prior.energy(p);
     if (e >= res.energies_final[f].golden + res.energies_final[f].prior) continue;
     res.poses[f] = p;
     res.energies_final[f] = {e - pri, pri};
@@ -207,6 +215,7 @@ RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& 
   };
   RealEvalResult r;
   r.source = set.source;
+  if (set.frames.empty()) throw Error(set.source, "no frames to evaluate");
   const Handedness hand = set.frames.front().camera.handedness;
   for (const LoadedFrame& f : set.frames)
     if (f.camera.handedness != hand)
@@ -241,7 +250,7 @@ RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& 
   }
   r.init_seconds = since(t_init);
 
-  const PosePrior& prior = PosePrior::default_prior();
+  const PosePrior& prior = eval_prior(o);
   CalibrationOptions tco = o.calibration;
   tco.energy.optimize_shape = false;
   auto t = std::chrono::steady_clock::now();

@@ -39,7 +39,7 @@ struct FrameSpec {
   std::string name, where;  // where: "frame 2 (frames[1])", for messages
   Intrinsics camera;
   DepthFormat format = DepthFormat::kPng16;
-  std::string depth_path, mask_path, pose_path;
+  std::string depth_path, mask_path, pose_path, intrinsics_path;
   std::optional<Pose> inline_pose;
 };
 
@@ -76,6 +76,7 @@ LoadedFrame load_frame(const FrameSpec& s, const std::string& source) {
   f.depth_path = s.depth_path;
   f.mask_path = s.mask_path;
   f.pose_path = s.pose_path;
+  f.intrinsics_path = s.intrinsics_path;
   try {
     f.depth = s.format == DepthFormat::kNyu ? read_depth_nyu_png(s.depth_path, s.camera)
                                             : read_depth_png(s.depth_path, s.camera);
@@ -110,9 +111,11 @@ LoadedFrame load_frame(const FrameSpec& s, const std::string& source) {
 
 // An "intrinsics" value: a path (relative to base) or an inline object.
 Intrinsics intrinsics_value(const json& v, const fs::path& base, const std::string& manifest,
-                            const std::string& field) {
+                            const std::string& field, std::string& file_out) {
+  file_out.clear();
   if (v.is_string()) {
     const std::string file = resolve(base, v.get<std::string>());
+    file_out = file;
     try {
       return read_intrinsics_json(file);
     } catch (const Error& e) {
@@ -171,8 +174,10 @@ FrameSet load_frame_manifest(const std::string& path) {
     }
   }
   std::optional<Intrinsics> shared_camera;
+  std::string shared_camera_path;
   if (j.contains("intrinsics"))
-    shared_camera = intrinsics_value(j.at("intrinsics"), base, path, "field 'intrinsics'");
+    shared_camera =
+        intrinsics_value(j.at("intrinsics"), base, path, "field 'intrinsics'", shared_camera_path);
 
   if (!j.contains("frames"))
     throw Error(path, "missing field 'frames' (an array of {\"depth\": \"...\"} entries)");
@@ -205,9 +210,11 @@ FrameSet load_frame_manifest(const std::string& path) {
     s.depth_path = resolve(base, string_field(e, "depth", path, s.where));
     if (e.contains("mask")) s.mask_path = resolve(base, string_field(e, "mask", path, s.where));
     if (e.contains("intrinsics")) {
-      s.camera = intrinsics_value(e.at("intrinsics"), base, path, s.where + ": field 'intrinsics'");
+      s.camera = intrinsics_value(e.at("intrinsics"), base, path, s.where + ": field 'intrinsics'",
+                                  s.intrinsics_path);
     } else if (shared_camera) {
       s.camera = *shared_camera;
+      s.intrinsics_path = shared_camera_path;
     } else {
       throw Error(path, s.where +
                             ": no intrinsics (give \"intrinsics\" at the top level or in "
@@ -278,6 +285,7 @@ FrameSet load_frame_folder(const std::string& dir) {
     s.name = "frame " + sub.filename().string();
     s.where = s.name;
     s.camera = camera;
+    s.intrinsics_path = intrinsics_path;
     s.depth_path = (sub / "depth.png").string();
     if (!fs::exists(s.depth_path, ec))
       throw Error(s.depth_path, "missing: every numbered frame folder needs a depth.png");

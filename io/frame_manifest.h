@@ -34,6 +34,7 @@ struct LoadedFrame {
   std::optional<LabelImage> mask;  // kMaskHand = hand, 0 = other; same size as depth
   std::optional<Pose> initial_pose;
   std::string depth_path, mask_path, pose_path;  // as resolved; mask/pose empty when absent/inline
+  std::string intrinsics_path;                   // the intrinsics file read; empty when inline
 };
 
 struct FrameSet {

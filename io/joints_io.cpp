@@ -10,6 +10,7 @@
 
 #include "common/error.h"
 #include "io/file.h"
+#include "io/json_util.h"
 
 namespace glove {
 namespace {
@@ -172,6 +173,10 @@ std::optional<std::string> strip_axis(std::string_view col, char axis) {
 // Names from a header of T names or 3T column names.
 std::vector<std::string> header_names(const Row& header, int skip, int T, const std::string& what) {
   const int n = static_cast<int>(header.tokens.size()) - skip;
+  // The names go into metrics.json and the report: JSON holds UTF-8 only.
+  for (const auto& token : header.tokens)
+    if (!json_util::valid_utf8(std::string(token)))
+      throw Error(what, where(header.line) + ": a header name is not valid UTF-8 text");
   std::vector<std::string> names;
   if (n == T) {
     for (int t = 0; t < T; ++t) names.emplace_back(header.tokens[skip + t]);

@@ -64,4 +64,13 @@ void require_object(const nlohmann::json& j, const std::string& what, const std:
                           " must be a JSON object, got " + j.type_name());
 }
 
+bool valid_utf8(const std::string& s) {
+  try {
+    (void)nlohmann::json(s).dump();
+    return true;
+  } catch (const nlohmann::json::type_error&) {
+    return false;
+  }
+}
+
 }  // namespace glove::json_util

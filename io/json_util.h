@@ -1,6 +1,7 @@
 #pragma once
 // Helpers shared by the JSON readers in io/: parsing and checked field access that throw
-// glove::Error naming the file and the field. Internal to io/.
+// glove::Error naming the file and the field; and the UTF-8 test the CLI applies to what its
+// JSON outputs will name.
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -13,6 +14,10 @@ nlohmann::json parse(const std::string& text, const std::string& what);
 
 // A finite number (integer or floating point). `field` names it in messages.
 double finite_number(const nlohmann::json& v, const std::string& what, const std::string& field);
+
+// True when `s` is valid UTF-8, the only text a JSON file can hold (nlohmann's serializer is the
+// judge: it refuses anything else). A Linux path or a text file's token need not be.
+bool valid_utf8(const std::string& s);
 
 // Throws unless `j` is an object.
 void require_object(const nlohmann::json& j, const std::string& what, const std::string& field);

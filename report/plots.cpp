@@ -231,7 +231,12 @@ void draw_line_plot(cairo_t* cr, const LinePlot& plot, double x, double y, doubl
   if (plot.legend && !entries.empty()) {
     double lw = 0;
     for (size_t k : entries) lw = std::max(lw, text_width(cr, plot.series[k].label, 12));
-    const double row = 19, bw = lw + 52, bh = row * entries.size() + 10;
+    // As many columns as it takes to keep the box inside the axes (K = 25 shape curves).
+    const double row = 19;
+    const size_t rows = std::max<size_t>(
+        1, std::min(entries.size(), static_cast<size_t>((bottom - top - 26) / row)));
+    const size_t columns = (entries.size() + rows - 1) / rows;
+    const double col_w = lw + 52, bw = col_w * columns, bh = row * rows + 10;
     // The corner whose box hides the fewest data points (and line samples).
     double bx = right - bw - 8, by = top + 8;
     long best = -1;
@@ -268,20 +273,21 @@ void draw_line_plot(cairo_t* cr, const LinePlot& plot, double x, double y, doubl
     for (size_t i = 0; i < entries.size(); ++i) {
       const Series& s = plot.series[entries[i]];
       const Colour c = palette(s.colour >= 0 ? s.colour : int(entries[i]));
-      const double cy = by + 5 + row * (i + 0.5);
+      const double cy = by + 5 + row * (double(i % rows) + 0.5);
+      const double cx = bx + col_w * double(i / rows);
       set_colour(cr, c);
       if (s.line) {
         cairo_set_line_width(cr, 2);
-        cairo_move_to(cr, bx + 8, cy);
-        cairo_line_to(cr, bx + 36, cy);
+        cairo_move_to(cr, cx + 8, cy);
+        cairo_line_to(cr, cx + 36, cy);
         cairo_stroke(cr);
       }
       if (s.dots) {
-        cairo_arc(cr, bx + 22, cy, 3.6, 0, 2 * M_PI);
+        cairo_arc(cr, cx + 22, cy, 3.6, 0, 2 * M_PI);
         cairo_fill(cr);
       }
       set_colour(cr, kTextColour);
-      draw_text(cr, s.label, bx + 44, cy, 12, 0, 0.5);
+      draw_text(cr, s.label, cx + 44, cy, 12, 0, 0.5);
     }
   }
 }

@@ -294,6 +294,26 @@ TEST(PoseInit, ScoresInTheTileCalibrationSees) {
   const double golden =
       golden_energy(tile.observed, tr.render(model.upsilon(p, model.mean_shape()), tile.camera));
   EXPECT_NEAR(rep.golden, golden, 1e-9 * golden);
+  // Without the LM (refine = 0) the report's golden part is still the winner's, not 0.
+  o.refine = 0;
+  const Pose q = initialize_pose(f, model, model.mean_shape(), o, &rep);
+  g.initial_pose = q;
+  const CalibrationFrame tile_q = prepare_calibration_frame(g, model, model.mean_shape(), o.tile);
+  const double golden_q = golden_energy(
+      tile_q.observed, tr.render(model.upsilon(q, model.mean_shape()), tile_q.camera));
+  EXPECT_NEAR(rep.golden, golden_q, 1e-9 * golden_q);
+}
+
+// A library caller's empty frame set is an error, not a crash on frames.front().
+TEST(RealEval, EmptyFrameSetIsAClearError) {
+  FrameSet empty;
+  empty.source = "nothing.json";
+  try {
+    evaluate_real_frames(empty);
+    FAIL() << "expected glove::Error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("nothing.json: no frames"), std::string::npos) << e.what();
+  }
 }
 
 TEST(PoseInit, EmptyFrameIsAClearError) {

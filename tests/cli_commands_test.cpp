@@ -233,7 +233,28 @@ TEST_F(CliCommands, HelpOfEveryCommandIsPlain) {
   const RunResult r =
       run("eval tracking --frames 4 --calibration-frames 5 --out '" + path("trk") + "'");
   expect_failure(r, "--calibration-frames");
-  EXPECT_FALSE(fs::exists(path("trk/metrics.json")));
+  EXPECT_FALSE(fs::exists(path("trk"))) << "refused only after the experiment";
+}
+
+// Outputs that would fail only at the first write, after the work, are refused before it.
+TEST_F(CliCommands, OutputsThatWouldFailLaterAreRefusedFirst) {
+  const std::string render =
+      "render --pose '" + path("pose.json") + "' --intrinsics '" + path("cam.json") + "' ";
+  expect_failure(run(render + "--out ''"), "--out: is empty");
+  fs::create_symlink(path("nowhere"), path("dangling"));
+  expect_failure(run(render + "--out '" + path("dangling") + "'"), "symbolic link to nothing");
+  // printf: /bin/sh has no $'...' quoting.
+  expect_failure(run(render + "--out \"$(printf '" + path("bad") + "\\377')\""),
+                 "is not valid UTF-8");
+  // A file name that fits NAME_MAX but not with the ".tmp" of the atomic write.
+  expect_failure(run("prior default --out '" + path(std::string(253, 'q')) + "'"),
+                 "written through <name>.tmp");
+  RunResult r = run("bench speed --frames 1 --repeats 1 --tile 16 --K 1 --json '" +
+                    path("absent/x.json") + "'");
+  expect_failure(r, "not an existing folder");
+  EXPECT_EQ(r.out.find("median"), std::string::npos) << "refused only after the runs: " << r.out;
+  expect_failure(run("synth --seed -1 --out '" + path("s") + "'"), "a seed is a whole number");
+  EXPECT_FALSE(fs::exists(path("s")));
 }
 
 }  // namespace

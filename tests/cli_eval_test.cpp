@@ -123,6 +123,12 @@ TEST_F(CliEval, InitKeepsTheDepthFormat) {
   r = run("init --frames '" + path("nyu.json") + "' --out '" + path("nyu.json") + "'");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("is an input"), std::string::npos) << r.err;
+  // Nor the intrinsics file the frames were read with.
+  const std::string cam = slurp(path("cam.json"));
+  r = run("init --frames '" + path("nyu.json") + "' --out '" + path("cam.json") + "'");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(path("cam.json") + ": is an input"), std::string::npos) << r.err;
+  EXPECT_EQ(slurp(path("cam.json")), cam);
   // Nor a frame's own depth file.
   const std::string depth = slurp(path("1/nyu.png"));
   r = run("init --frames '" + path("nyu.json") + "' --out '" + path("1/nyu.png") + "'");

@@ -134,15 +134,17 @@ TEST_F(CliTrack, BadInputsAreClearErrors) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("bad.json"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("trk/poses.json")));
-  // A pose file with the wrong number of entries.
+  // A pose file with the wrong number of entries: two valid poses for five frames.
   {
+    const std::string p = pose_to_json(rest_pose(0, 0, 0.5));
     std::ofstream ps(path("poses.json"));
-    ps << "[]";
+    ps << "[{\"pose\": " << p << "}, {\"pose\": " << p << "}]";
   }
   r = run("eval markers --frames '" + path("seq") + "' --joints '" + path("joints.txt") +
           "' --poses '" + path("poses.json") + "' --out '" + path("mk") + "'");
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("poses.json"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("poses.json: 2 poses but 5 frames"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("mk/metrics.json")));
 }
 
 }  // namespace
