@@ -132,6 +132,7 @@ std::vector<std::string> frame_set_files(const FrameSet& set) {
 std::vector<std::string> numbered_names(const std::string& stem, int count,
                                         const std::string& ext) {
   std::vector<std::string> names;
+  names.reserve(static_cast<size_t>(std::max(count, 0)));
   for (int i = 0; i < count; ++i) names.push_back(stem + std::to_string(i) + ext);
   return names;
 }

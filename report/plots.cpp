@@ -274,7 +274,8 @@ void draw_line_plot(cairo_t* cr, const LinePlot& plot, double x, double y, doubl
       const Series& s = plot.series[entries[i]];
       const Colour c = palette(s.colour >= 0 ? s.colour : int(entries[i]));
       const double cy = by + 5 + row * (double(i % rows) + 0.5);
-      const double cx = bx + col_w * double(i / rows);
+      const size_t column = i / rows;  // entries fill a column, then the next
+      const double cx = bx + col_w * double(column);
       set_colour(cr, c);
       if (s.line) {
         cairo_set_line_width(cr, 2);
