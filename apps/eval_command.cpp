@@ -124,7 +124,8 @@ void run_eval_real(const EvalRealArgs& a) {
   for (const char* stem : {"overlay_", "silhouette_"})
     for (std::string& n : numbered_names(stem, static_cast<int>(set.frames.size()), ".png"))
       outputs.push_back(std::move(n));
-  check_output_dir(a.out, frame_set_files(set), outputs);
+  const std::vector<std::string> inputs = frame_set_files(set);
+  check_output_dir(a.out, inputs, outputs);
 
   int with_pose = 0;
   for (const LoadedFrame& f : set.frames) with_pose += f.initial_pose ? 1 : 0;
@@ -204,7 +205,7 @@ void run_eval_real(const EvalRealArgs& a) {
 
   begin_output_dir(a.out, "report.html");
   remove_stale_frame_outputs(a.out, {{"overlay_", ".png"}, {"silhouette_", ".png"}}, outputs,
-                             frame_set_files(set));
+                             inputs);
   const std::string dir = a.out;
   write_json(dir + "/metrics.json", nlohmann::json::parse(m.dump()));
   // The report's "before" is the template fit (β_mean, poses fitted alone) and its "after" the

@@ -76,6 +76,11 @@ void require_utf8_path(const std::string& path, const char* what) {
                           "hold; rename it");
 }
 
+void require_utf8_inputs(const std::vector<std::string>& inputs) {
+  for (const std::string& in : inputs)
+    if (!in.empty()) require_utf8_path(in, "an input's path");
+}
+
 }  // namespace
 
 void check_output_dir(const std::string& dir) {
@@ -140,8 +145,7 @@ std::vector<std::string> numbered_names(const std::string& stem, int count,
 void check_output_dir(const std::string& dir, const std::vector<std::string>& inputs,
                       const std::vector<std::string>& outputs) {
   check_output_dir(dir);
-  for (const std::string& in : inputs)
-    if (!in.empty()) require_utf8_path(in, "an input's path");
+  require_utf8_inputs(inputs);
   // One stat per input and per output (a sequence has thousands of each).
   std::map<std::pair<dev_t, ino_t>, const std::string*> input_ids;
   for (const std::string& in : inputs)
@@ -163,8 +167,7 @@ void check_output_file(const std::string& file, const std::vector<std::string>& 
   std::error_code ec;
   if (file.empty()) throw Error("--out", "is empty; give a file name");
   require_utf8_path(file, "--out");
-  for (const std::string& in : inputs)
-    if (!in.empty()) require_utf8_path(in, "an input's path");
+  require_utf8_inputs(inputs);
   if (fs::is_directory(file, ec)) throw Error(file, "--out is a directory; give a file name");
   // The file is written into an existing folder (nothing creates it).
   const fs::path parent =
