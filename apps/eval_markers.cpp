@@ -122,6 +122,7 @@ void run_eval_markers(const EvalMarkersArgs& a) {
                       {"K", K},
                       {"fitted_frames", ev.fitted_frames},
                       {"mean_marker_error_mm", 1000 * e.mean_m},
+                      {"held_out_mean_marker_error_mm", 1000 * e.held_out_mean_m},
                       {"per_marker_mean_mm", per_marker},
                       {"d_mm", e.d_mm},
                       {"fraction_below", e.fraction},
@@ -134,9 +135,10 @@ void run_eval_markers(const EvalMarkersArgs& a) {
   write_file_atomic(a.out + "/report.html", html_document("Glove marker evaluation", body));
   write_json(a.out + "/metrics.json", m);
   std::printf(
-      "mean marker error %.2f mm over %zu frames, %d markers (fitted on %zu frames); "
-      "wrote %s/metrics.json, marker_curve.png, report.html\n",
-      1000 * e.mean_m, set.frames.size(), gt.num_markers(), ev.fitted_frames.size(), a.out.c_str());
+      "mean marker error %.2f mm over %zu frames, %d markers (fitted on %zu frames; %.2f mm on the "
+      "others); wrote %s/metrics.json, marker_curve.png, report.html\n",
+      1000 * e.mean_m, set.frames.size(), gt.num_markers(), ev.fitted_frames.size(),
+      1000 * e.held_out_mean_m, a.out.c_str());
 }
 
 }  // namespace

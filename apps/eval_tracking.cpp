@@ -39,12 +39,14 @@ void run_eval_tracking(EvalTrackingArgs a) {
       o.calibration_tile);
   const TrackingExperimentResult r = run_tracking_experiment(PosePrior::default_prior(), o);
   nlohmann::json settings = nlohmann::json::object();
-  std::printf("%-8s %18s %14s %10s %8s %8s\n", "setting", "marker_mean_mm", "part_accuracy",
-              "frames/s", "refined", "re-init");
+  std::printf("%-8s %18s %14s %14s %10s %8s %8s\n", "setting", "marker_mean_mm", "held_out_mm",
+              "part_accuracy", "frames/s", "refined", "re-init");
   for (const PooledSetting& p : r.pooled) {
-    std::printf("%-8s %18.2f %14.4f %10.1f %8d %8d\n", p.setting.c_str(), p.marker_mean_mm,
-                p.part_accuracy, p.frames_per_second, p.refinements, p.reinitializations);
+    std::printf("%-8s %18.2f %14.2f %14.4f %10.1f %8d %8d\n", p.setting.c_str(), p.marker_mean_mm,
+                p.marker_held_out_mean_mm, p.part_accuracy, p.frames_per_second, p.refinements,
+                p.reinitializations);
     settings[p.setting] = {{"marker_mean_mm", p.marker_mean_mm},
+                           {"marker_held_out_mean_mm", p.marker_held_out_mean_mm},
                            {"part_accuracy", p.part_accuracy},
                            {"frames_per_second", p.frames_per_second},
                            {"reinitializations", p.reinitializations},
@@ -61,6 +63,7 @@ void run_eval_tracking(EvalTrackingArgs a) {
           {"beta", std::vector<double>(run.beta.data(), run.beta.data() + run.beta.size())},
           {"frames", run.frames.size()},
           {"marker_mean_mm", run.markers.mean_m * 1000},
+          {"marker_held_out_mean_mm", run.markers.held_out_mean_m * 1000},
           {"part_accuracy", run.parts.accuracy()},
           {"frames_per_second", run.frames_per_second()},
           {"reinitializations", run.reinitializations},
@@ -76,6 +79,12 @@ void run_eval_tracking(EvalTrackingArgs a) {
     targets["S4_over_S3_marker_error"] = ratio;
     targets["S4_marker_error_le_0.7x_template"] = ratio <= 0.7;
     std::printf("S4 / S3 mean marker error: %.3f (target <= 0.7)\n", ratio);
+    if (s3->marker_held_out_mean_mm > 0) {
+      // The same ratio without the frames the markers were fitted on (not the paper's target).
+      const double held = s4->marker_held_out_mean_mm / s3->marker_held_out_mean_mm;
+      targets["S4_over_S3_held_out_marker_error"] = held;
+      std::printf("S4 / S3 on held-out frames only: %.3f\n", held);
+    }
   }
   std::vector<double> acc;
   for (int K = 1; K <= 5; ++K) {

@@ -82,11 +82,13 @@ std::vector<std::string> write_tracking_report(const std::string& dir,
     << r.subjects.size() << " synthetic subjects, " << r.marker_names.size()
     << " ground-truth markers, " << fmt("%.0f", r.seconds) << " s in all</p>\n";
   b << "<h2>Settings pooled over subjects</h2>\n<table><thead><tr><th>setting</th><th>what</th>"
-       "<th>mean marker error (mm)</th><th>part accuracy</th><th>frames/s</th>"
+       "<th>mean marker error (mm)</th><th>held-out frames only (mm)</th><th>part "
+       "accuracy</th><th>frames/s</th>"
        "<th>refinements</th><th>re-initializations</th></tr></thead><tbody>\n";
   for (const PooledSetting& p : r.pooled)
     b << "<tr><td>" << p.setting << "</td><td>" << html_escape(setting_caption(p.setting))
-      << "</td><td>" << fmt("%.2f", p.marker_mean_mm) << "</td><td>" << fmt("%.4f", p.part_accuracy)
+      << "</td><td>" << fmt("%.2f", p.marker_mean_mm) << "</td><td>"
+      << fmt("%.2f", p.marker_held_out_mean_mm) << "</td><td>" << fmt("%.4f", p.part_accuracy)
       << "</td><td>" << fmt("%.1f", p.frames_per_second) << "</td><td>" << p.refinements
       << "</td><td>" << p.reinitializations << "</td></tr>\n";
   b << "</tbody></table>\n";

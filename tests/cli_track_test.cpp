@@ -79,6 +79,10 @@ TEST_F(CliTrack, TrackThenEvalMarkers) {
   EXPECT_EQ(m["markers"], 10);
   // Template shape, a tracked sequence, markers fitted on 2 of 5 frames: within a centimetre.
   EXPECT_LT(m["mean_marker_error_mm"].get<double>(), 10.0);
+  // The three frames the markers were not fitted on have a mean of their own.
+  const double held = m["held_out_mean_marker_error_mm"].get<double>();
+  EXPECT_LT(held, 10.0);
+  EXPECT_NE(held, m["mean_marker_error_mm"].get<double>());
   EXPECT_TRUE(fs::exists(path("mk/marker_curve.png")));
 }
 

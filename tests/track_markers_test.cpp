@@ -115,6 +115,24 @@ TEST(Markers, ErrorsAndCurveOnAHandMadeCase) {
   EXPECT_EQ(e.fraction, (std::vector<double>{0, 1 / 3.0, 2 / 3.0, 2 / 3.0, 1}));
 }
 
+TEST(Markers, HeldOutMeanLeavesTheFittedFramesOut) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  MarkerFrames truth(3, Eigen::Matrix3Xd::Zero(3, 2)), pred(3, Eigen::Matrix3Xd::Zero(3, 2));
+  pred[0](0, 0) = 0.010;
+  pred[1](1, 1) = 0.030;  // frame 1 is fitted: its 30 mm is left out
+  truth[2].col(1).setConstant(nan);
+  pred[2](2, 0) = 0.005;
+  const std::vector<int> fitted{1};
+  const MarkerErrors e = marker_errors(pred, truth, 40, 10, fitted);
+  EXPECT_NEAR(e.mean_m, (0.010 + 0 + 0 + 0.030 + 0.005) / 5, 1e-12);
+  EXPECT_NEAR(e.held_out_mean_m, (0.010 + 0 + 0.005) / 3, 1e-12);
+  EXPECT_EQ(e.fitted, (std::vector<bool>{false, true, false}));
+  const std::vector<int> all{0, 1, 2};
+  EXPECT_TRUE(std::isnan(marker_errors(pred, truth, 40, 10, all).held_out_mean_m));
+  const std::vector<int> bad{3};
+  EXPECT_THROW(marker_errors(pred, truth, 40, 10, bad), Error);
+}
+
 TEST(Markers, BadInputsAreClearErrors) {
   std::vector<Eigen::Matrix3Xd> posed(2, Eigen::Matrix3Xd::Zero(3, 5));
   MarkerFrames truth(1, Eigen::Matrix3Xd::Zero(3, 1));

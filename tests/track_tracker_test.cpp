@@ -1,4 +1,5 @@
 // The tracker on a short synthetic sequence, the sequence generator itself, and the model file.
+#include <algorithm>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -194,8 +195,12 @@ TEST(TrackingExperiment, RunsEverySettingDeterministically) {
     EXPECT_EQ(r->frames.size(), 4u);
     EXPECT_EQ(r->poses.size(), 4u);
     EXPECT_TRUE(std::isfinite(r->markers.mean_m));
+    // 4 frames, markers fitted on one: three held out, pooled over the one subject.
+    EXPECT_EQ(std::count(r->markers.fitted.begin(), r->markers.fitted.end(), true), 1);
+    EXPECT_TRUE(std::isfinite(r->markers.held_out_mean_m));
     EXPECT_GT(r->parts.accuracy(), 0.3);
     ASSERT_NE(a.setting(name), nullptr);
+    EXPECT_DOUBLE_EQ(a.setting(name)->marker_held_out_mean_mm, 1000 * r->markers.held_out_mean_m);
   }
   EXPECT_EQ(st.run("K2")->beta.size(), 2);
   EXPECT_EQ(st.run("S4")->beta.size(), 5);

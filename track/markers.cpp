@@ -118,7 +118,7 @@ Eigen::Matrix3Xd predict_markers(const MarkerModel& m, const Eigen::Matrix3Xd& p
 }
 
 MarkerErrors marker_errors(const MarkerFrames& predicted, const MarkerFrames& truth, double max_mm,
-                           double step_mm) {
+                           double step_mm, std::span<const int> fitted) {
   if (predicted.size() != truth.size())
     throw Error("marker errors", "predicted and ground-truth frame counts differ");
   if (!(step_mm > 0) || !(max_mm >= 0)) throw Error("marker errors", "bad threshold range");
@@ -128,8 +128,14 @@ MarkerErrors marker_errors(const MarkerFrames& predicted, const MarkerFrames& tr
   const double nan = std::numeric_limits<double>::quiet_NaN();
   e.error_m = Eigen::MatrixXd::Constant(N, T, nan);
   e.worst_m.assign(N, nan);
-  double sum = 0;
-  long count = 0;
+  e.fitted.assign(N, false);
+  for (const int f : fitted) {
+    if (f < 0 || f >= N)
+      throw Error("marker errors", "fitted frame " + std::to_string(f) + " is out of range");
+    e.fitted[f] = true;
+  }
+  double sum = 0, held_sum = 0;
+  long count = 0, held_count = 0;
   for (int f = 0; f < N; ++f) {
     if (truth[f].cols() != T || predicted[f].cols() != T)
       throw Error("marker errors", "frame " + std::to_string(f) + " has a different marker count");
@@ -138,10 +144,12 @@ MarkerErrors marker_errors(const MarkerFrames& predicted, const MarkerFrames& tr
       const double d = (predicted[f].col(t) - truth[f].col(t)).norm();
       e.error_m(f, t) = d;
       sum += d, ++count;
+      if (!e.fitted[f]) held_sum += d, ++held_count;
       e.worst_m[f] = std::isnan(e.worst_m[f]) ? d : std::max(e.worst_m[f], d);
     }
   }
   e.mean_m = count > 0 ? sum / count : nan;
+  e.held_out_mean_m = held_count > 0 ? held_sum / held_count : nan;
   for (double D = 0; D <= max_mm + 1e-9; D += step_mm) {
     int below = 0, frames = 0;
     for (const double w : e.worst_m) {
@@ -169,7 +177,7 @@ MarkerEvaluation evaluate_markers(const HandModel& model, const Eigen::VectorXd&
   ev.model = fit_marker_model(posed, truth, ev.fitted_frames);
   ev.predicted.resize(n);
   for (int i = 0; i < n; ++i) ev.predicted[i] = predict_markers(ev.model, posed[i]);
-  ev.errors = marker_errors(ev.predicted, truth);
+  ev.errors = marker_errors(ev.predicted, truth, 80, 1, ev.fitted_frames);
   return ev;
 }
 

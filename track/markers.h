@@ -44,19 +44,26 @@ MarkerModel fit_marker_model(std::span<const Eigen::Matrix3Xd> posed, const Mark
 Eigen::Matrix3Xd predict_markers(const MarkerModel& m, const Eigen::Matrix3Xd& posed);
 
 struct MarkerErrors {
-  Eigen::MatrixXd error_m;       // frames x T distances, metres (NaN where no ground truth)
-  double mean_m = 0;             // over all available (frame, marker) pairs
-  std::vector<double> worst_m;   // per frame, the largest marker error (NaN: none available)
+  Eigen::MatrixXd error_m;      // frames x T distances, metres (NaN where no ground truth)
+  double mean_m = 0;            // over all available (frame, marker) pairs
+  std::vector<double> worst_m;  // per frame, the largest marker error (NaN: none available)
+  // Frames the marker model was fitted on (H), and the mean over the other frames' pairs only:
+  // the paper scores all frames, H included, where the fit is best (NaN when no pair is held out).
+  std::vector<bool> fitted;
+  double held_out_mean_m = 0;
   std::vector<double> d_mm;      // thresholds D, 0..max_mm
   std::vector<double> fraction;  // fraction of frames with worst error below D
 };
 
 // Errors of predicted against true markers, and the Fig. 8 curve for D = 0, step, ..., max_mm.
+// `fitted`: the frames in H, left out of held_out_mean_m (throws on an index out of range).
 MarkerErrors marker_errors(const MarkerFrames& predicted, const MarkerFrames& truth,
-                           double max_mm = 80, double step_mm = 1);
+                           double max_mm = 80, double step_mm = 1,
+                           std::span<const int> fitted = {});
 
 // The whole evaluation for one tracked sequence: the model posed per frame (coarse mesh), the
-// marker model fitted on an equally spaced `fraction` of the frames, errors over all frames.
+// marker model fitted on an equally spaced `fraction` of the frames, errors over all frames
+// (and over the frames outside H).
 struct MarkerEvaluation {
   MarkerModel model;
   std::vector<int> fitted_frames;  // H

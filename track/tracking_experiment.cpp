@@ -180,18 +180,21 @@ TrackingExperimentResult run_tracking_experiment(const PosePrior& prior,
   for (const std::string& name : names) {
     PooledSetting p;
     p.setting = name;
-    double err_sum = 0, seconds = 0;
-    long err_count = 0, frames = 0;
+    double err_sum = 0, held_sum = 0, seconds = 0;
+    long err_count = 0, held_count = 0, frames = 0;
     std::vector<double> worst;
     PartAccuracy parts;
     for (const SubjectTracking& st : result.subjects) {
       const TrackingRun* r = st.run(name);
       if (!r) continue;
-      for (Eigen::Index i = 0; i < r->markers.error_m.size(); ++i) {
-        const double e = r->markers.error_m.data()[i];
-        if (std::isnan(e)) continue;
-        err_sum += e, ++err_count;
-      }
+      const Eigen::MatrixXd& err = r->markers.error_m;
+      for (Eigen::Index f = 0; f < err.rows(); ++f)
+        for (Eigen::Index t = 0; t < err.cols(); ++t) {
+          const double e = err(f, t);
+          if (std::isnan(e)) continue;
+          err_sum += e, ++err_count;
+          if (!r->markers.fitted[f]) held_sum += e, ++held_count;
+        }
       worst.insert(worst.end(), r->markers.worst_m.begin(), r->markers.worst_m.end());
       parts.add(r->parts);
       seconds += r->seconds;
@@ -201,6 +204,7 @@ TrackingExperimentResult run_tracking_experiment(const PosePrior& prior,
     }
     if (frames == 0) continue;
     p.marker_mean_mm = err_count > 0 ? 1000 * err_sum / err_count : 0;
+    p.marker_held_out_mean_mm = held_count > 0 ? 1000 * held_sum / held_count : 0;
     p.part_accuracy = parts.accuracy();
     p.frames_per_second = seconds > 0 ? frames / seconds : 0;
     for (double D = 0; D <= 80 + 1e-9; D += 1) {

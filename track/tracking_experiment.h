@@ -76,6 +76,7 @@ struct SubjectTracking {
 struct PooledSetting {
   std::string setting;
   double marker_mean_mm = 0;           // over all (frame, marker) pairs of all subjects
+  double marker_held_out_mean_mm = 0;  // the same without the frames the markers were fitted on
   std::vector<double> d_mm, fraction;  // Fig. 8 curve over all frames of all subjects
   double part_accuracy = 0;            // pixels pooled
   double frames_per_second = 0;        // frames / seconds over all subjects
