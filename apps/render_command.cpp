@@ -38,12 +38,13 @@ void run_render(const RenderArgs& a) {
     throw Error(a.pose, "the posed hand is not in view of the camera of " + a.intrinsics +
                             " (behind it or outside the image): nothing written");
   begin_output_dir(a.out);
-  write_depth_png_mm(a.out + "/depth.png", depth);
+  // In the camera's own depth unit, so the same intrinsics file reads it back.
+  write_depth_png(a.out + "/depth.png", depth, K.depth_unit);
   write_ply(a.out + "/mesh.ply", mesh, model.triangles());
   std::printf(
-      "rendered %dx%d, %d hand pixels; wrote %s/depth.png (16-bit mm) and %s/mesh.ply "
+      "rendered %dx%d, %d hand pixels; wrote %s/depth.png (16-bit, units of %g m) and %s/mesh.ply "
       "(%d vertices, %d triangles)\n",
-      K.width, K.height, hits, a.out.c_str(), a.out.c_str(), model.num_vertices(),
+      K.width, K.height, hits, a.out.c_str(), K.depth_unit, a.out.c_str(), model.num_vertices(),
       static_cast<int>(model.triangles().cols()));
 }
 

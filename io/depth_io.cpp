@@ -48,21 +48,29 @@ DepthImage read_depth_nyu_png(const std::string& path, const Intrinsics& K) {
   return depth;
 }
 
-void write_depth_png_mm(const std::string& path, const DepthImage& depth) {
+void write_depth_png(const std::string& path, const DepthImage& depth, double unit) {
+  if (!(unit > 0) || !std::isfinite(unit))
+    throw Error(path,
+                "depth unit must be a positive number of metres, got " + std::to_string(unit));
   if (depth.depth.size() != size_t(depth.width) * depth.height)
     throw Error(path, "depth image has " + std::to_string(depth.depth.size()) + " values for " +
                           size_text(depth.width, depth.height));
-  std::vector<std::uint16_t> mm(depth.depth.size());
-  for (size_t i = 0; i < mm.size(); ++i) {
+  const double per_metre = 1.0 / unit;  // exactly 1000 for millimetres
+  std::vector<std::uint16_t> counts(depth.depth.size());
+  for (size_t i = 0; i < counts.size(); ++i) {
     const float d = depth.depth[i];
     // !(d > 0) also catches NaN.
     if (!(d > 0) || d == kBackgroundDepth || !std::isfinite(d)) {
-      mm[i] = 0;
+      counts[i] = 0;
     } else {
-      mm[i] = static_cast<std::uint16_t>(std::min(65535.0, std::round(double(d) * 1000.0)));
+      counts[i] = static_cast<std::uint16_t>(std::min(65535.0, std::round(double(d) * per_metre)));
     }
   }
-  write_png_grey16(path, depth.width, depth.height, mm.data());
+  write_png_grey16(path, depth.width, depth.height, counts.data());
+}
+
+void write_depth_png_mm(const std::string& path, const DepthImage& depth) {
+  write_depth_png(path, depth, 0.001);
 }
 
 LabelImage read_mask_png(const std::string& path, int width, int height) {

@@ -21,8 +21,12 @@ DepthImage read_depth_png(const std::string& path, const Intrinsics& K);
 // (millimetres for NYU); R is ignored. Size checked against K as above.
 DepthImage read_depth_nyu_png(const std::string& path, const Intrinsics& K);
 
-// 16-bit greyscale PNG in millimetres, rounded to nearest. 0, kBackgroundDepth, negative and
-// non-finite depths are written as 0 (no measurement); depths beyond 65.535 m clamp to 65535.
+// 16-bit greyscale PNG in counts of `unit` metres (what read_depth_png reads back with
+// K.depth_unit = unit), rounded to nearest. 0, kBackgroundDepth, negative and non-finite depths
+// are written as 0 (no measurement); depths beyond 65535 units clamp to 65535. Throws on a unit
+// that is not a positive finite number.
+void write_depth_png(const std::string& path, const DepthImage& depth, double unit);
+// The same in millimetres (unit 0.001).
 void write_depth_png_mm(const std::string& path, const DepthImage& depth);
 
 // An 8-bit (or 1/2/4-bit) greyscale mask: non-zero = hand, returned as kMaskHand, else 0.

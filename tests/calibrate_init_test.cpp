@@ -240,6 +240,9 @@ TEST(PoseInit, DeterministicForASeed) {
   const Pose a = initialize_pose(f, model, model.mean_shape(), o);
   const Pose b = initialize_pose(f, model, model.mean_shape(), o);
   EXPECT_EQ(a, b);
+  // And the seed is used: another one searches other hypotheses.
+  o.seed += 1;
+  EXPECT_NE(initialize_pose(f, model, model.mean_shape(), o), a);
 }
 
 // Restarts keep the best of independent searches: restart 0 is the single run itself, so the
@@ -250,11 +253,14 @@ TEST(PoseInit, RestartsKeepTheBestRun) {
   PoseInitOptions o = light_init_options();
   o.digit_rounds = 0;
   o.global_rounds = 0;
+  // A seed whose second restart beats its first, so keeping restart 0 would fail here.
+  o.seed = 3;
   PoseInitReport one, other, both;
   const Pose a = initialize_pose(f, model, model.mean_shape(), o, &one);
   PoseInitOptions o2 = o;
   o2.seed = o.seed + 1000003;
   const Pose b = initialize_pose(f, model, model.mean_shape(), o2, &other);
+  ASSERT_LT(other.energy, one.energy);
   o.restarts = 2;
   const Pose c = initialize_pose(f, model, model.mean_shape(), o, &both);
   EXPECT_EQ(both.energy, std::min(one.energy, other.energy));

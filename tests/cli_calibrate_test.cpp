@@ -113,8 +113,11 @@ TEST_F(CliCalibrate, CalibratesATinyManifest) {
   ASSERT_EQ(p.at("poses").size(), 2u);
   ASSERT_EQ(p.at("energies").size(), 2u);
   EXPECT_LE(p.at("summary").at("iterations").get<int>(), 3);
-  EXPECT_LE(p.at("summary").at("energy_final").get<double>(),
-            p.at("summary").at("energy_initial").get<double>());
+  // The fit moves: three iterations take E below half its start (measured 5.5e-4 -> 1.5e-4) and
+  // β_1 from the template's 1.0 most of the way to the data's 0.95 (measured 0.962).
+  EXPECT_LT(p.at("summary").at("energy_final").get<double>(),
+            0.5 * p.at("summary").at("energy_initial").get<double>());
+  EXPECT_NEAR(p.at("beta")[0].get<double>(), 0.95, 0.025);
   // Each pose is a pose file of its own, as `glove render --pose` reads it.
   const Pose back = parse_pose_json(p.at("poses")[1].dump(), "poses[1]");
   EXPECT_TRUE(pose_within_limits(back));
@@ -138,7 +141,8 @@ TEST_F(CliCalibrate, RefusesAMissingManifest) {
   const std::string out = path("out");
   const RunResult r = run(calibrate_args(path("absent.json"), out));
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find(path("absent.json")), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(path("absent.json") + ": cannot open for reading"), std::string::npos)
+      << r.err;
   EXPECT_FALSE(fs::exists(out));
 }
 

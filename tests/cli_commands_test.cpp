@@ -8,6 +8,7 @@
 #include "tests/cli_run.h"
 #include "tests/test_support.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -16,9 +17,12 @@
 
 #include <nlohmann/json.hpp>
 
+#include "io/depth_io.h"
 #include "io/intrinsics_io.h"
 #include "io/pose_io.h"
+#include "model/hand_model.h"
 #include "model/pose.h"
+#include "render/tile_renderer.h"
 
 namespace glove {
 namespace {
@@ -60,11 +64,49 @@ class CliCommands : public testing_support::TempDirTest {
   }
 };
 
-TEST_F(CliCommands, RenderWorks) {
-  const RunResult r = run(render_args(path("pose.json"), path("cam.json"), "--K 2 --beta 1.1"));
+// What render writes is the model at that pose and shape: depth.png read back with the same
+// intrinsics equals the library's render of Υ(θ, β) to the millimetre rounding, and mesh.ply has
+// its vertices.
+TEST_F(CliCommands, RenderWritesTheShapedHand) {
+  const HandModel model = HandModel::load_default(2);
+  Intrinsics K = read_intrinsics_json(path("cam.json"));
+  const TileRenderer renderer(model.triangles(), {}, K.width, K.height);
+  auto hand_pixels = [](const DepthImage& d) {
+    return std::count_if(d.depth.begin(), d.depth.end(), [](float z) { return z > 0; });
+  };
+  long area[2];
+  for (int i = 0; i < 2; ++i) {
+    const double b1 = i == 0 ? 1.1 : 0.9;
+    fs::remove_all(path("out"));
+    const RunResult r =
+        run(render_args(path("pose.json"), path("cam.json"), "--K 2 --beta " + std::to_string(b1)));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const DepthImage got = read_depth_png(path("out/depth.png"), K);
+    const DepthImage want =
+        renderer.render(model.upsilon(rest_pose(0, 0, 0.5), Eigen::Vector2d(b1, 0)), K);
+    ASSERT_EQ(got.depth.size(), want.depth.size());
+    for (size_t p = 0; p < got.depth.size(); ++p) {
+      const bool hit = want.depth[p] < kBackgroundDepth;
+      ASSERT_EQ(got.depth[p] > 0, hit) << p;
+      if (hit) ASSERT_NEAR(got.depth[p], want.depth[p], 0.0005 + 1e-6) << p;
+    }
+    area[i] = hand_pixels(got);
+    EXPECT_NE(slurp(path("out/mesh.ply"))
+                  .find("element vertex " + std::to_string(model.num_vertices()) + "\n"),
+              std::string::npos);
+  }
+  EXPECT_GT(area[0], area[1] * 1.2);  // β_1 = 1.1 against 0.9: (1.1 / 0.9)² ≈ 1.49 the area
+  // In the camera's depth unit: 0.1 mm counts are read back by the same intrinsics.
+  K.depth_unit = 0.0001;
+  write_intrinsics_json(path("cam01.json"), K);
+  fs::remove_all(path("out"));
+  const RunResult r = run(render_args(path("pose.json"), path("cam01.json"), "--K 2"));
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_TRUE(fs::exists(path("out/depth.png")));
-  EXPECT_TRUE(fs::exists(path("out/mesh.ply")));
+  const DepthImage got = read_depth_png(path("out/depth.png"), K);
+  const DepthImage want =
+      renderer.render(model.upsilon(rest_pose(0, 0, 0.5), model.mean_shape()), K);
+  for (size_t p = 0; p < got.depth.size(); ++p)
+    if (want.depth[p] < kBackgroundDepth) ASSERT_NEAR(got.depth[p], want.depth[p], 0.00005 + 1e-6);
 }
 
 // Output problems that would only show at the first write are found before any work: a name

@@ -38,6 +38,8 @@ class CliTrack : public testing_support::TempDirTest {
     o.frames = kFrames;
     o.seed = 3;
     const SyntheticSequence s = make_synthetic_sequence(model, PosePrior::default_prior(), o);
+    poses_gt_ = s.poses_gt;
+    beta_gt_ = s.beta_gt;
     write_intrinsics_json((dir_ / "seq/intrinsics.json").string(), o.sensor);
     std::ofstream joints(dir_ / "joints.txt");
     for (const std::string& n : s.marker_names) joints << n << ' ';
@@ -56,7 +58,14 @@ class CliTrack : public testing_support::TempDirTest {
   RunResult run(const std::string& args) {
     return testing_cli::run_glove(args, (dir_ / "out.txt").string(), (dir_ / "err.txt").string());
   }
+  std::vector<Pose> poses_gt_;
+  Eigen::VectorXd beta_gt_;
 };
+
+double mean_joint_error(const HandModel& m, const Pose& a, const Pose& b,
+                        const Eigen::VectorXd& beta) {
+  return (m.posed_joints(a, beta) - m.posed_joints(b, beta)).colwise().norm().mean();
+}
 
 TEST_F(CliTrack, TrackThenEvalMarkers) {
   const RunResult t =
@@ -78,12 +87,55 @@ TEST_F(CliTrack, TrackThenEvalMarkers) {
   const nlohmann::json m = nlohmann::json::parse(slurp(path("mk/metrics.json")));
   EXPECT_EQ(m["markers"], 10);
   // Template shape, a tracked sequence, markers fitted on 2 of 5 frames: within a centimetre.
+  // (The template's poses are off the true ones by its shape error, about 16 mm of mean joint
+  // error here; how closely the track follows is tested with the true shape below.)
   EXPECT_LT(m["mean_marker_error_mm"].get<double>(), 10.0);
   // The three frames the markers were not fitted on have a mean of their own.
   const double held = m["held_out_mean_marker_error_mm"].get<double>();
   EXPECT_LT(held, 10.0);
   EXPECT_NE(held, m["mean_marker_error_mm"].get<double>());
   EXPECT_TRUE(fs::exists(path("mk/marker_curve.png")));
+}
+
+// With the subject's own shape from a model file (what `glove calibrate` writes), the track
+// follows the true joints, and its markers come closer than a frame-0 pose held still.
+TEST_F(CliTrack, TracksWithAPersonalizedModel) {
+  {
+    nlohmann::json m = {{"K", 5},
+                        {"beta", std::vector<double>(beta_gt_.data(), beta_gt_.data() + 5)},
+                        {"handedness", "right"}};
+    std::ofstream(path("model.json")) << m.dump();
+  }
+  const RunResult t = run("track --frames '" + path("seq") + "' --model '" + path("model.json") +
+                          "' --tile 64 --out '" + path("trk") + "'");
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  const std::vector<Pose> tracked = read_pose_sequence_json(path("trk/poses.json"));
+  ASSERT_EQ(tracked.size(), size_t(kFrames));
+  const HandModel model = HandModel::load_default(5);
+  // Measured: 0.9-2.7 mm of mean joint error (64 px tile); frame 0's pose held still is 5.4 mm
+  // off by the last frame.
+  for (int f = 0; f < kFrames; ++f)
+    EXPECT_LT(mean_joint_error(model, tracked[f], poses_gt_[f], beta_gt_), 0.004) << "frame " << f;
+  EXPECT_LT(mean_joint_error(model, tracked[kFrames - 1], poses_gt_[kFrames - 1], beta_gt_),
+            0.6 * mean_joint_error(model, poses_gt_[0], poses_gt_[kFrames - 1], beta_gt_));
+  const RunResult e = run("eval markers --frames '" + path("seq") + "' --joints '" +
+                          path("joints.txt") + "' --model '" + path("model.json") + "' --poses '" +
+                          path("trk/poses.json") + "' --fraction 0.4 --out '" + path("mk") + "'");
+  ASSERT_EQ(e.exit_code, 0) << e.err;
+  const nlohmann::json m = nlohmann::json::parse(slurp(path("mk/metrics.json")));
+  EXPECT_EQ(m["K"], 5);
+  EXPECT_LT(m["mean_marker_error_mm"].get<double>(), 4.0);  // measured 2.4
+  EXPECT_LT(m["held_out_mean_marker_error_mm"].get<double>(), 4.0);
+}
+
+TEST_F(CliTrack, RefusesAModelOfTheOtherHand) {
+  std::ofstream(path("left.json")) << R"({"K": 2, "beta": [1.0, 0.0], "handedness": "left"})";
+  const RunResult t = run("track --frames '" + path("seq") + "' --model '" + path("left.json") +
+                          "' --tile 64 --out '" + path("trk") + "'");
+  EXPECT_NE(t.exit_code, 0);
+  for (const char* part : {"left.json", "is a left hand but", "shows a right hand"})
+    EXPECT_NE(t.err.find(part), std::string::npos) << t.err;
+  EXPECT_FALSE(fs::exists(path("trk/poses.json")));
 }
 
 // A later frame with a pose in the manifest starts from it, not from the previous frame: the

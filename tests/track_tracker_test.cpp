@@ -1,11 +1,14 @@
 // The tracker on a short synthetic sequence, the sequence generator itself, and the model file.
 #include <algorithm>
 #include <cmath>
+#include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "common/error.h"
 #include "io/model_file.h"
+#include "tests/test_support.h"
 #include "track/synthetic_sequence.h"
 #include "track/tracker.h"
 #include "track/tracking_experiment.h"
@@ -67,8 +70,14 @@ TEST(Tracker, FollowsASmoothSequenceWithTheTrueShape) {
   ASSERT_EQ(r.frames.size(), 6u);
   for (size_t f = 0; f < 6; ++f) {
     EXPECT_FALSE(r.frames[f].initialized) << f;
-    EXPECT_LT(mean_joint_error(model, r.frames[f].pose, seq.poses_gt[f], seq.beta_gt), 0.012)
-        << "frame " << f;
+    const double err = mean_joint_error(model, r.frames[f].pose, seq.poses_gt[f], seq.beta_gt);
+    EXPECT_LT(err, 0.006) << "frame " << f;
+    // Against a tracker that never moves: holding frame 0's pose is 6.5-10 mm off by frames
+    // 3-5 (the tracker at this 64 px tile: 3.3-4.4 mm).
+    if (f >= 3) {
+      const double frozen = mean_joint_error(model, seq.poses_gt[0], seq.poses_gt[f], seq.beta_gt);
+      EXPECT_LT(err, 0.6 * frozen) << "frame " << f;
+    }
     EXPECT_GT(r.frames[f].iterations, 0);
   }
   EXPECT_GT(r.frames_per_second(), 0);
@@ -209,8 +218,18 @@ TEST(TrackingExperiment, RunsEverySettingDeterministically) {
   EXPECT_EQ(st.run("S1"), nullptr);
   EXPECT_EQ(a.marker_fraction, o.marker_fraction);
   const TrackingExperimentResult b = run_tracking_experiment(PosePrior::default_prior(), o);
-  EXPECT_EQ(b.subjects[0].run("S4")->beta, st.run("S4")->beta);
-  EXPECT_EQ(b.setting("S4")->marker_mean_mm, a.setting("S4")->marker_mean_mm);
+  // Every run of the rerun equals the first: shape, poses, markers, part accuracy.
+  for (const TrackingRun& run : st.runs) {
+    SCOPED_TRACE(run.setting);
+    const TrackingRun* again = b.subjects[0].run(run.setting);
+    ASSERT_NE(again, nullptr);
+    EXPECT_EQ(again->beta, run.beta);
+    ASSERT_EQ(again->poses.size(), run.poses.size());
+    for (size_t f = 0; f < run.poses.size(); ++f) EXPECT_EQ(again->poses[f], run.poses[f]) << f;
+    EXPECT_EQ(again->markers.mean_m, run.markers.mean_m);
+    EXPECT_EQ(again->parts.accuracy(), run.parts.accuracy());
+    EXPECT_EQ(b.setting(run.setting)->marker_mean_mm, a.setting(run.setting)->marker_mean_mm);
+  }
 }
 
 TEST(ModelFile, ParsesWhatCalibrateWritesAndRefusesBadFiles) {
@@ -219,19 +238,31 @@ TEST(ModelFile, ParsesWhatCalibrateWritesAndRefusesBadFiles) {
   EXPECT_EQ(m.K, 2);
   EXPECT_DOUBLE_EQ(m.beta[1], -0.5);
   EXPECT_EQ(m.handedness, Handedness::kLeft);
-  for (const char* bad :
-       {"not json", "[1]", R"({"beta": [1]})", R"({"K": 26, "beta": [1]})",
-        R"({"K": 2, "beta": [1]})", R"({"K": 1, "beta": ["x"]})", R"({"K": 1, "beta": [-1]})",
-        R"({"K": 1, "beta": [1], "handedness": 3})", R"({"K": 4294967298, "beta": [1, 0]})",
-        R"({"K": 2, "beta": [1e300, 0.1]})", R"({"K": 2, "beta": [1, 50]})"}) {
-    try {
-      parse_personalized_model(bad, "bad.json");
-      ADD_FAILURE() << bad;
-    } catch (const Error& e) {
-      EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos) << e.what();
-    }
+  // Each bad file with the words its message must hold (the file's name is the subject).
+  const std::vector<std::pair<const char*, const char*>> bad = {
+      {"not json", "JSON"},
+      {"[1]", "expected a JSON object"},
+      {R"({"beta": [1]})", "\"K\" (the number of shape parameters) is missing"},
+      {R"({"K": 26, "beta": [1]})", "\"K\" is 26, not in 1..25"},
+      {R"({"K": 0, "beta": []})", "\"K\" is 0, not in 1..25"},
+      {R"({"K": 2, "beta": [1]})", "\"beta\" has 1 entries, K = 2"},
+      {R"({"K": 1, "beta": ["x"]})", "\"beta\"[0] is not a finite number"},
+      {R"({"K": 1, "beta": [-1]})", "\"beta\"[0] (the scale) must be positive"},
+      {R"({"K": 1, "beta": [1], "handedness": 3})", "\"handedness\" must be"},
+      {R"({"K": 4294967298, "beta": [1, 0]})", "\"K\" is 4294967298"},
+      {R"({"K": 2, "beta": [1e300, 0.1]})", "\"beta\": "},
+      {R"({"K": 2, "beta": [1, 50]})", "\"beta\": "}};
+  for (const auto& [text, words] : bad) {
+    SCOPED_TRACE(text);
+    testing_support::expect_error([&] { parse_personalized_model(text, "bad.json"); }, "bad.json",
+                                  {words});
   }
-  EXPECT_THROW(read_personalized_model("/nonexistent/personalized.json"), Error);
+  // K = 25 is the largest the model has: accepted.
+  std::string k25 = R"({"K": 25, "beta": [1)";
+  for (int k = 1; k < 25; ++k) k25 += ", 0";
+  EXPECT_EQ(parse_personalized_model(k25 + "]}", "k25.json").K, 25);
+  testing_support::expect_error([] { read_personalized_model("/nonexistent/personalized.json"); },
+                                "/nonexistent/personalized.json", {"cannot open"});
 }
 
 }  // namespace
