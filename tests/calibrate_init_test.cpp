@@ -15,6 +15,7 @@
 #include "energy/golden_energy.h"
 #include "io/depth_io.h"
 #include "render/tile_renderer.h"
+#include "tests/test_support.h"
 
 namespace glove {
 namespace {
@@ -336,8 +337,8 @@ TEST(PoseInit, EmptyFrameIsAClearError) {
 }
 
 TEST(PoseInit, HadjustFrameOneSilhouette) {
-  const std::string dir = GLOVE_SOURCE_DIR "/../shared/data/hadjust-user1";
-  if (!std::filesystem::exists(dir + "/intrinsics.json")) GTEST_SKIP() << "hadjust-user1 absent";
+  const std::string& dir = testing_support::kHadjustDir;
+  if (const std::string why = testing_support::hadjust_absent(); !why.empty()) GTEST_SKIP() << why;
   FrameSet set = load_frames(dir);
   const LoadedFrame& f = set.frames.front();
   const HandModel model = HandModel::load_default(5);

@@ -18,6 +18,7 @@
 #include "io/frame_manifest.h"
 #include "model/hand_model.h"
 #include "render/tile_renderer.h"
+#include "tests/test_support.h"
 
 namespace glove {
 namespace {
@@ -97,10 +98,10 @@ TEST(Segmentation, SyntheticHandWithForearmAndBackground) {
     }
 }
 
-const std::string kHadjust = GLOVE_SOURCE_DIR "/../shared/data/hadjust-user1";
+const std::string& kHadjust = testing_support::kHadjustDir;
 
 TEST(Segmentation, HadjustAgainstMasks) {
-  if (!std::filesystem::exists(kHadjust)) GTEST_SKIP() << "hadjust-user1 absent";
+  if (const std::string why = testing_support::hadjust_absent(); !why.empty()) GTEST_SKIP() << why;
   const FrameSet set = load_frame_folder(kHadjust);
   ASSERT_EQ(set.frames.size(), 8u);
   double sum = 0;

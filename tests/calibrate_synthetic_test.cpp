@@ -1,5 +1,6 @@
 // End-to-end calibration on small synthetic problems, and the finite-difference machinery.
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -328,6 +329,52 @@ TEST(LiftedEnergy, NormalEquationsMatchBruteForceCentralDifferences) {
     EXPECT_LT((neq.frame_g_shape(f) - Jtr.tail(K)).norm(), 1e-5 * Jtr.norm()) << "frame " << f;
     EXPECT_NEAR(neq.frame_energy(f), rv.squaredNorm(), 1e-5 * rv.squaredNorm());
   }
+}
+
+// The sensor model of the synthetic experiments: on a flat patch at 0.5 m inside a 0.8 m one
+// (background beyond), interior pixels get Gaussian noise of SD depth_sd_at_1m · z², only pixels
+// beside background go missing (at the dropout rate), and background and 0 pixels stay as
+// they are. The same generator state gives the same image.
+TEST(SensorNoise, DepthSquaredNoiseAndDropoutOnlyAtTheSilhouette) {
+  const int W = 200, H = 200;
+  DepthImage clean(W, H);
+  for (int v = 0; v < H; ++v)
+    for (int u = 0; u < W; ++u) {
+      const bool hand = u >= 20 && u < 180 && v >= 20 && v < 180;
+      clean.at(u, v) = hand ? 0.5f : kBackgroundDepth;
+    }
+  clean.at(100, 100) = 0;  // a pixel already missing
+  SensorNoiseOptions o;
+  o.enabled = true;
+  DepthImage a = clean, b = clean;
+  std::mt19937_64 rng_a(11), rng_b(11);
+  apply_sensor_noise(a, o, rng_a);
+  apply_sensor_noise(b, o, rng_b);
+  EXPECT_EQ(a.depth, b.depth);
+  double sum = 0, sum2 = 0;
+  long interior = 0, edge = 0, dropped = 0;
+  for (int v = 0; v < H; ++v)
+    for (int u = 0; u < W; ++u) {
+      const float z0 = clean.at(u, v), z = a.at(u, v);
+      if (z0 >= kBackgroundDepth || z0 == 0) {
+        EXPECT_EQ(z, z0) << u << "," << v;
+        continue;
+      }
+      const bool on_edge = u == 20 || u == 179 || v == 20 || v == 179;
+      if (on_edge) {
+        ++edge;
+        dropped += z == 0;
+        continue;
+      }
+      ASSERT_NE(z, 0.0f) << "an interior pixel went missing at " << u << "," << v;
+      const double e = z - z0;
+      sum += e, sum2 += e * e, ++interior;
+    }
+  const double sd_want = o.depth_sd_at_1m * 0.25;  // 0.625 mm at 0.5 m
+  const double mean = sum / interior, sd = std::sqrt(sum2 / interior - mean * mean);
+  EXPECT_NEAR(sd, sd_want, 0.03 * sd_want);  // 25 000 samples: the SD's SE is about 0.5 %
+  EXPECT_LT(std::abs(mean), 0.05 * sd_want);
+  EXPECT_NEAR(double(dropped) / edge, o.silhouette_dropout, 0.06);  // 636 edge pixels
 }
 
 }  // namespace

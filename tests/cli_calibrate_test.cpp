@@ -137,6 +137,35 @@ TEST_F(CliCalibrate, NamesTheFramesAbsolutely) {
   EXPECT_TRUE(fs::equivalent(depth, path("2/depth.png"))) << depth;
 }
 
+// `glove synth` (the demo's experiment): the same seed gives the same subject, frames and fit,
+// on one thread or two; another seed gives another subject. Only the timings differ.
+TEST_F(CliCalibrate, SynthIsDeterministicForASeed) {
+  auto metrics = [&](const std::string& out, const std::string& env) {
+    const RunResult r = testing_cli::run_glove(
+        "synth --frames 3 --K 2 --tile 48 " + out + " --out '" + path("syn_" + env) + "'",
+        path("stdout"), path("stderr"));
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    json m = json::parse(slurp(path("syn_" + env + "/metrics.json")));
+    for (const char* t : {"seconds", "seconds_per_iteration", "tiles_per_second"}) m.erase(t);
+    return m;
+  };
+  const json a = metrics("--seed 5", "a");
+  ASSERT_TRUE(a.contains("beta_est"));
+  EXPECT_EQ(metrics("--seed 5", "b"), a);
+  const char* threads = std::getenv("OMP_NUM_THREADS");
+  const std::string saved = threads ? threads : "";
+  setenv("OMP_NUM_THREADS", "1", 1);
+  const json one = metrics("--seed 5", "one");
+  if (threads) {
+    setenv("OMP_NUM_THREADS", saved.c_str(), 1);
+  } else {
+    unsetenv("OMP_NUM_THREADS");
+  }
+  EXPECT_EQ(one, a);
+  const json other = metrics("--seed 6", "c");
+  EXPECT_NE(other["beta_gt"], a["beta_gt"]);
+}
+
 TEST_F(CliCalibrate, RefusesAMissingManifest) {
   const std::string out = path("out");
   const RunResult r = run(calibrate_args(path("absent.json"), out));

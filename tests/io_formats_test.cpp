@@ -291,8 +291,8 @@ TEST_F(IoFormats, PlyAndObj) {
 
 // The real frames of ../shared/data/hadjust-user1 (third-party data, not in the repository).
 TEST(IoHadjust, ReadsFrameOne) {
-  const std::string dir = GLOVE_SOURCE_DIR "/../shared/data/hadjust-user1";
-  if (!fs::exists(dir + "/intrinsics.json")) GTEST_SKIP() << dir << " absent";
+  const std::string& dir = testing_support::kHadjustDir;
+  if (const std::string why = testing_support::hadjust_absent(); !why.empty()) GTEST_SKIP() << why;
   const Intrinsics K = read_intrinsics_json(dir + "/intrinsics.json");
   EXPECT_EQ(K.width, 320);
   EXPECT_EQ(K.height, 240);

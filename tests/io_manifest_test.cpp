@@ -351,8 +351,8 @@ TEST_F(IoManifest, RefusesAmbiguousOrUnreadableInputs) {
 
 // The real frames of ../shared/data/hadjust-user1 (third-party data, not in the repository).
 TEST(IoManifestHadjust, LoadsTheFolder) {
-  const std::string dir = GLOVE_SOURCE_DIR "/../shared/data/hadjust-user1";
-  if (!fs::exists(dir + "/intrinsics.json")) GTEST_SKIP() << "hadjust-user1 absent";
+  const std::string& dir = testing_support::kHadjustDir;
+  if (const std::string why = testing_support::hadjust_absent(); !why.empty()) GTEST_SKIP() << why;
   const FrameSet set = load_frames(dir);
   ASSERT_EQ(set.frames.size(), 8u);
   for (size_t i = 0; i < set.frames.size(); ++i) {

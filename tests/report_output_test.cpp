@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <utility>
 
 #include "calibrate/calibrator.h"
 #include "calibrate/synthetic.h"
@@ -167,6 +168,46 @@ TEST(Report, HandMadeResultWithoutGroundTruth) {
   EXPECT_NE(html.find("to its template position"), std::string::npos);
   EXPECT_NE(html.find("1.1000"), std::string::npos);
   EXPECT_EQ(html.find("ground truth</th>"), std::string::npos);
+  cleanup(dir);
+}
+
+// Pixels of a PNG that are dark (Turbo's low end, r + g + b < 150), and those whose red exceeds
+// blue by 60 or more (its high end).
+std::pair<long, long> dark_and_red_pixels(const fs::path& path) {
+  cairo_surface_t* s = cairo_image_surface_create_from_png(path.c_str());
+  EXPECT_EQ(cairo_surface_status(s), CAIRO_STATUS_SUCCESS);
+  const int w = cairo_image_surface_get_width(s), h = cairo_image_surface_get_height(s);
+  const unsigned char* data = cairo_image_surface_get_data(s);
+  const int stride = cairo_image_surface_get_stride(s);
+  long dark = 0, red = 0;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const std::uint32_t p = reinterpret_cast<const std::uint32_t*>(data + v * stride)[u];
+      const int r = (p >> 16) & 255, g = (p >> 8) & 255, b = p & 255;
+      dark += r + g + b < 150;
+      red += r - b >= 60;
+    }
+  cairo_surface_destroy(s);
+  return {dark, red};
+}
+
+// The heat map colours the hand by the error: all zero is Turbo's dark end, all at vmax its red
+// end (the colour bar and the text, the same in both, cancel in the difference).
+TEST(Report, HeatmapColoursTheHandByItsError) {
+  const fs::path dir = temp_dir("heat_colours");
+  fs::create_directories(dir);
+  const HandModel model = HandModel::load_default(2);
+  const Eigen::Index M = rest_vertex_errors(model, model.mean_shape(), model.mean_shape()).size();
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(M);
+  const Eigen::VectorXd full = Eigen::VectorXd::Constant(M, 0.004);
+  write_vertex_heatmap_png((dir / "zero.png").string(), model, model.mean_shape(), zero, 0.004,
+                           "zero");
+  write_vertex_heatmap_png((dir / "full.png").string(), model, model.mean_shape(), full, 0.004,
+                           "full");
+  const auto [dark0, red0] = dark_and_red_pixels(dir / "zero.png");
+  const auto [dark1, red1] = dark_and_red_pixels(dir / "full.png");
+  EXPECT_GT(dark0 - dark1, 5000) << dark0 << " " << dark1;
+  EXPECT_GT(red1 - red0, 5000) << red0 << " " << red1;
   cleanup(dir);
 }
 

@@ -38,6 +38,15 @@ class TempDirTest : public ::testing::Test {
   std::string prefix_;
 };
 
+// The real frames of ../shared/data/hadjust-user1 (third-party data, never in the repository).
+inline const std::string kHadjustDir = GLOVE_SOURCE_DIR "/../shared/data/hadjust-user1";
+// Why a test of them must skip ("" when they are there): the folder and the file looked for.
+inline std::string hadjust_absent() {
+  if (std::filesystem::exists(kHadjustDir + "/intrinsics.json")) return "";
+  return kHadjustDir +
+         "/intrinsics.json is absent (third-party real frames, see README.md): " + "skipped";
+}
+
 // f() must throw a glove::Error whose subject is `subject` and whose message has every part.
 template <typename F>
 void expect_error(F&& f, const std::string& subject, const std::vector<std::string>& parts) {
