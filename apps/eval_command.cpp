@@ -248,6 +248,43 @@ void run_eval_real(const EvalRealArgs& a) {
   in.max_overlays = int(r.frames.size());
   in.truncation = o.calibration.energy.golden.truncation;
   in.overlay_labels = {"template", "personalized"};
+  {
+    // The figures stdout prints, and the targets with what was measured against them.
+    CalibrationReportInputs::Table per;
+    per.title = "Template and personalized fit, per frame";
+    per.header = {"frame",          "template IoU",     "IoU*", "MAE mm", "personalized IoU",
+                  "IoU*",           "MAE mm"};
+    auto fixed = [](double v, int digits) {
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%.*f", digits, v);
+      return std::string(buf);
+    };
+    auto f3 = [&](double v) { return fixed(v, 3); };
+    auto f2 = [&](double v) { return fixed(v, 2); };
+    for (size_t f = 0; f < r.frames.size(); ++f)
+      per.rows.push_back({r.names[f], f3(T.frames[f].iou), f3(T.frames[f].iou_known),
+                          f2(T.frames[f].depth_mae_mm), f3(P.frames[f].iou),
+                          f3(P.frames[f].iou_known), f2(P.frames[f].depth_mae_mm)});
+    per.rows.push_back({"total (IoU mean, MAE pooled)", f3(T.iou_mean), f3(T.iou_known_mean),
+                        f2(T.depth_mae_mm), f3(P.iou_mean), f3(P.iou_known_mean),
+                        f2(P.depth_mae_mm)});
+    per.caption =
+        "At the frames' own resolution against the masks as given. IoU*: the model's pixels over "
+        "unknown non-mask pixels (wrist, forearm, sensor shadows) left out. MAE: mean absolute "
+        "depth residual over the mask pixels the model covers.";
+    CalibrationReportInputs::Table targets;
+    targets.title = "Targets";
+    targets.header = {"target", "measured", "met"};
+    targets.rows = {
+        {"personalized IoU >= 0.90 on every frame", "min " + f3(P.iou_min), iou_ok ? "yes" : "no"},
+        {"personalized depth MAE <= 8 mm overall", f2(P.depth_mae_mm) + " mm",
+         mae_ok ? "yes" : "no"},
+        {"personalized better than the template on IoU and MAE",
+         f3(P.iou_mean) + " vs " + f3(T.iou_mean) + ", " + f2(P.depth_mae_mm) + " vs " +
+             f2(T.depth_mae_mm) + " mm",
+         better ? "yes" : "no"}};
+    in.tables = {per, targets};
+  }
   in.extra_title = "Silhouettes against the masks";
   in.extra_text =
       "Each frame at its own resolution, cropped to the mask: grey where model and mask agree, "

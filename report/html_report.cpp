@@ -204,11 +204,16 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
     << ", truncation \u221a\u03c4 = " << num(in.truncation * 1000, 3) << " mm"
     << (in.beta_gt ? ", ground truth known" : "") << "</p>\n";
 
+  // Rule 5 of docs/calibrate.md, the usual end of a fit: the undamped step stopped lowering E.
+  // Not a failure, so not coloured as one.
+  const bool normal_stop = s.termination == TerminationReason::kTooManyRejections;
   h << "<div class=\"cards\">\n";
-  card(h, "E\u2032 initial \u2192 final", num(s.initial_energy) + " \u2192 " + num(s.final_energy));
+  card(h, "E\u2032 " + in.overlay_labels.before + " \u2192 " + in.overlay_labels.after,
+       num(s.initial_energy) + " \u2192 " + num(s.final_energy));
   card(h, "iterations", format("%d (%d accepted)", s.iterations, s.accepted_steps));
-  card(h, "termination", html_escape(to_string(s.termination)), s.converged() ? "ok" : "warn");
-  card(h, "solve time", format("%.2f s", s.seconds_total));
+  card(h, "termination", html_escape(to_string(s.termination)),
+       s.converged() ? "ok" : (normal_stop ? "" : "warn"));
+  card(h, "solver time", format("%.2f s", s.seconds_total));
   if (in.beta_gt) {
     card(h, "mean vertex error",
          format("%.2f \u2192 %.2f mm", err0.mean() * 1000, err1.mean() * 1000));
@@ -218,6 +223,26 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
     card(h, "mean change from template", format("%.2f mm", err1.mean() * 1000));
   }
   h << "</div>\n";
+  if (normal_stop)
+    h << "<p class=\"sub\">\u201cToo many rejected steps\u201d is how a fit usually ends: after "
+         "its accepted steps the damping is at its floor, so each rejected proposal is the same "
+         "undamped step, and the run stops once that no longer lowers E\u2032 "
+         "(docs/calibrate.md, stopping rule 5).</p>\n";
+
+  for (const auto& t : in.tables) {
+    h << "<h2>" << html_escape(t.title) << "</h2>\n<table><thead><tr>";
+    for (size_t c = 0; c < t.header.size(); ++c)
+      h << (c == 0 ? "<th class=\"l\">" : "<th>") << html_escape(t.header[c]) << "</th>";
+    h << "</tr></thead><tbody>\n";
+    for (const auto& r : t.rows) {
+      h << "<tr>";
+      for (size_t c = 0; c < r.size(); ++c)
+        h << (c == 0 ? "<td class=\"l\">" : "<td>") << html_escape(r[c]) << "</td>";
+      h << "</tr>\n";
+    }
+    h << "</tbody></table>\n";
+    if (!t.caption.empty()) h << "<p class=\"sub\">" << html_escape(t.caption) << "</p>\n";
+  }
 
   if (have_history) {
     h << "<h2>Convergence</h2>\n<figure><img src=\"convergence.png\" alt=\"convergence\">"
@@ -260,8 +285,8 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
   row(h, {"linearizations / evaluations", format("%d / %d", s.linearizations, s.evaluations)});
   row(h, {"linear solver failures", std::to_string(s.linear_solver_failures)});
   row(h, {"active bounds at the end", std::to_string(s.active_bounds)});
-  row(h, {"initial energy E\u2032", num(s.initial_energy, 6)});
-  row(h, {"final energy E\u2032", num(s.final_energy, 6)});
+  row(h, {"energy E\u2032, " + html_escape(in.overlay_labels.before), num(s.initial_energy, 6)});
+  row(h, {"energy E\u2032, " + html_escape(in.overlay_labels.after), num(s.final_energy, 6)});
   row(h, {"final damping \u03b3", num(s.final_damping, 3)});
   row(h, {"time: total", format("%.3f s", s.seconds_total)});
   row(h, {"time: linearize / evaluate / solve", format("%.3f / %.3f / %.3f s", s.seconds_linearize,

@@ -24,6 +24,14 @@ struct CalibrationReportInputs {
   int max_overlays = 4;          // per-frame figures, for frames spread evenly over the sequence
   double truncation = 0.1;       // √τ of the golden energy the calibration used, metres
   OverlayLabels overlay_labels;  // what "before" and "after" are called in the overlays
+  // Result tables the caller computed, shown first, after the summary cards (cells are plain
+  // text, escaped; the first column is left-aligned, the others right-aligned).
+  struct Table {
+    std::string title, caption;
+    std::vector<std::string> header;
+    std::vector<std::vector<std::string>> rows;
+  };
+  std::vector<Table> tables;
   // Figures the caller wrote into dir, shown in a section of their own after the frames.
   struct Figure {
     std::string file, caption;  // file relative to dir

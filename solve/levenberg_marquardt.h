@@ -118,8 +118,9 @@ struct LevenbergMarquardtSummary {
   std::string brief_report() const;  // one line
   // Appends a run that started where this one stopped: counts and times are summed; the
   // termination, message, final energy, damping and active bounds become `next`'s; its history
-  // (less its iteration 0, which repeats our last point) follows ours with the iteration
-  // numbers and clock continued.
+  // follows ours with the iteration numbers and clock continued, less its iteration 0 where that
+  // repeats our last point (kept where the caller moved the point in between, e.g. restarted
+  // from other poses).
   void append(const LevenbergMarquardtSummary& next);
   std::string full_report() const;  // multi-line table
 };

@@ -376,5 +376,26 @@ TEST(LevenbergMarquardtSummary, AppendContinuesCountsAndHistory) {
   EXPECT_EQ(a.history[5].energy, 3.0);
 }
 
+// A second run from a point the caller moved (eval real's re-initialization): its iteration 0
+// is a new point, kept in the history at the first run's last iteration number.
+TEST(LevenbergMarquardtSummary, AppendKeepsTheStartOfARunFromAMovedPoint) {
+  LevenbergMarquardtSummary a, b;
+  auto record = [](int it, double e) {
+    IterationRecord r;
+    r.iteration = it, r.energy = e, r.accepted = true;
+    return r;
+  };
+  a.iterations = 2;
+  for (int k = 0; k <= 2; ++k) a.history.push_back(record(k, 10.0 - k));  // ends at 8
+  b.iterations = 1;
+  b.history = {record(0, 6.0), record(1, 5.0)};  // restarted at 6
+  a.append(b);
+  ASSERT_EQ(a.history.size(), 5u);
+  EXPECT_EQ(a.history[3].iteration, 2);
+  EXPECT_EQ(a.history[3].energy, 6.0);
+  EXPECT_TRUE(a.history[3].accepted);
+  EXPECT_EQ(a.history[4].iteration, 3);
+}
+
 }  // namespace
 }  // namespace glove
