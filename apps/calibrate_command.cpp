@@ -172,9 +172,9 @@ void run_calibrate(const CalibrateArgs& a) {
   std::printf("beta  %s  (%zu frames, %.3f s)\n", format_vector(r.beta).c_str(), frames.size(),
               seconds);
   std::printf(
-      "wrote %s/personalized.json, rest.ply/.obj, frame_<i>.ply/.obj, metrics.json and "
-      "report.html\n",
-      dir.c_str());
+      "wrote %s/personalized.json, rest.ply/.obj, frame_0.ply/.obj .. frame_%zu.ply/.obj, "
+      "metrics.json and report.html\n",
+      dir.c_str(), frames.size() - 1);
 }
 
 }  // namespace

@@ -28,6 +28,7 @@ constexpr int kOverlays = 4;
 struct TrackArgs {
   std::string frames, model = "template", out = "track-out";
   int K = 5;
+  bool K_given = false;  // --K on the command line (a model file sets its own K)
   TrackerOptions tracker;
   bool independent = false;
   std::uint64_t seed = PoseInitOptions{}.seed;
@@ -35,6 +36,8 @@ struct TrackArgs {
 
 void run_track(const TrackArgs& a) {
   namespace fs = std::filesystem;
+  if (a.K_given && a.model != "template")
+    throw Error("--K", "the model file " + a.model + " sets K; --K is for the template only");
   check_output_dir(a.out, {a.frames, a.model == "template" ? "" : a.model},
                    {"poses.json", "summary.json", "energy.png", "report.html"});
   const FrameSet set = load_frames(a.frames);
@@ -169,9 +172,9 @@ void add_track_command(CLI::App& app) {
   c->add_option("--model", a->model,
                 "personalized.json from glove calibrate, or 'template' (beta_mean)")
       ->capture_default_str();
-  c->add_option("--K", a->K, "shape basis size of the template")
-      ->check(CLI::Range(1, kMaxShapeDims))
-      ->capture_default_str();
+  CLI::Option* K_opt = c->add_option("--K", a->K, "shape basis size of the template")
+                           ->check(CLI::Range(1, kMaxShapeDims))
+                           ->capture_default_str();
   c->add_option("--tile", a->tracker.tile, "tile size of the per-frame fit")
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();
@@ -198,7 +201,10 @@ void add_track_command(CLI::App& app) {
       ->check(kSeed)
       ->capture_default_str();
   c->add_option("--out", a->out, "output directory")->capture_default_str();
-  c->callback([a] { run_track(*a); });
+  c->callback([a, K_opt] {
+    a->K_given = K_opt->count() > 0;
+    run_track(*a);
+  });
 }
 
 }  // namespace glove::cli

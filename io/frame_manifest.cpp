@@ -148,7 +148,13 @@ std::string string_field(const json& entry, const char* key, const std::string& 
 }  // namespace
 
 FrameSet load_frame_manifest(const std::string& path) {
-  const json j = json_util::parse(read_file(path), path);
+  const std::string text = read_file(path);
+  // An image given for the frames: say so rather than print its bytes as a JSON error.
+  if (text.starts_with("\x89PNG\r\n\x1a\n"))
+    throw Error(path,
+                "is a PNG image, not a frame manifest: give the frames' folder (with "
+                "intrinsics.json and N/depth.png) or a manifest JSON (docs/io.md)");
+  const json j = json_util::parse(text, path);
   // The results of `glove track` (poses.json) are a list: the likeliest file passed by mistake.
   if (j.is_array())
     throw Error(path,
@@ -156,6 +162,11 @@ FrameSet load_frame_manifest(const std::string& path) {
                 "\"frames\", docs/io.md); `glove track` writes its poses.json as such a list, "
                 "`glove init` writes a manifest");
   json_util::require_object(j, path, "");
+  // The camera file beside the frames, passed in their place.
+  if (!j.contains("frames") && j.contains("fx") && j.contains("width"))
+    throw Error(path,
+                "is an intrinsics file, not a frame manifest: give the folder it is in (with "
+                "N/depth.png beside it) or a manifest JSON (docs/io.md)");
   static const std::set<std::string> known_top = {"intrinsics", "frames", "depth_format"};
   for (const auto& [key, value] : j.items())
     if (!known_top.count(key))

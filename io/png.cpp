@@ -166,7 +166,8 @@ PngImage<T> read_png(const std::string& path, Want want, int channels) {
       throw Error(path, std::string("corrupt PNG: ") + sink.message +
                             (sink.warning[0] ? std::string(" (") + sink.warning + ")" : ""));
     case DecodeResult::kWrongFormat:
-      throw Error(path, "expected a " + std::string(want_name(want)) + " PNG, got " +
+      throw Error(path, std::string(want == Want::kGrey16 ? "expected a " : "expected an ") +
+                            want_name(want) + " PNG, got " +
                             png_format_name(info.bit_depth, info.color_type));
     case DecodeResult::kOk:
       break;

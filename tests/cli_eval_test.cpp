@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <numbers>
@@ -174,7 +175,14 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
     EXPECT_LE(e.at("at_mask_edge").get<long>(), errors) << model;
     EXPECT_EQ(t.at("silhouette_errors"), e) << model;
   }
-  EXPECT_TRUE(fs::exists(path("eval/report.html")));
+  // The report shows the per-frame figures and the targets, with the values metrics.json has.
+  const std::string html = slurp(path("eval/report.html"));
+  EXPECT_NE(html.find("Template and personalized fit, per frame"), std::string::npos);
+  char iou[16];
+  std::snprintf(iou, sizeof iou, "%.3f", m.at("personalized").at("total").at("iou").get<double>());
+  EXPECT_NE(html.find(std::string("<td>") + iou + "</td>"), std::string::npos) << iou;
+  EXPECT_NE(html.find("personalized IoU &gt;= 0.90 on every frame"), std::string::npos);
+  EXPECT_NE(html.find("E\u2032 template \u2192 personalized"), std::string::npos);
   // The personalized fit's iterations are those of the runs that made it: both when the
   // re-initialized run was kept (it continues the first), the first alone otherwise.
   const json& re = m.at("personalized").at("reinit");

@@ -138,6 +138,17 @@ TEST_F(CliTrack, RefusesAModelOfTheOtherHand) {
   EXPECT_FALSE(fs::exists(path("trk/poses.json")));
 }
 
+// --K is the template's; a model file brings its own K, so both together are refused.
+TEST_F(CliTrack, RefusesKWithAModelFile) {
+  std::ofstream(path("m.json")) << R"({"K": 2, "beta": [1.0, 0.0], "handedness": "right"})";
+  const RunResult t = run("track --frames '" + path("seq") + "' --model '" + path("m.json") +
+                          "' --K 3 --out '" + path("trk") + "'");
+  EXPECT_NE(t.exit_code, 0);
+  EXPECT_NE(t.err.find("--K: the model file " + path("m.json") + " sets K"), std::string::npos)
+      << t.err;
+  EXPECT_FALSE(fs::exists(path("trk")));
+}
+
 // A later frame with a pose in the manifest starts from it, not from the previous frame: the
 // run says so instead of calling itself temporally coherent.
 TEST_F(CliTrack, SaysWhichFramesStartFromTheManifest) {

@@ -158,6 +158,12 @@ TEST_F(IoManifest, RefusesBadManifests) {
   expect_error([&] { load_frame_manifest(m); }, m, {"invalid JSON"});
   write_text("manifest.json", "[1, 2]");  // e.g. the poses.json `glove track` writes
   expect_error([&] { load_frame_manifest(m); }, m, {"is a JSON list, not a frame manifest"});
+  // The two files likeliest to be given in a manifest's place: a depth image and the camera file.
+  write_text("manifest.json", std::string("\x89PNG\r\n\x1a\n", 8) + "rest of an image");
+  expect_error([&] { load_frames(m); }, m, {"is a PNG image, not a frame manifest"});
+  write_text("manifest.json",
+             R"({"width": 320, "height": 240, "fx": 287, "fy": 287, "cx": 159, "cy": 119})");
+  expect_error([&] { load_frames(m); }, m, {"is an intrinsics file, not a frame manifest"});
   write_text("manifest.json", "\"frames\"");
   expect_error([&] { load_frame_manifest(m); }, m, {"must be a JSON object"});
   expect_error(

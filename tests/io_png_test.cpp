@@ -139,9 +139,9 @@ TEST_F(IoPng, WrongFormat) {
                {"expected a 16-bit greyscale PNG", "got 8-bit greyscale"});
   expect_error([&] { read_png_grey16(path("rgb.png")); }, path("rgb.png"), {"got 8-bit RGB"});
   expect_error([&] { read_png_grey8(path("g16.png")); }, path("g16.png"),
-               {"expected a 8-bit greyscale PNG", "got 16-bit greyscale"});
+               {"expected an 8-bit greyscale PNG", "got 16-bit greyscale"});
   expect_error([&] { read_png_rgb8(path("g8.png")); }, path("g8.png"),
-               {"expected a 8-bit RGB PNG", "got 8-bit greyscale"});
+               {"expected an 8-bit RGB PNG", "got 8-bit greyscale"});
   std::vector<std::uint8_t> rgba(4 * 4 * 4, 200);
   write_png_rgba8(path("rgba.png"), 4, 4, rgba.data());
   expect_error([&] { read_png_rgb8(path("rgba.png")); }, path("rgba.png"), {"got 8-bit RGBA"});
