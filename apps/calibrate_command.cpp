@@ -146,7 +146,8 @@ void run_calibrate(const CalibrateArgs& a) {
   m["stop_message"] = r.summary.message;
   std::vector<std::string> names;
   for (const LoadedFrame& f : set.frames) names.push_back(f.name);
-  const std::vector<std::string> warnings = check_fit(r, names);
+  std::vector<std::string> warnings = check_frames(set.frames);
+  for (std::string& w : check_fit(r, names)) warnings.push_back(std::move(w));
   m["warnings"] = warnings;
 
   begin_output_dir(a.out, "personalized.json");

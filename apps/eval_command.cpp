@@ -252,8 +252,7 @@ void run_eval_real(const EvalRealArgs& a) {
     // The figures stdout prints, and the targets with what was measured against them.
     CalibrationReportInputs::Table per;
     per.title = "Template and personalized fit, per frame";
-    per.header = {"frame",          "template IoU",     "IoU*", "MAE mm", "personalized IoU",
-                  "IoU*",           "MAE mm"};
+    per.header = {"frame", "template IoU", "IoU*", "MAE mm", "personalized IoU", "IoU*", "MAE mm"};
     auto fixed = [](double v, int digits) {
       char buf[32];
       std::snprintf(buf, sizeof buf, "%.*f", digits, v);

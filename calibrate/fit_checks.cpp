@@ -50,4 +50,28 @@ std::vector<std::string> check_fit(const CalibrationResult& result,
   return out;
 }
 
+std::vector<std::string> check_frames(std::span<const LoadedFrame> frames,
+                                      const FitCheckOptions& options) {
+  std::vector<std::string> out;
+  char buf[400];
+  for (const LoadedFrame& f : frames) {
+    if (!f.mask) continue;
+    long hand = 0, missing = 0;
+    for (size_t p = 0; p < f.mask->label.size(); ++p) {
+      if (!f.mask->label[p]) continue;
+      ++hand;
+      missing += !(f.depth.depth[p] > 0);
+    }
+    if (hand == 0 || !(missing > options.max_mask_without_depth * static_cast<double>(hand)))
+      continue;
+    std::snprintf(buf, sizeof buf,
+                  "%s: %ld of its %ld mask pixels (%.0f %%) have no depth: the mask may be of "
+                  "another frame or registered to another camera (%s)",
+                  f.name.c_str(), missing, hand, 100.0 * missing / hand,
+                  f.mask_path.empty() ? "its mask" : f.mask_path.c_str());
+    out.emplace_back(buf);
+  }
+  return out;
+}
+
 }  // namespace glove

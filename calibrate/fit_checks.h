@@ -3,10 +3,12 @@
 // reached, and a wrong initial pose or a mask of another frame gives one too: a shape no hand
 // has, or one frame the shape does not explain. These checks turn such fits into warnings a user
 // sees (stderr, metrics.json) instead of a silent exit 0.
+#include <span>
 #include <string>
 #include <vector>
 
 #include "calibrate/calibrator.h"
+#include "io/frame_manifest.h"
 
 namespace glove {
 
@@ -17,6 +19,10 @@ struct FitCheckOptions {
   // A frame whose final golden energy exceeds this multiple of the frames' median is named (with
   // three frames or more): its pose is likely wrong or its mask off.
   double max_frame_energy_ratio = 4.0;
+  // A mask with more than this fraction of its pixels without depth is named: a sensor leaves
+  // few hand pixels unmeasured (none in hadjust-user1's masks), a mask of another frame or one
+  // registered to another camera leaves many.
+  double max_mask_without_depth = 0.10;
 };
 
 // One sentence per finding, empty when the fit looks plausible. `frame_names[f]` names frame f
@@ -24,5 +30,10 @@ struct FitCheckOptions {
 std::vector<std::string> check_fit(const CalibrationResult& result,
                                    const std::vector<std::string>& frame_names,
                                    const FitCheckOptions& options = {});
+
+// The same for the inputs, before any fit: one sentence per frame whose mask is mostly pixels
+// without depth (max_mask_without_depth).
+std::vector<std::string> check_frames(std::span<const LoadedFrame> frames,
+                                      const FitCheckOptions& options = {});
 
 }  // namespace glove

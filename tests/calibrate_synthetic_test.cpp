@@ -1,4 +1,5 @@
 // End-to-end calibration on small synthetic problems, and the finite-difference machinery.
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -9,6 +10,7 @@
 #include "calibrate/fit_checks.h"
 #include "calibrate/synthetic.h"
 #include "common/error.h"
+#include "io/depth_io.h"
 
 namespace glove {
 namespace {
@@ -36,6 +38,29 @@ TEST(FitChecks, NameARareShapeAndAnUnexplainedFrame) {
   const std::vector<std::string> w2 = check_fit(r, {});
   ASSERT_EQ(w2.size(), 1u);
   EXPECT_NE(w2[0].find("beta_2"), std::string::npos) << w2[0];
+}
+
+// A mask mostly over pixels without depth (another frame's mask) is named before the fit; one
+// with a few such pixels, or no mask at all, is not.
+TEST(FitChecks, NameAMaskOverPixelsWithoutDepth) {
+  std::vector<LoadedFrame> frames(3);
+  for (int f = 0; f < 3; ++f) {
+    frames[f].name = "frame " + std::to_string(f + 1);
+    frames[f].depth = DepthImage(10, 10);
+    std::fill(frames[f].depth.depth.begin(), frames[f].depth.depth.end(), 0.5f);
+    LabelImage mask(10, 10);
+    for (int p = 0; p < 50; ++p) mask.label[p] = kMaskHand;  // the top half
+    frames[f].mask = mask;
+  }
+  frames[0].mask_path = "1/mask.png";
+  for (int p = 0; p < 30; ++p) frames[0].depth.depth[p] = 0;  // 30 of 50 without depth
+  for (int p = 0; p < 4; ++p) frames[1].depth.depth[p] = 0;   // 4 of 50: a sensor's edge
+  frames[2].mask.reset();
+  const std::vector<std::string> w = check_frames(frames);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("frame 1: 30 of its 50 mask pixels (60 %) have no depth"), std::string::npos)
+      << w[0];
+  EXPECT_NE(w[0].find("1/mask.png"), std::string::npos) << w[0];
 }
 
 TEST(Calibration, SmallSyntheticSubjectRecoversShape) {
