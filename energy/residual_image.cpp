@@ -61,7 +61,7 @@ void residual_rgb(const float* observed, const float* rendered, int n, float tru
     }
     const float e = observed[i] - rendered[i];
     float s = std::isnan(e) ? truncation : std::clamp(e, -truncation, truncation);
-    // Magnitude: the red half of the same map, white (0) to red (√τ).
+    // Magnitude: the red half of the same map, light grey (0) to red (√τ).
     if (view == ResidualView::kMagnitude) s = std::fabs(s);
     diverging_colour(s, truncation, px);
   }

@@ -3,10 +3,11 @@
 // computes pixels (8-bit RGB, row-major, 3 bytes per pixel); io/png.h writes them
 // (write_png_rgb8), since energy does not link io.
 //
-// Signed view: I − R clamped to ±√τ on a blue–white–red diverging map. Red (+) means the
+// Signed view: I − R clamped to ±√τ on a blue–grey–red diverging map (Moreland's cool-warm,
+// light grey (221, 221, 221) at 0). Red (+) means the
 // observation is behind the model, e.g. the model protrudes into free space; blue (−) means the
-// model is behind the observation or missing there (an uncovered hand pixel); white: agreement.
-// Magnitude view: r = ρ(I − R) from 0 (white) to √τ (red).
+// model is behind the observation or missing there (an uncovered hand pixel); light grey:
+// agreement. Magnitude view: r = ρ(I − R) from 0 (light grey) to √τ (red).
 // Pixels the energy ignores (observed depth missing) are grey in both.
 #include <cstdint>
 #include <vector>
