@@ -301,8 +301,9 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
             const float s = widths_[k] > 0 ? scale / static_cast<float>(widths_[k]) : 0.0f;
             float* dk = roi_difference_.data() + size_t(k) * n_roi + idx;
             for (int p = 0; p < len; ++p) {
-              dk[p] = (r_hi[p] - r_lo[p]) * s;
-              act[p] |= r_hi[p] != r_lo[p];
+              const float d = signed_residual_difference(r_lo[p], r_hi[p], trunc);
+              dk[p] = d * s;
+              act[p] |= d != 0.0f;
             }
           }
         }

@@ -339,7 +339,7 @@ TEST(LiftedEnergy, NormalEquationsMatchBruteForceCentralDifferences) {
         ba[k - kPoseDims] = a, bc[k - kPoseDims] = c;
       const std::vector<float> ra = residuals(tha, ba), rc = residuals(thc, bc);
       const float sk = float(scale) / float(c - a);
-      for (int p = 0; p < P; ++p) J(p, k) = (rc[p] - ra[p]) * sk;
+      for (int p = 0; p < P; ++p) J(p, k) = signed_residual_difference(ra[p], rc[p], trunc) * sk;
     }
     Eigen::VectorXd rv(P);
     for (int p = 0; p < P; ++p) rv[p] = r0[p] * float(scale);
