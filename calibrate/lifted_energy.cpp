@@ -5,6 +5,8 @@
 
 #include <omp.h>
 
+#include <Eigen/Geometry>
+
 #include "common/error.h"
 
 namespace glove {
@@ -101,6 +103,23 @@ Eigen::VectorXd LiftedEnergy::beta(const Eigen::VectorXd& x) const {
   return shape_dims() > 0 ? Eigen::VectorXd(x.tail(shape_dims())) : fixed_shape_;
 }
 
+Eigen::VectorXd LiftedEnergy::retract(const Eigen::VectorXd& x, const Eigen::VectorXd& step) const {
+  Eigen::VectorXd out = x + step;
+  if (!options_.rotation_increments) return out;
+  for (int f = 0; f < num_frames(); ++f) {
+    const int r = f * kPoseDims + kRotX;
+    const Eigen::Vector3d omega = step.segment<3>(r);
+    const double turn = omega.norm();
+    if (!(turn > 0)) {
+      out.segment<3>(r) = x.segment<3>(r);
+      continue;
+    }
+    const Eigen::Matrix3d R = global_rotation(pose(x, f)) * Eigen::AngleAxisd(turn, omega / turn);
+    out.segment<3>(r) = global_rotation_angles_near(R, x.segment<3>(r));
+  }
+  return out;
+}
+
 double LiftedEnergy::evaluate(const Eigen::VectorXd& x) {
   double total = 0;
   for (const auto& e : frame_energies(x)) total += e.golden + e.prior;
@@ -152,8 +171,21 @@ void LiftedEnergy::stencil(const Pose& theta, const Eigen::VectorXd& b) {
   widths_.resize(cols);
   const Eigen::VectorXd lo = lower_bounds(), hi = upper_bounds();
   const auto& params = pose_params();
+  const Eigen::Matrix3d R = global_rotation(theta);
+  const Eigen::Vector3d angles = theta.segment<3>(kRotX);
   for (int k = 0; k < cols; ++k) {
     const bool shape = k >= kPoseDims;
+    if (options_.rotation_increments && k >= kRotX && k <= kRotZ) {
+      // A turn of ±ε/2 about the hand's own axis k - kRotX: unbounded, so always centred.
+      const double eps = options_.step_scale * params[k].fd_step;
+      const Eigen::Vector3d axis = Eigen::Vector3d::Unit(k - kRotX);
+      for (int side = 0; side < 2; ++side) {
+        const Eigen::Matrix3d Rs = R * Eigen::AngleAxisd((side ? 0.5 : -0.5) * eps, axis);
+        thetas_[1 + side + 2 * k].segment<3>(kRotX) = global_rotation_angles_near(Rs, angles);
+      }
+      widths_[k] = eps;
+      continue;
+    }
     const double v = shape ? b[k - kPoseDims] : theta[k];
     const double eps =
         options_.step_scale * (shape ? options_.shape_steps[k - kPoseDims] : params[k].fd_step);

@@ -54,6 +54,14 @@ struct LiftedEnergyOptions {
   // Multiplies every central-difference width (the pose's Table 1 steps and shape_steps): 1 is
   // the paper's; CalibrationOptions::step_scales runs finer ones after it.
   double step_scale = 1.0;
+  // How the Jacobian sees the global rotation. false (the paper's): central differences of the
+  // three Euler angles of R = Rz Ry Rx. Palm or back towards the camera puts the template's
+  // volar axis on the view axis, which is ry = ±90°, the angles' singularity: there rx and rz
+  // turn the hand about the same axis and one tilt has no angle of its own (docs/calibrate.md).
+  // true: the columns are turns of the hand about its own x, y, z axes, R · Rot(e_k, ±ε_k/2),
+  // with the same Table 1 widths, and a step composes R · exp([ω]×) (retract()), so no pose is
+  // singular. Poses are stored as Euler angles either way.
+  bool rotation_increments = false;
 };
 
 // The two points of a central difference of width `step` around `value`, both inside
@@ -79,6 +87,9 @@ class LiftedEnergy : public LeastSquaresProblem {
   Eigen::VectorXd upper_bounds() const override;
   double evaluate(const Eigen::VectorXd& x) override;
   double linearize(const Eigen::VectorXd& x, BlockArrowNormalEquations& neq) override;
+  // x + step, but with rotation_increments each frame's rotation part is a turn about the hand's
+  // own axes, composed with its rotation.
+  Eigen::VectorXd retract(const Eigen::VectorXd& x, const Eigen::VectorXd& step) const override;
 
   // x from poses and β, and back. When the shape is not optimized, β is `fixed_shape`.
   Eigen::VectorXd pack(std::span<const Pose> poses, const Eigen::VectorXd& beta) const;

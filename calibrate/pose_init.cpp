@@ -173,12 +173,7 @@ Pose digit_search(TileScorer& scorer, const Pose& start, const PoseInitOptions& 
   return best;
 }
 
-Eigen::Matrix3d pose_rotation(const Pose& p) {
-  return (Eigen::AngleAxisd(p[kRotZ], Eigen::Vector3d::UnitZ()) *
-          Eigen::AngleAxisd(p[kRotY], Eigen::Vector3d::UnitY()) *
-          Eigen::AngleAxisd(p[kRotX], Eigen::Vector3d::UnitX()))
-      .toRotationMatrix();
-}
+Eigen::Matrix3d pose_rotation(const Pose& p) { return global_rotation(p); }
 
 // Pattern search over the global pose and the wrist around `start`, the fingers fixed: turns
 // about the camera axes through the model's coarse centroid (single axes at ±{3, 7, 15, 30}°,

@@ -107,11 +107,8 @@ SyntheticSubject make_synthetic_subject(const HandModel& model, const PosePrior&
     // The initial pose: ground truth plus the documented perturbation.
     Pose init = gt;
     init.head<3>() += o.perturbation.translation_m * Eigen::Vector3d(n01(rng), n01(rng), n01(rng));
-    const Eigen::Matrix3d Rg = random_rotation(rng, o.perturbation.global_rotation_deg * kDeg) *
-                               (Eigen::AngleAxisd(gt[kRotZ], Eigen::Vector3d::UnitZ()) *
-                                Eigen::AngleAxisd(gt[kRotY], Eigen::Vector3d::UnitY()) *
-                                Eigen::AngleAxisd(gt[kRotX], Eigen::Vector3d::UnitX()))
-                                   .toRotationMatrix();
+    const Eigen::Matrix3d Rg =
+        random_rotation(rng, o.perturbation.global_rotation_deg * kDeg) * global_rotation(gt);
     init.segment<3>(kRotX) = global_rotation_angles(Rg);
     for (int i = kWristFlexion; i < kPoseDims; ++i)
       init[i] += o.perturbation.joint_deg * kDeg * n01(rng);

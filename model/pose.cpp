@@ -93,6 +93,26 @@ Eigen::Vector3d global_rotation_angles(const Eigen::Matrix3d& R) {
   return {cba[2], cba[1], cba[0]};
 }
 
+Eigen::Matrix3d global_rotation(const Pose& theta) {
+  return (Eigen::AngleAxisd(theta[kRotZ], Eigen::Vector3d::UnitZ()) *
+          Eigen::AngleAxisd(theta[kRotY], Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(theta[kRotX], Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+Eigen::Vector3d global_rotation_angles_near(const Eigen::Matrix3d& R, const Eigen::Vector3d& near) {
+  constexpr double kPi = std::numbers::pi;
+  const Eigen::Vector3d a = global_rotation_angles(R);
+  // Rz(c) Ry(b) Rx(a) = Rz(c + π) Ry(π − b) Rx(a + π): the other triple of the same R.
+  const Eigen::Vector3d b(a[0] + kPi, kPi - a[1], a[2] + kPi);
+  auto shifted = [&](Eigen::Vector3d v) {
+    for (int i = 0; i < 3; ++i) v[i] += 2 * kPi * std::round((near[i] - v[i]) / (2 * kPi));
+    return v;
+  };
+  const Eigen::Vector3d sa = shifted(a), sb = shifted(b);
+  return (sa - near).squaredNorm() <= (sb - near).squaredNorm() ? sa : sb;
+}
+
 Pose rest_pose(double tx, double ty, double tz) {
   Pose p = Pose::Zero();
   p[kTransX] = tx;

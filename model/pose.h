@@ -67,8 +67,13 @@ Pose project_pose(const Pose& theta);
 // True if every entry is finite and inside its limits.
 bool pose_within_limits(const Pose& theta);
 
+// θ's global rotation R = Rz(rz) Ry(ry) Rx(rx).
+Eigen::Matrix3d global_rotation(const Pose& theta);
 // The angles (rx, ry, rz) of θ's global rotation R = Rz(rz) Ry(ry) Rx(rx) for a rotation matrix.
 Eigen::Vector3d global_rotation_angles(const Eigen::Matrix3d& R);
+// The same, of the two angle triples that give R (and their 2π shifts) the one nearest to
+// `near` (rx, ry, rz): a rotation moved a little keeps angles near its old ones.
+Eigen::Vector3d global_rotation_angles_near(const Eigen::Matrix3d& R, const Eigen::Vector3d& near);
 
 // The rest pose placed at a camera-space wrist position (no rotation, all joints at rest).
 Pose rest_pose(double tx = 0, double ty = 0, double tz = 0);

@@ -55,10 +55,7 @@ bool joint_moved_by_digit(int joint, int digit) {
 void LinearBlendSkinning::joint_transforms(const Pose& theta, const Eigen::Matrix3Xd& L,
                                            JointTransforms& out) const {
   // Root: global rotation R = Rz Ry Rx about the wrist, then translation to the wrist position.
-  const Eigen::Matrix3d global = (Eigen::AngleAxisd(theta[kRotZ], Eigen::Vector3d::UnitZ()) *
-                                  Eigen::AngleAxisd(theta[kRotY], Eigen::Vector3d::UnitY()) *
-                                  Eigen::AngleAxisd(theta[kRotX], Eigen::Vector3d::UnitX()))
-                                     .toRotationMatrix();
+  const Eigen::Matrix3d global = global_rotation(theta);
   out.rotation[kWristJoint] = global;
   out.position[kWristJoint] = theta.head<3>() + global * L.col(kWristJoint);
   // The palm hangs off the wrist through wrist flexion and deviation, pivoting at the wrist.

@@ -249,7 +249,7 @@ LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen
     bool accepted = false;
     double rel_decrease = 0;
     if (solved) {
-      x_prop = project(x - delta);
+      x_prop = project(problem.retract(x, -delta));
       rec.step_norm = (x_prop - x).norm();
       if (rec.step_norm <= options.parameter_tolerance * (x.norm() + options.parameter_tolerance)) {
         rec.energy = energy;
@@ -267,7 +267,7 @@ LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen
         double best = e_prop;
         for (int e = 0; e < options.max_step_expansions; ++e) {
           const double scale = std::ldexp(1.0, e + 1);
-          Eigen::VectorXd x_far = project(x - scale * delta);
+          Eigen::VectorXd x_far = project(problem.retract(x, -scale * delta));
           const double e_far = evaluate(x_far);
           if (!(e_far < best)) break;
           best = e_far;

@@ -34,6 +34,13 @@ class LeastSquaresProblem {
   // Adds JᵀJ, Jᵀr and rᵀr at x into neq (which the solver has zeroed and sized to layout()) and
   // returns E(x). Must agree with evaluate(x): the solver compares evaluate() values against it.
   virtual double linearize(const Eigen::VectorXd& x, BlockArrowNormalEquations& neq) = 0;
+  // x moved by a step in the coordinates linearize()'s Jacobian is taken in (Ceres calls this a
+  // manifold's Plus). Default x + step; a problem whose Jacobian treats some parameters as local
+  // increments (a rotation about its current value) composes them here. The solver projects
+  // the result onto the box.
+  virtual Eigen::VectorXd retract(const Eigen::VectorXd& x, const Eigen::VectorXd& step) const {
+    return x + step;
+  }
 };
 
 enum class TerminationReason {

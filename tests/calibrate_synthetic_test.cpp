@@ -179,6 +179,65 @@ TEST(CentralDifference, PointsStayInsideTheBoxKeepingTheirWidth) {
     }
 }
 
+// With rotation_increments the rotation columns are turns about the hand's own axes: each column
+// equals the central difference of turns R · Rot(e_k, ±ε/2) rendered in full, and a step composes
+// R · exp([ω]×); the other parameters add as before.
+TEST(LiftedEnergy, RotationIncrementsAreTurnsAboutTheHandsAxes) {
+  const HandModel model = HandModel::load_default(2);
+  const PosePrior& prior = PosePrior::default_prior();
+  const SyntheticSubject s = two_frame_subject(model, prior, 9);
+  const TileRenderer r(model.triangles(), {}, 64, 64);
+  LiftedEnergyOptions opt;
+  opt.prior_weight = 0;
+  opt.rotation_increments = true;
+  std::vector<CalibrationFrame> one(s.frames.begin(), s.frames.begin() + 1);
+  LiftedEnergy energy(model, r, one, prior, opt);
+  const Eigen::VectorXd b = model.mean_shape();
+  const Eigen::VectorXd x = energy.pack(std::vector<Pose>{one[0].initial_pose}, b);
+  BlockArrowNormalEquations neq(energy.layout());
+  const double e_lin = energy.linearize(x, neq);
+  EXPECT_NEAR(e_lin, energy.evaluate(x), 1e-12 * e_lin);
+  // Column kRotY's Jᵀr against the brute-force one of full renders of the two turns.
+  const Pose th = energy.pose(x, 0);
+  const int P = 64 * 64;
+  const float trunc = static_cast<float>(opt.golden.truncation);
+  auto residuals = [&](const Pose& t) {
+    const DepthImage d = r.render(model.upsilon(t, b), one[0].camera);
+    std::vector<float> res(P);
+    golden_residuals_signed(one[0].observed.depth.data(), d.depth.data(), P, trunc, res.data());
+    return res;
+  };
+  const double eps = pose_params()[kRotY].fd_step;
+  Pose lo = th, hi = th;
+  const Eigen::Matrix3d R = global_rotation(th);
+  lo.segment<3>(kRotX) =
+      global_rotation_angles(R * Eigen::AngleAxisd(-eps / 2, Eigen::Vector3d::UnitY()));
+  hi.segment<3>(kRotX) =
+      global_rotation_angles(R * Eigen::AngleAxisd(eps / 2, Eigen::Vector3d::UnitY()));
+  const std::vector<float> r0 = residuals(th), ra = residuals(lo), rc = residuals(hi);
+  double g = 0;
+  for (int p = 0; p < P; ++p)
+    g += double(r0[p] / std::sqrt(float(P))) *
+         double(signed_residual_difference(ra[p], rc[p], trunc) / std::sqrt(float(P)) / float(eps));
+  ASSERT_NE(g, 0.0);
+  EXPECT_NEAR(neq.dense_rhs()[kRotY], g, 1e-4 * std::abs(g));
+  // A step: the rotation part composes as a turn about the hand's axes, the rest adds.
+  Eigen::VectorXd step = Eigen::VectorXd::Zero(x.size());
+  step[kTransX] = 0.003;
+  step.segment<3>(kRotX) = Eigen::Vector3d(0.02, -0.05, 0.01);
+  const Eigen::VectorXd y = energy.retract(x, step);
+  EXPECT_DOUBLE_EQ(y[kTransX], x[kTransX] + 0.003);
+  const Eigen::Matrix3d want =
+      R * Eigen::AngleAxisd(step.segment<3>(kRotX).norm(), step.segment<3>(kRotX).normalized());
+  EXPECT_LT((global_rotation(energy.pose(y, 0)) - want).norm(), 1e-12);
+  // Near the old angles, not on the other triple or a 2π shift (the angles move more than the
+  // 0.055 rad turn near ry = ±90°).
+  EXPECT_LT((y.segment<3>(kRotX) - x.segment<3>(kRotX)).norm(), 0.5);
+  // Without the option a step simply adds.
+  LiftedEnergy euler(model, r, one, prior, LiftedEnergyOptions{});
+  EXPECT_EQ(euler.retract(x, step), x + step);
+}
+
 TEST(LiftedEnergy, LinearizeAgreesWithEvaluateAndSeesTheShape) {
   const HandModel model = HandModel::load_default(2);
   const PosePrior& prior = PosePrior::default_prior();

@@ -121,6 +121,25 @@ TEST(PoseTable, NamesLimitsAndPaperSteps) {
   EXPECT_FALSE(pose_within_limits(nan_pose));
 }
 
+// The Euler angles of a rotation, nearest to given ones: the same rotation, on either of the two
+// angle triples and any 2π shift, whichever is closer; at the singularity (ry = 90°) still the
+// same rotation.
+TEST(PoseTable, RotationAnglesNearAGivenTriple) {
+  Pose p = Pose::Zero();
+  for (const Eigen::Vector3d want :
+       {Eigen::Vector3d(0.3, -1.2, 2.9), Eigen::Vector3d(-3.0, 2.5, 7.0),
+        Eigen::Vector3d(0.2, std::numbers::pi / 2, -0.4)}) {
+    p.segment<3>(kRotX) = want;
+    const Eigen::Matrix3d R = global_rotation(p);
+    const Eigen::Vector3d got =
+        global_rotation_angles_near(R, want + Eigen::Vector3d::Constant(0.01));
+    Pose q = Pose::Zero();
+    q.segment<3>(kRotX) = got;
+    EXPECT_LT((global_rotation(q) - R).norm(), 1e-9) << want.transpose();
+    if (std::abs(std::cos(want[1])) > 1e-6) EXPECT_LT((got - want).norm(), 1e-9) << got.transpose();
+  }
+}
+
 TEST(Skinning, RestPoseReturnsRestMesh) {
   const HandModel& m = model5();
   const Eigen::Matrix3Xd posed = m.posed_coarse(rest_pose(), m.mean_shape());
