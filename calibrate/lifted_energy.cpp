@@ -333,7 +333,10 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
             const float s = widths_[k] > 0 ? scale / static_cast<float>(widths_[k]) : 0.0f;
             float* dk = roi_difference_.data() + size_t(k) * n_roi + idx;
             for (int p = 0; p < len; ++p) {
-              const float d = signed_residual_difference(r_lo[p], r_hi[p], trunc);
+              // The signed difference, also where both ends are saturated from opposite sides
+              // (the model > √τ in front at one, missing at the other) and ρ has no slope: see
+              // docs/calibrate.md for why (measured).
+              const float d = r_hi[p] - r_lo[p];
               dk[p] = d * s;
               act[p] |= d != 0.0f;
             }

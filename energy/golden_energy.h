@@ -33,16 +33,6 @@ void golden_residuals(const float* observed, const float* rendered, int n, float
 void golden_residuals_signed(const float* observed, const float* rendered, int n, float truncation,
                              float* r_out);
 
-// The central difference r_hi − r_lo of two such signed residuals of one pixel, except where
-// both ends are saturated on opposite sides: +√τ (the model more than √τ in front of the
-// observation) at one, −√τ (the model missing) at the other. ρ is √τ at both, so the energy has
-// no slope there, and the signed difference 2√τ would pull the model across the pixel for
-// nothing.
-inline float signed_residual_difference(float r_lo, float r_hi, float truncation) {
-  const float d = r_hi - r_lo;
-  return (d == 2 * truncation || d == -2 * truncation) ? 0.0f : d;
-}
-
 // (1/n) Σ r_i² with n = W H (eq. 4), accumulated in double. 0 for n ≤ 0.
 double golden_energy(const float* observed, const float* rendered, int n,
                      const GoldenEnergyOptions& options = {});

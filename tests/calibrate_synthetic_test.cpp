@@ -218,7 +218,7 @@ TEST(LiftedEnergy, RotationIncrementsAreTurnsAboutTheHandsAxes) {
   double g = 0;
   for (int p = 0; p < P; ++p)
     g += double(r0[p] / std::sqrt(float(P))) *
-         double(signed_residual_difference(ra[p], rc[p], trunc) / std::sqrt(float(P)) / float(eps));
+         double((rc[p] - ra[p]) / std::sqrt(float(P)) / float(eps));
   ASSERT_NE(g, 0.0);
   EXPECT_NEAR(neq.dense_rhs()[kRotY], g, 1e-4 * std::abs(g));
   // A step: the rotation part composes as a turn about the hand's axes, the rest adds.
@@ -398,7 +398,7 @@ TEST(LiftedEnergy, NormalEquationsMatchBruteForceCentralDifferences) {
         ba[k - kPoseDims] = a, bc[k - kPoseDims] = c;
       const std::vector<float> ra = residuals(tha, ba), rc = residuals(thc, bc);
       const float sk = float(scale) / float(c - a);
-      for (int p = 0; p < P; ++p) J(p, k) = signed_residual_difference(ra[p], rc[p], trunc) * sk;
+      for (int p = 0; p < P; ++p) J(p, k) = (rc[p] - ra[p]) * sk;
     }
     Eigen::VectorXd rv(P);
     for (int p = 0; p < P; ++p) rv[p] = r0[p] * float(scale);

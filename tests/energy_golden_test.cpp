@@ -156,24 +156,6 @@ TEST(GoldenEnergy, SignedResidualsOnFixedValues) {
   EXPECT_NEAR(golden_energy(obs, ren, 7), sum / 7, 1e-12);
 }
 
-// The Jacobian's differences: the signed step where the energy has one, none where both ends
-// cost √τ from opposite sides (model far in front at one end, missing at the other).
-TEST(GoldenEnergy, SignedDifferenceIsFlatWhereBothEndsAreSaturatedOppositely) {
-  // Observed hand at 0.60 m; rendered 0.45 m (15 cm in front: +√τ) or nothing (−√τ).
-  const float obs[] = {0.60f, 0.60f};
-  const float ren[] = {0.45f, kBackgroundDepth};
-  float r[2];
-  golden_residuals_signed(obs, ren, 2, kT, r);
-  ASSERT_EQ(r[0], kT);
-  ASSERT_EQ(r[1], -kT);
-  EXPECT_EQ(signed_residual_difference(r[1], r[0], kT), 0.0f);
-  EXPECT_EQ(signed_residual_difference(r[0], r[1], kT), 0.0f);
-  // Across the fit, and from a fit to uncovered: the step is kept.
-  EXPECT_FLOAT_EQ(signed_residual_difference(-0.02f, 0.03f, kT), 0.05f);
-  EXPECT_FLOAT_EQ(signed_residual_difference(0.01f, -kT, kT), -kT - 0.01f);
-  EXPECT_EQ(signed_residual_difference(kT, kT, kT), 0.0f);
-}
-
 TEST(ResidualImage, Colours) {
   const float obs[] = {0.0f, 0.5f, kBackgroundDepth, 0.5f};
   const float ren[] = {0.5f, 0.5f, 0.45f, kBackgroundDepth};
