@@ -92,37 +92,14 @@ void run_calibrate(const CalibrateArgs& a) {
                     (a.prior.empty() ? std::string("the built-in prior") : "the prior " + a.prior) +
                     ", lambda " + std::to_string(a.lambda) + "): nothing written");
 
-  nlohmann::ordered_json energies = nlohmann::ordered_json::array();
-  nlohmann::ordered_json poses = nlohmann::ordered_json::array();
-  nlohmann::ordered_json frame_info = nlohmann::ordered_json::array();
-  for (size_t f = 0; f < frames.size(); ++f) {
-    energies.push_back({{"golden_initial", r.energies_initial[f].golden},
-                        {"golden_final", r.energies_final[f].golden},
-                        {"prior_initial", r.energies_initial[f].prior},
-                        {"prior_final", r.energies_final[f].prior}});
-    poses.push_back(nlohmann::ordered_json::parse(pose_to_json(r.poses[f])));
-    frame_info.push_back(
-        {{"name", set.frames[f].name},
-         // Absolute, as `glove init` writes them: valid from any folder.
-         {"depth", fs::absolute(set.frames[f].depth_path).lexically_normal().string()},
-         {"mesh", "frame_" + std::to_string(f) + ".ply"}});
+  std::vector<std::string> names, depth_paths;
+  for (const LoadedFrame& f : set.frames) {
+    names.push_back(f.name);
+    depth_paths.push_back(f.depth_path);
   }
-  nlohmann::ordered_json summary = {{"termination", to_string(r.summary.termination)},
-                                    {"message", r.summary.message},
-                                    {"iterations", r.summary.iterations},
-                                    {"accepted", r.summary.accepted_steps},
-                                    {"rejected", r.summary.rejected_steps},
-                                    {"energy_initial", r.summary.initial_energy},
-                                    {"energy_final", r.summary.final_energy},
-                                    {"seconds", seconds}};
-  nlohmann::ordered_json personalized;
-  personalized["K"] = a.K;
-  personalized["beta"] = vec(r.beta);
-  personalized["handedness"] = hand == Handedness::kRight ? "right" : "left";
-  personalized["frames"] = frame_info;
-  personalized["poses"] = poses;
-  personalized["energies"] = energies;
-  personalized["summary"] = summary;
+  const nlohmann::ordered_json personalized =
+      personalized_model_json(r, a.K, hand, names, depth_paths, "frame_", seconds);
+  const nlohmann::ordered_json& energies = personalized["energies"];
 
   nlohmann::json m;
   m["source"] = set.source;
@@ -144,8 +121,6 @@ void run_calibrate(const CalibrateArgs& a) {
   m["per_frame"] = nlohmann::json::parse(energies.dump());
   m["stop_reason"] = to_string(r.summary.termination);
   m["stop_message"] = r.summary.message;
-  std::vector<std::string> names;
-  for (const LoadedFrame& f : set.frames) names.push_back(f.name);
   std::vector<std::string> warnings = check_frames(set.frames);
   for (std::string& w : check_fit(r, names)) warnings.push_back(std::move(w));
   m["warnings"] = warnings;

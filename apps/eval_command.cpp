@@ -119,8 +119,9 @@ void run_eval_real(const EvalRealArgs& a) {
       throw Error(set.source, f.name +
                                   " has no mask; `glove eval real` measures the fit against "
                                   "the mask, so every frame needs one");
-  std::vector<std::string> outputs = {"metrics.json", "report.html", "convergence.png",
-                                      "heatmap_initial.png", "heatmap_final.png"};
+  std::vector<std::string> outputs = {"metrics.json",      "report.html",
+                                      "convergence.png",   "heatmap_initial.png",
+                                      "heatmap_final.png", "personalized.json"};
   for (const char* stem : {"overlay_", "silhouette_"})
     for (std::string& n : numbered_names(stem, static_cast<int>(set.frames.size()), ".png"))
       outputs.push_back(std::move(n));
@@ -208,6 +209,17 @@ void run_eval_real(const EvalRealArgs& a) {
                              inputs);
   const std::string dir = a.out;
   write_json(dir + "/metrics.json", nlohmann::json::parse(m.dump()));
+  {
+    // The personalized fit as a model file, for `glove track --model` (the same format as
+    // `glove calibrate`'s).
+    std::vector<std::string> depth_paths;
+    for (const LoadedFrame& f : set.frames) depth_paths.push_back(f.depth_path);
+    write_file_atomic(dir + "/personalized.json",
+                      personalized_model_json(P.result, a.K, set.frames.front().camera.handedness,
+                                              r.names, depth_paths, "", P.seconds)
+                              .dump(2) +
+                          "\n");
+  }
   // The report's "before" is the template fit (β_mean, poses fitted alone) and its "after" the
   // personalized one, so every overlay compares the two on the same data.
   CalibrationResult shown = P.result;
@@ -350,7 +362,9 @@ void run_eval_real(const EvalRealArgs& a) {
   }
   std::printf("targets: IoU >= 0.90 every frame: %s; MAE <= 8 mm: %s; better than template: %s\n",
               iou_ok ? "yes" : "NO", mae_ok ? "yes" : "NO", better ? "yes" : "NO");
-  std::printf("wrote %s/metrics.json and report.html\n", dir.c_str());
+  std::printf(
+      "wrote %s/metrics.json, personalized.json (for glove track --model) and report.html\n",
+      dir.c_str());
 }
 
 }  // namespace

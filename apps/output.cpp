@@ -17,6 +17,7 @@
 #include "common/error.h"
 #include "io/file.h"
 #include "io/json_util.h"
+#include "io/pose_io.h"
 
 namespace glove::cli {
 namespace {
@@ -236,6 +237,46 @@ void remove_stale_frame_outputs(const std::string& dir,
 
 void write_json(const std::string& path, const nlohmann::json& j) {
   write_file_atomic(path, j.dump(2) + "\n");
+}
+
+nlohmann::ordered_json personalized_model_json(const CalibrationResult& r, int K, Handedness hand,
+                                               const std::vector<std::string>& names,
+                                               const std::vector<std::string>& depth_paths,
+                                               const std::string& mesh_stem, double seconds) {
+  namespace fs = std::filesystem;
+  nlohmann::ordered_json energies = nlohmann::ordered_json::array();
+  nlohmann::ordered_json poses = nlohmann::ordered_json::array();
+  nlohmann::ordered_json frame_info = nlohmann::ordered_json::array();
+  for (size_t f = 0; f < r.poses.size(); ++f) {
+    energies.push_back({{"golden_initial", r.energies_initial[f].golden},
+                        {"golden_final", r.energies_final[f].golden},
+                        {"prior_initial", r.energies_initial[f].prior},
+                        {"prior_final", r.energies_final[f].prior}});
+    poses.push_back(nlohmann::ordered_json::parse(pose_to_json(r.poses[f])));
+    nlohmann::ordered_json info = {
+        {"name", names[f]},
+        // Absolute, as `glove init` writes them: valid from any folder.
+        {"depth", fs::absolute(depth_paths[f]).lexically_normal().string()}};
+    if (!mesh_stem.empty()) info["mesh"] = mesh_stem + std::to_string(f) + ".ply";
+    frame_info.push_back(info);
+  }
+  nlohmann::ordered_json summary = {{"termination", to_string(r.summary.termination)},
+                                    {"message", r.summary.message},
+                                    {"iterations", r.summary.iterations},
+                                    {"accepted", r.summary.accepted_steps},
+                                    {"rejected", r.summary.rejected_steps},
+                                    {"energy_initial", r.summary.initial_energy},
+                                    {"energy_final", r.summary.final_energy},
+                                    {"seconds", seconds}};
+  nlohmann::ordered_json p;
+  p["K"] = K;
+  p["beta"] = std::vector<double>(r.beta.data(), r.beta.data() + r.beta.size());
+  p["handedness"] = hand == Handedness::kRight ? "right" : "left";
+  p["frames"] = frame_info;
+  p["poses"] = poses;
+  p["energies"] = energies;
+  p["summary"] = summary;
+  return p;
 }
 
 }  // namespace glove::cli

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "calibrate/calibrator.h"
+#include "common/handedness.h"
 #include "io/frame_manifest.h"
 
 namespace glove::cli {
@@ -52,6 +53,15 @@ void remove_stale_frame_outputs(const std::string& dir,
                                 const std::vector<std::string>& outputs,
                                 const std::vector<std::string>& inputs);
 void write_json(const std::string& path, const nlohmann::json& j);
+
+// The personalized model file (io/model_file.h: K, beta, handedness, which `glove track --model`
+// reads) with what the fit saw and found: per frame its name, depth file (absolute) and, when
+// `mesh_stem` is not empty, the mesh file mesh_stem<f>.ply; the poses (each a complete pose
+// file) and energies; and the LM summary over `seconds`.
+nlohmann::ordered_json personalized_model_json(const CalibrationResult& r, int K, Handedness hand,
+                                               const std::vector<std::string>& names,
+                                               const std::vector<std::string>& depth_paths,
+                                               const std::string& mesh_stem, double seconds);
 
 // report.html and its figures in dir.
 void write_report(const std::string& dir, const std::string& title, const HandModel& model,

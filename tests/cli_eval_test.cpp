@@ -22,6 +22,7 @@
 
 #include "io/depth_io.h"
 #include "io/intrinsics_io.h"
+#include "io/model_file.h"
 #include "io/png.h"
 #include "io/pose_io.h"
 #include "model/hand_model.h"
@@ -175,6 +176,12 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
     EXPECT_LE(e.at("at_mask_edge").get<long>(), errors) << model;
     EXPECT_EQ(t.at("silhouette_errors"), e) << model;
   }
+  // The personalized fit as a model file that `glove track --model` reads: metrics.json's β.
+  const json pm = json::parse(slurp(path("eval/personalized.json")));
+  EXPECT_EQ(pm.at("K"), 2);
+  EXPECT_EQ(pm.at("beta"), m.at("personalized").at("beta"));
+  EXPECT_EQ(pm.at("poses").size(), 1u);
+  EXPECT_EQ(parse_personalized_model(pm.dump(), "personalized.json").K, 2);
   // The report shows the per-frame figures and the targets, with the values metrics.json has.
   const std::string html = slurp(path("eval/report.html"));
   EXPECT_NE(html.find("Template and personalized fit, per frame"), std::string::npos);
