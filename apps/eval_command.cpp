@@ -316,7 +316,7 @@ void run_eval_real(const EvalRealArgs& a) {
                          {{"template", T.image_renders[f], T.frames[f].iou},
                           {"personalized", P.image_renders[f], P.frames[f].iou}},
                          r.images[f].window);
-    in.extra_figures.push_back({file, "Frame " + std::to_string(f) + ": " + r.names[f]});
+    in.extra_figures.push_back({file, r.names[f] + " (" + file + ")"});
   }
   write_calibration_report(dir, in);
 

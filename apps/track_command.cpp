@@ -111,7 +111,7 @@ void run_track(const TrackArgs& a) {
                       {"refined", f.refined},
                       {"lost", f.lost},
                       {"seconds", f.seconds}});
-    golden.x.push_back(double(i));
+    golden.x.push_back(double(i + 1));  // frames are named from 1 ("frame 1")
     golden.y.push_back(f.golden);
   }
   nlohmann::ordered_json summary = {{"source", set.source},
@@ -130,7 +130,7 @@ void run_track(const TrackArgs& a) {
   // Figures: golden energy per frame and overlays of a few frames (start pose -> fit).
   LinePlot plot;
   plot.title = "Golden energy per frame";
-  plot.xlabel = "frame";
+  plot.xlabel = "frame (numbered from 1, as in the progress lines)";
   plot.ylabel = "E_gold";
   plot.log_y = true;
   plot.series = {golden};
