@@ -62,12 +62,12 @@ std::vector<std::string> check_frames(std::span<const LoadedFrame> frames,
       ++hand;
       missing += !(f.depth.depth[p] > 0);
     }
-    if (hand == 0 || !(missing > options.max_mask_without_depth * static_cast<double>(hand)))
-      continue;
+    const double fraction = hand > 0 ? static_cast<double>(missing) / static_cast<double>(hand) : 0;
+    if (!(fraction > options.max_mask_without_depth)) continue;
     std::snprintf(buf, sizeof buf,
                   "%s: %ld of its %ld mask pixels (%.0f %%) have no depth: the mask may be of "
                   "another frame or registered to another camera (%s)",
-                  f.name.c_str(), missing, hand, 100.0 * missing / hand,
+                  f.name.c_str(), missing, hand, 100.0 * fraction,
                   f.mask_path.empty() ? "its mask" : f.mask_path.c_str());
     out.emplace_back(buf);
   }
