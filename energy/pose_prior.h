@@ -27,7 +27,8 @@ class PosePrior {
   PosePrior();  // a standard normal (μ = 0, Σ = I): a placeholder until fitted or loaded
   PosePrior(const ArticulationVector& mean, const ArticulationMatrix& covariance);
 
-  // Sample mean μ and unbiased covariance Σ (divided by N − 1) from poses (their global parts are ignored), Σ regularized.
+  // Sample mean μ and unbiased covariance Σ (divided by N − 1) from poses (their global parts are
+  // ignored), Σ regularized.
   static PosePrior fit(std::span<const Pose> poses, const PosePriorFitOptions& options = {});
   // The prior shipped with Glove: fitted by `fit` to the generated corpus of docs/prior.md.
   static const PosePrior& default_prior();

@@ -321,9 +321,9 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
          "the model is in front of the data or outside it; blue: behind it, or missing where "
          "the hand is).</p>\n";
   for (int f : shown)
-    h << "<figure id=\"frame" << f << "\"><img src=\"" << format("overlay_%d.png", f)
-      << "\" alt=\"" << html_escape(in.frames[f].name) << "\"><figcaption>"
-      << html_escape(in.frames[f].name) << " (overlay_" << f << ".png)</figcaption></figure>\n";
+    h << "<figure id=\"frame" << f << "\"><img src=\"" << format("overlay_%d.png", f) << "\" alt=\""
+      << html_escape(in.frames[f].name) << "\"><figcaption>" << html_escape(in.frames[f].name)
+      << " (overlay_" << f << ".png)</figcaption></figure>\n";
   if (!in.extra_figures.empty()) {
     h << "<h2>" << html_escape(in.extra_title) << "</h2>\n";
     if (!in.extra_text.empty()) h << "<p class=\"sub\">" << html_escape(in.extra_text) << "</p>\n";
