@@ -171,7 +171,9 @@ void LiftedEnergy::stencil(const Pose& theta, const Eigen::VectorXd& b) {
   widths_.resize(cols);
   const Eigen::VectorXd lo = lower_bounds(), hi = upper_bounds();
   const auto& params = pose_params();
-  const Eigen::Matrix3d R = global_rotation(theta);
+  // Only the rotation-increment columns need R (computed once per frame, not per column).
+  const Eigen::Matrix3d R =
+      options_.rotation_increments ? global_rotation(theta) : Eigen::Matrix3d::Identity();
   const Eigen::Vector3d angles = theta.segment<3>(kRotX);
   for (int k = 0; k < cols; ++k) {
     const bool shape = k >= kPoseDims;

@@ -173,8 +173,6 @@ Pose digit_search(TileScorer& scorer, const Pose& start, const PoseInitOptions& 
   return best;
 }
 
-Eigen::Matrix3d pose_rotation(const Pose& p) { return global_rotation(p); }
-
 // Pattern search over the global pose and the wrist around `start`, the fingers fixed: turns
 // about the camera axes through the model's coarse centroid (single axes at ±{3, 7, 15, 30}°,
 // axis pairs at ±8°), the wrist's two angles at ±{5, 12, 25}°, shifts of the centroid
@@ -188,7 +186,7 @@ std::vector<Pose> global_candidates(const Pose& cur, const HandModel& model,
   std::normal_distribution<double> n01;
   const int wrist[2] = {kWristFlexion - kGlobalPoseDims, kWristDeviation - kGlobalPoseDims};
   Hypothesis base;
-  base.R = pose_rotation(cur);
+  base.R = global_rotation(cur);
   base.art = cur.tail<kArticulationDims>();
   base.centre = model.posed_coarse(cur, beta).rowwise().mean();
   std::vector<Hypothesis> hs;
