@@ -7,10 +7,12 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/fit_args.h"
 #include "apps/output.h"
 #include "apps/prior_json.h"
 #include "calibrate/fit_checks.h"
 #include "calibrate/frame_preparation.h"
+#include "calibrate/personalize.h"
 #include "calibrate/pose_init.h"
 #include "common/error.h"
 #include "io/file.h"
@@ -25,15 +27,10 @@ namespace {
 struct CalibrateArgs {
   std::string frames, out = "calibrate-out";
   int K = 5;
-  int tile = 256;
-  int max_iterations = CalibrationOptions::default_solver_options().max_iterations;
+  FitArgs fit;  // the initializer and the pipeline (calibrate/personalize.h), as eval real's
   double lambda = LiftedEnergyOptions{}.prior_weight;
   std::string prior;  // prior.json; empty: Glove's default prior
 };
-
-nlohmann::ordered_json vec(const Eigen::VectorXd& v) {
-  return std::vector<double>(v.data(), v.data() + v.size());
-}
 
 void run_calibrate(const CalibrateArgs& a) {
   namespace fs = std::filesystem;
@@ -62,27 +59,37 @@ void run_calibrate(const CalibrateArgs& a) {
   const HandModel model = HandModel::load_default(a.K, hand);
   const Eigen::VectorXd beta0 = model.mean_shape();
   // Frames without an initial pose get one from the automatic initializer (docs/init.md).
+  PoseInitOptions io = a.fit.init();
+  io.prior = &prior;
+  io.prior_weight = a.lambda;
   for (LoadedFrame& f : set.frames) {
     if (f.initial_pose) continue;
     PoseInitReport rep;
-    PoseInitOptions io;
-    io.prior = &prior;
     f.initial_pose = initialize_pose(f, model, beta0, io, &rep);
     std::fprintf(stderr, "calibrate: %s: initialized pose, energy %.4g (%.2f s)\n", f.name.c_str(),
                  rep.energy, rep.seconds);
   }
   std::vector<CalibrationFrame> frames;
   for (const LoadedFrame& f : set.frames)
-    frames.push_back(prepare_calibration_frame(f, model, beta0, a.tile));
+    frames.push_back(prepare_calibration_frame(f, model, beta0, a.fit.tile));
+  std::vector<std::string> names, depth_paths;
+  for (const LoadedFrame& f : set.frames) {
+    names.push_back(f.name);
+    depth_paths.push_back(f.depth_path);
+  }
 
-  CalibrationOptions co;
-  co.energy.prior_weight = a.lambda;
-  co.solver.max_iterations = a.max_iterations;
-  co.solver.callback = progress_printer("calibrate", a.max_iterations);
+  PersonalizationOptions po = a.fit.fit();
+  po.calibration.energy.prior_weight = a.lambda;
+  po.calibration.solver.callback = progress_printer("calibrate", a.fit.max_iterations);
+  po.log = [](const std::string& s) {
+    finish_progress();
+    std::fprintf(stderr, "calibrate: %s\n", s.c_str());
+  };
   std::fprintf(stderr, "calibrate: %zu frames from %s, K = %d, %dx%d tiles, lambda %.3g\n",
-               frames.size(), set.source.c_str(), a.K, a.tile, a.tile, a.lambda);
+               frames.size(), set.source.c_str(), a.K, a.fit.tile, a.fit.tile, a.lambda);
   const auto t0 = std::chrono::steady_clock::now();
-  const CalibrationResult r = calibrate(model, frames, prior, co);
+  const PersonalizationResult pr = personalize(model, frames, prior, po, beta0, names);
+  const CalibrationResult& r = pr.fit;
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   finish_progress();
@@ -92,11 +99,6 @@ void run_calibrate(const CalibrateArgs& a) {
                     (a.prior.empty() ? std::string("the built-in prior") : "the prior " + a.prior) +
                     ", lambda " + std::to_string(a.lambda) + "): nothing written");
 
-  std::vector<std::string> names, depth_paths;
-  for (const LoadedFrame& f : set.frames) {
-    names.push_back(f.name);
-    depth_paths.push_back(f.depth_path);
-  }
   const nlohmann::ordered_json personalized =
       personalized_model_json(r, a.K, hand, names, depth_paths, "frame_", seconds);
   const nlohmann::ordered_json& energies = personalized["energies"];
@@ -105,7 +107,7 @@ void run_calibrate(const CalibrateArgs& a) {
   m["source"] = set.source;
   m["frames"] = frames.size();
   m["K"] = a.K;
-  m["tile_size"] = a.tile;
+  m["tile_size"] = a.fit.tile;
   m["prior_weight"] = a.lambda;
   m["beta_init"] =
       std::vector<double>(r.beta_initial.data(), r.beta_initial.data() + r.beta_initial.size());
@@ -119,6 +121,15 @@ void run_calibrate(const CalibrateArgs& a) {
   m["seconds_per_iteration"] = seconds / std::max(1, r.summary.iterations);
   m["tiles_rendered"] = r.tiles_rendered;
   m["per_frame"] = nlohmann::json::parse(energies.dump());
+  m["step_scales"] = po.calibration.step_scales;
+  m["reinit"] = {{"run", pr.reinit_run},
+                 {"kept", pr.reinit_kept},
+                 {"first_energy", pr.first_energy},
+                 {"reinit_energy", pr.reinit_energy},
+                 {"first_iterations", pr.first_iterations},
+                 {"reinit_iterations", pr.reinit_iterations}};
+  m["polish_rounds"] = po.polish_rounds;
+  m["polished_frames"] = pr.polished_frames;
   m["stop_reason"] = to_string(r.summary.termination);
   m["stop_message"] = r.summary.message;
   std::vector<std::string> warnings = check_frames(set.frames);
@@ -147,10 +158,12 @@ void run_calibrate(const CalibrateArgs& a) {
   for (const std::string& w : warnings) std::fprintf(stderr, "calibrate: warning: %s\n", w.c_str());
   std::printf("beta  %s  (%zu frames, %.3f s)\n", format_vector(r.beta).c_str(), frames.size(),
               seconds);
-  std::printf(
-      "wrote %s/personalized.json, rest.ply/.obj, frame_0.ply/.obj .. frame_%zu.ply/.obj, "
-      "metrics.json and report.html\n",
-      dir.c_str(), frames.size() - 1);
+  const std::string meshes =
+      frames.size() == 1 ? "frame_0.ply/.obj"
+                         : "frame_0.ply/.obj .. frame_" + std::to_string(frames.size() - 1) +
+                               ".ply/.obj";
+  std::printf("wrote %s/personalized.json, rest.ply/.obj, %s, metrics.json and report.html\n",
+              dir.c_str(), meshes.c_str());
 }
 
 }  // namespace
@@ -166,12 +179,7 @@ void add_calibrate_command(CLI::App& app) {
       ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();
   c->add_option("--out", a->out, "output directory")->capture_default_str();
-  c->add_option("--tile", a->tile, "tile size W = H")
-      ->check(CLI::Range(16, 1024))
-      ->capture_default_str();
-  c->add_option("--max-iterations", a->max_iterations, "LM iteration cap")
-      ->check(CLI::Range(0, 100000))
-      ->capture_default_str();
+  add_fit_options(c, a->fit);
   c->add_option("--prior", a->prior, "pose prior JSON from `glove prior fit` (default: built in)");
   c->add_option("--lambda", a->lambda, "pose prior weight lambda_prior of eq. (8)")
       ->check(kFiniteNumber)

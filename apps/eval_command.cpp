@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/fit_args.h"
 #include "apps/output.h"
 #include "calibrate/real_eval.h"
 #include "common/error.h"
@@ -22,14 +23,8 @@ namespace {
 struct EvalRealArgs {
   std::string frames, out = "eval-real-out";
   int K = 5;
-  int tile = RealEvalOptions{}.tile;
-  int max_iterations = CalibrationOptions::default_solver_options().max_iterations;
-  std::uint64_t seed = PoseInitOptions{}.seed;
-  int init_restarts = RealEvalOptions{}.init.restarts;
-  bool no_reinit = false;
+  FitArgs fit;
   bool holdout = false;
-  std::vector<double> step_scales = RealEvalOptions{}.calibration.step_scales;
-  int polish_rounds = RealEvalOptions{}.polish_rounds;
 };
 
 nlohmann::ordered_json vec(const Eigen::VectorXd& v) {
@@ -111,6 +106,16 @@ nlohmann::ordered_json model_json(const ModelEval& m, const RealEvalResult& r) {
           {"frames", frames}};
 }
 
+nlohmann::ordered_json reinit_json(const PersonalizationResult& p) {
+  return {{"run", p.reinit_run},
+          {"kept", p.reinit_kept},
+          {"first_energy", p.first_energy},
+          {"reinit_energy", p.reinit_energy},
+          {"first_iterations", p.first_iterations},
+          {"reinit_iterations", p.reinit_iterations},
+          {"polished_frames", p.polished_frames}};
+}
+
 void run_eval_real(const EvalRealArgs& a) {
   namespace fs = std::filesystem;
   const FrameSet set = load_frames(a.frames);
@@ -137,14 +142,9 @@ void run_eval_real(const EvalRealArgs& a) {
                  with_pose, set.source.c_str());
   RealEvalOptions o;
   o.K = a.K;
-  o.tile = a.tile;
-  o.init.tile = a.tile;
-  o.init.seed = a.seed;
-  o.init.restarts = a.init_restarts;
-  o.reinit = !a.no_reinit;
-  o.calibration.solver.max_iterations = a.max_iterations;
-  o.calibration.step_scales = a.step_scales;
-  o.polish_rounds = a.polish_rounds;
+  o.tile = a.fit.tile;
+  o.init = a.fit.init();
+  o.fit = a.fit.fit();
   o.holdout = a.holdout;
   o.log = [](const std::string& s) { std::fprintf(stderr, "eval real: %s\n", s.c_str()); };
   const RealEvalResult r = evaluate_real_frames(set, o);
@@ -158,9 +158,9 @@ void run_eval_real(const EvalRealArgs& a) {
   m["source"] = set.source;
   m["frames"] = set.frames.size();
   m["K"] = a.K;
-  m["tile_size"] = a.tile;
-  m["init"] = {{"seconds", r.init_seconds}, {"seed", a.seed}, {"restarts", a.init_restarts}};
-  m["polish_rounds"] = o.polish_rounds;
+  m["tile_size"] = a.fit.tile;
+  m["init"] = {{"seconds", r.init_seconds}, {"seed", a.fit.seed}, {"restarts", a.fit.init_restarts}};
+  m["polish_rounds"] = o.fit.polish_rounds;
   nlohmann::ordered_json init_frames = nlohmann::ordered_json::array();
   for (size_t f = 0; f < r.init.size(); ++f)
     init_frames.push_back({{"name", r.names[f]},
@@ -170,12 +170,8 @@ void run_eval_real(const EvalRealArgs& a) {
   m["init"]["frames"] = init_frames;
   m["template"] = model_json(T, r);
   m["personalized"] = model_json(P, r);
-  m["personalized"]["reinit"] = {{"run", r.reinit_run},
-                                 {"kept", r.reinit_kept},
-                                 {"first_energy", r.first_energy},
-                                 {"reinit_energy", r.reinit_energy},
-                                 {"first_iterations", r.first_iterations},
-                                 {"reinit_iterations", r.reinit_iterations}};
+  m["template"]["reinit"] = reinit_json(r.template_steps);
+  m["personalized"]["reinit"] = reinit_json(r.personalized_steps);
   if (r.holdout_run) {
     const HoldoutEval& h = r.holdout;
     nlohmann::ordered_json hf = nlohmann::ordered_json::array();
@@ -258,7 +254,7 @@ void run_eval_real(const EvalRealArgs& a) {
   in.result = &shown;
   in.metrics = flat;
   in.max_overlays = int(r.frames.size());
-  in.truncation = o.calibration.energy.golden.truncation;
+  in.truncation = o.fit.calibration.energy.golden.truncation;
   in.overlay_labels = {"template", "personalized"};
   {
     // The figures stdout prints, and the targets with what was measured against them.
@@ -335,7 +331,7 @@ void run_eval_real(const EvalRealArgs& a) {
       "IoU and MAE at the frames' own resolution against the masks as given; IoU*: model pixels\n"
       "over unknown non-mask pixels (wrist, forearm, shadows) left out; tile: IoU in the %dx%d\n"
       "fitting tile against the mask upsampled to it\n",
-      a.tile, a.tile);
+      a.fit.tile, a.fit.tile);
   std::printf("silhouette errors, pixels over all frames (template / personalized), by part:\n");
   std::printf("  %-9s %15s %15s\n", "part", "model over free", "mask missed");
   for (int k = 0; k < kNumHandParts; ++k)
@@ -347,9 +343,11 @@ void run_eval_real(const EvalRealArgs& a) {
               Pe.at_mask_edge, edge_percent(Te).c_str(), edge_percent(Pe).c_str());
   std::printf("beta  %s; init %.1f s, template %.1f s, personalized %.1f s\n",
               format_vector(P.result.beta).c_str(), r.init_seconds, T.seconds, P.seconds);
-  if (r.reinit_run)
-    std::printf("re-initialized with the personalized beta: energy %.4g -> %.4g, %s\n",
-                r.first_energy, r.reinit_energy, r.reinit_kept ? "kept" : "first fit kept");
+  for (const auto& [label, p] : {std::pair{"template", &r.template_steps},
+                                 std::pair{"personalized", &r.personalized_steps}})
+    if (p->reinit_run)
+      std::printf("%s fit re-initialized with its beta: energy %.4g -> %.4g, %s\n", label,
+                  p->first_energy, p->reinit_energy, p->reinit_kept ? "kept" : "first fit kept");
   if (r.holdout_run) {
     const HoldoutEval& h = r.holdout;
     std::printf("held out (beta from the other frames, the pose alone), IoU / MAE mm:\n");
@@ -382,35 +380,10 @@ void add_eval_command(CLI::App& app) {
   c->add_option("--K", a->K, "shape basis size K")
       ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();
-  c->add_option("--tile", a->tile, "tile size W = H")
-      ->check(CLI::Range(16, 1024))
-      ->capture_default_str();
-  c->add_option("--max-iterations", a->max_iterations, "LM iteration cap of each fit")
-      ->check(CLI::Range(0, 100000))
-      ->capture_default_str();
-  c->add_option("--seed", a->seed, "seed of the pose initializer")
-      ->check(kSeed)
-      ->capture_default_str();
-  c->add_option("--init-restarts", a->init_restarts,
-                "independent runs of the pose initializer per frame, the best kept")
-      ->check(CLI::Range(1, 100))
-      ->capture_default_str();
-  c->add_option("--step-scales", a->step_scales,
-                "finite-difference width scales the LM runs in turn, comma separated (1 = the "
-                "paper's Table 1 steps)")
-      ->delimiter(',')
-      ->check(kFiniteNumber)
-      ->check(kPositiveNumber)
-      ->capture_default_str();
-  c->add_option("--polish-rounds", a->polish_rounds,
-                "rounds of the derivative-free pose polish after each fit (0: off)")
-      ->check(CLI::Range(0, 1000))
-      ->capture_default_str();
+  add_fit_options(c, a->fit);
   c->add_flag("--holdout", a->holdout,
               "also leave one out: per frame, beta from the other frames, then this frame's "
               "pose alone (metrics.json: holdout)");
-  c->add_flag("--no-reinit", a->no_reinit,
-              "skip re-initializing the fingers with the personalized beta and calibrating again");
   c->callback([a] { run_eval_real(*a); });
   add_eval_robustness_subcommand(*eval);
   add_eval_tracking_subcommand(*eval);

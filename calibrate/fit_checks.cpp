@@ -19,11 +19,11 @@ std::vector<std::string> check_fit(const CalibrationResult& result,
     const double z = (result.beta[k] - mean) / components[k].population_sd;
     if (!(std::abs(z) <= options.max_shape_sd)) {
       std::snprintf(buf, sizeof buf,
-                    "beta_%d (%.*s) = %.3f lies %.1f population SDs from its mean: a rare hand. "
+                    "beta_%d (%.*s) = %.3f lies %.1f population SDs %s its mean: a rare hand. "
                     "Check the frames' overlays: a wrong initial pose, a mask of another frame "
                     "or a wrong depth_unit bends the shape this way",
                     k + 1, static_cast<int>(components[k].name.size()), components[k].name.data(),
-                    result.beta[k], z);
+                    result.beta[k], std::abs(z), z > 0 ? "above" : "below");
       out.emplace_back(buf);
     }
   }

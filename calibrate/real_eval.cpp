@@ -71,23 +71,11 @@ const PosePrior& eval_prior(const RealEvalOptions& o) {
   return o.init.prior ? *o.init.prior : PosePrior::default_prior();
 }
 
-// polish_pose on every fitted pose with the fit's β; energies_final follows. It scores with the
-// calibration's prior and λ, so its energies compare with the fit's.
-void polish(CalibrationResult& res, const HandModel& model,
-            std::span<const CalibrationFrame> frames, const RealEvalOptions& o) {
-  if (o.polish_rounds <= 0) return;
-  const PosePrior& prior = eval_prior(o);
-  PoseInitOptions po = o.init;
-  po.prior = &prior;
-  po.prior_weight = o.calibration.energy.prior_weight;
-  for (size_t f = 0; f < frames.size(); ++f) {
-    double e = 0;
-    const Pose p = polish_pose(frames[f], model, res.beta, res.poses[f], o.polish_rounds, po, &e);
-    const double pri = po.prior_weight * prior.energy(p);
-    if (e >= res.energies_final[f].golden + res.energies_final[f].prior) continue;
-    res.poses[f] = p;
-    res.energies_final[f] = {e - pri, pri};
-  }
+// The settings of both fits: `fit` with the initializer's search settings and seed.
+PersonalizationOptions fit_options(const RealEvalOptions& o) {
+  PersonalizationOptions p = o.fit;
+  p.search = o.init;
+  return p;
 }
 
 // RealEvalOptions::holdout.
@@ -96,8 +84,12 @@ void run_holdout(RealEvalResult& r, const HandModel& model, const PosePrior& pri
                  const RealEvalOptions& o, const Log& log) {
   const auto t = std::chrono::steady_clock::now();
   HoldoutEval& h = r.holdout;
-  CalibrationOptions pose_only = o.calibration;
-  pose_only.energy.optimize_shape = false;
+  // The held-out frame's pose gets the template fit's steps but the re-initialization, which the
+  // fold's β (from the initializer's poses) does not get either.
+  PersonalizationOptions pose_only = fit_options(o);
+  pose_only.calibration.energy.optimize_shape = false;
+  pose_only.reinit = false;
+  pose_only.log = nullptr;
   double abs_sum = 0;
   long n = 0;
   h.iou_min = 1;
@@ -106,10 +98,9 @@ void run_holdout(RealEvalResult& r, const HandModel& model, const PosePrior& pri
     for (size_t g = 0; g < r.frames.size(); ++g)
       if (g != f) others.push_back(r.frames[g]);
     const Eigen::VectorXd beta =
-        calibrate(model, others, prior, o.calibration, model.mean_shape()).beta;
+        calibrate(model, others, prior, o.fit.calibration, model.mean_shape()).beta;
     const std::vector<CalibrationFrame> one{r.frames[f]};
-    CalibrationResult fit = calibrate(model, one, prior, pose_only, beta);
-    polish(fit, model, one, o);
+    const CalibrationResult fit = personalize(model, one, prior, pose_only, beta).fit;
     FitMetrics fm = frame_metrics(model, r, f, fit.poses[0], beta);
     fm.golden = fit.energies_final[0].golden;
     fm.prior = fit.energies_final[0].prior;
@@ -251,55 +242,21 @@ RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& 
   r.init_seconds = since(t_init);
 
   const PosePrior& prior = eval_prior(o);
-  CalibrationOptions tco = o.calibration;
-  tco.energy.optimize_shape = false;
+  PersonalizationOptions po = fit_options(o);
+  po.log = [&](const std::string& s) { log("template " + s); };
+  po.calibration.energy.optimize_shape = false;
   auto t = std::chrono::steady_clock::now();
-  r.template_fit.result = calibrate(model, r.frames, prior, tco, beta0);
-  polish(r.template_fit.result, model, r.frames, o);
+  r.template_steps = personalize(model, r.frames, prior, po, beta0, r.names);
+  r.template_fit.result = r.template_steps.fit;
   r.template_fit.seconds = since(t);
   measure(r.template_fit, model, r);
   log("template: " + r.template_fit.result.summary.brief_report());
 
+  po = fit_options(o);
+  po.log = [&](const std::string& s) { log("personalized " + s); };
   t = std::chrono::steady_clock::now();
-  r.personalized.result = calibrate(model, r.frames, prior, o.calibration, beta0);
-  log("personalized (first): " + r.personalized.result.summary.brief_report());
-  if (o.reinit) {
-    // Re-initialize every frame's fingers for the personalized β, then calibrate again.
-    const CalibrationResult& first = r.personalized.result;
-    std::vector<CalibrationFrame> re = r.frames;
-    for (size_t f = 0; f < re.size(); ++f) {
-      PoseInitReport rep;
-      re[f].initial_pose =
-          refine_pose(r.frames[f], model, first.beta, first.poses[f], o.init, &rep);
-      char line[256];
-      std::snprintf(
-          line, sizeof line, "re-init %s: energy %.4g -> %.4g, %.2f s", r.names[f].c_str(),
-          first.energies_final[f].golden + first.energies_final[f].prior, rep.energy, rep.seconds);
-      log(line);
-    }
-    CalibrationResult second = calibrate(model, re, prior, o.calibration, first.beta);
-    r.reinit_run = true;
-    r.first_energy = first.summary.final_energy;
-    r.reinit_energy = second.summary.final_energy;
-    r.first_iterations = first.summary.iterations;
-    r.reinit_iterations = second.summary.iterations;
-    r.reinit_kept = r.reinit_energy < r.first_energy;
-    log("personalized (re-initialized): " + second.summary.brief_report() +
-        (r.reinit_kept ? "; kept" : "; first kept"));
-    if (r.reinit_kept) {
-      // The fit kept is both runs: its summary (iterations, steps, history) and its start are
-      // the first run's followed by the second's, so the report shows the whole LM effort.
-      LevenbergMarquardtSummary both = first.summary;
-      both.append(second.summary);
-      second.summary = std::move(both);
-      second.beta_initial = first.beta_initial;
-      second.poses_initial = first.poses_initial;
-      second.energies_initial = first.energies_initial;
-      second.tiles_rendered += first.tiles_rendered;
-      r.personalized.result = std::move(second);
-    }
-  }
-  polish(r.personalized.result, model, r.frames, o);
+  r.personalized_steps = personalize(model, r.frames, prior, po, beta0, r.names);
+  r.personalized.result = r.personalized_steps.fit;
   r.personalized.seconds = since(t);
   measure(r.personalized, model, r);
   log("personalized: " + r.personalized.result.summary.brief_report());

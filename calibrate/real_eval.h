@@ -13,6 +13,7 @@
 
 #include "calibrate/calibrator.h"
 #include "calibrate/frame_preparation.h"
+#include "calibrate/personalize.h"
 #include "calibrate/pose_init.h"
 #include "io/frame_manifest.h"
 #include "model/hand_template.h"
@@ -35,24 +36,13 @@ struct RealEvalOptions {
     o.tile = 256;
     return o;
   }();
-  // Both fits run the LM at the paper's finite-difference steps, then at 1/2 and 1/4 of them
-  // (CalibrationOptions::step_scales): on hadjust-user1 the lifted energy 1.885e-3 -> 1.853e-3,
-  // depth MAE 6.37 -> 6.07 mm, IoU within ±0.006 per frame (docs/init.md).
-  CalibrationOptions calibration = fine_calibration_options();
-  static CalibrationOptions fine_calibration_options() {
-    CalibrationOptions c;
-    c.step_scales = {1.0, 0.5, 0.25};
-    return c;
-  }
-  // After the personalized calibration, re-run the digit search and pose-only LM per frame with
-  // the personalized β (refine_pose), calibrate again from those poses and keep that result if
-  // its lifted energy is lower: the initializer's fingers were chosen for β_mean.
-  bool reinit = true;
-  // Rounds of polish_pose for every fitted pose (template and personalized, each with its β),
-  // where the LM stopped on a silhouette step (0: off).
-  int polish_rounds = 10;
+  // Both fits run personalize() (calibrate/personalize.h) with these settings, the template's
+  // with β held at β_mean: the coarse-to-fine LM, the re-search of every pose with the fit's β
+  // and a second LM (kept when lower), the pose polish. So both get the same searches. Its
+  // `search` is replaced by `init`: one set of search settings and one seed for the whole run.
+  PersonalizationOptions fit;
   // Leave one out (`glove eval real --holdout`): for every frame, β calibrated on the other
-  // frames (from the initializer's poses, `calibration` as for the main fit, no
+  // frames (from the initializer's poses, `fit.calibration` as for the main fit, no
   // re-initialization), then that frame's pose alone fitted with it and polished as the template
   // fit's are. The template fit (β_mean, poses alone) sees no frame's shape either, so the two
   // compare how well each shape explains a frame it was not fitted to. Needs two frames or more.
@@ -129,12 +119,9 @@ struct RealEvalResult {
   std::vector<PoseInitReport> init;
   double init_seconds = 0;
   ModelEval template_fit, personalized;
-  // The re-initialization with the personalized β (RealEvalOptions::reinit): the lifted energy of
-  // the first calibration and of the one from the re-initialized poses, and which was kept.
-  // personalized.seconds includes it.
-  bool reinit_run = false, reinit_kept = false;
-  double first_energy = 0, reinit_energy = 0;
-  int first_iterations = 0, reinit_iterations = 0;  // LM iterations of each run
+  // What personalize() reports of each fit's re-initialization (PersonalizationOptions::reinit).
+  // template_fit.seconds and personalized.seconds include it.
+  PersonalizationResult template_steps, personalized_steps;
   bool holdout_run = false;
   HoldoutEval holdout;
 };

@@ -28,7 +28,8 @@ TEST(FitChecks, NameARareShapeAndAnUnexplainedFrame) {
   const std::vector<std::string> w = check_fit(r, {"a", "b", "c", "d"});
   ASSERT_EQ(w.size(), 3u);
   EXPECT_NE(w[0].find("beta_1 (size)"), std::string::npos) << w[0];
-  EXPECT_NE(w[0].find("3.2 population SDs"), std::string::npos) << w[0];
+  EXPECT_NE(w[0].find("3.2 population SDs below its mean"), std::string::npos) << w[0];
+  EXPECT_NE(w[1].find("3.5 population SDs above its mean"), std::string::npos) << w[1];
   EXPECT_NE(w[1].find("beta_4 (thickness) = 3.490"), std::string::npos) << w[1];
   EXPECT_NE(w[2].find("c ends with a golden energy of 0.00097, 4.8 times"), std::string::npos)
       << w[2];

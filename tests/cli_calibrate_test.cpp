@@ -112,8 +112,18 @@ TEST_F(CliCalibrate, CalibratesATinyManifest) {
   ASSERT_EQ(p.at("beta").size(), 2u);
   ASSERT_EQ(p.at("poses").size(), 2u);
   ASSERT_EQ(p.at("energies").size(), 2u);
-  EXPECT_LE(p.at("summary").at("iterations").get<int>(), 3);
-  // The fit moves: three iterations take E below half its start (measured 5.5e-4 -> 1.5e-4) and
+  // The whole pipeline ran (calibrate/personalize.h): three step scales of at most three
+  // iterations each, twice (the re-initialized fit continues the first when it is kept).
+  EXPECT_LE(p.at("summary").at("iterations").get<int>(), 2 * 3 * 3);
+  const json m = json::parse(slurp(out + "/metrics.json"));
+  EXPECT_TRUE(m.at("reinit").at("run").get<bool>());
+  EXPECT_EQ(m.at("step_scales").size(), 3u);
+  // The polish only ever lowers the energy, so the result is at most the LM's last.
+  const double lm_last = m.at("reinit").at("kept").get<bool>()
+                             ? m.at("reinit").at("reinit_energy").get<double>()
+                             : m.at("reinit").at("first_energy").get<double>();
+  EXPECT_LE(p.at("summary").at("energy_final").get<double>(), lm_last);
+  // The fit moves: E below half its start (measured 5.5e-4 -> 1.5e-4 with the LM alone) and
   // β_1 from the template's 1.0 most of the way to the data's 0.95 (measured 0.962).
   EXPECT_LT(p.at("summary").at("energy_final").get<double>(),
             0.5 * p.at("summary").at("energy_initial").get<double>());
@@ -122,6 +132,23 @@ TEST_F(CliCalibrate, CalibratesATinyManifest) {
   const Pose back = parse_pose_json(p.at("poses")[1].dump(), "poses[1]");
   EXPECT_TRUE(pose_within_limits(back));
   EXPECT_EQ(p.at("frames")[0].at("name"), "frame 1");
+}
+
+// The paper's schedule alone: one LM run at Table 1's steps, no re-initialization, no polish.
+TEST_F(CliCalibrate, RunsThePapersScheduleAlone) {
+  const std::string out = path("out");
+  const RunResult r = run(calibrate_args(path("manifest.json"), out) +
+                          " --step-scales 1 --no-reinit --polish-rounds 0");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json p = json::parse(slurp(out + "/personalized.json"));
+  const json m = json::parse(slurp(out + "/metrics.json"));
+  EXPECT_LE(p.at("summary").at("iterations").get<int>(), 3);
+  EXPECT_FALSE(m.at("reinit").at("run").get<bool>());
+  EXPECT_EQ(m.at("polished_frames"), 0);
+  EXPECT_EQ(r.err.find("re-init"), std::string::npos) << r.err;
+  EXPECT_LT(p.at("summary").at("energy_final").get<double>(),
+            0.5 * p.at("summary").at("energy_initial").get<double>());
+  EXPECT_NEAR(p.at("beta")[0].get<double>(), 0.95, 0.025);
 }
 
 // Given relative paths, personalized.json still names the depth files absolutely, as `glove

@@ -1,0 +1,33 @@
+#pragma once
+// The options of the fitting pipeline (initializer + calibrate/personalize.h) that
+// `glove calibrate` and `glove eval real` share, with the same defaults and help texts.
+#include <cstdint>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "calibrate/personalize.h"
+#include "calibrate/real_eval.h"
+
+namespace glove::cli {
+
+struct FitArgs {
+  int tile = RealEvalOptions{}.tile;
+  int max_iterations = CalibrationOptions::default_solver_options().max_iterations;
+  std::uint64_t seed = PoseInitOptions{}.seed;
+  int init_restarts = RealEvalOptions{}.init.restarts;
+  bool no_reinit = false;
+  std::vector<double> step_scales = PersonalizationOptions{}.calibration.step_scales;
+  int polish_rounds = PersonalizationOptions{}.polish_rounds;
+
+  // The initializer's settings: RealEvalOptions' (three restarts), scoring at the fit's tile.
+  PoseInitOptions init() const;
+  // The pipeline's settings, its searches seeded as the initializer.
+  PersonalizationOptions fit() const;
+};
+
+// Adds --tile, --max-iterations, --seed, --init-restarts, --step-scales, --polish-rounds and
+// --no-reinit to `c`.
+void add_fit_options(CLI::App* c, FitArgs& a);
+
+}  // namespace glove::cli

@@ -1,0 +1,94 @@
+#include "calibrate/personalize.h"
+
+#include <cstdio>
+
+namespace glove {
+namespace {
+
+// The searches score with calibrate()'s prior and λ, so their energies compare with the fit's.
+PoseInitOptions search_options(const PosePrior& prior, const PersonalizationOptions& o) {
+  PoseInitOptions s = o.search;
+  s.prior = &prior;
+  s.prior_weight = o.calibration.energy.prior_weight;
+  return s;
+}
+
+double lifted(const LiftedEnergy::FrameEnergy& e) { return e.golden + e.prior; }
+
+}  // namespace
+
+int polish_poses(CalibrationResult& fit, const HandModel& model,
+                 std::span<const CalibrationFrame> frames, const PosePrior& prior,
+                 const PersonalizationOptions& o) {
+  if (o.polish_rounds <= 0) return 0;
+  const PoseInitOptions po = search_options(prior, o);
+  int changed = 0;
+  for (size_t f = 0; f < frames.size(); ++f) {
+    double e = 0;
+    const Pose p = polish_pose(frames[f], model, fit.beta, fit.poses[f], o.polish_rounds, po, &e);
+    if (e >= lifted(fit.energies_final[f])) continue;
+    const double pri = po.prior_weight * prior.energy(p);
+    fit.poses[f] = p;
+    fit.energies_final[f] = {e - pri, pri};
+    ++changed;
+  }
+  return changed;
+}
+
+PersonalizationResult personalize(const HandModel& model, std::span<const CalibrationFrame> frames,
+                                  const PosePrior& prior, const PersonalizationOptions& o,
+                                  const Eigen::VectorXd& beta_init,
+                                  std::span<const std::string> names) {
+  auto log = [&](const std::string& s) {
+    if (o.log) o.log(s);
+  };
+  auto name = [&](size_t f) {
+    return f < names.size() ? names[f] : "frame " + std::to_string(f + 1);
+  };
+  PersonalizationResult r;
+  r.fit = calibrate(model, frames, prior, o.calibration, beta_init);
+  if (o.reinit) {
+    log("first fit: " + r.fit.summary.brief_report());
+    const CalibrationResult& first = r.fit;
+    const PoseInitOptions so = search_options(prior, o);
+    std::vector<CalibrationFrame> re(frames.begin(), frames.end());
+    for (size_t f = 0; f < re.size(); ++f) {
+      PoseInitReport rep;
+      re[f].initial_pose = refine_pose(frames[f], model, first.beta, first.poses[f], so, &rep);
+      char line[256];
+      std::snprintf(line, sizeof line, "re-init %s: energy %.4g -> %.4g, %.2f s",
+                    name(f).c_str(), lifted(first.energies_final[f]), rep.energy, rep.seconds);
+      log(line);
+    }
+    CalibrationResult second = calibrate(model, re, prior, o.calibration, first.beta);
+    r.reinit_run = true;
+    r.first_energy = first.summary.final_energy;
+    r.reinit_energy = second.summary.final_energy;
+    r.first_iterations = first.summary.iterations;
+    r.reinit_iterations = second.summary.iterations;
+    r.reinit_kept = r.reinit_energy < r.first_energy;
+    log("re-initialized fit: " + second.summary.brief_report() +
+        (r.reinit_kept ? "; kept" : "; the first kept"));
+    if (r.reinit_kept) {
+      LevenbergMarquardtSummary both = first.summary;
+      both.append(second.summary);
+      second.summary = std::move(both);
+      second.beta_initial = first.beta_initial;
+      second.poses_initial = first.poses_initial;
+      second.energies_initial = first.energies_initial;
+      second.tiles_rendered += first.tiles_rendered;
+      r.fit = std::move(second);
+    }
+  }
+  r.polished_frames = polish_poses(r.fit, model, frames, prior, o);
+  if (r.polished_frames > 0) {
+    r.fit.summary.final_energy = 0;
+    for (const auto& e : r.fit.energies_final) r.fit.summary.final_energy += lifted(e);
+  }
+  if (o.polish_rounds > 0)
+    log("polish: " + std::to_string(r.polished_frames) + " of " + std::to_string(frames.size()) +
+        " poses lowered");
+  return r;
+}
+
+}  // namespace glove

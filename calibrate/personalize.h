@@ -1,0 +1,72 @@
+#pragma once
+// The whole fit of prepared frames, as `glove calibrate` and `glove eval real` run it
+// (docs/calibrate.md, "The fitting pipeline"):
+//   1. calibrate() from the frames' initial poses (coarse-to-fine steps by default);
+//   2. re-search every frame's pose with the fitted β (refine_pose: the global and the digit
+//      search and a pose-only LM, from the fitted pose), calibrate() again from there, and keep
+//      that fit when its lifted energy is lower: the initializer chose the fingers for β_mean;
+//   3. polish every pose derivatively free (polish_pose) where the LM stopped on a silhouette
+//      step, each kept only when its energy is lower.
+// With calibration.energy.optimize_shape = false it is the same pipeline for a fixed shape:
+// `glove eval real`'s template fit, so both fits get the same searches.
+#include <functional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "calibrate/calibrator.h"
+#include "calibrate/pose_init.h"
+
+namespace glove {
+
+struct PersonalizationOptions {
+  // The LM at the paper's finite-difference steps, then at 1/2 and 1/4 of them, each from where
+  // the last stopped: on hadjust-user1 the lifted energy 1.885e-3 -> 1.853e-3 and the depth MAE
+  // 6.37 -> 6.07 mm against {1} alone, the IoU within ±0.006 per frame (docs/init.md).
+  CalibrationOptions calibration = [] {
+    CalibrationOptions c;
+    c.step_scales = {1.0, 0.5, 0.25};
+    return c;
+  }();
+  // Step 2 (false: the first calibration is the result).
+  bool reinit = true;
+  // Rounds of polish_pose per frame in step 3 (0: off).
+  int polish_rounds = 10;
+  // Settings of the searches in steps 2 and 3 (refine_pose, polish_pose): their tile is the
+  // frames', and their prior and λ are calibrate()'s, so every energy compared is one energy.
+  PoseInitOptions search;
+  // Called with a line of progress ("re-init frame 3: ..."), if set.
+  std::function<void(const std::string&)> log;
+};
+
+struct PersonalizationResult {
+  // The fit kept. When the re-initialized run is kept, its summary (iterations, steps, history)
+  // and its start are the first run's followed by the second's, so a report shows the whole LM
+  // effort. energies_final and summary.final_energy are the result's, after the polish (the
+  // LM's own last energies are first_energy and reinit_energy).
+  CalibrationResult fit;
+  // Step 2: whether it ran, whether its fit was kept, the lifted energy at the end of each
+  // calibration (before the polish) and each one's LM iterations.
+  bool reinit_run = false, reinit_kept = false;
+  double first_energy = 0, reinit_energy = 0;
+  int first_iterations = 0, reinit_iterations = 0;
+  int polished_frames = 0;  // frames whose pose the polish changed
+};
+
+// Runs steps 1-3 on `frames` (tiles of one size with initial poses), from β = beta_init (β_mean
+// when empty). `names` name the frames in the log lines (frame numbers from 1 when empty).
+// Throws glove::Error as calibrate() does.
+PersonalizationResult personalize(const HandModel& model, std::span<const CalibrationFrame> frames,
+                                  const PosePrior& prior, const PersonalizationOptions& options,
+                                  const Eigen::VectorXd& beta_init = {},
+                                  std::span<const std::string> names = {});
+
+// Step 3 alone: polish_pose on every pose of `fit` with its β; energies_final follows. Returns
+// the number of poses it changed.
+int polish_poses(CalibrationResult& fit, const HandModel& model,
+                 std::span<const CalibrationFrame> frames, const PosePrior& prior,
+                 const PersonalizationOptions& options);
+
+}  // namespace glove
