@@ -62,8 +62,10 @@ void run_calibrate(const CalibrateArgs& a) {
   PoseInitOptions io = a.fit.init();
   io.prior = &prior;
   io.prior_weight = a.lambda;
+  int initialized = 0;
   for (LoadedFrame& f : set.frames) {
     if (f.initial_pose) continue;
+    ++initialized;
     PoseInitReport rep;
     f.initial_pose = initialize_pose(f, model, beta0, io, &rep);
     std::fprintf(stderr, "calibrate: %s: initialized pose, energy %.4g (%.2f s)\n", f.name.c_str(),
@@ -121,6 +123,7 @@ void run_calibrate(const CalibrateArgs& a) {
   m["seconds_per_iteration"] = seconds / std::max(1, r.summary.iterations);
   m["tiles_rendered"] = r.tiles_rendered;
   m["per_frame"] = nlohmann::json::parse(energies.dump());
+  m["init"] = {{"frames_initialized", initialized}, {"restarts", io.restarts}, {"seed", io.seed}};
   m["step_scales"] = po.calibration.step_scales;
   m["reinit"] = {{"run", pr.reinit_run},
                  {"kept", pr.reinit_kept},
@@ -159,9 +162,9 @@ void run_calibrate(const CalibrateArgs& a) {
   std::printf("beta  %s  (%zu frames, %.3f s)\n", format_vector(r.beta).c_str(), frames.size(),
               seconds);
   const std::string meshes =
-      frames.size() == 1 ? "frame_0.ply/.obj"
-                         : "frame_0.ply/.obj .. frame_" + std::to_string(frames.size() - 1) +
-                               ".ply/.obj";
+      frames.size() == 1
+          ? "frame_0.ply/.obj"
+          : "frame_0.ply/.obj .. frame_" + std::to_string(frames.size() - 1) + ".ply/.obj";
   std::printf("wrote %s/personalized.json, rest.ply/.obj, %s, metrics.json and report.html\n",
               dir.c_str(), meshes.c_str());
 }

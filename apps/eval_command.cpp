@@ -159,7 +159,8 @@ void run_eval_real(const EvalRealArgs& a) {
   m["frames"] = set.frames.size();
   m["K"] = a.K;
   m["tile_size"] = a.fit.tile;
-  m["init"] = {{"seconds", r.init_seconds}, {"seed", a.fit.seed}, {"restarts", a.fit.init_restarts}};
+  m["init"] = {
+      {"seconds", r.init_seconds}, {"seed", a.fit.seed}, {"restarts", a.fit.init_restarts}};
   m["polish_rounds"] = o.fit.polish_rounds;
   nlohmann::ordered_json init_frames = nlohmann::ordered_json::array();
   for (size_t f = 0; f < r.init.size(); ++f)
@@ -343,8 +344,8 @@ void run_eval_real(const EvalRealArgs& a) {
               Pe.at_mask_edge, edge_percent(Te).c_str(), edge_percent(Pe).c_str());
   std::printf("beta  %s; init %.1f s, template %.1f s, personalized %.1f s\n",
               format_vector(P.result.beta).c_str(), r.init_seconds, T.seconds, P.seconds);
-  for (const auto& [label, p] : {std::pair{"template", &r.template_steps},
-                                 std::pair{"personalized", &r.personalized_steps}})
+  for (const auto& [label, p] :
+       {std::pair{"template", &r.template_steps}, std::pair{"personalized", &r.personalized_steps}})
     if (p->reinit_run)
       std::printf("%s fit re-initialized with its beta: energy %.4g -> %.4g, %s\n", label,
                   p->first_energy, p->reinit_energy, p->reinit_kept ? "kept" : "first fit kept");

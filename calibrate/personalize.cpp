@@ -56,8 +56,8 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
       PoseInitReport rep;
       re[f].initial_pose = refine_pose(frames[f], model, first.beta, first.poses[f], so, &rep);
       char line[256];
-      std::snprintf(line, sizeof line, "re-init %s: energy %.4g -> %.4g, %.2f s",
-                    name(f).c_str(), lifted(first.energies_final[f]), rep.energy, rep.seconds);
+      std::snprintf(line, sizeof line, "re-init %s: energy %.4g -> %.4g, %.2f s", name(f).c_str(),
+                    lifted(first.energies_final[f]), rep.energy, rep.seconds);
       log(line);
     }
     CalibrationResult second = calibrate(model, re, prior, o.calibration, first.beta);

@@ -60,8 +60,7 @@ TEST(Personalize, EachStepOnlyLowersTheEnergy) {
   EXPECT_LE(sum(r.fit.energies_final), lm_last * (1 + 1e-12));
   EXPECT_NEAR(r.fit.summary.final_energy, sum(r.fit.energies_final), 1e-15);
   EXPECT_LT(r.fit.summary.final_energy, r.fit.summary.initial_energy);
-  if (r.reinit_kept)
-    EXPECT_EQ(r.fit.summary.iterations, r.first_iterations + r.reinit_iterations);
+  if (r.reinit_kept) EXPECT_EQ(r.fit.summary.iterations, r.first_iterations + r.reinit_iterations);
   EXPECT_GE(r.polished_frames, 0);
   EXPECT_LE(r.polished_frames, 2);
   // The fit's start is the frames' own, whichever run was kept.

@@ -82,9 +82,13 @@ class CliCalibrate : public testing_support::TempDirTest {
   RunResult run(const std::string& args) const {
     return testing_cli::run_glove(args, path("stdout"), path("stderr"));
   }
-  std::string calibrate_args(const std::string& frames, const std::string& out) const {
+  // A small calibration. The tests of what the command reads and writes run the paper's single
+  // LM (fast); `pipeline` runs the whole default pipeline (calibrate/personalize.h).
+  std::string calibrate_args(const std::string& frames, const std::string& out,
+                             bool pipeline = false) const {
     return "calibrate --frames '" + frames + "' --K 2 --tile 64 --max-iterations 3 --out '" + out +
-           "'";
+           "'" +
+           (pipeline ? "" : " --step-scales 1 --no-reinit --polish-rounds 0 --init-restarts 1");
   }
   // Runs a calibration that must fail naming `subject`, and must leave no result behind.
   void expect_refused(const std::string& subject, const std::string& problem) const {
@@ -102,7 +106,7 @@ class CliCalibrate : public testing_support::TempDirTest {
 
 TEST_F(CliCalibrate, CalibratesATinyManifest) {
   const std::string out = path("out");
-  const RunResult r = run(calibrate_args(path("manifest.json"), out));
+  const RunResult r = run(calibrate_args(path("manifest.json"), out, true));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   for (const char* f : {"personalized.json", "rest.ply", "rest.obj", "frame_0.ply", "frame_1.obj",
                         "metrics.json", "report.html"})
@@ -137,8 +141,7 @@ TEST_F(CliCalibrate, CalibratesATinyManifest) {
 // The paper's schedule alone: one LM run at Table 1's steps, no re-initialization, no polish.
 TEST_F(CliCalibrate, RunsThePapersScheduleAlone) {
   const std::string out = path("out");
-  const RunResult r = run(calibrate_args(path("manifest.json"), out) +
-                          " --step-scales 1 --no-reinit --polish-rounds 0");
+  const RunResult r = run(calibrate_args(path("manifest.json"), out));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const json p = json::parse(slurp(out + "/personalized.json"));
   const json m = json::parse(slurp(out + "/metrics.json"));
@@ -244,6 +247,9 @@ TEST_F(CliCalibrate, InitializesFramesWithoutPoses) {
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("frame 2: initialized pose"), std::string::npos) << r.err;
   EXPECT_TRUE(std::filesystem::exists(path("out") + "/personalized.json"));
+  const json m = json::parse(slurp(path("out") + "/metrics.json"));
+  EXPECT_EQ(m.at("init").at("frames_initialized"), 1);
+  EXPECT_EQ(m.at("init").at("restarts"), 1);  // --init-restarts 1 of calibrate_args
 }
 
 // CLI11's number checks let "nan" through; every floating-point option refuses it.
