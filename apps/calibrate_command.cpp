@@ -45,9 +45,9 @@ void run_calibrate(const CalibrateArgs& a) {
                                   set.frames.front().name + "'s; calibrate one hand at a time");
   }
   std::vector<std::string> inputs = frame_set_files(set);
-  std::vector<std::string> outputs = {
-      "personalized.json", "metrics.json",    "report.html",         "rest.ply",
-      "rest.obj",          "convergence.png", "heatmap_initial.png", "heatmap_final.png"};
+  std::vector<std::string> outputs = {"personalized.json",  "metrics.json",     "report.html",
+                                      "rest.ply",           "rest.obj",         "convergence.png",
+                                      "heatmap_signed.png", "heatmap_final.png"};
   inputs.push_back(a.prior);
   const int F = static_cast<int>(set.frames.size());
   for (const char* ext : {".ply", ".obj"})

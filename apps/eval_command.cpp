@@ -125,7 +125,7 @@ void run_eval_real(const EvalRealArgs& a) {
                                   " has no mask; `glove eval real` measures the fit against "
                                   "the mask, so every frame needs one");
   std::vector<std::string> outputs = {"metrics.json",      "report.html",
-                                      "convergence.png",   "heatmap_initial.png",
+                                      "convergence.png",   "heatmap_signed.png",
                                       "heatmap_final.png", "personalized.json"};
   for (const char* stem : {"overlay_", "silhouette_"})
     for (std::string& n : numbered_names(stem, static_cast<int>(set.frames.size()), ".png"))

@@ -143,4 +143,23 @@ Eigen::VectorXd rest_vertex_errors(const HandModel& model, const Eigen::VectorXd
   return (a - b).colwise().norm().transpose();
 }
 
+Eigen::VectorXd rest_normal_displacements(const HandModel& model, const Eigen::VectorXd& beta,
+                                          const Eigen::VectorXd& beta_ref) {
+  const Eigen::Matrix3Xd a = model.shape_basis().vertices(beta);
+  const Eigen::Matrix3Xd ref = model.shape_basis().vertices(beta_ref);
+  const Eigen::Matrix3Xi& tris = model.hand_template().triangles;
+  Eigen::Matrix3Xd n = Eigen::Matrix3Xd::Zero(3, ref.cols());
+  for (int t = 0; t < tris.cols(); ++t) {
+    const Eigen::Vector3d p = ref.col(tris(0, t)), q = ref.col(tris(1, t)), r = ref.col(tris(2, t));
+    const Eigen::Vector3d area_normal = (q - p).cross(r - p);  // counter-clockwise from outside
+    for (int k = 0; k < 3; ++k) n.col(tris(k, t)) += area_normal;
+  }
+  Eigen::VectorXd d(ref.cols());
+  for (Eigen::Index i = 0; i < ref.cols(); ++i) {
+    const double len = n.col(i).norm();
+    d[i] = len > 0 ? (a.col(i) - ref.col(i)).dot(n.col(i) / len) : 0.0;
+  }
+  return d;
+}
+
 }  // namespace glove

@@ -75,4 +75,10 @@ SyntheticRun run_synthetic_experiment(const HandModel& model, const PosePrior& p
 Eigen::VectorXd rest_vertex_errors(const HandModel& model, const Eigen::VectorXd& beta,
                                    const Eigen::VectorXd& beta_gt);
 
+// Per-vertex displacement from V(β_ref) to V(β) along V(β_ref)'s outward vertex normal (area
+// weighted over the template's triangles), rest pose, metres: > 0 where the shape β lies outside
+// the reference surface (flesh added), < 0 inside it.
+Eigen::VectorXd rest_normal_displacements(const HandModel& model, const Eigen::VectorXd& beta,
+                                          const Eigen::VectorXd& beta_ref);
+
 }  // namespace glove

@@ -52,6 +52,19 @@ Rgb8 viridis(double t) {
   return {mix(a.r, b.r), mix(a.g, b.g), mix(a.b, b.b)};
 }
 
+// Three stops, linear in RGB between them: the end colours of Moreland's cool-warm map and a
+// light grey at the middle, so 0 reads as "no change" on a white page and the two signs as the
+// two hues at equal lightness steps.
+Rgb8 diverging(double t) {
+  static constexpr Rgb8 kLow{59, 76, 192}, kMid{221, 221, 221}, kHigh{180, 4, 38};
+  const Rgb8 a = t < 0.5 ? kLow : kMid, b = t < 0.5 ? kMid : kHigh;
+  const double f = t < 0.5 ? 2 * t : 2 * t - 1;
+  const auto mix = [f](std::uint8_t x, std::uint8_t y) {
+    return static_cast<std::uint8_t>(std::lround(x + f * (y - x)));
+  };
+  return {mix(a.r, b.r), mix(a.g, b.g), mix(a.b, b.b)};
+}
+
 }  // namespace
 
 Rgb8 colormap(Colormap map, double t) {
@@ -65,6 +78,8 @@ Rgb8 colormap(Colormap map, double t) {
       const std::uint8_t v = to_byte(t);
       return {v, v, v};
     }
+    case Colormap::kDiverging:
+      return diverging(t);
   }
   return {};
 }

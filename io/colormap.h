@@ -18,6 +18,8 @@ enum class Colormap {
   kTurbo,    // Google's Turbo rainbow (polynomial fit); high contrast for depth
   kViridis,  // perceptually uniform, colour-blind safe; for magnitudes
   kGrey,     // black to white
+  // Blue through light grey to red, symmetric about t = 0.5: for signed values (0 at the middle).
+  kDiverging,
 };
 
 inline constexpr Rgb8 kInvalidGrey{128, 128, 128};

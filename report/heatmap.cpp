@@ -27,8 +27,8 @@ struct View {
 // from the interpolated value, shaded by the interpolated normal, antialiased by supersampling.
 SurfacePtr render_view(const Eigen::Matrix3Xd& verts, const Eigen::Matrix3Xd& normals,
                        const Eigen::Matrix3Xi& tris, const Eigen::VectorXd& value, double vmax,
-                       const View& view, const Eigen::Vector2d& centre, double scale, int w,
-                       int h) {
+                       bool signed_values, const View& view, const Eigen::Vector2d& centre,
+                       double scale, int w, int h) {
   const int W = w * kSupersample, H = h * kSupersample;
   const double s = scale * kSupersample;
   const int n = int(verts.cols());
@@ -70,7 +70,8 @@ SurfacePtr render_view(const Eigen::Matrix3Xd& verts, const Eigen::Matrix3Xd& no
         const size_t i = size_t(v) * W + u;
         if (z >= zbuf[i]) continue;
         zbuf[i] = float(z);
-        tbuf[i] = float((wa * value[a] + wb * value[b] + wc * value[c]) / vmax);
+        const double t = (wa * value[a] + wb * value[b] + wc * value[c]) / vmax;
+        tbuf[i] = float(signed_values ? 0.5 + 0.5 * t : t);
         sbuf[i] = float(wa * shade[a] + wb * shade[b] + wc * shade[c]);
       }
   }
@@ -80,7 +81,8 @@ SurfacePtr render_view(const Eigen::Matrix3Xd& verts, const Eigen::Matrix3Xd& no
   unsigned char* data = cairo_image_surface_get_data(out.s);
   const int stride = cairo_image_surface_get_stride(out.s);
   std::array<Rgb8, 256> lut;
-  for (int k = 0; k < 256; ++k) lut[k] = colormap(Colormap::kTurbo, k / 255.0);
+  const Colormap map = signed_values ? Colormap::kDiverging : Colormap::kTurbo;
+  for (int k = 0; k < 256; ++k) lut[k] = colormap(map, k / 255.0);
   constexpr double kSamples = kSupersample * kSupersample;
   for (int v = 0; v < h; ++v) {
     auto* row = reinterpret_cast<std::uint32_t*>(data + size_t(v) * stride);
@@ -110,7 +112,8 @@ SurfacePtr render_view(const Eigen::Matrix3Xd& verts, const Eigen::Matrix3Xd& no
 void write_vertex_heatmap_png(const std::string& path, const HandModel& model,
                               const Eigen::VectorXd& beta,
                               const Eigen::VectorXd& per_vertex_error_m, double vmax_m,
-                              const std::string& title, const std::string& value_name) {
+                              const std::string& title, const std::string& value_name,
+                              bool signed_values) {
   const int m = model.subdivision().num_coarse_vertices();
   if (beta.size() != model.num_shape_params())
     throw Error(path, format("heat map needs %d shape parameters, got %d", model.num_shape_params(),
@@ -166,7 +169,9 @@ void write_vertex_heatmap_png(const std::string& path, const HandModel& model,
   const double scale = (view_h - 24) / hmax;
   const int view_w = std::clamp(int(std::ceil(wmax * scale)) + 24, 200, 440);
 
-  const double vmax = vmax_m > 0 ? vmax_m : std::max(per_vertex_error_m.maxCoeff(), 1e-6);
+  const double largest =
+      signed_values ? per_vertex_error_m.cwiseAbs().maxCoeff() : per_vertex_error_m.maxCoeff();
+  const double vmax = vmax_m > 0 ? vmax_m : std::max(largest, 1e-6);
   const int top = 54, bar_w = 120, bottom = 62;
   Canvas canvas(2 * view_w + bar_w + 20, top + view_h + bottom);
   cairo_t* cr = canvas.cr();
@@ -177,33 +182,38 @@ void write_vertex_heatmap_png(const std::string& path, const HandModel& model,
     draw_text(cr, title, 0.5 * canvas.width(), 16, size, 0.5, 0, true);
   }
   for (size_t i = 0; i < views.size(); ++i) {
-    const SurfacePtr img =
-        render_view(verts, normals, tris, value, vmax, views[i], centres[i], scale, view_w, view_h);
+    const SurfacePtr img = render_view(verts, normals, tris, value, vmax, signed_values, views[i],
+                                       centres[i], scale, view_w, view_h);
     const double x0 = 10 + double(i) * view_w;
     cairo_set_source_surface(cr, img.s, x0, top);
     cairo_paint(cr);
     set_colour(cr, kTextColour);
     draw_text(cr, views[i].label, x0 + 0.5 * view_w, top + view_h + 6, 13, 0.5, 0);
   }
+  const Colormap map = signed_values ? Colormap::kDiverging : Colormap::kTurbo;
   draw_colorbar(
       cr, 2 * view_w + 30, top + 20, 20, view_h - 40,
-      [](double t) { return to_colour(colormap(Colormap::kTurbo, t)); }, 0, vmax * 1000,
-      value_name + " [mm]");
+      [map](double t) { return to_colour(colormap(map, t)); }, signed_values ? -vmax * 1000 : 0,
+      vmax * 1000, value_name + " [mm]");
   set_colour(cr, kTextColour);
-  draw_text(cr,
-            format(
-                "mean %.2f mm    median %.2f mm    max %.2f mm    (%d vertices)%s",
-                per_vertex_error_m.mean() * 1000,
-                [&] {
-                  std::vector<double> v(per_vertex_error_m.data(), per_vertex_error_m.data() + m);
-                  std::nth_element(v.begin(), v.begin() + m / 2, v.end());
-                  return v[m / 2] * 1000;
-                }(),
-                per_vertex_error_m.maxCoeff() * 1000, m,
-                per_vertex_error_m.maxCoeff() > vmax * (1 + 1e-9)
-                    ? format("; colours clipped at %.2f mm", vmax * 1000).c_str()
-                    : ""),
-            0.5 * canvas.width(), top + view_h + 34, 12, 0.5, 0);
+  const std::string clipped = largest > vmax * (1 + 1e-9)
+                                  ? format("; colours clipped at %.2f mm", vmax * 1000)
+                                  : std::string();
+  std::string stats;
+  if (signed_values) {
+    stats = format(
+        "mean %+.2f mm    most negative %+.2f mm    most positive %+.2f mm    (%d "
+        "vertices)%s",
+        per_vertex_error_m.mean() * 1000, per_vertex_error_m.minCoeff() * 1000,
+        per_vertex_error_m.maxCoeff() * 1000, m, clipped.c_str());
+  } else {
+    std::vector<double> v(per_vertex_error_m.data(), per_vertex_error_m.data() + m);
+    std::nth_element(v.begin(), v.begin() + m / 2, v.end());
+    stats = format("mean %.2f mm    median %.2f mm    max %.2f mm    (%d vertices)%s",
+                   per_vertex_error_m.mean() * 1000, v[m / 2] * 1000,
+                   per_vertex_error_m.maxCoeff() * 1000, m, clipped.c_str());
+  }
+  draw_text(cr, stats, 0.5 * canvas.width(), top + view_h + 34, 12, 0.5, 0);
   canvas.write_png(path);
 }
 

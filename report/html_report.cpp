@@ -168,21 +168,35 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
     write_convergence_png(at("convergence.png"), res.summary, gt);
     written.push_back("convergence.png");
   }
+  // With ground truth: the error before and after (paper Fig. 7), on one colour scale. Without
+  // it the start is the template, whose distance to itself is zero everywhere: the calibrated
+  // shape's distance to the template and, signed along the template's normals, where it lies
+  // outside (flesh added) or inside the template's surface.
   const Eigen::VectorXd reference = in.beta_gt ? *in.beta_gt : model.mean_shape();
   const Eigen::VectorXd err0 = rest_vertex_errors(model, res.beta_initial, reference);
   const Eigen::VectorXd err1 = rest_vertex_errors(model, res.beta, reference);
-  // One colour scale for both, so the two maps compare by eye.
-  const double vmax = std::max({err0.maxCoeff(), err1.maxCoeff(), 1e-4});
-  const std::string what = in.beta_gt
-                               ? "distance to ground truth |V(\u03b2) \u2212 V(\u03b2_gt)|"
-                               : "difference from template |V(\u03b2) \u2212 V(\u03b2_mean)|";
-  const std::string bar = in.beta_gt ? "vertex error" : "distance to template";
-  write_vertex_heatmap_png(at("heatmap_initial.png"), model, res.beta_initial, err0, vmax,
-                           "Initial shape: " + what, bar);
-  write_vertex_heatmap_png(at("heatmap_final.png"), model, res.beta, err1, vmax,
-                           "Calibrated shape: " + what, bar);
-  written.push_back("heatmap_initial.png");
-  written.push_back("heatmap_final.png");
+  if (in.beta_gt) {
+    const double vmax = std::max({err0.maxCoeff(), err1.maxCoeff(), 1e-4});
+    const std::string what = "distance to ground truth |V(\u03b2) \u2212 V(\u03b2_gt)|";
+    write_vertex_heatmap_png(at("heatmap_initial.png"), model, res.beta_initial, err0, vmax,
+                             "Initial shape: " + what, "vertex error");
+    write_vertex_heatmap_png(at("heatmap_final.png"), model, res.beta, err1, vmax,
+                             "Calibrated shape: " + what, "vertex error");
+    written.push_back("heatmap_initial.png");
+    written.push_back("heatmap_final.png");
+  } else {
+    const Eigen::VectorXd along = rest_normal_displacements(model, res.beta, reference);
+    const double vmax = std::max(err1.maxCoeff(), 1e-4);
+    write_vertex_heatmap_png(at("heatmap_final.png"), model, res.beta, err1, vmax,
+                             "Calibrated shape: distance to the template |V(\u03b2) \u2212 "
+                             "V(\u03b2_mean)|",
+                             "distance to template");
+    write_vertex_heatmap_png(at("heatmap_signed.png"), model, res.beta, along, vmax,
+                             "Calibrated shape: outside (+) or inside (\u2212) the template",
+                             "along the template's normal", true);
+    written.push_back("heatmap_final.png");
+    written.push_back("heatmap_signed.png");
+  }
   const std::vector<int> shown = evenly_spaced_frames(F, in.max_overlays);
   for (int f : shown) {
     const std::string name = format("overlay_%d.png", f);
@@ -268,13 +282,22 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
         << format("%.4f", std::abs(res.beta[k] - (*in.beta_gt)[k])) << "</td>";
     h << "</tr>\n";
   }
-  h << "</tbody></table>\n<div class=\"row\">\n"
-    << "<figure><img src=\"heatmap_initial.png\" alt=\"initial shape heat map\"></figure>\n"
-    << "<figure><img src=\"heatmap_final.png\" alt=\"calibrated shape heat map\"></figure>\n"
-    << "</div>\n<p class=\"sub\">Rest-pose mesh V(\u03b2), palm and back, coloured by the "
-    << (in.beta_gt ? "distance of each vertex to its ground-truth position (paper Fig. 7)"
-                   : "distance of each vertex to its template position")
-    << "; both maps share one colour scale.</p>\n";
+  h << "</tbody></table>\n<div class=\"row\">\n";
+  if (in.beta_gt)
+    h << "<figure><img src=\"heatmap_initial.png\" alt=\"initial shape heat map\"></figure>\n"
+      << "<figure><img src=\"heatmap_final.png\" alt=\"calibrated shape heat map\"></figure>\n"
+      << "</div>\n<p class=\"sub\">Rest-pose mesh V(\u03b2), palm and back, coloured by the "
+      << "distance of each vertex to its ground-truth position (paper Fig. 7); both maps share "
+         "one colour scale.</p>\n";
+  else
+    h << "<figure><img src=\"heatmap_final.png\" alt=\"distance to the template\"></figure>\n"
+      << "<figure><img src=\"heatmap_signed.png\" alt=\"signed difference from the "
+         "template\"></figure>\n"
+      << "</div>\n<p class=\"sub\">The calibrated rest-pose mesh V(\u03b2), palm and back. Left: "
+         "the distance of each vertex to its template position. Right: the same difference "
+         "along the template's outward normal, red where the calibrated surface lies outside "
+         "the template's (a larger or thicker hand there), blue where inside, grey where they "
+         "agree; both on one scale in mm.</p>\n";
 
   h << "<h2>Solver</h2>\n<table><tbody>\n";
   row(h, {"termination", html_escape(to_string(s.termination))});

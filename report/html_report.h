@@ -41,10 +41,12 @@ struct CalibrationReportInputs {
   std::vector<Figure> extra_figures;
 };
 
-// Writes into `dir` (created if missing): convergence.png, heatmap_initial.png,
-// heatmap_final.png, overlay_<f>.png for the chosen frames (f = frame index), and report.html,
-// each atomically. Heat maps show |V(β) − V(β_gt)| when beta_gt is given, else how far the shape
-// is from the template, |V(β) − V(β_mean)|; initial and final share one colour scale. Returns
+// Writes into `dir` (created if missing): convergence.png, two heat maps, overlay_<f>.png for
+// the chosen frames (f = frame index), and report.html, each atomically. With beta_gt the heat
+// maps are |V(β) − V(β_gt)| before and after (heatmap_initial.png, heatmap_final.png, one colour
+// scale); without, the calibrated shape against the template: |V(β) − V(β_mean)|
+// (heatmap_final.png) and the same along the template's normals, signed (heatmap_signed.png),
+// on one scale. Returns
 // the names of the files the report links, relative to dir: those it wrote and the caller's
 // extra_figures. Throws glove::Error.
 std::vector<std::string> write_calibration_report(const std::string& dir,

@@ -244,6 +244,15 @@ TEST_F(IoPng, Colormaps) {
   EXPECT_LT(lo.r + lo.g + lo.b, 120);  // dark blue-violet
   EXPECT_GT(hi.r, 3 * hi.b);           // dark red
   EXPECT_GT(mid.g, 200);               // bright green-yellow in the middle
+  // Diverging: blue, a light grey at the middle, red; symmetric in lightness.
+  const Rgb8 dlo = colormap(Colormap::kDiverging, 0.0), dhi = colormap(Colormap::kDiverging, 1.0),
+             dmid = colormap(Colormap::kDiverging, 0.5);
+  EXPECT_GT(dlo.b, 2 * dlo.r);
+  EXPECT_GT(dhi.r, 4 * dhi.b);
+  EXPECT_EQ(dmid, (Rgb8{221, 221, 221}));
+  const Rgb8 q1 = colormap(Colormap::kDiverging, 0.25), q3 = colormap(Colormap::kDiverging, 0.75);
+  EXPECT_GT(q1.b, q1.r);
+  EXPECT_GT(q3.r, q3.b);
 }
 
 TEST_F(IoPng, ColormappedPng) {

@@ -161,11 +161,17 @@ TEST(Report, HandMadeResultWithoutGroundTruth) {
   in.result = &res;
   const fs::path dir = temp_dir("handmade");
   const std::vector<std::string> files = write_calibration_report(dir.string(), in);
-  EXPECT_EQ(files.size(), 5u);
+  // No ground truth and a template start: no initial map (it would be zero everywhere), the
+  // signed one instead.
+  const std::vector<std::string> expected = {"convergence.png", "heatmap_final.png",
+                                             "heatmap_signed.png", "overlay_0.png", "report.html"};
+  EXPECT_EQ(files, expected);
+  EXPECT_FALSE(fs::exists(dir / "heatmap_initial.png"));
   for (const std::string& f : files)
     if (f.ends_with(".png")) expect_png(dir / f);
   const std::string html = read_file((dir / "report.html").string());
   EXPECT_NE(html.find("to its template position"), std::string::npos);
+  EXPECT_NE(html.find("src=\"heatmap_signed.png\""), std::string::npos);
   EXPECT_NE(html.find("1.1000"), std::string::npos);
   EXPECT_EQ(html.find("ground truth</th>"), std::string::npos);
   cleanup(dir);
@@ -208,6 +214,55 @@ TEST(Report, HeatmapColoursTheHandByItsError) {
   const auto [dark1, red1] = dark_and_red_pixels(dir / "full.png");
   EXPECT_GT(dark0 - dark1, 5000) << dark0 << " " << dark1;
   EXPECT_GT(red1 - red0, 5000) << red0 << " " << red1;
+  cleanup(dir);
+}
+
+// The signed map: a thicker hand (β_4 > 0) is red where the template is grey, a thinner one
+// blue; rest_normal_displacements gives the sign.
+TEST(Report, SignedHeatmapShowsWhereTheShapeLiesOutsideTheTemplate) {
+  const fs::path dir = temp_dir("heat_signed");
+  fs::create_directories(dir);
+  const HandModel model = HandModel::load_default(4);
+  const Eigen::VectorXd mean = model.mean_shape();
+  Eigen::VectorXd thick = mean, thin = mean;
+  thick[3] = 2.0;
+  thin[3] = -2.0;
+  const Eigen::VectorXd out = rest_normal_displacements(model, thick, mean);
+  const Eigen::VectorXd in = rest_normal_displacements(model, thin, mean);
+  // Flesh moves away from the bones: outward nearly everywhere, by about 2 × 6 % of the radius.
+  EXPECT_GT(out.mean(), 0.0005);
+  EXPECT_GT((out.array() > 0).count(), 0.95 * double(out.size()));
+  EXPECT_NEAR(in.mean(), -out.mean(), 1e-9);  // linear in β
+  EXPECT_EQ(rest_normal_displacements(model, mean, mean).cwiseAbs().maxCoeff(), 0.0);
+  const double vmax = out.cwiseAbs().maxCoeff();
+  write_vertex_heatmap_png((dir / "out.png").string(), model, thick, out, vmax, "out", "d", true);
+  write_vertex_heatmap_png((dir / "in.png").string(), model, thin, in, vmax, "in", "d", true);
+  write_vertex_heatmap_png((dir / "zero.png").string(), model, mean,
+                           Eigen::VectorXd::Zero(out.size()), vmax, "zero", "d", true);
+  // Pixels clearly red (r − b ≥ 60) and clearly blue (b − r ≥ 60); the colour bar has both.
+  auto red_blue = [](const fs::path& path) {
+    cairo_surface_t* s = cairo_image_surface_create_from_png(path.c_str());
+    const int w = cairo_image_surface_get_width(s), h = cairo_image_surface_get_height(s);
+    const unsigned char* data = cairo_image_surface_get_data(s);
+    const int stride = cairo_image_surface_get_stride(s);
+    long red = 0, blue = 0;
+    for (int v = 0; v < h; ++v)
+      for (int u = 0; u < w; ++u) {
+        const std::uint32_t p = reinterpret_cast<const std::uint32_t*>(data + v * stride)[u];
+        const int r = (p >> 16) & 255, b = p & 255;
+        red += r - b >= 60;
+        blue += b - r >= 60;
+      }
+    cairo_surface_destroy(s);
+    return std::pair{red, blue};
+  };
+  const auto [r0, b0] = red_blue(dir / "zero.png");
+  const auto [r1, b1] = red_blue(dir / "out.png");
+  const auto [r2, b2] = red_blue(dir / "in.png");
+  EXPECT_GT(r1 - r0, 5000) << r0 << " " << r1;
+  EXPECT_GT(b2 - b0, 5000) << b0 << " " << b2;
+  EXPECT_LT(b1 - b0, 1000) << b0 << " " << b1;
+  EXPECT_LT(r2 - r0, 1000) << r0 << " " << r2;
   cleanup(dir);
 }
 
