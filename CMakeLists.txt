@@ -10,8 +10,10 @@ option(GLOVE_NATIVE "Optimize for the building machine's CPU (-march=native)" ON
 option(GLOVE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(GLOVE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(GLOVE_BUILD_BENCH "Build the Google Benchmark programs" ON)
+# The npm package the hand template comes from (scripts/setup installs exactly this version).
+set(GLOVE_TEMPLATE_PACKAGE "@webxr-input-profiles/assets@1.0.20")
 set(GLOVE_HAND_GLB "${CMAKE_SOURCE_DIR}/.deps/webxr-generic-hand/right.glb"
-    CACHE FILEPATH "right.glb of @webxr-input-profiles/assets@1.0.20 (installed by scripts/setup)")
+    CACHE FILEPATH "right.glb of ${GLOVE_TEMPLATE_PACKAGE} (installed by scripts/setup)")
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(TinyGLTF REQUIRED)
@@ -35,7 +37,7 @@ endif()
 
 if(NOT EXISTS "${GLOVE_HAND_GLB}")
   message(FATAL_ERROR "Hand template not found at ${GLOVE_HAND_GLB}. Run scripts/setup first "
-                      "(it installs @webxr-input-profiles/assets@1.0.20), or set GLOVE_HAND_GLB.")
+                      "(it installs ${GLOVE_TEMPLATE_PACKAGE}), or set GLOVE_HAND_GLB.")
 endif()
 
 # One library per layer; each layer links only the layers below it:

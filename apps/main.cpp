@@ -1,6 +1,7 @@
 // glove: hand shape personalization from depth images (Tan et al., CVPR 2016).
 #include <cstdio>
 #include <exception>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
@@ -9,6 +10,8 @@
 
 int main(int argc, char** argv) {
   CLI::App app{"glove: a hand model that fits its user (Tan et al., Fits Like a Glove, CVPR 2016)"};
+  app.set_version_flag("--version", std::string("glove ") + GLOVE_VERSION +
+                                        " (hand template: " GLOVE_TEMPLATE_PACKAGE ", right.glb)");
   app.require_subcommand(1);
   glove::cli::add_demo_command(app);
   glove::cli::add_render_command(app);

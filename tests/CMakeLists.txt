@@ -21,7 +21,9 @@ foreach(src ${srcs})
   endif()
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE ${deps_${layer}} GTest::gtest_main)
-  target_compile_definitions(${name} PRIVATE GLOVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  target_compile_definitions(${name} PRIVATE GLOVE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                                             GLOVE_TEST_VERSION="${PROJECT_VERSION}"
+                                             GLOVE_TEST_TEMPLATE="${GLOVE_TEMPLATE_PACKAGE}")
   if(layer STREQUAL "cli" AND TARGET glove)
     target_compile_definitions(${name} PRIVATE GLOVE_CLI="$<TARGET_FILE:glove>")
     add_dependencies(${name} glove)

@@ -278,6 +278,14 @@ TEST_F(CliCommands, HelpOfEveryCommandIsPlain) {
   EXPECT_FALSE(fs::exists(path("trk"))) << "refused only after the experiment";
 }
 
+// `glove --version` names the version CMake's project() sets and the template's package.
+TEST_F(CliCommands, VersionNamesTheReleaseAndTheTemplate) {
+  const RunResult r = run("--version");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out.rfind(std::string("glove ") + GLOVE_TEST_VERSION, 0), 0u) << r.out;
+  EXPECT_NE(r.out.find(GLOVE_TEST_TEMPLATE), std::string::npos) << r.out;
+}
+
 // Outputs that would fail only at the first write, after the work, are refused before it.
 TEST_F(CliCommands, OutputsThatWouldFailLaterAreRefusedFirst) {
   const std::string render =
