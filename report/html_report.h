@@ -20,8 +20,10 @@ struct CalibrationReportInputs {
   std::span<const CalibrationFrame> frames;   // the calibration's frames, in its order
   const CalibrationResult* result = nullptr;  // required
   std::optional<Eigen::VectorXd> beta_gt;     // known ground truth (synthetic runs)
-  nlohmann::json metrics;        // extra key/values shown as a table (objects are flattened)
-  int max_overlays = 4;          // per-frame figures, for frames spread evenly over the sequence
+  nlohmann::json metrics;  // extra key/values shown as a table (objects are flattened)
+  // Per-frame figures, for frames spread evenly over the sequence: every frame of the demo (5) and
+  // of a typical calibration set (hadjust-user1: 8); 8 of a longer one.
+  int max_overlays = 8;
   double truncation = 0.1;       // √τ of the golden energy the calibration used, metres
   OverlayLabels overlay_labels;  // what "before" and "after" are called in the overlays
   // Result tables the caller computed, shown first, after the summary cards (cells are plain
