@@ -337,6 +337,16 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
       << (have1 ? num(res.energies_final[f].prior) : "\u2013") << "</td></tr>\n";
   }
   h << "</tbody></table>\n";
+  // What the energies' numbers are, so that 1.7e-3 means something.
+  h << "<p class=\"sub\">Units: E<sub>gold</sub> (eq. 4-5) is the mean over the tile's pixels of "
+       "the squared depth residual truncated at \u221a\u03c4 = "
+    << format("%.3g", in.truncation * 100)
+    << " cm, in m\u00b2: a pixel where model and data disagree by \u221a\u03c4 or more, or where "
+       "only one of them has the hand, adds \u03c4 = "
+    << format("%.3g", in.truncation * in.truncation)
+    << " m\u00b2 before the mean, one off by 5 mm adds 2.5e-5 m\u00b2. \u03bb E<sub>prior</sub> "
+       "is the squared Mahalanobis distance of the joint angles from the prior's mean (eq. 7) "
+       "times \u03bb. E\u2032 (eq. 8) is their sum over all frames.</p>\n";
   if (!shown.empty())
     h << "<p class=\"sub\">Per-frame fits (paper Fig. 12): top, the observed depth and the model "
          "before and after calibration on one depth scale; bottom, the model silhouettes over the "

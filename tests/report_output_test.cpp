@@ -115,6 +115,9 @@ TEST(Report, SyntheticCalibrationReport) {
   EXPECT_NE(html.find("Synthetic &lt;test&gt; subject"), std::string::npos);
   EXPECT_NE(html.find("vertex_error_mm.mean"), std::string::npos);
   EXPECT_NE(html.find("unit-test"), std::string::npos);
+  // The energies' units, with the truncation the calibration used.
+  EXPECT_NE(html.find("in m\u00b2"), std::string::npos);
+  EXPECT_NE(html.find("\u221a\u03c4 = 10 cm"), std::string::npos);
   EXPECT_NE(html.find(to_string(res.summary.termination)), std::string::npos);
   EXPECT_EQ(html.find("http://"), std::string::npos);  // self-contained
   EXPECT_EQ(html.find("https://"), std::string::npos);
