@@ -180,24 +180,30 @@ TEST(Report, HandMadeResultWithoutGroundTruth) {
   cleanup(dir);
 }
 
-// Pixels of a PNG that are dark (Turbo's low end, r + g + b < 150), and those whose red exceeds
-// blue by 60 or more (its high end).
-std::pair<long, long> dark_and_red_pixels(const fs::path& path) {
+// The number of pixels of a PNG whose (r, g, b) satisfy `pick`.
+template <class Pick>
+long count_pixels(const fs::path& path, Pick pick) {
   cairo_surface_t* s = cairo_image_surface_create_from_png(path.c_str());
   EXPECT_EQ(cairo_surface_status(s), CAIRO_STATUS_SUCCESS);
   const int w = cairo_image_surface_get_width(s), h = cairo_image_surface_get_height(s);
   const unsigned char* data = cairo_image_surface_get_data(s);
   const int stride = cairo_image_surface_get_stride(s);
-  long dark = 0, red = 0;
+  long n = 0;
   for (int v = 0; v < h; ++v)
     for (int u = 0; u < w; ++u) {
       const std::uint32_t p = reinterpret_cast<const std::uint32_t*>(data + v * stride)[u];
-      const int r = (p >> 16) & 255, g = (p >> 8) & 255, b = p & 255;
-      dark += r + g + b < 150;
-      red += r - b >= 60;
+      n += pick(int((p >> 16) & 255), int((p >> 8) & 255), int(p & 255)) ? 1 : 0;
     }
   cairo_surface_destroy(s);
-  return {dark, red};
+  return n;
+}
+
+// Pixels of a PNG that are dark (Turbo's low end, r + g + b < 150), and those whose red exceeds
+// blue by 60 or more (its high end).
+std::pair<long, long> dark_and_red_pixels(const fs::path& path) {
+  return {count_pixels(path, [](int r, int g, int b) { return r + g + b < 150; }),
+          count_pixels(path, [](int r, int, int b) { return r - b >= 60; })};
+};
 }
 
 // The heat map colours the hand by the error: all zero is Turbo's dark end, all at vmax its red
@@ -244,20 +250,8 @@ TEST(Report, SignedHeatmapShowsWhereTheShapeLiesOutsideTheTemplate) {
                            Eigen::VectorXd::Zero(out.size()), vmax, "zero", "d", true);
   // Pixels clearly red (r − b ≥ 60) and clearly blue (b − r ≥ 60); the colour bar has both.
   auto red_blue = [](const fs::path& path) {
-    cairo_surface_t* s = cairo_image_surface_create_from_png(path.c_str());
-    const int w = cairo_image_surface_get_width(s), h = cairo_image_surface_get_height(s);
-    const unsigned char* data = cairo_image_surface_get_data(s);
-    const int stride = cairo_image_surface_get_stride(s);
-    long red = 0, blue = 0;
-    for (int v = 0; v < h; ++v)
-      for (int u = 0; u < w; ++u) {
-        const std::uint32_t p = reinterpret_cast<const std::uint32_t*>(data + v * stride)[u];
-        const int r = (p >> 16) & 255, b = p & 255;
-        red += r - b >= 60;
-        blue += b - r >= 60;
-      }
-    cairo_surface_destroy(s);
-    return std::pair{red, blue};
+    return std::pair{count_pixels(path, [](int r, int, int b) { return r - b >= 60; }),
+                     count_pixels(path, [](int r, int, int b) { return b - r >= 60; })};
   };
   const auto [r0, b0] = red_blue(dir / "zero.png");
   const auto [r1, b1] = red_blue(dir / "out.png");
