@@ -203,7 +203,6 @@ long count_pixels(const fs::path& path, Pick pick) {
 std::pair<long, long> dark_and_red_pixels(const fs::path& path) {
   return {count_pixels(path, [](int r, int g, int b) { return r + g + b < 150; }),
           count_pixels(path, [](int r, int, int b) { return r - b >= 60; })};
-};
 }
 
 // The heat map colours the hand by the error: all zero is Turbo's dark end, all at vmax its red
