@@ -82,7 +82,9 @@ void run_calibrate(const CalibrateArgs& a) {
 
   PersonalizationOptions po = a.fit.fit();
   po.calibration.energy.prior_weight = a.lambda;
-  po.calibration.solver.callback = progress_printer("calibrate", a.fit.max_iterations);
+  // The bar spans one calibrate() call: a run per step scale.
+  po.calibration.solver.callback = progress_printer(
+      "calibrate", a.fit.max_iterations * static_cast<int>(po.calibration.step_scales.size()));
   po.log = [](const std::string& s) {
     finish_progress();
     std::fprintf(stderr, "calibrate: %s\n", s.c_str());
@@ -120,8 +122,11 @@ void run_calibrate(const CalibrateArgs& a) {
   m["accepted_steps"] = r.summary.accepted_steps;
   m["rejected_steps"] = r.summary.rejected_steps;
   m["seconds"] = seconds;
-  m["seconds_per_iteration"] = seconds / std::max(1, r.summary.iterations);
+  // The LM's own time and tiles (the runs kept), apart from the searches around it.
+  m["lm_seconds"] = r.summary.seconds_total;
+  m["seconds_per_iteration"] = r.summary.seconds_total / std::max(1, r.summary.iterations);
   m["tiles_rendered"] = r.tiles_rendered;
+  m["energy_lm_final"] = pr.lm_energy;
   m["per_frame"] = nlohmann::json::parse(energies.dump());
   m["init"] = {{"frames_initialized", initialized}, {"restarts", io.restarts}, {"seed", io.seed}};
   m["step_scales"] = po.calibration.step_scales;
@@ -158,6 +163,9 @@ void run_calibrate(const CalibrateArgs& a) {
   write_file_atomic(dir + "/personalized.json", personalized.dump(2) + "\n");
 
   std::printf("%s\n", r.summary.brief_report().c_str());
+  if (po.polish_rounds > 0 && pr.polished_frames > 0)
+    std::printf("  of which the pose polish: E' %.6e -> %.6e (%d of %zu poses)\n", pr.lm_energy,
+                r.summary.final_energy, pr.polished_frames, frames.size());
   for (const std::string& w : warnings) std::fprintf(stderr, "calibrate: warning: %s\n", w.c_str());
   std::printf("beta  %s  (%zu frames, %.3f s)\n", format_vector(r.beta).c_str(), frames.size(),
               seconds);
@@ -183,6 +191,11 @@ void add_calibrate_command(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--out", a->out, "output directory")->capture_default_str();
   add_fit_options(c, a->fit);
+  c->footer(
+      "The defaults run the whole pipeline (docs/calibrate.md, \"The fitting pipeline\"; about "
+      "75 s for 8 frames at 320x240 on two cores, most of it the initializer). The paper's "
+      "single LM run alone, in about a second: --step-scales 1 --no-reinit --polish-rounds 0 "
+      "(and --init-restarts 1 for frames without poses).");
   c->add_option("--prior", a->prior, "pose prior JSON from `glove prior fit` (default: built in)");
   c->add_option("--lambda", a->lambda, "pose prior weight lambda_prior of eq. (8)")
       ->check(kFiniteNumber)

@@ -8,6 +8,7 @@
 #include "apps/commands.h"
 #include "apps/output.h"
 #include "calibrate/pose_init.h"
+#include "calibrate/real_eval.h"
 #include "common/error.h"
 #include "io/file.h"
 #include "io/frame_manifest.h"
@@ -20,8 +21,12 @@ namespace {
 struct InitArgs {
   std::string frames, out = "poses.json";
   int K = 5;
-  std::uint64_t seed = PoseInitOptions{}.seed;
-  int tile = PoseInitOptions{}.tile;
+  // The initializer's settings of `glove calibrate` and `glove eval real` (RealEvalOptions::init:
+  // three restarts, scored in 256² tiles), so `glove init` then `glove calibrate` starts the fit
+  // where `glove calibrate` alone would.
+  std::uint64_t seed = RealEvalOptions{}.init.seed;
+  int tile = RealEvalOptions{}.init.tile;
+  int restarts = RealEvalOptions{}.init.restarts;
 };
 
 void run_init(const InitArgs& a) {
@@ -30,9 +35,10 @@ void run_init(const InitArgs& a) {
   check_output_file(a.out, {a.frames});
   const FrameSet set = load_frames(a.frames);
   check_output_file(a.out, frame_set_files(set));
-  PoseInitOptions o;
+  PoseInitOptions o = RealEvalOptions{}.init;
   o.seed = a.seed;
   o.tile = a.tile;
+  o.restarts = a.restarts;
   // The output is itself a frame manifest (absolute paths, inline intrinsics and poses), so
   // `glove calibrate --frames poses.json` takes the initialized poses as they are.
   nlohmann::ordered_json manifest;
@@ -81,6 +87,10 @@ void add_init_command(CLI::App& app) {
       ->capture_default_str();
   c->add_option("--tile", a->tile, "tile size of the scoring")
       ->check(CLI::Range(16, 1024))
+      ->capture_default_str();
+  c->add_option("--restarts", a->restarts,
+                "independent runs of the search per frame, the lowest energy kept")
+      ->check(CLI::Range(1, 100))
       ->capture_default_str();
   c->callback([a] { run_init(*a); });
 }

@@ -26,7 +26,8 @@ int polish_poses(CalibrationResult& fit, const HandModel& model,
   for (size_t f = 0; f < frames.size(); ++f) {
     double e = 0;
     const Pose p = polish_pose(frames[f], model, fit.beta, fit.poses[f], o.polish_rounds, po, &e);
-    if (e >= lifted(fit.energies_final[f])) continue;
+    // Kept only when strictly lower; never over a frame whose energy is not finite.
+    if (!(e < lifted(fit.energies_final[f]))) continue;
     const double pri = po.prior_weight * prior.energy(p);
     fit.poses[f] = p;
     fit.energies_final[f] = {e - pri, pri};
@@ -47,6 +48,13 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
   };
   PersonalizationResult r;
   r.fit = calibrate(model, frames, prior, o.calibration, beta_init);
+  r.lm_energy = r.fit.summary.final_energy;
+  // A start with no finite energy, a user abort or a spent time budget ends the pipeline there,
+  // as it ends calibrate().
+  const TerminationReason t = r.fit.summary.termination;
+  if (t == TerminationReason::kNonFiniteEnergy || t == TerminationReason::kUserAbort ||
+      t == TerminationReason::kTimeBudget)
+    return r;
   if (o.reinit) {
     log("first fit: " + r.fit.summary.brief_report());
     const CalibrationResult& first = r.fit;
@@ -56,8 +64,10 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
       PoseInitReport rep;
       re[f].initial_pose = refine_pose(frames[f], model, first.beta, first.poses[f], so, &rep);
       char line[256];
-      std::snprintf(line, sizeof line, "re-init %s: energy %.4g -> %.4g, %.2f s", name(f).c_str(),
-                    lifted(first.energies_final[f]), rep.energy, rep.seconds);
+      const double before = lifted(first.energies_final[f]);
+      std::snprintf(line, sizeof line, "re-init %s: energy %.6g -> %.6g (%+.2f %%), %.2f s",
+                    name(f).c_str(), before, rep.energy, 100.0 * (rep.energy - before) / before,
+                    rep.seconds);
       log(line);
     }
     CalibrationResult second = calibrate(model, re, prior, o.calibration, first.beta);
@@ -78,6 +88,7 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
       second.energies_initial = first.energies_initial;
       second.tiles_rendered += first.tiles_rendered;
       r.fit = std::move(second);
+      r.lm_energy = r.reinit_energy;
     }
   }
   r.polished_frames = polish_poses(r.fit, model, frames, prior, o);

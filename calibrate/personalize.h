@@ -52,12 +52,15 @@ struct PersonalizationResult {
   bool reinit_run = false, reinit_kept = false;
   double first_energy = 0, reinit_energy = 0;
   int first_iterations = 0, reinit_iterations = 0;
+  // The kept LM fit's lifted energy, before the polish.
+  double lm_energy = 0;
   int polished_frames = 0;  // frames whose pose the polish changed
 };
 
 // Runs steps 1-3 on `frames` (tiles of one size with initial poses), from β = beta_init (β_mean
-// when empty). `names` name the frames in the log lines (frame numbers from 1 when empty).
-// Throws glove::Error as calibrate() does.
+// when empty). `names` name the frames in the log lines (frame numbers from 1 when empty). When
+// step 1 ends on a non-finite start energy, a user abort or the time budget, that fit is the
+// result. Throws glove::Error as calibrate() does.
 PersonalizationResult personalize(const HandModel& model, std::span<const CalibrationFrame> frames,
                                   const PosePrior& prior, const PersonalizationOptions& options,
                                   const Eigen::VectorXd& beta_init = {},

@@ -53,7 +53,7 @@ struct PoseInitOptions {
   int global_branches = 3;  // best first-round candidates also searched with the fingers
   // Derivative-free polish (polish_pose) of the LM's winner, in rounds (0: off). Off by default
   // here: the calibration's LM tends to reject every step from a polished pose, so
-  // calibrate/real_eval.cpp polishes the fitted poses instead.
+  // personalize() (calibrate/personalize.h) polishes the fitted poses instead.
   int polish_iterations = 0;
   int lm_iterations = 40;      // per refinement
   double prior_weight = 1e-7;  // λ_prior, as in calibration
@@ -124,8 +124,8 @@ Pose polish_pose(const CalibrationFrame& tile, const HandModel& model, const Eig
 
 // The later steps of initialize_pose from a given pose, in `tile`: the global pattern search (when
 // o.global_rounds > 0, the default), the digit search, the pose-only LM, and the polish (when
-// o.polish_iterations > 0). For re-initializing with another β (calibrate/real_eval.cpp uses the
-// personalized one). Fills report's digit_energy, energy, golden, hypotheses_rendered and seconds.
+// o.polish_iterations > 0). For re-initializing with another β (personalize() uses the fitted
+// one). Fills report's digit_energy, energy, golden, hypotheses_rendered and seconds.
 Pose refine_pose(const CalibrationFrame& tile, const HandModel& model, const Eigen::VectorXd& beta,
                  const Pose& pose, const PoseInitOptions& o = {}, PoseInitReport* report = nullptr);
 

@@ -84,11 +84,11 @@ void run_holdout(RealEvalResult& r, const HandModel& model, const PosePrior& pri
                  const RealEvalOptions& o, const Log& log) {
   const auto t = std::chrono::steady_clock::now();
   HoldoutEval& h = r.holdout;
-  // The held-out frame's pose gets the template fit's steps but the re-initialization, which the
-  // fold's β (from the initializer's poses) does not get either.
+  // The held-out frame's pose gets every step of the template fit (a pose-only fit with a fixed
+  // β, the re-search and the polish), so the two compare shapes, not searches. The fold's β
+  // itself is one calibrate() from the initializer's poses.
   PersonalizationOptions pose_only = fit_options(o);
   pose_only.calibration.energy.optimize_shape = false;
-  pose_only.reinit = false;
   pose_only.log = nullptr;
   double abs_sum = 0;
   long n = 0;

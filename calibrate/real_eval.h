@@ -42,10 +42,10 @@ struct RealEvalOptions {
   // `search` is replaced by `init`: one set of search settings and one seed for the whole run.
   PersonalizationOptions fit;
   // Leave one out (`glove eval real --holdout`): for every frame, β calibrated on the other
-  // frames (from the initializer's poses, `fit.calibration` as for the main fit, no
-  // re-initialization), then that frame's pose alone fitted with it and polished as the template
-  // fit's are. The template fit (β_mean, poses alone) sees no frame's shape either, so the two
-  // compare how well each shape explains a frame it was not fitted to. Needs two frames or more.
+  // frames (one calibrate() from the initializer's poses with `fit.calibration`), then that
+  // frame's pose alone fitted with it by the template fit's steps (pose-only LM, re-search,
+  // polish). The template fit (β_mean) sees no frame's shape either, so the two compare how well
+  // each shape explains a frame it was not fitted to. Needs two frames or more.
   bool holdout = false;
   // Called with a line of progress ("init frame 3: ...", "template: ...").
   std::function<void(const std::string&)> log;

@@ -30,9 +30,11 @@ struct Small {
     so.seed = 5;
     return make_synthetic_subject(model, PosePrior::default_prior(), so);
   }();
+  // λ ten times the default: the searches must score with the calibration's, not their own.
   PersonalizationOptions options() const {
     PersonalizationOptions o;
     o.calibration.solver.max_iterations = 6;
+    o.calibration.energy.prior_weight = 1e-6;
     o.polish_rounds = 3;
     return o;
   }
@@ -54,17 +56,33 @@ TEST(Personalize, EachStepOnlyLowersTheEnergy) {
   const CalibrationResult first = calibrate(t.model, t.s.frames, prior, o.calibration);
   EXPECT_DOUBLE_EQ(r.first_energy, first.summary.final_energy);
   EXPECT_EQ(r.first_iterations, first.summary.iterations);
-  // The re-initialized fit is kept exactly when it is lower; the polish never raises a frame.
-  EXPECT_EQ(r.reinit_kept, r.reinit_energy < r.first_energy);
-  const double lm_last = r.reinit_kept ? r.reinit_energy : r.first_energy;
-  EXPECT_LE(sum(r.fit.energies_final), lm_last * (1 + 1e-12));
+  // On this subject every step pays (measured: 2.81e-4 -> 1.98e-4 -> 1.84e-4): the re-search's
+  // fit is kept and the polish lowers both frames.
+  ASSERT_TRUE(r.reinit_kept);
+  EXPECT_LT(r.reinit_energy, r.first_energy);
+  EXPECT_EQ(r.lm_energy, r.reinit_energy);
+  EXPECT_EQ(r.polished_frames, 2);
+  EXPECT_LT(sum(r.fit.energies_final), r.lm_energy);
   EXPECT_NEAR(r.fit.summary.final_energy, sum(r.fit.energies_final), 1e-15);
   EXPECT_LT(r.fit.summary.final_energy, r.fit.summary.initial_energy);
-  if (r.reinit_kept) EXPECT_EQ(r.fit.summary.iterations, r.first_iterations + r.reinit_iterations);
-  EXPECT_GE(r.polished_frames, 0);
-  EXPECT_LE(r.polished_frames, 2);
-  // The fit's start is the frames' own, whichever run was kept.
-  EXPECT_EQ(r.fit.poses_initial[1], t.s.frames[1].initial_pose);
+  // The kept fit continues the first: its counts, tiles and start are both runs'.
+  EXPECT_EQ(r.fit.summary.iterations, r.first_iterations + r.reinit_iterations);
+  EXPECT_GT(r.fit.tiles_rendered, first.tiles_rendered);
+  EXPECT_EQ(r.fit.summary.initial_energy, first.summary.initial_energy);
+  for (size_t f = 0; f < 2; ++f) {
+    EXPECT_EQ(r.fit.poses_initial[f], t.s.frames[f].initial_pose);
+    EXPECT_EQ(r.fit.energies_initial[f].golden, first.energies_initial[f].golden);
+  }
+  // energies_final are the energy of (β, poses) as calibrate() scores it, with its λ.
+  CalibrationOptions score = o.calibration;
+  score.solver.max_iterations = 0;
+  std::vector<CalibrationFrame> at = t.s.frames;
+  for (size_t f = 0; f < 2; ++f) at[f].initial_pose = r.fit.poses[f];
+  const CalibrationResult here = calibrate(t.model, at, prior, score, r.fit.beta);
+  for (size_t f = 0; f < 2; ++f) {
+    EXPECT_NEAR(here.energies_initial[f].golden, r.fit.energies_final[f].golden, 1e-12) << f;
+    EXPECT_NEAR(here.energies_initial[f].prior, r.fit.energies_final[f].prior, 1e-15) << f;
+  }
   // The log names the frames it was given.
   bool named = false;
   for (const std::string& s : lines) named = named || s.rfind("re-init b:", 0) == 0;
@@ -89,6 +107,18 @@ TEST(Personalize, WithoutReinitAndPolishItIsCalibrate) {
   EXPECT_EQ(r.fit.beta, c.beta);
   EXPECT_EQ(r.fit.summary.final_energy, c.summary.final_energy);
   for (size_t f = 0; f < 2; ++f) EXPECT_EQ(r.fit.poses[f], c.poses[f]);
+}
+
+// A first fit that ends on a user abort is the result: no re-search, no polish.
+TEST(Personalize, AnAbortedFirstFitEndsThePipeline) {
+  const Small t;
+  PersonalizationOptions o = t.options();
+  o.calibration.solver.callback = [](const IterationRecord& rec) { return rec.iteration < 2; };
+  const PersonalizationResult r = personalize(t.model, t.s.frames, PosePrior::default_prior(), o);
+  EXPECT_EQ(r.fit.summary.termination, TerminationReason::kUserAbort);
+  EXPECT_FALSE(r.reinit_run);
+  EXPECT_EQ(r.polished_frames, 0);
+  EXPECT_EQ(r.fit.summary.iterations, 2);
 }
 
 // eval real's template fit: the same pipeline with the shape held.

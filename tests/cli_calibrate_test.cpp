@@ -127,6 +127,12 @@ TEST_F(CliCalibrate, CalibratesATinyManifest) {
                              ? m.at("reinit").at("reinit_energy").get<double>()
                              : m.at("reinit").at("first_energy").get<double>();
   EXPECT_LE(p.at("summary").at("energy_final").get<double>(), lm_last);
+  EXPECT_EQ(m.at("energy_lm_final").get<double>(), lm_last);
+  // energy_final is the result's: the frames' final energies summed, after the polish.
+  double frames_sum = 0;
+  for (const json& e : p.at("energies"))
+    frames_sum += e.at("golden_final").get<double>() + e.at("prior_final").get<double>();
+  EXPECT_NEAR(p.at("summary").at("energy_final").get<double>(), frames_sum, 1e-15);
   // The fit moves: E below half its start (measured 5.5e-4 -> 1.5e-4 with the LM alone) and
   // β_1 from the template's 1.0 most of the way to the data's 0.95 (measured 0.962).
   EXPECT_LT(p.at("summary").at("energy_final").get<double>(),

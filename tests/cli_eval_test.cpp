@@ -80,8 +80,8 @@ class CliEval : public testing_support::TempDirTest {
 };
 
 TEST_F(CliEval, InitWritesAManifestThatCalibrateTakes) {
-  const RunResult r =
-      run("init --frames '" + path("manifest.json") + "' --out '" + path("poses.json") + "'");
+  const RunResult r = run("init --frames '" + path("manifest.json") + "' --out '" +
+                          path("poses.json") + "' --restarts 1 --tile 128");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("frame 1: energy"), std::string::npos) << r.out;
   const json j = json::parse(slurp(path("poses.json")));
@@ -114,8 +114,8 @@ TEST_F(CliEval, InitKeepsTheDepthFormat) {
       {"frames",
        {{{"depth", "1/nyu.png"},
          {"mask", "1/mask.png"}}}}}.dump(2);
-  RunResult r =
-      run("init --frames '" + path("nyu.json") + "' --out '" + path("nyu_init.json") + "'");
+  RunResult r = run("init --frames '" + path("nyu.json") + "' --out '" + path("nyu_init.json") +
+                    "' --restarts 1 --tile 128");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(json::parse(slurp(path("nyu_init.json"))).at("depth_format"), "nyu");
   r = run("calibrate --frames '" + path("nyu_init.json") +
@@ -198,6 +198,11 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
   EXPECT_GT(first, 0);
   EXPECT_EQ(m.at("personalized").at("iterations").get<int>(),
             re.at("kept").get<bool>() ? first + second : first);
+  // The template fit gets the same steps (calibrate/personalize.h), its shape held.
+  const json& tre = m.at("template").at("reinit");
+  EXPECT_TRUE(tre.at("run").get<bool>());
+  EXPECT_GT(tre.at("first_iterations").get<int>(), 0);
+  EXPECT_EQ(m.at("template").at("beta"), json::array({1.0, 0.0}));
 }
 
 // Leave one out on two frames of a larger hand than the template, in two poses: each frame is

@@ -124,9 +124,27 @@ TEST(Report, SyntheticCalibrationReport) {
   cleanup(dir);
 }
 
+// The number of pixels of a PNG whose (r, g, b) satisfy `pick`.
+template <class Pick>
+long count_pixels(const fs::path& path, Pick pick) {
+  cairo_surface_t* s = cairo_image_surface_create_from_png(path.c_str());
+  EXPECT_EQ(cairo_surface_status(s), CAIRO_STATUS_SUCCESS);
+  const int w = cairo_image_surface_get_width(s), h = cairo_image_surface_get_height(s);
+  const unsigned char* data = cairo_image_surface_get_data(s);
+  const int stride = cairo_image_surface_get_stride(s);
+  long n = 0;
+  for (int v = 0; v < h; ++v)
+    for (int u = 0; u < w; ++u) {
+      const std::uint32_t p = reinterpret_cast<const std::uint32_t*>(data + v * stride)[u];
+      n += pick(int((p >> 16) & 255), int((p >> 8) & 255), int(p & 255)) ? 1 : 0;
+    }
+  cairo_surface_destroy(s);
+  return n;
+}
+
 // A hand-made result without ground truth: template-difference heat maps, no shape panel.
 TEST(Report, HandMadeResultWithoutGroundTruth) {
-  const HandModel model = HandModel::load_default(3);
+  const HandModel model = HandModel::load_default(4);
   CalibrationFrame frame;
   frame.name = "hand-made";
   frame.camera = {48, 40, 60.0, 60.0, 23.5, 19.5, 0.001, Handedness::kRight};
@@ -134,8 +152,9 @@ TEST(Report, HandMadeResultWithoutGroundTruth) {
   frame.initial_pose[kRotX] = -1.4;  // palm towards the camera
   const TileRenderer r(model.triangles(), {}, 48, 40);
   Eigen::VectorXd beta = model.mean_shape();
-  beta[0] = 1.1;
-  beta[1] = 0.7;
+  beta[0] = 1.02;
+  beta[1] = 0.3;
+  beta[3] = 3.0;  // much thicker: the signed map is mostly red
   frame.observed = r.render(model.upsilon(frame.initial_pose, beta), frame.camera);
 
   CalibrationResult res;
@@ -175,27 +194,15 @@ TEST(Report, HandMadeResultWithoutGroundTruth) {
   const std::string html = read_file((dir / "report.html").string());
   EXPECT_NE(html.find("to its template position"), std::string::npos);
   EXPECT_NE(html.find("src=\"heatmap_signed.png\""), std::string::npos);
-  EXPECT_NE(html.find("1.1000"), std::string::npos);
+  const long red = count_pixels(dir / "heatmap_signed.png",
+                                [](int r, int, int b) { return r - b >= 60; }),
+             blue = count_pixels(dir / "heatmap_signed.png",
+                                 [](int r, int, int b) { return b - r >= 60; });
+  std::printf("signed map: %ld red, %ld blue pixels\n", red, blue);
+  EXPECT_GT(red, 3 * blue);
+  EXPECT_NE(html.find("1.0200"), std::string::npos);
   EXPECT_EQ(html.find("ground truth</th>"), std::string::npos);
   cleanup(dir);
-}
-
-// The number of pixels of a PNG whose (r, g, b) satisfy `pick`.
-template <class Pick>
-long count_pixels(const fs::path& path, Pick pick) {
-  cairo_surface_t* s = cairo_image_surface_create_from_png(path.c_str());
-  EXPECT_EQ(cairo_surface_status(s), CAIRO_STATUS_SUCCESS);
-  const int w = cairo_image_surface_get_width(s), h = cairo_image_surface_get_height(s);
-  const unsigned char* data = cairo_image_surface_get_data(s);
-  const int stride = cairo_image_surface_get_stride(s);
-  long n = 0;
-  for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u) {
-      const std::uint32_t p = reinterpret_cast<const std::uint32_t*>(data + v * stride)[u];
-      n += pick(int((p >> 16) & 255), int((p >> 8) & 255), int(p & 255)) ? 1 : 0;
-    }
-  cairo_surface_destroy(s);
-  return n;
 }
 
 // Pixels of a PNG that are dark (Turbo's low end, r + g + b < 150), and those whose red exceeds
