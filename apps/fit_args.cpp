@@ -28,7 +28,7 @@ void add_fit_options(CLI::App* c, FitArgs& a) {
       ->capture_default_str();
   c->add_option("--max-iterations", a.max_iterations,
                 "LM iteration cap of each LM run (one per step scale, and again after the "
-                "re-initialization)")
+                "re-initialization); 0 takes no LM step, the pose searches still run")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
   c->add_option("--seed", a.seed, "seed of the pose initializer and the pose searches")
