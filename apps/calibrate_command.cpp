@@ -145,8 +145,9 @@ void run_calibrate(const CalibrateArgs& a) {
   m["warnings"] = warnings;
 
   begin_output_dir(a.out, "personalized.json");
+  // heatmap_initial.png: what a report without ground truth showed before heatmap_signed.png.
   remove_stale_frame_outputs(a.out, {{"frame_", ".ply"}, {"frame_", ".obj"}, {"overlay_", ".png"}},
-                             outputs, inputs);
+                             outputs, inputs, {"heatmap_initial.png"});
   const std::string dir = a.out;
   const Eigen::Matrix3Xf rest = model.upsilon(rest_pose(), r.beta);
   write_ply(dir + "/rest.ply", rest, model.triangles());

@@ -203,7 +203,7 @@ void run_eval_real(const EvalRealArgs& a) {
 
   begin_output_dir(a.out, "report.html");
   remove_stale_frame_outputs(a.out, {{"overlay_", ".png"}, {"silhouette_", ".png"}}, outputs,
-                             inputs);
+                             inputs, {"heatmap_initial.png"});
   const std::string dir = a.out;
   write_json(dir + "/metrics.json", nlohmann::json::parse(m.dump()));
   {

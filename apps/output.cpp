@@ -203,13 +203,16 @@ void begin_output_dir(const std::string& dir, const std::string& marker) {
 void remove_stale_frame_outputs(const std::string& dir,
                                 const std::vector<std::pair<std::string, std::string>>& families,
                                 const std::vector<std::string>& outputs,
-                                const std::vector<std::string>& inputs) {
+                                const std::vector<std::string>& inputs,
+                                const std::vector<std::string>& retired) {
   namespace fs = std::filesystem;
   const std::set<std::string> keep(outputs.begin(), outputs.end());
+  const std::set<std::string> old_names(retired.begin(), retired.end());
   std::set<std::pair<dev_t, ino_t>> input_ids;
   for (const std::string& in : inputs)
     if (const auto id = file_id(in)) input_ids.insert(*id);
   auto is_family = [&](const std::string& name) {
+    if (old_names.count(name)) return true;
     for (const auto& [stem, ext] : families) {
       if (name.size() <= stem.size() + ext.size() || name.compare(0, stem.size(), stem) != 0 ||
           name.compare(name.size() - ext.size(), ext.size(), ext) != 0)

@@ -46,12 +46,14 @@ void begin_output_dir(const std::string& dir, const std::string& marker = "");
 // After begin_output_dir: removes the files in DIR named like a per-frame output
 // (`<stem><digits><ext>` for one of `families`) that this run does not write (`outputs`), so a
 // rerun with fewer or other frames leaves no figure or mesh of the old run beside the new ones.
-// Inputs (`inputs`, compared by device and inode) are never removed. Throws glove::Error naming
-// a file it cannot remove.
+// `retired`: names of files earlier versions wrote there and this one does not (e.g. a report's
+// heatmap_initial.png without ground truth), removed likewise. Inputs (`inputs`, compared by
+// device and inode) are never removed. Throws glove::Error naming a file it cannot remove.
 void remove_stale_frame_outputs(const std::string& dir,
                                 const std::vector<std::pair<std::string, std::string>>& families,
                                 const std::vector<std::string>& outputs,
-                                const std::vector<std::string>& inputs);
+                                const std::vector<std::string>& inputs,
+                                const std::vector<std::string>& retired = {});
 void write_json(const std::string& path, const nlohmann::json& j);
 
 // The personalized model file (io/model_file.h: K, beta, handedness, which `glove track --model`

@@ -337,14 +337,17 @@ TEST_F(CliCalibrate, RefusesAnOutputThatWouldOverwriteAFrameFile) {
 TEST_F(CliCalibrate, ARerunRemovesTheEarlierRunsFrameFiles) {
   const std::string out = path("out");
   ASSERT_EQ(run(calibrate_args(path("manifest.json"), out)).exit_code, 0);
-  for (const char* f : {"frame_7.ply", "frame_7.obj", "overlay_12.png", "frame_x.ply", "notes.png"})
+  for (const char* f : {"frame_7.ply", "frame_7.obj", "overlay_12.png", "frame_x.ply", "notes.png",
+                        "heatmap_initial.png"})
     write_text(std::string("out/") + f, "old");
   fs::copy_file(path("1/mask.png"), path("out/overlay_5.png"));  // an input, named like a figure
   manifest_["frames"][0]["mask"] = "out/overlay_5.png";
   write_manifest(manifest_);
   const RunResult r = run(calibrate_args(path("manifest.json"), out));
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  for (const char* f : {"frame_7.ply", "frame_7.obj", "overlay_12.png"})
+  // heatmap_initial.png: an earlier version's map, which a report without ground truth no longer
+  // draws.
+  for (const char* f : {"frame_7.ply", "frame_7.obj", "overlay_12.png", "heatmap_initial.png"})
     EXPECT_FALSE(fs::exists(out + "/" + f)) << f;
   for (const char* f :
        {"frame_x.ply", "notes.png", "overlay_5.png", "frame_1.ply", "overlay_1.png"})
