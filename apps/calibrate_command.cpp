@@ -130,12 +130,7 @@ void run_calibrate(const CalibrateArgs& a) {
   m["per_frame"] = nlohmann::json::parse(energies.dump());
   m["init"] = {{"frames_initialized", initialized}, {"restarts", io.restarts}, {"seed", io.seed}};
   m["step_scales"] = po.calibration.step_scales;
-  m["reinit"] = {{"run", pr.reinit_run},
-                 {"kept", pr.reinit_kept},
-                 {"first_energy", pr.first_energy},
-                 {"reinit_energy", pr.reinit_energy},
-                 {"first_iterations", pr.first_iterations},
-                 {"reinit_iterations", pr.reinit_iterations}};
+  m["reinit"] = reinit_json(pr);
   m["polish_rounds"] = po.polish_rounds;
   m["polished_frames"] = pr.polished_frames;
   m["stop_reason"] = to_string(r.summary.termination);

@@ -106,16 +106,6 @@ nlohmann::ordered_json model_json(const ModelEval& m, const RealEvalResult& r) {
           {"frames", frames}};
 }
 
-nlohmann::ordered_json reinit_json(const PersonalizationResult& p) {
-  return {{"run", p.reinit_run},
-          {"kept", p.reinit_kept},
-          {"first_energy", p.first_energy},
-          {"reinit_energy", p.reinit_energy},
-          {"first_iterations", p.first_iterations},
-          {"reinit_iterations", p.reinit_iterations},
-          {"polished_frames", p.polished_frames}};
-}
-
 void run_eval_real(const EvalRealArgs& a) {
   namespace fs = std::filesystem;
   const FrameSet set = load_frames(a.frames);
@@ -172,7 +162,9 @@ void run_eval_real(const EvalRealArgs& a) {
   m["template"] = model_json(T, r);
   m["personalized"] = model_json(P, r);
   m["template"]["reinit"] = reinit_json(r.template_steps);
+  m["template"]["reinit"]["polished_frames"] = r.template_steps.polished_frames;
   m["personalized"]["reinit"] = reinit_json(r.personalized_steps);
+  m["personalized"]["reinit"]["polished_frames"] = r.personalized_steps.polished_frames;
   if (r.holdout_run) {
     const HoldoutEval& h = r.holdout;
     nlohmann::ordered_json hf = nlohmann::ordered_json::array();

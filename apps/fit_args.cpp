@@ -53,4 +53,13 @@ void add_fit_options(CLI::App* c, FitArgs& a) {
               "skip re-searching every pose with the fitted beta and fitting again");
 }
 
+nlohmann::ordered_json reinit_json(const PersonalizationResult& p) {
+  return {{"run", p.reinit_run},
+          {"kept", p.reinit_kept},
+          {"first_energy", p.first_energy},
+          {"reinit_energy", p.reinit_energy},
+          {"first_iterations", p.first_iterations},
+          {"reinit_iterations", p.reinit_iterations}};
+}
+
 }  // namespace glove::cli

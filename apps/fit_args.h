@@ -5,6 +5,7 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "calibrate/personalize.h"
 #include "calibrate/real_eval.h"
@@ -29,5 +30,9 @@ struct FitArgs {
 // Adds --tile, --max-iterations, --seed, --init-restarts, --step-scales, --polish-rounds and
 // --no-reinit to `c`.
 void add_fit_options(CLI::App* c, FitArgs& a);
+
+// The re-initialization of a personalize() run as metrics.json records it: run, kept, the
+// lifted energy and LM iterations of each calibration.
+nlohmann::ordered_json reinit_json(const PersonalizationResult& p);
 
 }  // namespace glove::cli
