@@ -1,5 +1,6 @@
 #include "calibrate/personalize.h"
 
+#include <chrono>
 #include <cstdio>
 
 namespace glove {
@@ -15,19 +16,34 @@ PoseInitOptions search_options(const PosePrior& prior, const PersonalizationOpti
 
 double lifted(const LiftedEnergy::FrameEnergy& e) { return e.golden + e.prior; }
 
+std::string frame_name(std::span<const std::string> names, size_t f) {
+  return f < names.size() ? names[f] : "frame " + std::to_string(f + 1);
+}
+
 }  // namespace
 
 int polish_poses(CalibrationResult& fit, const HandModel& model,
                  std::span<const CalibrationFrame> frames, const PosePrior& prior,
-                 const PersonalizationOptions& o) {
+                 const PersonalizationOptions& o, std::span<const std::string> names) {
   if (o.polish_rounds <= 0) return 0;
   const PoseInitOptions po = search_options(prior, o);
   int changed = 0;
   for (size_t f = 0; f < frames.size(); ++f) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const double before = lifted(fit.energies_final[f]);
     double e = 0;
     const Pose p = polish_pose(frames[f], model, fit.beta, fit.poses[f], o.polish_rounds, po, &e);
     // Kept only when strictly lower; never over a frame whose energy is not finite.
-    if (!(e < lifted(fit.energies_final[f]))) continue;
+    const bool kept = e < before;
+    if (o.log) {
+      char line[256];
+      std::snprintf(line, sizeof line, "polish %s: energy %.6g -> %.6g (%+.2f %%), %s, %.2f s",
+                    frame_name(names, f).c_str(), before, e, 100.0 * (e - before) / before,
+                    kept ? "kept" : "not lower",
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      o.log(line);
+    }
+    if (!kept) continue;
     const double pri = po.prior_weight * prior.energy(p);
     fit.poses[f] = p;
     fit.energies_final[f] = {e - pri, pri};
@@ -42,9 +58,6 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
                                   std::span<const std::string> names) {
   auto log = [&](const std::string& s) {
     if (o.log) o.log(s);
-  };
-  auto name = [&](size_t f) {
-    return f < names.size() ? names[f] : "frame " + std::to_string(f + 1);
   };
   PersonalizationResult r;
   r.fit = calibrate(model, frames, prior, o.calibration, beta_init);
@@ -66,7 +79,7 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
       char line[256];
       const double before = lifted(first.energies_final[f]);
       std::snprintf(line, sizeof line, "re-init %s: energy %.6g -> %.6g (%+.2f %%), %.2f s",
-                    name(f).c_str(), before, rep.energy, 100.0 * (rep.energy - before) / before,
+                    frame_name(names, f).c_str(), before, rep.energy, 100.0 * (rep.energy - before) / before,
                     rep.seconds);
       log(line);
     }
@@ -91,7 +104,7 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
       r.lm_energy = r.reinit_energy;
     }
   }
-  r.polished_frames = polish_poses(r.fit, model, frames, prior, o);
+  r.polished_frames = polish_poses(r.fit, model, frames, prior, o, names);
   if (r.polished_frames > 0) {
     r.fit.summary.final_energy = 0;
     for (const auto& e : r.fit.energies_final) r.fit.summary.final_energy += lifted(e);

@@ -37,7 +37,7 @@ struct PersonalizationOptions {
   // Settings of the searches in steps 2 and 3 (refine_pose, polish_pose): their tile is the
   // frames', and their prior and λ are calibrate()'s, so every energy compared is one energy.
   PoseInitOptions search;
-  // Called with a line of progress ("re-init frame 3: ..."), if set.
+  // Called with a line of progress ("re-init frame 3: ...", "polish frame 3: ..."), if set.
   std::function<void(const std::string&)> log;
 };
 
@@ -66,10 +66,11 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
                                   const Eigen::VectorXd& beta_init = {},
                                   std::span<const std::string> names = {});
 
-// Step 3 alone: polish_pose on every pose of `fit` with its β; energies_final follows. Returns
-// the number of poses it changed.
+// Step 3 alone: polish_pose on every pose of `fit` with its β; energies_final follows. Logs a
+// line per frame through options.log (named by `names` as in personalize()). Returns the number
+// of poses it changed.
 int polish_poses(CalibrationResult& fit, const HandModel& model,
                  std::span<const CalibrationFrame> frames, const PosePrior& prior,
-                 const PersonalizationOptions& options);
+                 const PersonalizationOptions& options, std::span<const std::string> names = {});
 
 }  // namespace glove

@@ -85,8 +85,16 @@ TEST(Personalize, EachStepOnlyLowersTheEnergy) {
   }
   // The log names the frames it was given.
   bool named = false;
-  for (const std::string& s : lines) named = named || s.rfind("re-init b:", 0) == 0;
+  int polish_lines = 0;
+  for (const std::string& s : lines) {
+    named = named || s.rfind("re-init b:", 0) == 0;
+    if (s.rfind("polish a:", 0) == 0 || s.rfind("polish b:", 0) == 0) {
+      ++polish_lines;
+      EXPECT_NE(s.find(", kept,"), std::string::npos) << s;  // both frames were lowered
+    }
+  }
   EXPECT_TRUE(named);
+  EXPECT_EQ(polish_lines, 2);
   // Deterministic.
   o.log = nullptr;
   const PersonalizationResult again = personalize(t.model, t.s.frames, prior, o);
@@ -107,6 +115,27 @@ TEST(Personalize, WithoutReinitAndPolishItIsCalibrate) {
   EXPECT_EQ(r.fit.beta, c.beta);
   EXPECT_EQ(r.fit.summary.final_energy, c.summary.final_energy);
   for (size_t f = 0; f < 2; ++f) EXPECT_EQ(r.fit.poses[f], c.poses[f]);
+}
+
+// A re-search that finds nothing better ties the first fit's energy: the first is kept, and the
+// result is calibrate()'s alone (no second run appended to its summary or its tile count).
+TEST(Personalize, ATieKeepsTheFirstFit) {
+  const Small t;
+  const PosePrior& prior = PosePrior::default_prior();
+  PersonalizationOptions o = t.options();
+  o.calibration.solver.max_iterations = 0;  // both calibrations score their start
+  o.search.global_rounds = 0;               // and the re-search returns the pose it is given
+  o.search.digit_rounds = 0;
+  o.search.lm_iterations = 0;
+  o.polish_rounds = 0;
+  const PersonalizationResult r = personalize(t.model, t.s.frames, prior, o);
+  const CalibrationResult c = calibrate(t.model, t.s.frames, prior, o.calibration);
+  ASSERT_TRUE(r.reinit_run);
+  EXPECT_EQ(r.reinit_energy, r.first_energy);
+  EXPECT_FALSE(r.reinit_kept);
+  EXPECT_EQ(r.fit.tiles_rendered, c.tiles_rendered);
+  EXPECT_EQ(r.fit.summary.history.size(), c.summary.history.size());
+  EXPECT_EQ(r.fit.summary.final_energy, c.summary.final_energy);
 }
 
 // A first fit that ends on a user abort is the result: no re-search, no polish.
