@@ -41,7 +41,7 @@ if(NOT EXISTS "${GLOVE_HAND_GLB}")
 endif()
 
 # One library per layer; each layer links only the layers below it:
-#   common <- model <- render <- {io, energy} <- calibrate <- report <- apps, with solve (generic,
+#   common <- model <- render <- {io, energy} <- calibrate <- track <- report <- apps, with solve (generic,
 #   Eigen only) below calibrate. See docs/architecture.md.
 include(cmake/GloveLayer.cmake)
 include_directories(${CMAKE_SOURCE_DIR})

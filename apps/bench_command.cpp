@@ -2,9 +2,12 @@
 //   glove bench calibration: the synthetic experiment over seeds (accuracy targets)
 //   glove bench speed:       F = 5, 20, 40 calibration times (speed targets)
 #include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include <omp.h>
@@ -13,6 +16,7 @@
 #include "apps/commands.h"
 #include "apps/output.h"
 #include "calibrate/synthetic.h"
+#include "common/error.h"
 
 namespace glove::cli {
 namespace {
@@ -33,8 +37,17 @@ struct BenchArgs {
   std::string out;
 };
 
+// Seeds first_seed .. first_seed + n - 1 must not wrap around 2^64.
+void check_seed_range(std::uint64_t first, int n) {
+  if (n > 0 &&
+      first > std::numeric_limits<std::uint64_t>::max() - static_cast<std::uint64_t>(n - 1))
+    throw Error("--first-seed", std::to_string(n) + " seeds from " + std::to_string(first) +
+                                    " would pass 18446744073709551615");
+}
+
 void bench_calibration(const BenchArgs& a) {
-  if (!a.out.empty()) check_output_file(a.out, {});  // before minutes of runs
+  check_seed_range(a.first_seed, a.seeds);
+  if (!a.out.empty()) check_output_file(a.out, {}, "--json");  // before minutes of runs
   const HandModel model = HandModel::load_default(a.K);
   const PosePrior& prior = PosePrior::default_prior();
   std::printf(
@@ -103,7 +116,8 @@ void bench_calibration(const BenchArgs& a) {
 }
 
 void bench_speed(const BenchArgs& a) {
-  if (!a.out.empty()) check_output_file(a.out, {});
+  check_seed_range(a.first_seed, a.repeats);
+  if (!a.out.empty()) check_output_file(a.out, {}, "--json");
   const HandModel model = HandModel::load_default(a.K);
   const PosePrior& prior = PosePrior::default_prior();
   std::printf("Calibration speed: K = %d, %dx%d tiles, %d runs (seeds %llu..) per F, %d threads\n",

@@ -58,6 +58,15 @@ void run_calibrate(const CalibrateArgs& a) {
 
   const HandModel model = HandModel::load_default(a.K, hand);
   const Eigen::VectorXd beta0 = model.mean_shape();
+  // What the frames alone show is said before the minute of fitting, and again at the end.
+  const std::vector<std::string> frame_warnings = check_frames(set.frames);
+  for (const std::string& w : frame_warnings)
+    std::fprintf(stderr, "calibrate: warning: %s\n", w.c_str());
+  // A given pose that misses the hand would fit nothing; said before any frame is initialized.
+  for (const LoadedFrame& f : set.frames)
+    if (f.initial_pose)
+      check_pose_sees_hand(f, prepare_calibration_frame(f, model, beta0, a.fit.tile), model, beta0,
+                           *f.initial_pose);
   // Frames without an initial pose get one from the automatic initializer (docs/init.md).
   PoseInitOptions io = a.fit.init();
   io.prior = &prior;
@@ -98,10 +107,17 @@ void run_calibrate(const CalibrateArgs& a) {
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   finish_progress();
   if (r.summary.termination == TerminationReason::kNonFiniteEnergy)
-    throw Error(set.source,
-                "the lifted energy at the start is not finite (" +
-                    (a.prior.empty() ? std::string("the built-in prior") : "the prior " + a.prior) +
-                    ", lambda " + std::to_string(a.lambda) + "): nothing written");
+    throw Error(
+        set.source,
+        "the lifted energy at the start is not finite (" +
+            (a.prior.empty() ? std::string("the built-in prior") : "the prior " + a.prior) +
+            ", lambda " +
+            [&] {
+              char g[32];
+              std::snprintf(g, sizeof g, "%g", a.lambda);
+              return std::string(g);
+            }() +
+            "): nothing written");
 
   const nlohmann::ordered_json personalized =
       personalized_model_json(r, a.K, hand, names, depth_paths, "frame_", seconds);
@@ -135,7 +151,7 @@ void run_calibrate(const CalibrateArgs& a) {
   m["polished_frames"] = pr.polished_frames;
   m["stop_reason"] = to_string(r.summary.termination);
   m["stop_message"] = r.summary.message;
-  std::vector<std::string> warnings = check_frames(set.frames);
+  std::vector<std::string> warnings = frame_warnings;
   for (std::string& w : check_fit(r, names)) warnings.push_back(std::move(w));
   m["warnings"] = warnings;
 
@@ -181,7 +197,8 @@ void add_calibrate_command(CLI::App& app) {
       "calibrate", "Personalize the hand model (shape beta and per-frame poses) to depth frames");
   c->add_option("--frames", a->frames,
                 "frame manifest JSON, or a folder with intrinsics.json and N/depth.png")
-      ->required();
+      ->required()
+      ->check(kNonEmptyPath);
   c->add_option("--K", a->K, "shape basis size K")
       ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();
@@ -192,7 +209,8 @@ void add_calibrate_command(CLI::App& app) {
       "75 s for 8 frames at 320x240 on two cores, most of it the initializer). The paper's "
       "single LM run alone, in about a second: --step-scales 1 --no-reinit --polish-rounds 0 "
       "(and --init-restarts 1 for frames without poses).");
-  c->add_option("--prior", a->prior, "pose prior JSON from `glove prior fit` (default: built in)");
+  c->add_option("--prior", a->prior, "pose prior JSON from `glove prior fit` (default: built in)")
+      ->check(kNonEmptyPath);
   c->add_option("--lambda", a->lambda, "pose prior weight lambda_prior of eq. (8)")
       ->check(kFiniteNumber)
       ->check(kNonNegativeNumber)

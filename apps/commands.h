@@ -2,7 +2,9 @@
 // Subcommands of the glove CLI. Each registers itself on the app and runs when selected.
 #include <CLI/CLI.hpp>
 
+#include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -41,9 +43,16 @@ inline const CLI::Validator kSeed(
     [](std::string& text) -> std::string {
       if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos)
         return "a seed is a whole number 0 or more, got " + text;
+      // CLI11 would saturate a seed beyond 64 bits to the largest one.
+      std::uint64_t v = 0;
+      const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
+      if (r.ec != std::errc()) return "a seed is at most 18446744073709551615, got " + text;
       return {};
     },
     "SEED");
+// Path options: an empty one ("") would otherwise fail as a nameless file, or mean a default.
+inline const CLI::Validator kNonEmptyPath(
+    [](std::string& text) -> std::string { return text.empty() ? "a path, not \"\"" : ""; }, "");
 inline const CLI::Validator kNonNegativeNumber = number_at_least(0, false, "NONNEGATIVE");
 inline const CLI::Validator kPositiveNumber = number_at_least(0, true, "POSITIVE");
 
@@ -54,8 +63,9 @@ void add_calibrate_command(CLI::App& app);
 void add_prior_command(CLI::App& app);
 void add_bench_command(CLI::App& app);
 void add_init_command(CLI::App& app);
-// `glove eval` with its subcommand `real` (apps/eval_command.cpp); `robustness` is added by
-// add_eval_robustness_subcommand (apps/eval_robustness.cpp).
+// `glove eval` with its subcommand `real` (apps/eval_command.cpp); `robustness`, `tracking` and
+// `markers` are added by the add_eval_*_subcommand functions below (apps/eval_robustness.cpp,
+// apps/eval_tracking.cpp, apps/eval_markers.cpp).
 void add_eval_command(CLI::App& app);
 void add_eval_robustness_subcommand(CLI::App& eval);
 void add_eval_tracking_subcommand(CLI::App& eval);

@@ -368,7 +368,8 @@ void add_eval_command(CLI::App& app) {
       "real", "Init + template and personalized fits on real frames with masks; IoU, depth MAE");
   c->add_option("--frames", a->frames,
                 "frame manifest JSON, or a folder with intrinsics.json, N/depth.png, N/mask.png")
-      ->required();
+      ->required()
+      ->check(kNonEmptyPath);
   c->add_option("--out", a->out, "output directory")->capture_default_str();
   c->add_option("--K", a->K, "shape basis size K")
       ->check(CLI::Range(1, kMaxShapeDims))

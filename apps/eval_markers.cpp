@@ -148,15 +148,18 @@ void add_eval_markers_subcommand(CLI::App& eval) {
   auto* c = eval.add_subcommand(
       "markers", "Marker localization error of a tracked sequence against ground-truth joints");
   c->add_option("--frames", a->frames, "frame manifest JSON or folder (the depth sequence)")
-      ->required();
-  c->add_option("--joints", a->joints, "ground-truth joints: one line per frame")->required();
+      ->required()
+      ->check(kNonEmptyPath);
+  c->add_option("--joints", a->joints, "ground-truth joints: one line per frame")
+      ->required()
+      ->check(kNonEmptyPath);
   c->add_option("--format", a->format,
                 "text (x y z per joint) or nyu-uvd (NYU joint_data CSV export: u v d per joint)")
       ->check(CLI::IsMember({"text", "nyu-uvd"}))
       ->capture_default_str();
-  c->add_option("--unit", a->unit, "text format: metres per file unit")
+  c->add_option("--unit", a->unit, "text format: metres per file unit (1e-6 .. 10)")
       ->check(kFiniteNumber)
-      ->check(kPositiveNumber)
+      ->check(CLI::Range(1e-6, 10.0))
       ->capture_default_str();
   c->add_flag("--y-up", a->y_up, "text format: the file's y axis points up");
   c->add_option("--skip-columns", a->skip_columns, "leading columns per line to ignore")
@@ -164,9 +167,11 @@ void add_eval_markers_subcommand(CLI::App& eval) {
   c->add_flag("--nan-invisible", a->nan_invisible, "NaN joints are not visible (else an error)");
   c->add_option("--select", a->select, "0-based joint indices to keep (e.g. 0,3,6)")
       ->delimiter(',');
-  c->add_option("--poses", a->poses,
-                "poses.json from glove track (default: track the frames here)");
-  c->add_option("--model", a->model, "personalized.json, or 'template'")->capture_default_str();
+  c->add_option("--poses", a->poses, "poses.json from glove track (default: track the frames here)")
+      ->check(kNonEmptyPath);
+  c->add_option("--model", a->model, "personalized.json, or 'template'")
+      ->capture_default_str()
+      ->check(kNonEmptyPath);
   c->add_option("--fraction", a->fraction, "fraction of frames the markers are fitted on")
       ->check(kFiniteNumber)
       ->check(CLI::Range(0.0, 1.0))

@@ -1,6 +1,10 @@
 #include "apps/fit_args.h"
 
+#include <cstdio>
+
 #include "apps/commands.h"
+#include "common/error.h"
+#include "io/pose_io.h"
 
 namespace glove::cli {
 
@@ -15,11 +19,21 @@ PoseInitOptions FitArgs::init() const {
 PersonalizationOptions FitArgs::fit() const {
   PersonalizationOptions o;
   o.calibration.solver.max_iterations = max_iterations;
-  o.calibration.step_scales = step_scales;
+  o.calibration.step_scales = step_scales();
   o.reinit = !no_reinit;
   o.polish_rounds = polish_rounds;
   o.search = init();
   return o;
+}
+
+namespace {
+// Finite-difference widths from 1/100 to 100 times Table 1's: beyond them a step is below float
+// resolution of the mesh or wider than the hand.
+constexpr double kMinStepScale = 0.01, kMaxStepScale = 100;
+}  // namespace
+
+std::vector<double> FitArgs::step_scales() const {
+  return parse_number_list(step_scales_text, "--step-scales");
 }
 
 void add_fit_options(CLI::App* c, FitArgs& a) {
@@ -38,12 +52,26 @@ void add_fit_options(CLI::App* c, FitArgs& a) {
                 "independent runs of the pose initializer per frame, the best kept")
       ->check(CLI::Range(1, 100))
       ->capture_default_str();
-  c->add_option("--step-scales", a.step_scales,
+  c->add_option("--step-scales", a.step_scales_text,
                 "finite-difference width scales the LM runs in turn, comma separated (1 = the "
-                "paper's Table 1 steps)")
-      ->delimiter(',')
-      ->check(kFiniteNumber)
-      ->check(kPositiveNumber)
+                "paper's Table 1 steps; each in [0.01, 100])")
+      ->type_name("LIST")
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            try {
+              for (const double s : parse_number_list(text, "--step-scales"))
+                if (!(s >= kMinStepScale && s <= kMaxStepScale)) {
+                  char m[96];
+                  std::snprintf(m, sizeof m, "a step scale is in [%g, %g], got %g", kMinStepScale,
+                                kMaxStepScale, s);
+                  return m;
+                }
+            } catch (const Error& e) {
+              return e.problem();
+            }
+            return {};
+          },
+          ""))
       ->capture_default_str();
   c->add_option("--polish-rounds", a.polish_rounds,
                 "rounds of the derivative-free pose polish after the fit (0: off)")

@@ -2,6 +2,7 @@
 // The options of the fitting pipeline (initializer + calibrate/personalize.h) that
 // `glove calibrate` and `glove eval real` share, with the same defaults and help texts.
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -18,13 +19,15 @@ struct FitArgs {
   std::uint64_t seed = PoseInitOptions{}.seed;
   int init_restarts = RealEvalOptions{}.init.restarts;
   bool no_reinit = false;
-  std::vector<double> step_scales = PersonalizationOptions{}.calibration.step_scales;
+  // --step-scales as given ("1,0.5,0.25"); step_scales() parses it (checked by add_fit_options).
+  std::string step_scales_text = "1,0.5,0.25";
   int polish_rounds = PersonalizationOptions{}.polish_rounds;
 
   // The initializer's settings: RealEvalOptions' (three restarts), scoring at the fit's tile.
   PoseInitOptions init() const;
   // The pipeline's settings, its searches seeded as the initializer.
   PersonalizationOptions fit() const;
+  std::vector<double> step_scales() const;
 };
 
 // Adds --tile, --max-iterations, --seed, --init-restarts, --step-scales, --polish-rounds and

@@ -77,7 +77,8 @@ void add_init_command(CLI::App& app) {
       "init", "Estimate an initial hand pose per depth frame (point cloud, hypotheses, LM)");
   c->add_option("--frames", a->frames,
                 "frame manifest JSON, or a folder with intrinsics.json and N/depth.png")
-      ->required();
+      ->required()
+      ->check(kNonEmptyPath);
   c->add_option("--out", a->out, "output: a frame manifest with the poses")->capture_default_str();
   c->add_option("--K", a->K, "shape basis size K (beta = beta_mean)")
       ->check(CLI::Range(1, kMaxShapeDims))

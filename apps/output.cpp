@@ -147,6 +147,18 @@ void check_output_dir(const std::string& dir, const std::vector<std::string>& in
                       const std::vector<std::string>& outputs) {
   check_output_dir(dir);
   require_utf8_inputs(inputs);
+  const std::filesystem::path out(dir.empty() ? "." : dir);
+  // A folder (or a device, a pipe) where an output goes fails its rename only after the work.
+  for (const std::string& name : outputs) {
+    std::error_code ec;
+    const auto st = std::filesystem::symlink_status(out / name, ec);
+    // A symbolic link is fine: the rename replaces the link itself.
+    if (!ec && std::filesystem::exists(st) && !std::filesystem::is_regular_file(st) &&
+        !std::filesystem::is_symlink(st))
+      throw Error((out / name).string(),
+                  "is in the way of an output file (not a regular file); "
+                  "remove it or choose another --out");
+  }
   // One stat per input and per output (a sequence has thousands of each).
   std::map<std::pair<dev_t, ino_t>, const std::string*> input_ids;
   for (const std::string& in : inputs)
@@ -163,28 +175,31 @@ void check_output_dir(const std::string& dir, const std::vector<std::string>& in
   }
 }
 
-void check_output_file(const std::string& file, const std::vector<std::string>& inputs) {
+void check_output_file(const std::string& file, const std::vector<std::string>& inputs,
+                       const std::string& option) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  if (file.empty()) throw Error("--out", "is empty; give a file name");
-  require_utf8_path(file, "--out");
+  if (file.empty()) throw Error(option, "is empty; give a file name");
+  require_utf8_path(file, option.c_str());
   require_utf8_inputs(inputs);
-  if (fs::is_directory(file, ec)) throw Error(file, "--out is a directory; give a file name");
+  if (fs::is_directory(file, ec)) throw Error(file, option + " is a directory; give a file name");
   // The file is written into an existing folder (nothing creates it).
   const fs::path parent =
       fs::path(file).parent_path().empty() ? fs::path(".") : fs::path(file).parent_path();
   if (!fs::is_directory(parent, ec))
-    throw Error(file, "cannot write --out: " + parent.string() + " is not an existing folder");
+    throw Error(file,
+                "cannot write " + option + ": " + parent.string() + " is not an existing folder");
   if (::access(parent.c_str(), W_OK | X_OK) != 0)
-    throw Error(file, "cannot write --out: " + parent.string() + " is not writable");
+    throw Error(file, "cannot write " + option + ": " + parent.string() + " is not writable");
   // The atomic write goes through "<name>.tmp".
   if (fs::path(file).filename().native().size() + 4 > NAME_MAX)
-    throw Error(file, "--out has a name longer than " + std::to_string(NAME_MAX - 4) +
+    throw Error(file, option + " has a name longer than " + std::to_string(NAME_MAX - 4) +
                           " bytes (it is written through <name>.tmp)");
   const auto out_id = file_id(file);
   for (const std::string& in : inputs)
     if (out_id && file_id(in) == out_id)
-      throw Error(in, "is an input, and --out would overwrite it; choose another --out");
+      throw Error(in,
+                  "is an input, and " + option + " would overwrite it; choose another " + option);
 }
 
 void begin_output_dir(const std::string& dir, const std::string& marker) {

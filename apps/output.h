@@ -38,7 +38,8 @@ std::vector<std::string> frame_set_files(const FrameSet& set);
 std::vector<std::string> numbered_names(const std::string& stem, int count, const std::string& ext);
 // --out FILE: its folder exists and is writable, FILE is no folder, and FILE is none of
 // `inputs`.
-void check_output_file(const std::string& file, const std::vector<std::string>& inputs);
+void check_output_file(const std::string& file, const std::vector<std::string>& inputs,
+                       const std::string& option = "--out");
 // Just before the first file is written: checks and creates DIR and removes `marker` (the file
 // whose presence says a run finished, written last), so a run that fails part way through a
 // rerun leaves no finished-looking mix of old and new files.

@@ -191,7 +191,8 @@ void add_prior_command(CLI::App& app) {
   prior->require_subcommand(1);
   auto* fit = prior->add_subcommand("fit", "Fit the Gaussian pose prior (eq. 7) to poses");
   fit->add_option("--poses", a->poses, "CSV of poses: 28 values per line (metres, degrees)")
-      ->required();
+      ->required()
+      ->check(kNonEmptyPath);
   fit->add_option("--out", a->out, "output prior JSON")->capture_default_str();
   fit->add_option("--regularization", a->regularization, "added to diag(Sigma), rad^2")
       ->check(kFiniteNumber)

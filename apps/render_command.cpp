@@ -55,12 +55,15 @@ void add_render_command(CLI::App& app) {
   auto* c =
       app.add_subcommand("render", "Render a posed, shaped hand to a 16-bit depth PNG and a PLY");
   c->add_option("--pose", a->pose, "pose JSON (28 named parameters; metres and degrees)")
-      ->required();
+      ->required()
+      ->check(kNonEmptyPath);
   c->add_option("--beta", a->beta, "shape coefficients, comma separated (default beta_mean)");
   c->add_option("--K", a->K, "shape basis size")
       ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();
-  c->add_option("--intrinsics", a->intrinsics, "camera intrinsics JSON")->required();
+  c->add_option("--intrinsics", a->intrinsics, "camera intrinsics JSON")
+      ->required()
+      ->check(kNonEmptyPath);
   c->add_option("--out", a->out, "output directory")->capture_default_str();
   c->callback([a] { run_render(*a); });
 }

@@ -8,6 +8,7 @@
 
 #include "apps/commands.h"
 #include "apps/output.h"
+#include "calibrate/frame_preparation.h"
 #include "common/error.h"
 #include "energy/pose_prior.h"
 #include "io/file.h"
@@ -82,6 +83,13 @@ void run_track(const TrackArgs& a) {
           : "temporal coherence, but " + std::to_string(from_manifest) +
                 (from_manifest == 1 ? " later frame from its" : " later frames from their") +
                 " manifest pose";
+  // Every frame is prepared once before the first is tracked, so a frame without a usable hand
+  // fails the run at once, not minutes in; a manifest pose must touch its frame's hand.
+  for (const LoadedFrame& f : set.frames) {
+    const CalibrationFrame tile = prepare_calibration_frame(
+        f, prepare_image(f, o.preparation), f.initial_pose.value_or(rest_pose()), o.tile);
+    if (f.initial_pose) check_pose_sees_hand(f, tile, model, beta, *f.initial_pose);
+  }
   std::fprintf(stderr, "tracking %zu frames of %s with %s (K = %d), %s\n", set.frames.size(),
                set.source.c_str(), a.model == "template" ? "the template" : a.model.c_str(), K,
                mode.c_str());
@@ -168,10 +176,12 @@ void add_track_command(CLI::App& app) {
       "track", "Track the hand pose through a depth sequence (pose-only LM per frame)");
   c->add_option("--frames", a->frames,
                 "frame manifest JSON, or a folder with intrinsics.json and N/depth.png")
-      ->required();
+      ->required()
+      ->check(kNonEmptyPath);
   c->add_option("--model", a->model,
                 "personalized.json from glove calibrate, or 'template' (beta_mean)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(kNonEmptyPath);
   CLI::Option* K_opt = c->add_option("--K", a->K, "shape basis size of the template")
                            ->check(CLI::Range(1, kMaxShapeDims))
                            ->capture_default_str();

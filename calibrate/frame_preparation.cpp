@@ -1,10 +1,12 @@
 #include "calibrate/frame_preparation.h"
 
 #include <algorithm>
+#include <cstdio>
 #include <string>
 
 #include "calibrate/segmentation.h"
 #include "common/error.h"
+#include "render/tile_renderer.h"
 
 namespace glove {
 
@@ -120,6 +122,31 @@ CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const Pose&
   if (tile < 1) throw Error(frame.name, "tile size must be positive");
   (void)model, (void)beta;  // the window and classes come from the (segmented) mask now
   return prepare_calibration_frame(frame, prepare_image(frame, o), theta, tile);
+}
+
+void check_pose_sees_hand(const LoadedFrame& frame, const CalibrationFrame& tile,
+                          const HandModel& model, const Eigen::VectorXd& beta, const Pose& pose) {
+  const TileRenderer renderer(model.triangles(), {}, tile.camera.width, tile.camera.height);
+  const DepthImage r = renderer.render(model.upsilon(pose, beta), tile.camera);
+  const std::vector<float>& o = tile.observed.depth;
+  long over_hand = 0, rendered = 0;
+  for (size_t i = 0; i < o.size(); ++i) {
+    if (r.depth[i] >= kBackgroundDepth) continue;
+    ++rendered;
+    over_hand += o[i] > 0 && o[i] < kBackgroundDepth;
+  }
+  if (over_hand > 0) return;
+  char where[200];
+  std::snprintf(where, sizeof where,
+                "the model at this pose (wrist at %.3g, %.3g, %.3g m) covers none of the frame's "
+                "hand pixels (%ld model pixels in its %dx%d tile)",
+                pose[kTransX], pose[kTransY], pose[kTransZ], rendered, tile.camera.width,
+                tile.camera.height);
+  const std::string subject =
+      frame.pose_path.empty() ? frame.depth_path + " (" + frame.name + "'s pose)" : frame.pose_path;
+  throw Error(subject, frame.name + ": " + where +
+                           ": a pose behind the camera, of another frame or in another camera's "
+                           "coordinates?");
 }
 
 CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const PreparedImage& image,

@@ -79,8 +79,8 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
       char line[256];
       const double before = lifted(first.energies_final[f]);
       std::snprintf(line, sizeof line, "re-init %s: energy %.6g -> %.6g (%+.2f %%), %.2f s",
-                    frame_name(names, f).c_str(), before, rep.energy, 100.0 * (rep.energy - before) / before,
-                    rep.seconds);
+                    frame_name(names, f).c_str(), before, rep.energy,
+                    100.0 * (rep.energy - before) / before, rep.seconds);
       log(line);
     }
     CalibrationResult second = calibrate(model, re, prior, o.calibration, first.beta);

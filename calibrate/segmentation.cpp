@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 
@@ -103,11 +104,14 @@ LabelImage segment_hand(const DepthImage& depth, const Intrinsics& K, const Segm
         if (comp[i] == c_best) rejected[i] = 1;
     }
   }
-  if (best < 0)
-    throw Error(frame_name, "no connected depth blob of at least " +
-                                std::to_string(o.min_blob_pixels) + " pixels and " +
-                                std::to_string(o.min_blob_area_m2 * 1e4) + " cm² within " +
-                                std::to_string(o.depth_band_m) + " m of the nearest depth");
+  if (best < 0) {
+    char msg[160];
+    std::snprintf(msg, sizeof msg,
+                  "no connected depth blob of at least %d pixels and %g cm² within %g m of the "
+                  "nearest depth",
+                  o.min_blob_pixels, o.min_blob_area_m2 * 1e4, o.depth_band_m);
+    throw Error(frame_name, msg);
+  }
 
   LabelImage mask(W, H);
   std::vector<int> idx;

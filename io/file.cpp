@@ -22,6 +22,7 @@ std::string errno_text() { return std::strerror(errno); }
 }  // namespace
 
 std::string read_file(const std::string& path) {
+  if (path.empty()) throw Error("(empty path)", "no file named: an option was given \"\"");
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) throw Error(path, "is a directory, not a file");
   const std::filesystem::file_status st = std::filesystem::status(path, ec);

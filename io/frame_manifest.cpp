@@ -47,7 +47,7 @@ struct FrameSpec {
 // pixels", or fit a hand metres away. The hand's distance (the masked pixels' median depth, or
 // without a mask the nearest percent of all measured pixels, where segmentation looks) must be
 // one a depth camera sees a hand at.
-constexpr double kNearestHandM = 0.05, kFarthestHandM = 20.0;
+constexpr double kNearestHandM = 0.05, kFarthestHandM = 8.0;  // within the pose's ±10 m
 
 void check_hand_distance(const LoadedFrame& f, const FrameSpec& s, const std::string& source) {
   std::vector<float> z;
@@ -68,6 +68,24 @@ void check_hand_distance(const LoadedFrame& f, const FrameSpec& s, const std::st
       s.camera.depth_unit, kNearestHandM, kFarthestHandM);
   throw Error(s.depth_path, std::string(msg) + " (" + s.where + " of " + source + ")");
 }
+
+// The same depth file twice (two entries, or a link in a folder) would weigh that frame double
+// without a word. Files are identified as fs::equivalent does (device and inode), one lookup
+// per frame.
+class DepthFiles {
+ public:
+  void check(const FrameSpec& s, const std::string& source) {
+    struct stat st {};
+    if (::stat(s.depth_path.c_str(), &st) != 0) return;
+    const auto [it, fresh] = seen_.emplace(std::pair(st.st_dev, st.st_ino), s.name);
+    if (!fresh)
+      throw Error(source,
+                  s.where + ": its depth file " + s.depth_path + " is also " + it->second + "'s");
+  }
+
+ private:
+  std::map<std::pair<dev_t, ino_t>, std::string> seen_;  // (device, inode) -> frame name
+};
 
 LoadedFrame load_frame(const FrameSpec& s, const std::string& source) {
   LoadedFrame f;
@@ -201,7 +219,8 @@ FrameSet load_frame_manifest(const std::string& path) {
   set.source = path;
   set.depth_format = format;
   static const std::set<std::string> known_frame = {"depth", "mask", "pose", "intrinsics", "name"};
-  std::map<std::pair<dev_t, ino_t>, std::string> depth_files;  // (device, inode) -> frame name
+  DepthFiles depth_files;
+  std::set<std::string> names;
   for (size_t i = 0; i < frames.size(); ++i) {
     const json& e = frames[i];
     FrameSpec s;
@@ -247,21 +266,17 @@ FrameSet load_frame_manifest(const std::string& path) {
       }
     }
     s.format = format;
-    // The same depth file twice would weigh that frame double without a word. Files are
-    // identified as fs::equivalent does (device and inode), in one lookup per frame.
-    struct stat st {};
-    if (::stat(s.depth_path.c_str(), &st) == 0) {
-      const auto [it, fresh] = depth_files.emplace(std::pair(st.st_dev, st.st_ino), s.name);
-      if (!fresh)
-        throw Error(path,
-                    s.where + ": its depth file " + s.depth_path + " is also " + it->second + "'s");
-    }
+    // Messages and metrics name frames by their names, so two frames must not share one.
+    if (!names.insert(s.name).second)
+      throw Error(path, s.where + ": the name \"" + s.name + "\" is another frame's too");
+    depth_files.check(s, path);
     set.frames.push_back(load_frame(s, path));
   }
   return set;
 }
 
 FrameSet load_frame_folder(const std::string& dir) {
+  DepthFiles depth_files;
   const fs::path root(dir);
   const std::string intrinsics_path = (root / "intrinsics.json").string();
   std::error_code ec;
@@ -313,6 +328,7 @@ FrameSet load_frame_folder(const std::string& dir) {
     };
     s.mask_path = optional_file(sub, "mask.png");
     s.pose_path = optional_file(sub, "pose.json");
+    depth_files.check(s, dir);
     set.frames.push_back(load_frame(s, dir));
   }
   return set;

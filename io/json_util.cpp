@@ -42,6 +42,10 @@ nlohmann::json parse(const std::string& text, const std::string& what) {
     std::string msg = e.what();
     if (msg.rfind("[json.exception.", 0) == 0 && msg.find("] ") != std::string::npos)
       msg = msg.substr(msg.find("] ") + 2);
+    // nlohmann quotes the bytes it stopped at; from a binary file they are not text.
+    if (text.starts_with("\x89PNG\r\n\x1a\n")) throw Error(what, "is a PNG image, not a JSON file");
+    if (text.find('\0') != std::string::npos || !valid_utf8(msg))
+      throw Error(what, "is not a JSON file (it holds binary data, not text)");
     throw Error(what, "invalid JSON: " + msg);
   }
   if (repeated)

@@ -17,7 +17,8 @@ struct PersonalizedModel {
 };
 
 // Throws glove::Error naming the file: missing or unreadable, not JSON, K not in 1..25
-// (kMaxShapeDims), beta not K finite numbers, β_1 not positive, handedness not "right"/"left".
+// (kMaxShapeDims), beta not K finite numbers, a shape no hand has (β_1 outside [0.2, 5], another
+// β_k beyond ±10 SD: shape_vector_problem), handedness not "right"/"left".
 PersonalizedModel read_personalized_model(const std::string& path);
 PersonalizedModel parse_personalized_model(const std::string& text, const std::string& what);
 

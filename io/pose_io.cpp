@@ -145,14 +145,11 @@ std::vector<Pose> read_pose_sequence_json(const std::string& path) {
   return poses;
 }
 
-Eigen::VectorXd parse_beta(const std::string& csv, int K, const std::string& what) {
-  if (K < 1) throw Error(what, "the model has no shape parameters (K = " + std::to_string(K) + ")");
+std::vector<double> parse_number_list(const std::string& csv, const std::string& what) {
   std::vector<double> values;
   size_t start = 0;
   const auto is_space = [](char c) { return c == ' ' || c == '\t'; };
-  if (csv.find_first_not_of(" \t") == std::string::npos)
-    throw Error(what, "empty shape vector; give K = " + std::to_string(K) +
-                          " comma-separated numbers such as \"1,0,0\"");
+  if (csv.find_first_not_of(" \t") == std::string::npos) throw Error(what, "empty list");
   while (true) {
     const size_t end = std::min(csv.find(',', start), csv.size());
     size_t a = start, b = end;
@@ -176,6 +173,15 @@ Eigen::VectorXd parse_beta(const std::string& csv, int K, const std::string& wha
     if (end == csv.size()) break;
     start = end + 1;
   }
+  return values;
+}
+
+Eigen::VectorXd parse_beta(const std::string& csv, int K, const std::string& what) {
+  if (K < 1) throw Error(what, "the model has no shape parameters (K = " + std::to_string(K) + ")");
+  if (csv.find_first_not_of(" \t") == std::string::npos)
+    throw Error(what, "empty shape vector; give K = " + std::to_string(K) +
+                          " comma-separated numbers such as \"1,0,0\"");
+  const std::vector<double> values = parse_number_list(csv, what);
   if (static_cast<int>(values.size()) > K)
     throw Error(what, "has " + std::to_string(values.size()) + " entries but the model has K = " +
                           std::to_string(K) + " shape parameters");

@@ -33,6 +33,10 @@ std::vector<Pose> read_pose_sequence_json(const std::string& path);
 // entries; missing trailing entries take β_mean's values (1 for β_1, 0 for the rest).
 // `what` names the source (e.g. "--beta") in errors.
 Eigen::VectorXd parse_beta(const std::string& csv, int K, const std::string& what);
+// Finite numbers from a comma-separated list (spaces around entries allowed). Throws
+// glove::Error(what, ...) naming the entry that is empty, not a number, out of range or not
+// finite, or when the list is empty.
+std::vector<double> parse_number_list(const std::string& csv, const std::string& what);
 // "1,0.5,-0.2": shortest text that parses back to the same doubles.
 std::string format_beta(const Eigen::VectorXd& beta);
 

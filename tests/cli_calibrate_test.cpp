@@ -7,11 +7,14 @@
 #include "tests/cli_run.h"
 #include "tests/test_support.h"
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -142,6 +145,10 @@ TEST_F(CliCalibrate, CalibratesATinyManifest) {
   const Pose back = parse_pose_json(p.at("poses")[1].dump(), "poses[1]");
   EXPECT_TRUE(pose_within_limits(back));
   EXPECT_EQ(p.at("frames")[0].at("name"), "frame 1");
+  // Each step of the pipeline reports every frame.
+  for (const char* line :
+       {"calibrate: re-init frame 2:", "calibrate: polish frame 1:", "calibrate: polish frame 2:"})
+    EXPECT_NE(r.err.find(line), std::string::npos) << line << "\n" << r.err;
 }
 
 // The paper's schedule alone: one LM run at Table 1's steps, no re-initialization, no polish.
@@ -158,6 +165,30 @@ TEST_F(CliCalibrate, RunsThePapersScheduleAlone) {
   EXPECT_LT(p.at("summary").at("energy_final").get<double>(),
             0.5 * p.at("summary").at("energy_initial").get<double>());
   EXPECT_NEAR(p.at("beta")[0].get<double>(), 0.95, 0.025);
+}
+
+// A mask mostly over pixels without depth (another frame's, say) is named as soon as the frames
+// are loaded, before the fit, and again with the result.
+TEST_F(CliCalibrate, WarnsOfAWrongMaskBeforeTheFit) {
+  const Intrinsics K = small_camera();
+  LabelImage everywhere(K.width, K.height);
+  std::fill(everywhere.label.begin(), everywhere.label.end(), kMaskHand);
+  write_mask_png(path("2/mask.png"), everywhere);
+  manifest_["frames"][1]["mask"] = "2/mask.png";
+  write_manifest(manifest_);
+  const std::string out = path("out");
+  const RunResult r = run(calibrate_args(path("manifest.json"), out));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const size_t warning = r.err.find("calibrate: warning: ");
+  const size_t fit = r.err.find("calibrate: 2 frames from");
+  ASSERT_NE(warning, std::string::npos) << r.err;
+  ASSERT_NE(fit, std::string::npos) << r.err;
+  EXPECT_LT(warning, fit) << r.err;
+  EXPECT_NE(r.err.find("have no depth"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("calibrate: warning: ", fit), std::string::npos) << r.err;
+  const json m = json::parse(slurp(out + "/metrics.json"));
+  ASSERT_GE(m.at("warnings").size(), 1u);
+  EXPECT_NE(m.at("warnings")[0].get<std::string>().find("have no depth"), std::string::npos);
 }
 
 // Given relative paths, personalized.json still names the depth files absolutely, as `glove
@@ -223,6 +254,53 @@ TEST_F(CliCalibrate, RefusesAnOutOfLimitPose) {
   pose["pose"]["index_pip_flexion"] = 400;
   write_text("1/pose.json", pose.dump());
   expect_refused(path("1/pose.json"), "outside its limits");
+}
+
+// A start pose that puts the hand behind the camera (or anywhere off the hand) would fit
+// nothing: refused before any work, naming the pose file, or the frame for an inline pose.
+TEST_F(CliCalibrate, RefusesAPoseThatMissesTheHand) {
+  Pose behind = true_pose(0);
+  behind[kTransZ] = -0.4;
+  write_pose_json(path("1/pose.json"), behind);
+  expect_refused(path("1/pose.json"), "covers none of the frame's hand pixels");
+  write_pose_json(path("1/pose.json"), true_pose(0));
+  Pose aside = true_pose(1);
+  aside[kTransX] += 0.5;  // half a metre to the side
+  manifest_["frames"][1]["pose"] = json::parse(pose_to_json(aside));
+  write_manifest(manifest_);
+  expect_refused(path("2/depth.png") + " (frame 2's pose)", "covers none of the frame's hand");
+}
+
+// Option values that would run without error to a meaningless result.
+TEST_F(CliCalibrate, RefusesMeaninglessStepScalesAndSeeds) {
+  const std::string base = calibrate_args(path("manifest.json"), path("out"), true);
+  for (const auto& [flag, problem] : std::vector<std::pair<std::string, std::string>>{
+           {"--step-scales 1,,2", "entry 2 is empty"},
+           {"--step-scales 1e-300", "a step scale is in [0.01, 100]"},
+           {"--step-scales 1,x", "entry 2 \"x\" is not a number"},
+           {"--seed 99999999999999999999", "a seed is at most"}}) {
+    const RunResult r = run(base + " " + flag);
+    EXPECT_NE(r.exit_code, 0) << flag;
+    EXPECT_NE(r.err.find(problem), std::string::npos) << flag << ": " << r.err;
+    EXPECT_FALSE(fs::exists(path("out"))) << flag;
+  }
+  const RunResult r = run("calibrate --frames '' --out '" + path("out") + "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("--frames"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("a path, not \"\""), std::string::npos) << r.err;
+}
+
+// A folder where an output file goes would fail its rename after the work: said before it.
+TEST_F(CliCalibrate, RefusesAnOutputFolderWithAFolderInTheWay) {
+  fs::create_directories(dir_ / "out" / "report.html");
+  const RunResult r = run(calibrate_args(path("manifest.json"), path("out")));
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find(path("out/report.html") + ": is in the way of an output file"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.err.find("calibrate: 2 frames"), std::string::npos) << "it calibrated first";
+  EXPECT_FALSE(fs::exists(path("out/personalized.json")));
+  EXPECT_FALSE(fs::exists(path("out/rest.ply")));
 }
 
 TEST_F(CliCalibrate, RefusesAWrongPoseLength) {

@@ -305,6 +305,26 @@ TEST_F(CliCommands, OutputsThatWouldFailLaterAreRefusedFirst) {
   EXPECT_EQ(r.out.find("median"), std::string::npos) << "refused only after the runs: " << r.out;
   expect_failure(run("synth --seed -1 --out '" + path("s") + "'"), "a seed is a whole number");
   EXPECT_FALSE(fs::exists(path("s")));
+  // Messages name the option given, and seeds do not wrap around 2^64.
+  fs::create_directories(path("adir"));
+  r = run("bench speed --frames 1 --repeats 1 --tile 16 --K 1 --json '" + path("adir") + "'");
+  expect_failure(r, "--json is a directory");
+  r = run("bench speed --frames 1 --repeats 2 --tile 16 --K 1 --first-seed 18446744073709551615");
+  expect_failure(r, "--first-seed: 2 seeds from 18446744073709551615 would pass");
+  EXPECT_EQ(r.out.find("median"), std::string::npos) << r.out;
+  expect_failure(run("synth --seed 18446744073709551616 --out '" + path("s") + "'"),
+                 "a seed is at most");
+  // An empty path names its option, not a nameless file.
+  expect_failure(run("render --pose '' --intrinsics '" + path("cam.json") + "'"),
+                 "--pose: a path, not \"\"");
+  // A binary file given as JSON is said to be one; no raw byte reaches the terminal.
+  {
+    std::ofstream png(path("img.png"), std::ios::binary);
+    png << "\x89PNG\r\n\x1a\n\xff\xfe";
+  }
+  r = run("render --pose '" + path("img.png") + "' --intrinsics '" + path("cam.json") + "'");
+  expect_failure(r, path("img.png") + ": is a PNG image, not a JSON file");
+  EXPECT_EQ(r.err.find('\xff'), std::string::npos) << r.err;
 }
 
 }  // namespace

@@ -212,6 +212,29 @@ TEST_F(CliTrack, BadInputsAreClearErrors) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("poses.json: 2 poses but 5 frames"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("mk/metrics.json")));
+  // A manifest pose behind the camera: refused before the first frame is tracked.
+  Pose behind = poses_gt_[0];
+  behind[kTransZ] = -0.5;
+  write_pose_json(path("seq/1/pose.json"), behind);
+  r = run("track --frames '" + path("seq") + "' --out '" + path("trk") + "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find(path("seq/1/pose.json")), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("covers none of the frame's hand pixels"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("tracking 5 frames"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("trk/poses.json")));
+  // A frame without a usable hand, late in the sequence: refused before the first is tracked.
+  write_pose_json(path("seq/1/pose.json"), poses_gt_[0]);
+  // (Four pixels of depth and no mask: it loads, and the segmentation finds no hand in it.)
+  const Intrinsics K = read_intrinsics_json(path("seq/intrinsics.json"));
+  DepthImage speck(K.width, K.height);
+  for (int y = 100; y < 102; ++y)
+    for (int x = 150; x < 152; ++x) speck.at(x, y) = 0.5f;
+  write_depth_png_mm(path("seq/4/depth.png"), speck);
+  fs::remove(path("seq/4/mask.png"));
+  r = run("track --frames '" + path("seq") + "' --out '" + path("trk") + "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find(path("seq/4/depth.png")), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("tracking 5 frames"), std::string::npos) << r.err;
 }
 
 }  // namespace

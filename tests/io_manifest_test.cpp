@@ -353,6 +353,23 @@ TEST_F(IoManifest, RefusesAmbiguousOrUnreadableInputs) {
   expect_error([&] { load_frame_manifest(path("deep.json")); }, path("deep.json"),
                {"nested more than 64 levels"});
   expect_error([] { load_frame_manifest("/dev/zero"); }, "/dev/zero", {"not a regular file"});
+  // Two entries named alike: messages and metrics could not tell them apart.
+  json named = good_manifest();
+  named["frames"][0]["name"] = "index bent";
+  expect_error([&] { load_frame_manifest(write_manifest(named)); }, m,
+               {"frames[1]", "the name \"index bent\" is another frame's too"});
+  // A binary file where JSON is expected is named as such, not quoted byte by byte.
+  expect_error([&] { load_frame_manifest(path("1/depth.png")); }, path("1/depth.png"),
+               {"is a PNG image"});
+  write_text("binary.json", "{\"frames\": \xff\xfe\x01");
+  expect_error([&] { load_frame_manifest(path("binary.json")); }, path("binary.json"),
+               {"binary data, not text"});
+  // In a folder, a frame whose depth file is a link to another frame's.
+  fs::remove_all(dir_ / "1234567890");
+  fs::remove(dir_ / "2" / "depth.png");
+  fs::create_symlink(dir_ / "1" / "depth.png", dir_ / "2" / "depth.png");
+  expect_error([&] { load_frame_folder(dir_.string()); }, dir_.string(),
+               {"frame 2", "is also frame 1's"});
 }
 
 // The real frames of ../shared/data/hadjust-user1 (third-party data, not in the repository).

@@ -32,7 +32,7 @@ struct TrackingExperimentOptions {
   std::uint64_t seed = 1;
   int calibration_frames = 20;  // F, evenly spaced over the track that seeds the calibration
   int calibration_tile = 256;
-  // S1/S2 seed every frame with the initializer (about a second per frame on two cores), so
+  // S1/S2 seed every frame with the initializer (3-5 s per frame on two cores, docs/track.md), so
   // they run on every n-th frame; 0 skips them.
   int independent_stride = 30;
   std::vector<int> part_K = {1, 2, 3, 4, 5};  // K values of the part-accuracy curve
