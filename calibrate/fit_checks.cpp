@@ -47,6 +47,10 @@ std::vector<std::string> check_fit(const CalibrationResult& result,
       out.emplace_back(buf);
     }
   }
+  // The LM stops there without a step in hand: the result is wherever it stood.
+  if (result.summary.termination == TerminationReason::kLinearSolverFailure)
+    out.push_back("the solver stopped on a linear solver failure (" + result.summary.message +
+                  "): the fit may be far from a minimum; check --step-scales and the frames");
   return out;
 }
 

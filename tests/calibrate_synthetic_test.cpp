@@ -39,6 +39,15 @@ TEST(FitChecks, NameARareShapeAndAnUnexplainedFrame) {
   const std::vector<std::string> w2 = check_fit(r, {});
   ASSERT_EQ(w2.size(), 1u);
   EXPECT_NE(w2[0].find("beta_2"), std::string::npos) << w2[0];
+  // A solve that failed leaves the fit wherever it stood.
+  r.beta[1] = 0;
+  r.summary.termination = TerminationReason::kLinearSolverFailure;
+  r.summary.message = "damped system not positive definite";
+  const std::vector<std::string> w3 = check_fit(r, {});
+  ASSERT_EQ(w3.size(), 1u);
+  EXPECT_NE(w3[0].find("linear solver failure (damped system not positive definite)"),
+            std::string::npos)
+      << w3[0];
 }
 
 // A mask mostly over pixels without depth (another frame's mask) is named before the fit; one
