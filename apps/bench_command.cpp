@@ -37,14 +37,6 @@ struct BenchArgs {
   std::string out;
 };
 
-// Seeds first_seed .. first_seed + n - 1 must not wrap around 2^64.
-void check_seed_range(std::uint64_t first, int n) {
-  if (n > 0 &&
-      first > std::numeric_limits<std::uint64_t>::max() - static_cast<std::uint64_t>(n - 1))
-    throw Error("--first-seed", std::to_string(n) + " seeds from " + std::to_string(first) +
-                                    " would pass 18446744073709551615");
-}
-
 void bench_calibration(const BenchArgs& a) {
   check_seed_range(a.first_seed, a.seeds);
   if (!a.out.empty()) check_output_file(a.out, {}, "--json");  // before minutes of runs

@@ -66,7 +66,7 @@ void run_calibrate(const CalibrateArgs& a) {
   for (const LoadedFrame& f : set.frames)
     if (f.initial_pose)
       check_pose_sees_hand(f, prepare_calibration_frame(f, model, beta0, a.fit.tile), model, beta0,
-                           *f.initial_pose);
+                           *f.initial_pose, set.source);
   // Frames without an initial pose get one from the automatic initializer (docs/init.md).
   PoseInitOptions io = a.fit.init();
   io.prior = &prior;

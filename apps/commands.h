@@ -7,7 +7,10 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <string>
+
+#include "common/error.h"
 
 namespace glove::cli {
 
@@ -53,6 +56,13 @@ inline const CLI::Validator kSeed(
 // Path options: an empty one ("") would otherwise fail as a nameless file, or mean a default.
 inline const CLI::Validator kNonEmptyPath(
     [](std::string& text) -> std::string { return text.empty() ? "a path, not \"\"" : ""; }, "");
+// Seeds first .. first + n - 1 (a --first-seed and a count) must not wrap around 2^64.
+inline void check_seed_range(std::uint64_t first, int n) {
+  if (n > 0 &&
+      first > std::numeric_limits<std::uint64_t>::max() - static_cast<std::uint64_t>(n - 1))
+    throw Error("--first-seed", std::to_string(n) + " seeds from " + std::to_string(first) +
+                                    " would pass 18446744073709551615");
+}
 inline const CLI::Validator kNonNegativeNumber = number_at_least(0, false, "NONNEGATIVE");
 inline const CLI::Validator kPositiveNumber = number_at_least(0, true, "POSITIVE");
 

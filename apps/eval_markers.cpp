@@ -83,6 +83,7 @@ void run_eval_markers(const EvalMarkersArgs& a) {
       throw Error(a.poses, std::to_string(poses.size()) + " poses but " +
                                std::to_string(set.frames.size()) + " frames in " + set.source);
   } else {
+    check_tracking_inputs(model, beta, set.frames, a.tracker, set.source);
     const TrackingResult r =
         track_sequence(model, beta, set.frames, PosePrior::default_prior(), a.tracker,
                        [](int i, const TrackedFrame& f) {

@@ -22,6 +22,7 @@ struct RobustnessArgs {
 };
 
 void run_robustness(const RobustnessArgs& a) {
+  check_seed_range(a.options.first_seed, a.options.seeds);
   const RobustnessOptions& o = a.options;
   check_output_dir(a.out);
   const HandModel model = HandModel::load_default(o.K);

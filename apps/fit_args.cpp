@@ -62,8 +62,8 @@ void add_fit_options(CLI::App* c, FitArgs& a) {
               for (const double s : parse_number_list(text, "--step-scales"))
                 if (!(s >= kMinStepScale && s <= kMaxStepScale)) {
                   char m[96];
-                  std::snprintf(m, sizeof m, "a step scale is in [%g, %g], got %g", kMinStepScale,
-                                kMaxStepScale, s);
+                  std::snprintf(m, sizeof m, "a step scale is in [%g, %g], got %.10g",
+                                kMinStepScale, kMaxStepScale, s);
                   return m;
                 }
             } catch (const Error& e) {

@@ -10,6 +10,7 @@
 
 #include "calibrate/personalize.h"
 #include "calibrate/real_eval.h"
+#include "io/pose_io.h"
 
 namespace glove::cli {
 
@@ -20,7 +21,8 @@ struct FitArgs {
   int init_restarts = RealEvalOptions{}.init.restarts;
   bool no_reinit = false;
   // --step-scales as given ("1,0.5,0.25"); step_scales() parses it (checked by add_fit_options).
-  std::string step_scales_text = "1,0.5,0.25";
+  std::string step_scales_text =
+      format_number_list(PersonalizationOptions{}.calibration.step_scales);
   int polish_rounds = PersonalizationOptions{}.polish_rounds;
 
   // The initializer's settings: RealEvalOptions' (three restarts), scoring at the fit's tile.

@@ -147,25 +147,22 @@ void check_output_dir(const std::string& dir, const std::vector<std::string>& in
                       const std::vector<std::string>& outputs) {
   check_output_dir(dir);
   require_utf8_inputs(inputs);
-  const std::filesystem::path out(dir.empty() ? "." : dir);
-  // A folder (or a device, a pipe) where an output goes fails its rename only after the work.
-  for (const std::string& name : outputs) {
-    std::error_code ec;
-    const auto st = std::filesystem::symlink_status(out / name, ec);
-    // A symbolic link is fine: the rename replaces the link itself.
-    if (!ec && std::filesystem::exists(st) && !std::filesystem::is_regular_file(st) &&
-        !std::filesystem::is_symlink(st))
-      throw Error((out / name).string(),
-                  "is in the way of an output file (not a regular file); "
-                  "remove it or choose another --out");
-  }
-  // One stat per input and per output (a sequence has thousands of each).
+  // One stat per input and two per output (a sequence has thousands of each).
   std::map<std::pair<dev_t, ino_t>, const std::string*> input_ids;
   for (const std::string& in : inputs)
     if (const auto id = file_id(in)) input_ids.emplace(*id, &in);
-  if (input_ids.empty()) return;
   const std::filesystem::path d(dir.empty() ? "." : dir);
   for (const std::string& name : outputs) {
+    // A folder (or a device, a pipe) where an output goes would fail its rename only after the
+    // work. A symbolic link is fine: the rename replaces the link itself.
+    std::error_code ec;
+    const auto st = std::filesystem::symlink_status(d / name, ec);
+    if (!ec && std::filesystem::exists(st) && !std::filesystem::is_regular_file(st) &&
+        !std::filesystem::is_symlink(st))
+      throw Error((d / name).string(),
+                  "is in the way of an output file (not a regular file); "
+                  "remove it or choose another --out");
+    if (input_ids.empty()) continue;
     const auto id = file_id((d / name).string());
     if (!id) continue;
     const auto it = input_ids.find(*id);

@@ -8,7 +8,6 @@
 
 #include "apps/commands.h"
 #include "apps/output.h"
-#include "calibrate/frame_preparation.h"
 #include "common/error.h"
 #include "energy/pose_prior.h"
 #include "io/file.h"
@@ -85,11 +84,7 @@ void run_track(const TrackArgs& a) {
                 " manifest pose";
   // Every frame is prepared once before the first is tracked, so a frame without a usable hand
   // fails the run at once, not minutes in; a manifest pose must touch its frame's hand.
-  for (const LoadedFrame& f : set.frames) {
-    const CalibrationFrame tile = prepare_calibration_frame(
-        f, prepare_image(f, o.preparation), f.initial_pose.value_or(rest_pose()), o.tile);
-    if (f.initial_pose) check_pose_sees_hand(f, tile, model, beta, *f.initial_pose);
-  }
+  check_tracking_inputs(model, beta, set.frames, o, set.source);
   std::fprintf(stderr, "tracking %zu frames of %s with %s (K = %d), %s\n", set.frames.size(),
                set.source.c_str(), a.model == "template" ? "the template" : a.model.c_str(), K,
                mode.c_str());

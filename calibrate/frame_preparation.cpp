@@ -125,7 +125,8 @@ CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const Pose&
 }
 
 void check_pose_sees_hand(const LoadedFrame& frame, const CalibrationFrame& tile,
-                          const HandModel& model, const Eigen::VectorXd& beta, const Pose& pose) {
+                          const HandModel& model, const Eigen::VectorXd& beta, const Pose& pose,
+                          const std::string& source) {
   const TileRenderer renderer(model.triangles(), {}, tile.camera.width, tile.camera.height);
   const DepthImage r = renderer.render(model.upsilon(pose, beta), tile.camera);
   const std::vector<float>& o = tile.observed.depth;
@@ -142,11 +143,11 @@ void check_pose_sees_hand(const LoadedFrame& frame, const CalibrationFrame& tile
                 "hand pixels (%ld model pixels in its %dx%d tile)",
                 pose[kTransX], pose[kTransY], pose[kTransZ], rendered, tile.camera.width,
                 tile.camera.height);
-  const std::string subject =
-      frame.pose_path.empty() ? frame.depth_path + " (" + frame.name + "'s pose)" : frame.pose_path;
-  throw Error(subject, frame.name + ": " + where +
-                           ": a pose behind the camera, of another frame or in another camera's "
-                           "coordinates?");
+  const bool inline_pose = frame.pose_path.empty();
+  throw Error(inline_pose ? source : frame.pose_path,
+              frame.name + (inline_pose ? "'s inline pose: " : ": ") + where +
+                  ": a pose behind the camera, of another frame or in another camera's "
+                  "coordinates?");
 }
 
 CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const PreparedImage& image,

@@ -69,13 +69,14 @@ DepthImage classify_observation(const DepthImage& depth, const LabelImage& hand_
 CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const Pose& pose,
                                            const HandModel& model, const Eigen::VectorXd& beta,
                                            int tile, const FramePreparationOptions& options = {});
-// Throws glove::Error naming where `pose` came from (frame.pose_path, else the frame's manifest
-// entry) when the model at `pose` covers none of `tile`'s hand pixels: a pose behind the camera,
-// of another frame or in another camera's coordinates converges to a fit of nothing at all (the
-// whole silhouette missed costs the same for every shape), so a given start pose must touch the
-// hand. One render of the tile.
+// Throws glove::Error naming where `pose` came from (frame.pose_path, else `source`, the
+// manifest that holds it inline) when the model at `pose` covers none of `tile`'s hand pixels:
+// a pose behind the camera, of another frame or in another camera's coordinates converges to a
+// fit of nothing at all (the whole silhouette missed costs the same for every shape), so a given
+// start pose must touch the hand. A pose a few centimetres off still does. One render.
 void check_pose_sees_hand(const LoadedFrame& frame, const CalibrationFrame& tile,
-                          const HandModel& model, const Eigen::VectorXd& beta, const Pose& pose);
+                          const HandModel& model, const Eigen::VectorXd& beta, const Pose& pose,
+                          const std::string& source);
 // The tile of an already prepared image (so its mask and classification are computed once).
 CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const PreparedImage& image,
                                            const Pose& pose, int tile);

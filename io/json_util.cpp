@@ -1,6 +1,7 @@
 #include "io/json_util.h"
 
 #include <cmath>
+#include <cstdio>
 #include <optional>
 #include <set>
 #include <string>
@@ -10,6 +11,25 @@
 #include "common/limits.h"
 
 namespace glove::json_util {
+
+namespace {
+
+// Bytes from 0x80 up as \xNN: what a message quotes of a file may be a piece of a character.
+std::string escape_non_ascii(const std::string& s) {
+  std::string out;
+  for (const unsigned char c : s) {
+    if (c < 0x80) {
+      out += static_cast<char>(c);
+    } else {
+      char hex[5];
+      std::snprintf(hex, sizeof hex, "\\x%02X", c);
+      out += hex;
+    }
+  }
+  return out;
+}
+
+}  // namespace
 
 nlohmann::json parse(const std::string& text, const std::string& what) {
   // nlohmann keeps the last of repeated keys; a file that names a field twice is ambiguous, so
@@ -42,11 +62,12 @@ nlohmann::json parse(const std::string& text, const std::string& what) {
     std::string msg = e.what();
     if (msg.rfind("[json.exception.", 0) == 0 && msg.find("] ") != std::string::npos)
       msg = msg.substr(msg.find("] ") + 2);
-    // nlohmann quotes the bytes it stopped at; from a binary file they are not text.
+    // nlohmann quotes the bytes it stopped at: from a binary file they are not text, and a
+    // byte of a character cut in two (a typed “ or é) is not UTF-8 either.
     if (text.starts_with("\x89PNG\r\n\x1a\n")) throw Error(what, "is a PNG image, not a JSON file");
-    if (text.find('\0') != std::string::npos || !valid_utf8(msg))
+    if (text.find('\0') != std::string::npos)
       throw Error(what, "is not a JSON file (it holds binary data, not text)");
-    throw Error(what, "invalid JSON: " + msg);
+    throw Error(what, "invalid JSON: " + escape_non_ascii(msg));
   }
   if (repeated)
     throw Error(what, "invalid JSON: the key '" + *repeated + "' appears twice in one object");

@@ -193,13 +193,17 @@ Eigen::VectorXd parse_beta(const std::string& csv, int K, const std::string& wha
   return beta;
 }
 
-std::string format_beta(const Eigen::VectorXd& beta) {
+std::string format_number_list(std::span<const double> values) {
   std::string s;
-  for (Eigen::Index i = 0; i < beta.size(); ++i) {
+  for (size_t i = 0; i < values.size(); ++i) {
     if (i) s += ',';
-    s += number_text(beta[i]);
+    s += number_text(values[i]);
   }
   return s;
+}
+
+std::string format_beta(const Eigen::VectorXd& beta) {
+  return format_number_list(std::span<const double>(beta.data(), static_cast<size_t>(beta.size())));
 }
 
 }  // namespace glove

@@ -8,6 +8,7 @@
 //   {"theta": [28 numbers]}  in θ order (pose_params()).
 // An optional "units": {"translation": "m", "angle": "deg"} is checked if present (the writer
 // emits it). Values must be finite and inside the parameter's limits.
+#include <span>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,8 @@ Eigen::VectorXd parse_beta(const std::string& csv, int K, const std::string& wha
 // glove::Error(what, ...) naming the entry that is empty, not a number, out of range or not
 // finite, or when the list is empty.
 std::vector<double> parse_number_list(const std::string& csv, const std::string& what);
+// The inverse: "1,0.5,0.25", each the shortest text that parses back to the same double.
+std::string format_number_list(std::span<const double> values);
 // "1,0.5,-0.2": shortest text that parses back to the same doubles.
 std::string format_beta(const Eigen::VectorXd& beta);
 

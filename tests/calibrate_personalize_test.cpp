@@ -138,6 +138,29 @@ TEST(Personalize, ATieKeepsTheFirstFit) {
   EXPECT_EQ(r.fit.summary.final_energy, c.summary.final_energy);
 }
 
+// The polish keeps a pose only when strictly lower: polishing its own converged result again
+// changes nothing and counts no frame.
+TEST(Personalize, APolishedPoseThatCannotBeLoweredIsNotCounted) {
+  const Small t;
+  const PosePrior& prior = PosePrior::default_prior();
+  PersonalizationOptions o = t.options();
+  o.polish_rounds = 200;  // to where no move lowers the energy
+  CalibrationResult fit = calibrate(t.model, t.s.frames, prior, o.calibration);
+  const int first = polish_poses(fit, t.model, t.s.frames, prior, o);
+  EXPECT_GT(first, 0);
+  const std::vector<Pose> poses = fit.poses;
+  const std::vector<LiftedEnergy::FrameEnergy> energies = fit.energies_final;
+  std::vector<std::string> lines;
+  o.log = [&](const std::string& s) { lines.push_back(s); };
+  EXPECT_EQ(polish_poses(fit, t.model, t.s.frames, prior, o), 0);
+  for (size_t f = 0; f < 2; ++f) {
+    EXPECT_EQ(fit.poses[f], poses[f]) << f;
+    EXPECT_EQ(fit.energies_final[f].golden, energies[f].golden) << f;
+  }
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_NE(lines[0].find("not lower"), std::string::npos) << lines[0];
+}
+
 // A first fit that ends on a user abort is the result: no re-search, no polish.
 TEST(Personalize, AnAbortedFirstFitEndsThePipeline) {
   const Small t;

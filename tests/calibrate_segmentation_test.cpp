@@ -285,5 +285,48 @@ TEST(FramePreparation, ClassifiesAtTheFramesResolutionAndTilesSampleIt) {
   }
 }
 
+// A given start pose must put the model over some of the frame's hand pixels: over free space
+// or unknown pixels only it is refused, naming the pose file (or the manifest of an inline
+// pose); a pose a few centimetres off the hand still touches it and passes.
+TEST(PoseCheck, AStartPoseMustTouchTheHand) {
+  const HandModel model = HandModel::load_default(1);
+  const Eigen::VectorXd beta = model.mean_shape();
+  CalibrationFrame tile;
+  tile.camera = {64, 64, 60.0, 60.0, 31.5, 31.5, 0.001, Handedness::kRight};
+  const Pose at = rest_pose(0.0, 0.0, 0.5);
+  const TileRenderer renderer(model.triangles(), {}, 64, 64);
+  const DepthImage rendered = renderer.render(model.upsilon(at, beta), tile.camera);
+  // The hand where the model at `at` is, free space and unknown pixels around it.
+  tile.observed = DepthImage(64, 64, kBackgroundDepth);
+  long hand = 0;
+  for (size_t i = 0; i < rendered.depth.size(); ++i)
+    if (rendered.depth[i] < kBackgroundDepth) tile.observed.depth[i] = 0.5f, ++hand;
+  ASSERT_GT(hand, 100);
+  LoadedFrame f;
+  f.name = "frame 3";
+  f.pose_path = "3/pose.json";
+  check_pose_sees_hand(f, tile, model, beta, at, "m.json");
+  check_pose_sees_hand(f, tile, model, beta, rest_pose(0.03, -0.03, 0.52), "m.json");
+  // Over unknown pixels only (the hand's pixels turned unknown): refused.
+  CalibrationFrame unknown = tile;
+  for (float& z : unknown.observed.depth)
+    if (z < kBackgroundDepth) z = 0;
+  testing_support::expect_error(
+      [&] { check_pose_sees_hand(f, unknown, model, beta, at, "m.json"); }, "3/pose.json",
+      {"frame 3: the model at this pose", "covers none"});
+  // Over free space only (the hand in a corner the model does not reach): refused; an inline
+  // pose is named by the manifest.
+  CalibrationFrame corner = tile;
+  std::fill(corner.observed.depth.begin(), corner.observed.depth.end(), kBackgroundDepth);
+  for (int v = 0; v < 3; ++v)
+    for (int u = 0; u < 3; ++u) {
+      ASSERT_GE(rendered.at(u, v), kBackgroundDepth);
+      corner.observed.at(u, v) = 0.5f;
+    }
+  f.pose_path.clear();
+  testing_support::expect_error([&] { check_pose_sees_hand(f, corner, model, beta, at, "m.json"); },
+                                "m.json", {"frame 3's inline pose", "covers none"});
+}
+
 }  // namespace
 }  // namespace glove

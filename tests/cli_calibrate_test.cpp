@@ -268,7 +268,7 @@ TEST_F(CliCalibrate, RefusesAPoseThatMissesTheHand) {
   aside[kTransX] += 0.5;  // half a metre to the side
   manifest_["frames"][1]["pose"] = json::parse(pose_to_json(aside));
   write_manifest(manifest_);
-  expect_refused(path("2/depth.png") + " (frame 2's pose)", "covers none of the frame's hand");
+  expect_refused(path("manifest.json"), "frame 2's inline pose: the model at this pose");
 }
 
 // Option values that would run without error to a meaningless result.

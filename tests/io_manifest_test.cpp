@@ -361,9 +361,16 @@ TEST_F(IoManifest, RefusesAmbiguousOrUnreadableInputs) {
   // A binary file where JSON is expected is named as such, not quoted byte by byte.
   expect_error([&] { load_frame_manifest(path("1/depth.png")); }, path("1/depth.png"),
                {"is a PNG image"});
-  write_text("binary.json", "{\"frames\": \xff\xfe\x01");
+  write_text("binary.json", std::string("{\"frames\": \xff\xfe\0\x01", 14));
   expect_error([&] { load_frame_manifest(path("binary.json")); }, path("binary.json"),
                {"binary data, not text"});
+  // Text with a typed quote is text, not binary data: nlohmann's position is kept, and the
+  // bytes it quotes are escaped.
+  write_text("quoted.json",
+             "{\"frames\": [{\"name\": \xe2\x80\x9c"
+             "fist\xe2\x80\x9d}]}");
+  expect_error([&] { load_frame_manifest(path("quoted.json")); }, path("quoted.json"),
+               {"invalid JSON: parse error at line 1, column 22", "\\xE2"});
   // In a folder, a frame whose depth file is a link to another frame's.
   fs::remove_all(dir_ / "1234567890");
   fs::remove(dir_ / "2" / "depth.png");

@@ -135,6 +135,17 @@ TrackedFrame Tracker::step(const LoadedFrame& frame) {
   return out;
 }
 
+void check_tracking_inputs(const HandModel& model, const Eigen::VectorXd& beta,
+                           std::span<const LoadedFrame> frames, const TrackerOptions& options,
+                           const std::string& source) {
+  for (const LoadedFrame& f : frames) {
+    const CalibrationFrame tile =
+        prepare_calibration_frame(f, prepare_image(f, options.preparation),
+                                  f.initial_pose.value_or(rest_pose()), options.tile);
+    if (f.initial_pose) check_pose_sees_hand(f, tile, model, beta, *f.initial_pose, source);
+  }
+}
+
 TrackingResult track_sequence(const HandModel& model, const Eigen::VectorXd& beta,
                               std::span<const LoadedFrame> frames, const PosePrior& prior,
                               const TrackerOptions& options,

@@ -111,6 +111,14 @@ class Tracker {
   std::vector<double> recent_golden_;  // golden energy of the last kept frames
 };
 
+// What track_sequence would fail on minutes in, found before the first frame: prepares every
+// frame as the tracker does (mask or segmentation, crop; throws glove::Error naming the frame
+// without a usable hand) and checks that every given pose sees its frame's hand
+// (check_pose_sees_hand; `source` names the manifest of inline poses).
+void check_tracking_inputs(const HandModel& model, const Eigen::VectorXd& beta,
+                           std::span<const LoadedFrame> frames, const TrackerOptions& options,
+                           const std::string& source);
+
 // Tracks a sequence with one Tracker. progress (optional) is called after every frame.
 TrackingResult track_sequence(const HandModel& model, const Eigen::VectorXd& beta,
                               std::span<const LoadedFrame> frames, const PosePrior& prior,
