@@ -1,5 +1,6 @@
 // glove eval markers: marker localization error of a tracked sequence against ground-truth joint
 // positions (issue 5, §2 and §5; track/markers.h, io/joints_io.h, docs/track.md).
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -135,11 +136,15 @@ void run_eval_markers(const EvalMarkersArgs& a) {
       "frames whose worst marker error is below D (paper Fig. 8).</figcaption></figure>\n";
   write_file_atomic(a.out + "/report.html", html_document("Glove marker evaluation", body));
   write_json(a.out + "/metrics.json", m);
+  // With every frame in the fitting set there are no others to speak of.
+  char others[64] = "no frame held out";
+  if (std::isfinite(e.held_out_mean_m))
+    std::snprintf(others, sizeof others, "%.2f mm on the others", 1000 * e.held_out_mean_m);
   std::printf(
-      "mean marker error %.2f mm over %zu frames, %d markers (fitted on %zu frames; %.2f mm on the "
-      "others); wrote %s/metrics.json, marker_curve.png, report.html\n",
-      1000 * e.mean_m, set.frames.size(), gt.num_markers(), ev.fitted_frames.size(),
-      1000 * e.held_out_mean_m, a.out.c_str());
+      "mean marker error %.2f mm over %zu frames, %d markers (fitted on %zu frames; %s); wrote "
+      "%s/metrics.json, marker_curve.png, report.html\n",
+      1000 * e.mean_m, set.frames.size(), gt.num_markers(), ev.fitted_frames.size(), others,
+      a.out.c_str());
 }
 
 }  // namespace

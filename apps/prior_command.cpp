@@ -13,6 +13,7 @@
 #include "energy/pose_prior.h"
 #include "io/file.h"
 #include "io/json_util.h"
+#include "io/pose_io.h"
 
 namespace glove::cli {
 namespace {
@@ -66,19 +67,12 @@ std::vector<Pose> read_pose_csv(const std::string& path) {
                               std::to_string(col) + " columns, a pose has 28");
       continue;
     }
-    std::stringstream ss(line);
-    std::string cell;
+    // Decimal numbers only (from_chars: no hex, and 1e-400 is out of range, not a zero).
     std::vector<double> v;
-    while (std::getline(ss, cell, ',')) {
-      try {
-        size_t used = 0;
-        const double d = std::stod(cell, &used);
-        if (cell.find_first_not_of(" \t\r", used) != std::string::npos)
-          throw std::invalid_argument("");
-        v.push_back(d);
-      } catch (const std::exception&) {
-        throw Error(path, "line " + std::to_string(lineno) + ": '" + cell + "' is not a number");
-      }
+    try {
+      v = parse_number_list(line, path);
+    } catch (const Error& e) {
+      throw Error(path, "line " + std::to_string(lineno) + ": " + e.problem());
     }
     if (v.size() != kPoseDims)
       throw Error(path, "line " + std::to_string(lineno) + " has " + std::to_string(v.size()) +

@@ -88,7 +88,9 @@ TEST_F(CliCommands, RenderWritesTheShapedHand) {
     for (size_t p = 0; p < got.depth.size(); ++p) {
       const bool hit = want.depth[p] < kBackgroundDepth;
       ASSERT_EQ(got.depth[p] > 0, hit) << p;
-      if (hit) ASSERT_NEAR(got.depth[p], want.depth[p], 0.0005 + 1e-6) << p;
+      if (hit) {
+        ASSERT_NEAR(got.depth[p], want.depth[p], 0.0005 + 1e-6) << p;
+      }
     }
     area[i] = hand_pixels(got);
     EXPECT_NE(slurp(path("out/mesh.ply"))
@@ -106,7 +108,9 @@ TEST_F(CliCommands, RenderWritesTheShapedHand) {
   const DepthImage want =
       renderer.render(model.upsilon(rest_pose(0, 0, 0.5), model.mean_shape()), K);
   for (size_t p = 0; p < got.depth.size(); ++p)
-    if (want.depth[p] < kBackgroundDepth) ASSERT_NEAR(got.depth[p], want.depth[p], 0.00005 + 1e-6);
+    if (want.depth[p] < kBackgroundDepth) {
+      ASSERT_NEAR(got.depth[p], want.depth[p], 0.00005 + 1e-6);
+    }
 }
 
 // Output problems that would only show at the first write are found before any work: a name
@@ -231,8 +235,15 @@ TEST_F(CliCommands, PriorFitRefusesAMalformedCsv) {
   write_text("poses.csv", good_line + "\n" + good_line + "\n0,1,two\n");
   RunResult r = run("prior fit --poses '" + path("poses.csv") + "' --out '" + path("p.json") + "'");
   expect_failure(r, path("poses.csv"));
-  EXPECT_NE(r.err.find("line 3"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("line 3: entry 3 \"two\" is not a number"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("p.json")));
+  // Hexadecimal and a number below double's range are not silently read as numbers.
+  for (const char* cell : {"0x1", "1e-400"}) {
+    write_text("odd.csv", good_line + "\n" + std::string(cell) + good_line.substr(1) + "\n");
+    r = run("prior fit --poses '" + path("odd.csv") + "' --out '" + path("p.json") + "'");
+    expect_failure(r, path("odd.csv") + ": line 2: entry 1 \"" + cell + "\" is");
+    EXPECT_FALSE(fs::exists(path("p.json")));
+  }
   write_text("short.csv", good_line + "\n0,0,0\n");
   r = run("prior fit --poses '" + path("short.csv") + "' --out '" + path("p.json") + "'");
   expect_failure(r, path("short.csv"));
