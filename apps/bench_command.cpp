@@ -5,7 +5,6 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
-#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -16,7 +15,6 @@
 #include "apps/commands.h"
 #include "apps/output.h"
 #include "calibrate/synthetic.h"
-#include "common/error.h"
 
 namespace glove::cli {
 namespace {

@@ -106,18 +106,14 @@ void run_calibrate(const CalibrateArgs& a) {
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   finish_progress();
-  if (r.summary.termination == TerminationReason::kNonFiniteEnergy)
-    throw Error(
-        set.source,
-        "the lifted energy at the start is not finite (" +
-            (a.prior.empty() ? std::string("the built-in prior") : "the prior " + a.prior) +
-            ", lambda " +
-            [&] {
-              char g[32];
-              std::snprintf(g, sizeof g, "%g", a.lambda);
-              return std::string(g);
-            }() +
-            "): nothing written");
+  if (r.summary.termination == TerminationReason::kNonFiniteEnergy) {
+    char lambda[32];  // %g: a huge lambda in 300 digits would bury the message
+    std::snprintf(lambda, sizeof lambda, "%g", a.lambda);
+    throw Error(set.source,
+                "the lifted energy at the start is not finite (" +
+                    (a.prior.empty() ? std::string("the built-in prior") : "the prior " + a.prior) +
+                    ", lambda " + lambda + "): nothing written");
+  }
 
   const nlohmann::ordered_json personalized =
       personalized_model_json(r, a.K, hand, names, depth_paths, "frame_", seconds);

@@ -26,8 +26,8 @@ struct FitCheckOptions {
 };
 
 // One sentence per finding, empty when the fit looks plausible; a fit that ended on a linear
-// solver failure is one. `frame_names[f]` names frame f
-// (the result's order); `frame_names` may be empty, then frames are numbered from 1.
+// solver failure is one. `frame_names[f]` names frame f (the result's order); `frame_names` may
+// be empty, then frames are numbered from 1.
 std::vector<std::string> check_fit(const CalibrationResult& result,
                                    const std::vector<std::string>& frame_names,
                                    const FitCheckOptions& options = {});
