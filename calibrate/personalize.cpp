@@ -20,6 +20,21 @@ std::string frame_name(std::span<const std::string> names, size_t f) {
   return f < names.size() ? names[f] : "frame " + std::to_string(f + 1);
 }
 
+// "<step> <frame>: energy <before> -> <after> (<change> %)<tail>": one frame's progress line.
+std::string energy_line(const char* step, const std::string& frame, double before, double after,
+                        const std::string& tail) {
+  char line[256];
+  std::snprintf(line, sizeof line, "%s %s: energy %.6g -> %.6g (%+.2f %%)%s", step, frame.c_str(),
+                before, after, 100.0 * (after - before) / before, tail.c_str());
+  return line;
+}
+
+std::string seconds_text(double s) {
+  char t[32];
+  std::snprintf(t, sizeof t, ", %.2f s", s);
+  return t;
+}
+
 }  // namespace
 
 int polish_poses(CalibrationResult& fit, const HandModel& model,
@@ -35,14 +50,12 @@ int polish_poses(CalibrationResult& fit, const HandModel& model,
     const Pose p = polish_pose(frames[f], model, fit.beta, fit.poses[f], o.polish_rounds, po, &e);
     // Kept only when strictly lower; never over a frame whose energy is not finite.
     const bool kept = e < before;
-    if (o.log) {
-      char line[256];
-      std::snprintf(line, sizeof line, "polish %s: energy %.6g -> %.6g (%+.2f %%), %s, %.2f s",
-                    frame_name(names, f).c_str(), before, e, 100.0 * (e - before) / before,
-                    kept ? "kept" : "not lower",
-                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-      o.log(line);
-    }
+    if (o.log)
+      o.log(energy_line(
+          "polish", frame_name(names, f), before, e,
+          (kept ? ", kept" : ", not lower") +
+              seconds_text(
+                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count())));
     if (!kept) continue;
     const double pri = po.prior_weight * prior.energy(p);
     fit.poses[f] = p;
@@ -76,12 +89,8 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
     for (size_t f = 0; f < re.size(); ++f) {
       PoseInitReport rep;
       re[f].initial_pose = refine_pose(frames[f], model, first.beta, first.poses[f], so, &rep);
-      char line[256];
-      const double before = lifted(first.energies_final[f]);
-      std::snprintf(line, sizeof line, "re-init %s: energy %.6g -> %.6g (%+.2f %%), %.2f s",
-                    frame_name(names, f).c_str(), before, rep.energy,
-                    100.0 * (rep.energy - before) / before, rep.seconds);
-      log(line);
+      log(energy_line("re-init", frame_name(names, f), lifted(first.energies_final[f]), rep.energy,
+                      seconds_text(rep.seconds)));
     }
     CalibrationResult second = calibrate(model, re, prior, o.calibration, first.beta);
     r.reinit_run = true;
