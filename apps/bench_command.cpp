@@ -105,6 +105,10 @@ void bench_calibration(const BenchArgs& a) {
   }
 }
 
+// The speed target (docs/benchmarks.md): "well under a second for 5 frames", the median of the
+// paper's single LM run at K = 5 and 256x256 tiles.
+constexpr double kSpeedTargetSeconds = 1.0;
+
 void bench_speed(const BenchArgs& a) {
   check_seed_range(a.first_seed, a.repeats);
   if (!a.out.empty()) check_output_file(a.out, {}, "--json");
@@ -133,6 +137,9 @@ void bench_speed(const BenchArgs& a) {
     std::printf("%5d %12.3f %12.3f %12.3f %14.4f %14.0f %8.1f\n", F, median(t),
                 *std::min_element(t.begin(), t.end()), *std::max_element(t.begin(), t.end()),
                 median(per_iter), median(rate), median(iters));
+    if (F == 5 && a.K == 5 && a.tile == 256)  // the target's setting
+      std::printf("      median for F = 5: %.3f s   (target <= %.1f s: %s)\n", median(t),
+                  kSpeedTargetSeconds, median(t) <= kSpeedTargetSeconds ? "met" : "NOT met");
     std::fflush(stdout);
     rows.push_back({{"frames", F},
                     {"median_seconds", median(t)},

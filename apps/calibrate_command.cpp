@@ -98,8 +98,9 @@ void run_calibrate(const CalibrateArgs& a) {
     finish_progress();
     std::fprintf(stderr, "calibrate: %s\n", s.c_str());
   };
-  std::fprintf(stderr, "calibrate: %zu frames from %s, K = %d, %dx%d tiles, lambda %.3g\n",
-               frames.size(), set.source.c_str(), a.K, a.fit.tile, a.fit.tile, a.lambda);
+  std::fprintf(stderr, "calibrate: %zu frames from %s, K = %d, %dx%d tiles, %s, lambda %.3g\n",
+               frames.size(), set.source.c_str(), a.K, a.fit.tile, a.fit.tile,
+               a.prior.empty() ? "the built-in prior" : ("prior " + a.prior).c_str(), a.lambda);
   const auto t0 = std::chrono::steady_clock::now();
   const PersonalizationResult pr = personalize(model, frames, prior, po, beta0, names);
   const CalibrationResult& r = pr.fit;
@@ -124,6 +125,7 @@ void run_calibrate(const CalibrateArgs& a) {
   m["frames"] = frames.size();
   m["K"] = a.K;
   m["tile_size"] = a.fit.tile;
+  m["prior"] = a.prior.empty() ? std::string("built-in") : a.prior;
   m["prior_weight"] = a.lambda;
   m["beta_init"] =
       std::vector<double>(r.beta_initial.data(), r.beta_initial.data() + r.beta_initial.size());
@@ -166,7 +168,8 @@ void run_calibrate(const CalibrateArgs& a) {
     write_obj(stem + ".obj", mesh, model.triangles());
   }
   write_json(dir + "/metrics.json", m);
-  write_report(dir, "Calibration of " + set.source, model, frames, r, Eigen::VectorXd(), m);
+  write_report(dir, "Calibration of " + set.source, model, frames, r, Eigen::VectorXd(), m,
+               seconds);
   // Last, so that its presence means the run finished.
   write_file_atomic(dir + "/personalized.json", personalized.dump(2) + "\n");
 

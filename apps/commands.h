@@ -68,6 +68,7 @@ inline const CLI::Validator kPositiveNumber = number_at_least(0, true, "POSITIVE
 
 void add_render_command(CLI::App& app);
 void add_synth_command(CLI::App& app);
+void add_sequence_command(CLI::App& app);  // glove synth-sequence
 void add_demo_command(CLI::App& app);
 void add_calibrate_command(CLI::App& app);
 void add_prior_command(CLI::App& app);

@@ -307,6 +307,7 @@ void run_eval_real(const EvalRealArgs& a) {
                          r.images[f].window);
     in.extra_figures.push_back({file, r.names[f] + " (" + file + ")"});
   }
+  in.fit_seconds = P.seconds;
   write_calibration_report(dir, in);
 
   std::printf("%-12s %29s %29s\n", "", "template", "personalized");

@@ -1,5 +1,6 @@
 // glove eval robustness: the synthetic calibration under growing perturbations (issue 4, §5;
 // calibrate/robustness.h, docs/robustness.md): a table, DIR/robustness.json and a plot.
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -28,14 +29,16 @@ void run_robustness(const RobustnessArgs& a) {
   const HandModel model = HandModel::load_default(o.K);
   const PosePrior& prior = PosePrior::default_prior();
   std::printf(
-      "Robustness sweep: F = %d, K = %d, %dx%d tiles, %d seeds from %llu, %d threads\n"
+      "Robustness sweep: F = %d, K = %d, %dx%d tiles, %d seed%s from %llu, %d threads\n"
       "success: mean rest-pose vertex error < %.2f mm and |beta1 - gt| < %.3f\n",
-      o.frames, o.K, o.tile, o.tile, o.seeds, (unsigned long long)o.first_seed,
-      omp_get_max_threads(), o.vertex_tolerance_mm, o.beta1_tolerance);
+      o.frames, o.K, o.tile, o.tile, o.seeds, o.seeds == 1 ? "" : "s",
+      (unsigned long long)o.first_seed, omp_get_max_threads(), o.vertex_tolerance_mm,
+      o.beta1_tolerance);
   std::printf("%-20s %-26s %8s %12s %10s %8s\n", "family", "level", "success", "vtx_med_mm",
               "|db1|_med", "s_med");
   nlohmann::json rows = nlohmann::json::array();
   std::map<std::string, Series> series;
+  std::map<std::string, std::string> units;
   std::vector<std::string> order;
   for (const RobustnessLevel& l : default_robustness_levels()) {
     const RobustnessRow r = run_robustness_level(model, prior, l, o);
@@ -61,12 +64,11 @@ void run_robustness(const RobustnessArgs& a) {
                     {"runs", runs}});
     if (!series.count(l.family)) {
       order.push_back(l.family);
-      series[l.family].label = l.family;
+      units[l.family] = l.unit;
       series[l.family].dots = true;
     }
-    // x: the level's index within its family (families have different units).
     Series& s = series[l.family];
-    s.x.push_back(static_cast<double>(s.x.size()));
+    s.x.push_back(l.value);
     s.y.push_back(r.success_rate);
   }
   begin_output_dir(a.out);
@@ -79,13 +81,28 @@ void run_robustness(const RobustnessArgs& a) {
                                            {{"vertex_err_mean_mm_below", o.vertex_tolerance_mm},
                                             {"beta1_abs_err_below", o.beta1_tolerance}}},
                                           {"levels", rows}});
-  LinePlot plot;
-  plot.title = "Calibration success rate per perturbation level";
-  plot.xlabel = "level (index within the family, see robustness.json)";
-  plot.ylabel = "success rate";
-  plot.y_range = std::pair{-0.05, 1.05};
-  for (const std::string& f : order) plot.series.push_back(series[f]);
-  write_line_plot_png(a.out + "/robustness.png", plot);
+  // One panel per family: their levels are in different units.
+  std::vector<LinePlot> panels;
+  for (const std::string& f : order) {
+    LinePlot p;
+    p.title = f;
+    p.xlabel = units[f];
+    p.ylabel = "success rate";
+    p.y_range = std::pair{-0.05, 1.05};
+    p.legend = false;
+    Series s = series[f];
+    s.colour = static_cast<int>(panels.size());
+    p.series = {s};
+    const auto [lo, hi] = std::minmax_element(s.x.begin(), s.x.end());
+    const double pad = 0.08 * std::max(*hi - *lo, 1e-9);
+    p.x_range = std::pair{*lo - pad, *hi + pad};
+    panels.push_back(p);
+  }
+  char title[160];
+  std::snprintf(title, sizeof title,
+                "Calibration success rate per perturbation level (%d seed%s per level, F = %d)",
+                o.seeds, o.seeds == 1 ? "" : "s", o.frames);
+  write_line_plots_png(a.out + "/robustness.png", panels, title, 300, 300);
   std::printf("wrote %s/robustness.json and robustness.png\n", a.out.c_str());
 }
 

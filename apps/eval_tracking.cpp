@@ -33,10 +33,10 @@ void run_eval_tracking(EvalTrackingArgs a) {
     std::fflush(stderr);
   };
   std::printf(
-      "Tracking experiment: %d subjects x %d frames, seed %llu, tracker tile %d, "
+      "Tracking experiment: %d subject%s x %d frames, seed %llu, tracker tile %d, "
       "calibration on F = %d frames at %d^2\n",
-      o.subjects, o.frames, (unsigned long long)o.seed, o.tracker.tile, o.calibration_frames,
-      o.calibration_tile);
+      o.subjects, o.subjects == 1 ? "" : "s", o.frames, (unsigned long long)o.seed, o.tracker.tile,
+      o.calibration_frames, o.calibration_tile);
   const TrackingExperimentResult r = run_tracking_experiment(PosePrior::default_prior(), o);
   nlohmann::json settings = nlohmann::json::object();
   std::printf("%-8s %18s %14s %14s %10s %8s %8s\n", "setting", "marker_mean_mm", "held_out_mm",

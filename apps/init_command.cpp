@@ -49,9 +49,8 @@ void run_init(const InitArgs& a) {
     const HandModel model = HandModel::load_default(a.K, f.camera.handedness);
     PoseInitReport rep;
     const Pose p = initialize_pose(f, model, model.mean_shape(), o, &rep);
-    std::printf("%s: energy %.4g (golden %.4g), %d hypotheses, %.2f s\n", f.name.c_str(),
-                rep.energy, rep.golden, rep.hypotheses_rendered, rep.seconds);
-    std::fflush(stdout);
+    std::fprintf(stderr, "init: %s: energy %.4g (golden %.4g), %d hypotheses, %.2f s\n",
+                 f.name.c_str(), rep.energy, rep.golden, rep.hypotheses_rendered, rep.seconds);
     nlohmann::ordered_json e;
     e["name"] = f.name;
     e["depth"] = fs::absolute(f.depth_path).string();

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   glove::cli::add_demo_command(app);
   glove::cli::add_render_command(app);
   glove::cli::add_synth_command(app);
+  glove::cli::add_sequence_command(app);
   glove::cli::add_calibrate_command(app);
   glove::cli::add_prior_command(app);
   glove::cli::add_bench_command(app);

@@ -66,9 +66,11 @@ nlohmann::ordered_json personalized_model_json(const CalibrationResult& r, int K
                                                const std::vector<std::string>& depth_paths,
                                                const std::string& mesh_stem, double seconds);
 
-// report.html and its figures in dir.
+// report.html and its figures in dir. fit_seconds: the whole fit's wall time when it is more
+// than the LM's (CalibrationReportInputs::fit_seconds; 0: not shown).
 void write_report(const std::string& dir, const std::string& title, const HandModel& model,
                   std::span<const CalibrationFrame> frames, const CalibrationResult& result,
-                  const Eigen::VectorXd& beta_gt, const nlohmann::json& metrics);
+                  const Eigen::VectorXd& beta_gt, const nlohmann::json& metrics,
+                  double fit_seconds = 0);
 
 }  // namespace glove::cli

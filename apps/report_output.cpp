@@ -6,7 +6,8 @@ namespace glove::cli {
 
 void write_report(const std::string& dir, const std::string& title, const HandModel& model,
                   std::span<const CalibrationFrame> frames, const CalibrationResult& result,
-                  const Eigen::VectorXd& beta_gt, const nlohmann::json& metrics) {
+                  const Eigen::VectorXd& beta_gt, const nlohmann::json& metrics,
+                  double fit_seconds) {
   CalibrationReportInputs in;
   in.title = title;
   in.model = &model;
@@ -14,6 +15,7 @@ void write_report(const std::string& dir, const std::string& title, const HandMo
   in.result = &result;
   if (beta_gt.size()) in.beta_gt = beta_gt;
   in.metrics = metrics;
+  in.fit_seconds = fit_seconds;
   write_calibration_report(dir, in);
 }
 

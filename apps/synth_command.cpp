@@ -1,4 +1,5 @@
 // glove synth / glove demo: the synthetic ground-truth experiment (paper Sec. 8, Fig. 6-7).
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -6,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/fit_args.h"
 #include "apps/output.h"
 #include "calibrate/synthetic.h"
 #include "report/html_report.h"
@@ -19,6 +21,7 @@ struct SynthArgs {
   std::uint64_t seed = 1;
   int tile = 256;
   bool noise = false;
+  bool pipeline = false;  // personalize() instead of the paper's single LM run
   int max_iterations = CalibrationOptions::default_solver_options().max_iterations;
   std::string out = "synth-out";
 };
@@ -37,13 +40,30 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   so.seed = a.seed;
   so.tile_size = a.tile;
   so.noise.enabled = a.noise;
-  CalibrationOptions co;
-  co.solver.max_iterations = a.max_iterations;
-  co.solver.callback = progress_printer("calibrate");
-  std::fprintf(stderr, "%s: %d synthetic frames, K = %d, seed %llu, %dx%d tiles%s\n",
-               is_demo ? "demo" : "synth", a.frames, a.K, (unsigned long long)a.seed, a.tile,
-               a.tile, a.noise ? ", sensor noise" : "");
-  const SyntheticRun run = run_synthetic_experiment(model, prior, so, co);
+  const char* label = is_demo ? "demo" : "synth";
+  std::fprintf(stderr, "%s: %d synthetic frames, K = %d, seed %llu, %dx%d tiles%s, %s\n", label,
+               a.frames, a.K, (unsigned long long)a.seed, a.tile, a.tile,
+               a.noise ? ", sensor noise" : "",
+               a.pipeline ? "glove calibrate's fitting pipeline" : "the paper's single LM run");
+  SyntheticRun run;
+  if (a.pipeline) {
+    PersonalizationOptions po;
+    po.calibration.solver.max_iterations = a.max_iterations;
+    po.calibration.solver.callback = progress_printer(
+        "calibrate", a.max_iterations * static_cast<int>(po.calibration.step_scales.size()));
+    po.search.tile = a.tile;
+    po.search.seed = a.seed;
+    po.log = [](const std::string& s) {
+      finish_progress();
+      std::fprintf(stderr, "calibrate: %s\n", s.c_str());
+    };
+    run = run_synthetic_experiment(model, prior, so, po);
+  } else {
+    CalibrationOptions co;
+    co.solver.max_iterations = a.max_iterations;
+    co.solver.callback = progress_printer("calibrate");
+    run = run_synthetic_experiment(model, prior, so, co);
+  }
   finish_progress();
   const auto& r = run.result;
   nlohmann::json m;
@@ -52,6 +72,7 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   m["seed"] = a.seed;
   m["tile_size"] = a.tile;
   m["sensor_noise"] = a.noise;
+  m["pipeline"] = a.pipeline;
   m["beta_gt"] = vec(run.subject.beta_gt);
   m["beta_init"] = vec(r.beta_initial);
   m["beta_est"] = vec(r.beta);
@@ -59,6 +80,20 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   m["vertex_err_mm"] = {{"initial_mean", 1e3 * run.vertex_err_initial_mean},
                         {"final_mean", 1e3 * run.vertex_err_final_mean},
                         {"final_max", 1e3 * run.vertex_err_final_max}};
+  const auto mean_mm = [](const std::vector<double>& v) {
+    double s = 0;
+    for (const double x : v) s += x;
+    return v.empty() ? 0.0 : 1e3 * s / static_cast<double>(v.size());
+  };
+  const auto max_mm = [](const std::vector<double>& v) {
+    double worst = 0;
+    for (const double x : v) worst = std::max(worst, x);
+    return 1e3 * worst;
+  };
+  m["posed_err_mm"] = {{"initial_mean", mean_mm(run.posed_err_initial)},
+                       {"final_mean", mean_mm(run.posed_err_final)},
+                       {"final_worst_frame", max_mm(run.posed_err_final)}};
+  if (run.pipeline_run) m["reinit"] = reinit_json(run.pipeline);
   m["energy_initial"] = r.summary.initial_energy;
   m["energy_final"] = r.summary.final_energy;
   m["iterations"] = r.summary.iterations;
@@ -73,7 +108,9 @@ int run_synth(const SynthArgs& a, bool is_demo) {
     per_frame.push_back({{"golden_initial", r.energies_initial[f].golden},
                          {"prior_initial", r.energies_initial[f].prior},
                          {"golden_final", r.energies_final[f].golden},
-                         {"prior_final", r.energies_final[f].prior}});
+                         {"prior_final", r.energies_final[f].prior},
+                         {"posed_err_initial_mm", 1e3 * run.posed_err_initial[f]},
+                         {"posed_err_final_mm", 1e3 * run.posed_err_final[f]}});
   m["per_frame"] = per_frame;
   m["stop_reason"] = to_string(r.summary.termination);
   m["stop_message"] = r.summary.message;
@@ -87,14 +124,17 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   }
   write_json(a.out + "/metrics.json", m);
   write_report(a.out, is_demo ? "Glove demo: synthetic calibration" : "Synthetic calibration",
-               model, run.subject.frames, r, run.subject.beta_gt, m);
+               model, run.subject.frames, r, run.subject.beta_gt, m,
+               run.pipeline_run ? run.seconds : 0);
   std::printf("%s\n", r.summary.brief_report().c_str());
   std::printf(
       "beta_gt   %s\nbeta_est  %s\n|beta1 - gt| = %.4f, rest-pose vertex error mean %.2f mm "
-      "(initial %.2f mm), max %.2f mm, %.3f s\n",
+      "(initial %.2f mm), max %.2f mm, %.3f s\n"
+      "posed model error (pose and shape) mean %.2f mm (initial %.2f mm), worst frame %.2f mm\n",
       format_vector(run.subject.beta_gt).c_str(), format_vector(r.beta).c_str(), run.beta1_abs_err,
       1e3 * run.vertex_err_final_mean, 1e3 * run.vertex_err_initial_mean,
-      1e3 * run.vertex_err_final_max, run.seconds);
+      1e3 * run.vertex_err_final_max, run.seconds, mean_mm(run.posed_err_final),
+      mean_mm(run.posed_err_initial), max_mm(run.posed_err_final));
   std::printf("wrote %s/metrics.json and %s/report.html\n", a.out.c_str(), a.out.c_str());
   return 0;
 }
@@ -117,6 +157,9 @@ void add_synth_command(CLI::App& app) {
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();
   c->add_flag("--noise", a->noise, "apply the sensor-noise model");
+  c->add_flag("--pipeline", a->pipeline,
+              "fit with glove calibrate's pipeline (coarse-to-fine LM, pose re-search with the "
+              "fitted shape, pose polish) instead of the paper's single LM run");
   c->add_option("--max-iterations", a->max_iterations, "LM iteration cap")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
@@ -127,6 +170,7 @@ void add_synth_command(CLI::App& app) {
 void add_demo_command(CLI::App& app) {
   auto a = std::make_shared<SynthArgs>();
   a->frames = 5;
+  a->pipeline = true;
   a->out = "demo-out";
   auto* c = app.add_subcommand(
       "demo",

@@ -22,6 +22,58 @@
 namespace glove::cli {
 namespace {
 
+// summary.json as a two-column table, numbers to 4 digits (β on one line).
+std::string summary_table(const nlohmann::ordered_json& summary) {
+  const auto number = [](const nlohmann::ordered_json& x) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g", x.get<double>());
+    return std::string(buf);
+  };
+  std::string h = "<table><tbody>\n";
+  for (const auto& [key, value] : summary.items()) {
+    std::string v;
+    if (value.is_number_float()) {
+      v = number(value);
+    } else if (value.is_array()) {
+      for (const auto& x : value)
+        v += (v.empty() ? "" : ", ") + (x.is_number() ? number(x) : x.dump());
+    } else {
+      v = value.is_string() ? value.get<std::string>() : value.dump();
+    }
+    h += "<tr><td class=\"l\">" + html_escape(key) + "</td><td>" + html_escape(v) + "</td></tr>\n";
+  }
+  return h + "</tbody></table>\n";
+}
+
+// One row per frame: energies, LM iterations, how it was started, time.
+std::string frame_table(const TrackingResult& r, const FrameSet& set) {
+  std::string h =
+      "<table><thead><tr><th class=\"l\">frame</th><th>E<sub>gold</sub> [m²]</th>"
+      "<th>λ E<sub>prior</sub></th><th>iterations</th><th class=\"l\">start</th>"
+      "<th class=\"l\">events</th><th>seconds</th></tr></thead><tbody>\n";
+  char buf[160];
+  for (size_t i = 0; i < r.frames.size(); ++i) {
+    const TrackedFrame& f = r.frames[i];
+    const char* start = set.frames[i].initial_pose ? "manifest pose"
+                        : f.initialized            ? "initializer"
+                                                   : "previous frame";
+    std::string events = f.refined ? "refined" : "";
+    if (f.lost) events += std::string(events.empty() ? "" : ", ") + "lost: re-initialized";
+    std::snprintf(buf, sizeof buf, "<td>%.4g</td><td>%.3g</td><td>%d</td>", f.golden, f.prior,
+                  f.iterations);
+    h += "<tr><td class=\"l\">" + html_escape(f.name) + "</td>" + buf + "<td class=\"l\">" + start +
+         "</td><td class=\"l\">" + events + "</td>";
+    std::snprintf(buf, sizeof buf, "<td>%.3f</td></tr>\n", f.seconds);
+    h += buf;
+  }
+  return h +
+         "</tbody></table>\n<p class=\"sub\">Start: where the frame's LM began (its pose "
+         "in the manifest, the initializer, or the previous frame's fit). Refined: the "
+         "digit-search refinement ran (every --refine-every frames, and when E_gold passed "
+         "--refine-factor times the median of the last frames); lost: E_gold still passed "
+         "--lost-factor times that median, and the initializer re-seeded the frame.</p>\n";
+}
+
 // Frames of the sequence drawn as overlays in the report.
 constexpr int kOverlays = 4;
 
@@ -134,15 +186,19 @@ void run_track(const TrackArgs& a) {
   LinePlot plot;
   plot.title = "Golden energy per frame";
   plot.xlabel = "frame (numbered from 1, as in the progress lines)";
-  plot.ylabel = "E_gold";
+  plot.ylabel = "E_gold [m²]";
   plot.log_y = true;
   plot.series = {golden};
   write_line_plot_png(a.out + "/energy.png", plot);
   std::string body = "<h1>Tracking of " + html_escape(set.source) + "</h1>\n<p class=\"sub\">" +
                      std::to_string(r.frames.size()) + " frames, " +
                      html_escape(a.model == "template" ? "template" : a.model) + ", " +
-                     html_escape(mode) + "</p>\n<pre>" + html_escape(summary.dump(2)) +
-                     "</pre>\n<figure><img src=\"energy.png\" alt=\"energy\"></figure>\n";
+                     html_escape(mode) + "</p>\n" + summary_table(summary) +
+                     "<h2>Energy</h2>\n<figure><img src=\"energy.png\" alt=\"energy\">"
+                     "<figcaption>Golden energy (eq. 4) of each frame's kept fit, in m² per "
+                     "tile pixel (log scale): a frame far above its neighbours is one the "
+                     "track may have lost (docs/track.md).</figcaption></figure>\n"
+                     "<h2>Frames</h2>\n";
   for (const int i : evenly_spaced_frames(static_cast<int>(r.frames.size()), kOverlays)) {
     const TrackedFrame& f = r.frames[i];
     const std::string name = "overlay_" + std::to_string(i) + ".png";
@@ -152,6 +208,7 @@ void run_track(const TrackArgs& a) {
             html_escape(f.name) + ": start pose (before) and tracked pose (after)" +
             "</figcaption></figure>\n";
   }
+  body += frame_table(r, set);
   write_file_atomic(a.out + "/report.html", html_document("Glove tracking", body));
   write_json(a.out + "/summary.json", nlohmann::json::parse(summary.dump()));
   // Last, so that its presence means the run finished.

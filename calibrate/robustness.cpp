@@ -36,6 +36,7 @@ std::vector<RobustnessLevel> default_robustness_levels() {
     l.family = "pose";
     l.label = std::to_string(e) + " mm / " + std::to_string(e) + " deg";
     l.value = e;
+    l.unit = "initial error [mm and deg]";
     l.pose_mm = e, l.pose_deg = e;
     L.push_back(l);
   }
@@ -45,6 +46,7 @@ std::vector<RobustnessLevel> default_robustness_levels() {
     l.label = "sd x" + std::to_string(int(k)) + " (" + std::to_string(0.6 * k).substr(0, 3) +
               " mm at 0.5 m)";
     l.value = k;
+    l.unit = "depth noise [x the sensor's SD]";
     l.sensor_noise = true, l.depth_sd_at_1m = 0.0025 * k, l.silhouette_dropout = 0;
     L.push_back(l);
   }
@@ -53,6 +55,7 @@ std::vector<RobustnessLevel> default_robustness_levels() {
     l.family = "silhouette dropout";
     l.label = "p = " + std::to_string(p).substr(0, 3);
     l.value = p;
+    l.unit = "P(contour pixel missing)";
     l.sensor_noise = true, l.depth_sd_at_1m = 0, l.silhouette_dropout = p;
     L.push_back(l);
   }
@@ -61,6 +64,7 @@ std::vector<RobustnessLevel> default_robustness_levels() {
     l.family = "random dropout";
     l.label = std::to_string(int(100 * p)) + " %";
     l.value = p;
+    l.unit = "fraction of hand pixels missing";
     l.random_dropout = p;
     L.push_back(l);
   }
@@ -69,6 +73,7 @@ std::vector<RobustnessLevel> default_robustness_levels() {
     l.family = "wrong mask";
     l.label = std::to_string(b) + (b == 1 ? " blob" : " blobs");
     l.value = b;
+    l.unit = "background blobs by the hand";
     l.background_blobs = b;
     L.push_back(l);
   }

@@ -16,6 +16,7 @@ struct RobustnessLevel {
   std::string family;  // "pose", "noise", "silhouette dropout", "random dropout", "wrong mask"
   std::string label;   // e.g. "20 mm / 20°"
   double value = 0;    // the level's size in the family's unit (for plots)
+  std::string unit;    // that unit, as a plot's axis label
   double pose_mm = 10, pose_deg = 5;  // initial global error: RMS translation, rotation SD
   bool sensor_noise = false;
   double depth_sd_at_1m = 0;      // with sensor_noise (synthetic default 0.0025)

@@ -118,14 +118,10 @@ SyntheticSubject make_synthetic_subject(const HandModel& model, const PosePrior&
   return s;
 }
 
-SyntheticRun run_synthetic_experiment(const HandModel& model, const PosePrior& prior,
-                                      const SyntheticOptions& synthetic,
-                                      const CalibrationOptions& calibration) {
-  SyntheticRun run;
-  run.subject = make_synthetic_subject(model, prior, synthetic);
-  const auto start = std::chrono::steady_clock::now();
-  run.result = calibrate(model, run.subject.frames, prior, calibration);
-  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+namespace {
+
+// run's fit against its subject's β_gt and poses.
+void measure_fit(const HandModel& model, SyntheticRun& run) {
   const Eigen::VectorXd& gt = run.subject.beta_gt;
   run.beta1_abs_err = std::abs(run.result.beta[0] - gt[0]);
   const Eigen::VectorXd e0 = rest_vertex_errors(model, run.result.beta_initial, gt);
@@ -133,7 +129,50 @@ SyntheticRun run_synthetic_experiment(const HandModel& model, const PosePrior& p
   run.vertex_err_initial_mean = e0.mean();
   run.vertex_err_final_mean = e1.mean();
   run.vertex_err_final_max = e1.maxCoeff();
+  const auto posed_error = [&](const Pose& pose, const Eigen::VectorXd& beta, size_t f) {
+    const Eigen::Matrix3Xd truth = model.posed_coarse(run.subject.poses_gt[f], gt);
+    return (model.posed_coarse(pose, beta) - truth).colwise().norm().mean();
+  };
+  run.posed_err_initial.clear();
+  run.posed_err_final.clear();
+  for (size_t f = 0; f < run.subject.frames.size(); ++f) {
+    run.posed_err_initial.push_back(
+        posed_error(run.subject.frames[f].initial_pose, run.result.beta_initial, f));
+    run.posed_err_final.push_back(posed_error(run.result.poses[f], run.result.beta, f));
+  }
+}
+
+// A subject, its frames, `fit(run)` timed, and the fit measured against the truth.
+template <class Fit>
+SyntheticRun run_experiment(const HandModel& model, const PosePrior& prior,
+                            const SyntheticOptions& synthetic, const Fit& fit) {
+  SyntheticRun run;
+  run.subject = make_synthetic_subject(model, prior, synthetic);
+  const auto start = std::chrono::steady_clock::now();
+  fit(run);
+  run.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  measure_fit(model, run);
   return run;
+}
+
+}  // namespace
+
+SyntheticRun run_synthetic_experiment(const HandModel& model, const PosePrior& prior,
+                                      const SyntheticOptions& synthetic,
+                                      const CalibrationOptions& calibration) {
+  return run_experiment(model, prior, synthetic, [&](SyntheticRun& run) {
+    run.result = calibrate(model, run.subject.frames, prior, calibration);
+  });
+}
+
+SyntheticRun run_synthetic_experiment(const HandModel& model, const PosePrior& prior,
+                                      const SyntheticOptions& synthetic,
+                                      const PersonalizationOptions& pipeline) {
+  return run_experiment(model, prior, synthetic, [&](SyntheticRun& run) {
+    run.pipeline = personalize(model, run.subject.frames, prior, pipeline);
+    run.pipeline_run = true;
+    run.result = run.pipeline.fit;
+  });
 }
 
 Eigen::VectorXd rest_vertex_errors(const HandModel& model, const Eigen::VectorXd& beta,

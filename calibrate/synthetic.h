@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 
 #include "calibrate/calibrator.h"
+#include "calibrate/personalize.h"
 
 namespace glove {
 
@@ -65,11 +66,25 @@ struct SyntheticRun {
   double vertex_err_initial_mean = 0;  // metres, V(β_mean) vs V(β_gt), rest pose
   double vertex_err_final_mean = 0;
   double vertex_err_final_max = 0;
+  // Per frame: mean distance between the posed coarse vertices of the fit and of the truth
+  // (pose and shape errors together), metres; initial: β_mean at the perturbed pose.
+  std::vector<double> posed_err_initial, posed_err_final;
   double seconds = 0;  // calibration wall time (not counting data generation)
+  // The pipeline's steps when the fit was personalize()'s; default (not run) otherwise.
+  PersonalizationResult pipeline;
+  bool pipeline_run = false;
 };
+// The paper's protocol: one calibrate() from β_mean and the perturbed poses.
 SyntheticRun run_synthetic_experiment(const HandModel& model, const PosePrior& prior,
                                       const SyntheticOptions& synthetic,
                                       const CalibrationOptions& calibration = {});
+// The same subject and frames fitted by `glove calibrate`'s pipeline (personalize(): coarse to
+// fine LM, the pose re-search with the fitted β, the polish) from the same perturbed poses. A
+// perturbed finger can start in another basin (a thumb folded over the palm), which one LM run
+// keeps and the re-search's digit search leaves.
+SyntheticRun run_synthetic_experiment(const HandModel& model, const PosePrior& prior,
+                                      const SyntheticOptions& synthetic,
+                                      const PersonalizationOptions& pipeline);
 
 // Per-vertex distance between V(β) and V(β_gt) in the rest pose (Fig. 7), metres.
 Eigen::VectorXd rest_vertex_errors(const HandModel& model, const Eigen::VectorXd& beta,

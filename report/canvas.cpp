@@ -123,9 +123,13 @@ std::vector<double> nice_ticks(double lo, double hi, int target) {
     step = m * mag;
     if (step >= raw) break;
   }
-  const double first = std::ceil(lo / step - 1e-9) * step;
-  for (double t = first; t <= hi + 1e-9 * step; t += step)
+  // Ticks are integer multiples of the step, so none carries a summed rounding error.
+  const double first = std::ceil(lo / step - 1e-9);
+  for (int i = 0;; ++i) {
+    const double t = (first + i) * step;
+    if (t > hi + 1e-9 * step) break;
     ticks.push_back(std::abs(t) < 1e-12 * step ? 0.0 : t);
+  }
   return ticks;
 }
 

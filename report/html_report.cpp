@@ -227,7 +227,9 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
   card(h, "iterations", format("%d (%d accepted)", s.iterations, s.accepted_steps));
   card(h, "termination", html_escape(to_string(s.termination)),
        s.converged() ? "ok" : (normal_stop ? "" : "warn"));
-  card(h, "solver time", format("%.2f s", s.seconds_total));
+  card(h, "LM time", format("%.2f s", s.seconds_total));
+  if (in.fit_seconds > 0)
+    card(h, "fit time (LM and pose searches)", format("%.2f s", in.fit_seconds));
   if (in.beta_gt) {
     card(h, "mean vertex error",
          format("%.2f \u2192 %.2f mm", err0.mean() * 1000, err1.mean() * 1000));
@@ -265,6 +267,11 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
       << (in.beta_gt ? " Right: |\u03b2<sub>k</sub> \u2212 \u03b2<sub>k</sub><sup>gt</sup>| per "
                        "component (Fig. 6)."
                      : "")
+      << (in.fit_seconds > 0
+              ? " The fitting pipeline's LM runs (one per finite-difference step scale, and "
+                "the same again after the pose re-search when that was kept) are drawn one "
+                "after the other; a run that starts from re-searched poses starts with a jump."
+              : "")
       << "</figcaption></figure>\n";
   }
 
@@ -302,7 +309,9 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
   h << "<h2>Solver</h2>\n<table><tbody>\n";
   row(h, {"termination", html_escape(to_string(s.termination))});
   if (!s.message.empty()) row(h, {"message", html_escape(s.message)});
-  row(h, {"converged", s.converged() ? "yes" : "no"});
+  row(h, {"converged by a tolerance",
+          s.converged() ? "yes"
+                        : (normal_stop ? "no: stopping rule 5, the usual end (above)" : "no")});
   row(h, {"iterations", std::to_string(s.iterations)});
   row(h, {"accepted / rejected steps", format("%d / %d", s.accepted_steps, s.rejected_steps)});
   row(h, {"linearizations / evaluations", format("%d / %d", s.linearizations, s.evaluations)});
@@ -311,10 +320,12 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
   row(h, {"energy E\u2032, " + html_escape(in.overlay_labels.before), num(s.initial_energy, 6)});
   row(h, {"energy E\u2032, " + html_escape(in.overlay_labels.after), num(s.final_energy, 6)});
   row(h, {"final damping \u03b3", num(s.final_damping, 3)});
-  row(h, {"time: total", format("%.3f s", s.seconds_total)});
+  row(h, {"time: LM, total", format("%.3f s", s.seconds_total)});
   row(h, {"time: linearize / evaluate / solve", format("%.3f / %.3f / %.3f s", s.seconds_linearize,
                                                        s.seconds_evaluate, s.seconds_solve)});
-  row(h, {"tiles rendered", std::to_string(res.tiles_rendered)});
+  if (in.fit_seconds > 0)
+    row(h, {"time: the whole fit (LM, pose re-search, polish)", format("%.3f s", in.fit_seconds)});
+  row(h, {"tiles rendered by the LM", std::to_string(res.tiles_rendered)});
   h << "</tbody></table>\n";
 
   h << "<h2>Frames</h2>\n<table><thead><tr><th class=\"l\">#</th><th class=\"l\">frame</th>"

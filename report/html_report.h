@@ -24,7 +24,10 @@ struct CalibrationReportInputs {
   // Per-frame figures, for frames spread evenly over the sequence: every frame of the demo (5) and
   // of a typical calibration set (hadjust-user1: 8); 8 of a longer one.
   int max_overlays = 8;
-  double truncation = 0.1;       // √τ of the golden energy the calibration used, metres
+  double truncation = 0.1;  // √τ of the golden energy the calibration used, metres
+  // Wall time of the whole fit when it is more than the LM's (the fitting pipeline's pose
+  // searches and polish), seconds; shown beside the LM's time. 0: not shown.
+  double fit_seconds = 0;
   OverlayLabels overlay_labels;  // what "before" and "after" are called in the overlays
   // Result tables the caller computed, shown first, after the summary cards (cells are plain
   // text, escaped; the first column is left-aligned, the others right-aligned).

@@ -473,3 +473,53 @@ TEST(SensorNoise, DepthSquaredNoiseAndDropoutOnlyAtTheSilhouette) {
 
 }  // namespace
 }  // namespace glove
+
+namespace glove {
+namespace {
+
+// The synthetic experiment by the fitting pipeline (what `glove demo` runs): the same subject and
+// start as the paper's single run, whose LM run at scale 1 is the pipeline's first, so it ends
+// no higher; the posed-model errors are measured per frame against the truth.
+TEST(SyntheticExperiment, ThePipelineEndsNoHigherThanOneLmRun) {
+  const HandModel model = HandModel::load_default(2);
+  const PosePrior& prior = PosePrior::default_prior();
+  SyntheticOptions so;
+  so.frames = 2;
+  so.shape_dims = 2;
+  so.tile_size = 64;
+  so.seed = 5;
+  CalibrationOptions single;
+  single.solver.max_iterations = 15;
+  PersonalizationOptions pipeline;
+  pipeline.calibration.solver.max_iterations = 15;
+  pipeline.calibration.step_scales = {1.0, 0.5};
+  pipeline.polish_rounds = 2;
+  pipeline.search.tile = 64;
+  pipeline.search.global_rounds = 2;
+  pipeline.search.digit_rounds = 1;
+  pipeline.search.lm_iterations = 10;
+  const SyntheticRun one = run_synthetic_experiment(model, prior, so, single);
+  const SyntheticRun all = run_synthetic_experiment(model, prior, so, pipeline);
+  EXPECT_FALSE(one.pipeline_run);
+  ASSERT_TRUE(all.pipeline_run);
+  EXPECT_TRUE(all.pipeline.reinit_run);
+  EXPECT_EQ(all.subject.beta_gt, one.subject.beta_gt);
+  EXPECT_LE(all.result.summary.final_energy, one.result.summary.final_energy);
+  EXPECT_LT(all.result.summary.final_energy, all.result.summary.initial_energy);
+  EXPECT_DOUBLE_EQ(all.result.summary.initial_energy, one.result.summary.initial_energy);
+  for (const SyntheticRun* r : {&one, &all}) {
+    ASSERT_EQ(r->posed_err_initial.size(), 2u);
+    ASSERT_EQ(r->posed_err_final.size(), 2u);
+    // The start is β_mean at poses perturbed by ~1 cm and 10° a joint: centimetres off; the fit
+    // comes closer on both frames.
+    for (size_t f = 0; f < 2; ++f) {
+      EXPECT_GT(r->posed_err_initial[f], 0.004);
+      EXPECT_LT(r->posed_err_final[f], r->posed_err_initial[f]);
+    }
+  }
+  // One start for both: the initial errors are the same numbers.
+  EXPECT_EQ(all.posed_err_initial, one.posed_err_initial);
+}
+
+}  // namespace
+}  // namespace glove

@@ -233,6 +233,42 @@ TEST_F(CliCalibrate, SynthIsDeterministicForASeed) {
   EXPECT_NE(other["beta_gt"], a["beta_gt"]);
 }
 
+// `glove synth --pipeline` (what `glove demo` runs): calibrate's pipeline on the same subject,
+// its steps and the posed-model errors in metrics.json, deterministic, and no higher an energy
+// than the paper's single run from the same start.
+TEST_F(CliCalibrate, SynthPipelineRecordsItsStepsAndEndsNoHigher) {
+  auto metrics = [&](const std::string& flags, const std::string& name) {
+    const RunResult r = testing_cli::run_glove(
+        "synth --frames 2 --K 2 --tile 48 --seed 5 " + flags + " --out '" + path(name) + "'",
+        path("stdout"), path("stderr"));
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    json m = json::parse(slurp(path(name + "/metrics.json")));
+    for (const char* t : {"seconds", "seconds_per_iteration", "tiles_per_second"}) m.erase(t);
+    return m;
+  };
+  const json single = metrics("", "one");
+  const json a = metrics("--pipeline", "pa");
+  EXPECT_EQ(metrics("--pipeline", "pb"), a);
+  EXPECT_FALSE(single["pipeline"].get<bool>());
+  EXPECT_FALSE(single.contains("reinit"));
+  ASSERT_TRUE(a["pipeline"].get<bool>());
+  EXPECT_TRUE(a["reinit"]["run"].get<bool>());
+  EXPECT_EQ(a["beta_gt"], single["beta_gt"]);
+  EXPECT_LE(a["energy_final"].get<double>(), single["energy_final"].get<double>());
+  for (const json* m : {&single, &a}) {
+    const json& e = (*m)["posed_err_mm"];
+    EXPECT_LT(e["final_mean"].get<double>(), e["initial_mean"].get<double>());
+    EXPECT_GE(e["final_worst_frame"].get<double>(), e["final_mean"].get<double>());
+    ASSERT_EQ((*m)["per_frame"].size(), 2u);
+    EXPECT_GT((*m)["per_frame"][0]["posed_err_initial_mm"].get<double>(), 0);
+  }
+  // The report names both times: the LM's and the whole fit's.
+  const std::string html = slurp(path("pa/report.html"));
+  EXPECT_NE(html.find("LM time"), std::string::npos);
+  EXPECT_NE(html.find("fit time (LM and pose searches)"), std::string::npos);
+  EXPECT_EQ(slurp(path("one/report.html")).find("fit time"), std::string::npos);
+}
+
 TEST_F(CliCalibrate, RefusesAMissingManifest) {
   const std::string out = path("out");
   const RunResult r = run(calibrate_args(path("absent.json"), out));

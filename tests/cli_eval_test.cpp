@@ -83,7 +83,9 @@ TEST_F(CliEval, InitWritesAManifestThatCalibrateTakes) {
   const RunResult r = run("init --frames '" + path("manifest.json") + "' --out '" +
                           path("poses.json") + "' --restarts 1 --tile 128");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_NE(r.out.find("frame 1: energy"), std::string::npos) << r.out;
+  // The per-frame line is progress (stderr); stdout has the result.
+  EXPECT_NE(r.err.find("init: frame 1: energy"), std::string::npos) << r.err;
+  EXPECT_NE(r.out.find("wrote " + path("poses.json")), std::string::npos) << r.out;
   const json j = json::parse(slurp(path("poses.json")));
   ASSERT_EQ(j.at("frames").size(), 1u);
   const Pose p = parse_pose_json(j.at("frames")[0].at("pose").dump(), "pose");

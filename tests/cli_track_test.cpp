@@ -12,7 +12,9 @@
 #include <nlohmann/json.hpp>
 
 #include "io/depth_io.h"
+#include "io/frame_manifest.h"
 #include "io/intrinsics_io.h"
+#include "io/model_file.h"
 #include "io/pose_io.h"
 #include "tests/cli_run.h"
 #include "tests/test_support.h"
@@ -80,6 +82,17 @@ TEST_F(CliTrack, TrackThenEvalMarkers) {
   EXPECT_EQ(sum["later_frames_from_manifest_pose"], 0);
   EXPECT_TRUE(poses[0]["from_manifest_pose"].get<bool>());
   EXPECT_FALSE(poses[1]["from_manifest_pose"].get<bool>());
+  // The report has a row per frame saying where its LM started.
+  const std::string html = slurp(path("trk/report.html"));
+  auto count = [&](const std::string& needle) {
+    int n = 0;
+    for (size_t at = html.find(needle); at != std::string::npos; at = html.find(needle, at + 1))
+      ++n;
+    return n;
+  };
+  EXPECT_EQ(count("<tr><td class=\"l\">frame "), kFrames);
+  EXPECT_EQ(count("<td class=\"l\">manifest pose</td>"), 1);
+  EXPECT_EQ(count("<td class=\"l\">previous frame</td>"), kFrames - 1);
   const RunResult e =
       run("eval markers --frames '" + path("seq") + "' --joints '" + path("joints.txt") +
           "' --poses '" + path("trk/poses.json") + "' --fraction 0.4 --out '" + path("mk") + "'");
@@ -126,6 +139,44 @@ TEST_F(CliTrack, TracksWithAPersonalizedModel) {
   EXPECT_EQ(m["K"], 5);
   EXPECT_LT(m["mean_marker_error_mm"].get<double>(), 4.0);  // measured 2.4
   EXPECT_LT(m["held_out_mean_marker_error_mm"].get<double>(), 4.0);
+}
+
+// `glove synth-sequence`: a sequence in the folder layout with its truth, which eval markers
+// scores at (almost) zero error; a rerun with fewer frames leaves exactly those; a folder of
+// someone else's frames is refused and left alone.
+TEST_F(CliTrack, SynthSequenceWritesASequenceAndItsTruth) {
+  RunResult r = run("synth-sequence --frames 4 --seed 2 --out '" + path("gen") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  FrameSet set = load_frames(path("gen"));
+  ASSERT_EQ(set.frames.size(), 4u);
+  for (const LoadedFrame& f : set.frames) {
+    ASSERT_TRUE(f.mask.has_value()) << f.name;
+    EXPECT_FALSE(f.initial_pose.has_value()) << f.name;  // the truth is not a start pose
+  }
+  const PersonalizedModel subject = read_personalized_model(path("gen/truth/subject.json"));
+  EXPECT_EQ(subject.K, 5);
+  ASSERT_EQ(read_pose_sequence_json(path("gen/truth/poses.json")).size(), 4u);
+  r = run("eval markers --frames '" + path("gen") + "' --joints '" + path("gen/truth/joints.txt") +
+          "' --poses '" + path("gen/truth/poses.json") + "' --model '" +
+          path("gen/truth/subject.json") + "' --fraction 0.5 --out '" + path("mk") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json m = nlohmann::json::parse(slurp(path("mk/metrics.json")));
+  EXPECT_EQ(m["markers"], 10);
+  EXPECT_LT(m["mean_marker_error_mm"].get<double>(), 0.05);  // the truth against itself
+  // The same seed, two frames: the first two again, and frames 3 and 4 gone.
+  r = run("synth-sequence --frames 2 --seed 2 --out '" + path("gen") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const FrameSet two = load_frames(path("gen"));
+  ASSERT_EQ(two.frames.size(), 2u);
+  EXPECT_EQ(two.frames[1].depth.depth, set.frames[1].depth.depth);
+  EXPECT_FALSE(fs::exists(path("gen/3")));
+  // A folder of frames this command did not write.
+  r = run("synth-sequence --frames 2 --out '" + path("seq") + "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("synth-sequence did not write"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::exists(path("seq/5/depth.png")));
+  EXPECT_TRUE(fs::exists(path("seq/intrinsics.json")));
+  EXPECT_FALSE(fs::exists(path("seq/truth")));
 }
 
 TEST_F(CliTrack, RefusesAModelOfTheOtherHand) {

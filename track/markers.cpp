@@ -150,7 +150,10 @@ MarkerErrors marker_errors(const MarkerFrames& predicted, const MarkerFrames& tr
   }
   e.mean_m = count > 0 ? sum / count : nan;
   e.held_out_mean_m = held_count > 0 ? held_sum / static_cast<double>(held_count) : nan;
-  for (double D = 0; D <= max_mm + 1e-9; D += step_mm) {
+  // D = i · step_mm, not a running sum: the curve's abscissae carry no accumulated rounding.
+  for (int i = 0;; ++i) {
+    const double D = i * step_mm;
+    if (D > max_mm + 1e-9) break;
     int below = 0, frames = 0;
     for (const double w : e.worst_m) {
       if (std::isnan(w)) continue;
