@@ -261,7 +261,6 @@ LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen
       rec.proposed_energy = e_prop;
       if (e_prop < energy) {  // false for NaN too
         accepted = true;
-        rel_decrease = (energy - e_prop) / energy;
         // Step expansion: evaluations are far cheaper than linearizations for render-and-compare
         // energies, so try the same direction 2x, 4x, ... further while the energy keeps falling.
         double best = e_prop;

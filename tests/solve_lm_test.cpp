@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <thread>
 #include <vector>
 
@@ -39,6 +40,7 @@ class ExpProblem : public LeastSquaresProblem {
     check_bounds(x);
     if (sleep_ms > 0) std::this_thread::sleep_for(std::chrono::milliseconds(sleep_ms));
     if (evaluate_calls <= fail_first_evaluations) return kInf;  // simulate a bad proposal
+    if (flat_energy) return *flat_energy;  // a plateau its linearization does not see
     double e = 0;
     for (int f = 0; f < F_; ++f) e += (model(x, f) - data_[f]).squaredNorm();
     return e;
@@ -83,6 +85,7 @@ class ExpProblem : public LeastSquaresProblem {
   std::vector<Eigen::VectorXd> data_;
   int evaluate_calls = 0, linearize_calls = 0, out_of_bounds_calls = 0;
   int fail_first_evaluations = 0;
+  std::optional<double> flat_energy;
   int sleep_ms = 0;
   bool poison_linearization = false;
   double poison = std::numeric_limits<double>::quiet_NaN();  // what A_0(0, 0) becomes
@@ -143,33 +146,48 @@ TEST(ProjectedLM, PoseOnlyProblem) {
   EXPECT_EQ(s.history.back().shape.size(), 0);
 }
 
-class BoxTest : public ::testing::TestWithParam<bool> {};
+// (fix_active_bounds, the bound that is active: true = b's lower bound, false = its upper).
+class BoxTest : public ::testing::TestWithParam<std::tuple<bool, bool>> {};
 
 TEST_P(BoxTest, ConstraintActiveAtOptimum) {
-  const bool fix_active = GetParam();
+  const auto [fix_active, lower] = GetParam();
   ExpProblem p(4);
   const int ib = 2 * p.F_;  // b, true value 1.3
-  p.hi_(ib) = 1.0;
+  const double bound = lower ? 1.6 : 1.0;
+  (lower ? p.lo_ : p.hi_)(ib) = bound;
   p.lo_.head(2 * p.F_).setConstant(-5.0);
   p.hi_.head(2 * p.F_).setConstant(5.0);
   Eigen::VectorXd x = start_point(p);
-  x(ib) = 3.0;  // infeasible start: projected first
+  x(ib) = lower ? 0.4 : 3.0;  // infeasible start: projected first
   LevenbergMarquardtOptions o = tight();
   o.fix_active_bounds = fix_active;
   o.max_iterations = 500;
   const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
   EXPECT_EQ(p.out_of_bounds_calls, 0);
   EXPECT_EQ(s.accepted_steps + s.rejected_steps, s.iterations);
-  EXPECT_TRUE(s.converged()) << s.full_report();
-  EXPECT_EQ(x(ib), 1.0);  // exactly on the bound: Π clamps
-  for (const IterationRecord& h : s.history) EXPECT_LE(h.shape(0), 1.0);
+  // The literal eq. 10 step may zig-zag on the bound until the iteration cap (docs/solve.md,
+  // "Active bounds"; measured: the lower-bound case does); with the active set it converges.
+  if (fix_active) EXPECT_TRUE(s.converged()) << s.full_report();
+  EXPECT_EQ(x(ib), bound);  // exactly on the bound: Π clamps
+  for (const IterationRecord& h : s.history) {
+    if (lower) {
+      EXPECT_GE(h.shape(0), bound);
+    } else {
+      EXPECT_LE(h.shape(0), bound);
+    }
+  }
   // KKT: free parameters have zero gradient, b's gradient pushes against the bound.
   BlockArrowNormalEquations neq(p.layout());
   p.linearize(x, neq);
   const Eigen::VectorXd g = neq.dense_rhs();  // Jᵀr = ½∇E
   for (int i = 0; i < g.size(); ++i) {
     if (i == ib) {
-      EXPECT_LT(g(i), -1e-3);  // E decreases as b grows past the bound
+      // E decreases as b moves past the bound: down past a lower one, up past an upper one.
+      if (lower) {
+        EXPECT_GT(g(i), 1e-3);
+      } else {
+        EXPECT_LT(g(i), -1e-3);
+      }
     } else if (fix_active) {
       // Only with the active set: the literal eq. 10 step zig-zags and can stall where
       // Π(x − δ) = x although the free gradient is not zero (docs/solve.md).
@@ -182,7 +200,60 @@ TEST_P(BoxTest, ConstraintActiveAtOptimum) {
   }
   expect_monotone_history(s);
 }
-INSTANTIATE_TEST_SUITE_P(ProjectedLM, BoxTest, ::testing::Bool());
+INSTANTIATE_TEST_SUITE_P(ProjectedLM, BoxTest,
+                         ::testing::Combine(::testing::Bool(), ::testing::Bool()));
+
+// A parameter that starts on its bound with the descent pointing into the box is not held
+// there: only a gradient that pushes outwards makes a bound active.
+TEST(ProjectedLM, ABoundIsActiveOnlyWhenTheDescentPushesOutwards) {
+  for (const bool lower : {true, false}) {
+    ExpProblem p(3);
+    const int ib = 2 * p.F_;  // b, true value 1.3
+    Eigen::VectorXd x = start_point(p);
+    x(ib) = lower ? 0.4 : 2.5;
+    (lower ? p.lo_ : p.hi_)(ib) = x(ib);  // the start is on the bound, the optimum inside
+    const LevenbergMarquardtSummary s = solve_projected_lm(p, x, tight());
+    EXPECT_TRUE(s.converged()) << s.full_report();
+    EXPECT_NEAR(x(ib), 1.3, 1e-6) << (lower ? "lower" : "upper");
+    EXPECT_EQ(s.active_bounds, 0);
+  }
+}
+
+// γ falls by damping_decrease on every accepted step but never below min_damping.
+TEST(ProjectedLM, DampingNeverDropsBelowItsFloor) {
+  ExpProblem p(3);
+  Eigen::VectorXd x = start_point(p);
+  LevenbergMarquardtOptions o = tight();
+  o.initial_damping = 1e-2;
+  o.min_damping = 1e-4;
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  ASSERT_GT(s.accepted_steps, 3) << s.full_report();
+  int at_floor = 0;
+  for (const IterationRecord& h : s.history) {
+    if (h.iteration == 0) continue;
+    EXPECT_GE(h.damping, o.min_damping) << "iteration " << h.iteration;
+    at_floor += h.damping == o.min_damping;
+  }
+  EXPECT_GT(at_floor, 0);  // the floor was reached, so it held
+  EXPECT_GE(s.final_damping, o.min_damping);
+}
+
+// A proposal whose energy only equals the current one is rejected: on a plateau (where the
+// finite differences see a slope the energy does not have) the iterate does not wander.
+TEST(ProjectedLM, AProposalThatDoesNotLowerTheEnergyIsRejected) {
+  ExpProblem p(2);
+  const Eigen::VectorXd x0 = start_point(p);
+  p.flat_energy = p.evaluate(x0);  // the linearization's E(x0) too
+  Eigen::VectorXd x = x0;
+  LevenbergMarquardtOptions o = tight();
+  o.max_consecutive_rejections = 5;
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  EXPECT_EQ(s.accepted_steps, 0) << s.full_report();
+  EXPECT_EQ(s.rejected_steps, 5);
+  EXPECT_EQ(s.termination, TerminationReason::kTooManyRejections);
+  EXPECT_EQ(x, x0);
+  EXPECT_EQ(s.final_energy, *p.flat_energy);
+}
 
 TEST(ProjectedLM, RejectedStepsDoNotRelinearize) {
   ExpProblem p(3);

@@ -207,7 +207,8 @@ TrackingExperimentResult run_tracking_experiment(const PosePrior& prior,
     p.marker_held_out_mean_mm = held_count > 0 ? 1000 * held_sum / held_count : 0;
     p.part_accuracy = parts.accuracy();
     p.frames_per_second = seconds > 0 ? frames / seconds : 0;
-    for (double D = 0; D <= 80 + 1e-9; D += 1) {
+    for (int d = 0; d <= 80; ++d) {  // D = 0, 1, ..., 80 mm
+      const double D = d;
       long below = 0, n = 0;
       for (const double w : worst) {
         if (std::isnan(w)) continue;
