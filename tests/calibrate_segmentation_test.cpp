@@ -91,11 +91,57 @@ TEST(Segmentation, SyntheticHandWithForearmAndBackground) {
               rep.cut_at_m);
   EXPECT_TRUE(rep.wrist_cut);
   EXPECT_GE(iou, 0.90);  // measured 0.927
+  // The cut follows docs/segmentation.md's rule on the reported width profile: past the palm's
+  // widest bin (within 15 cm of the tips), the far edge of the first bin no wider than 1.1x the
+  // forearm's median width beyond 20 cm, plus 4.5 cm.
+  const SegmentationOptions so;
+  const std::vector<double>& w = rep.width_profile_m;
+  std::vector<double> arm;
+  for (size_t b = static_cast<size_t>(so.hand_length_m / so.bin_m); b < w.size(); ++b)
+    if (w[b] > 0) arm.push_back(w[b]);
+  ASSERT_GE(arm.size(), 3u);
+  std::sort(arm.begin(), arm.end());
+  const double forearm = arm[arm.size() / 2];
+  size_t widest = 0;
+  for (size_t b = 0; b < w.size() && b * so.bin_m < so.palm_zone_m; ++b)
+    if (w[b] > w[widest]) widest = b;
+  size_t narrow = widest;
+  while (!(w[narrow] > 0 && w[narrow] <= so.narrow_ratio * forearm)) ++narrow;
+  EXPECT_NEAR(rep.cut_at_m, (narrow + 1) * so.bin_m + so.wrist_offset_m, 1e-12)
+      << "narrowed bin " << narrow << ", forearm " << forearm << " m";
   // The wall is never part of the hand.
   for (size_t i = 0; i < mask.label.size(); ++i)
     if (depth.depth[i] >= 1.4f) {
       ASSERT_EQ(mask.label[i], 0) << "background pixel " << i;
     }
+}
+
+// The blob is the nearest surface within depth_band_m behind the seed depth, even where that
+// surface goes on smoothly (a table, a forearm pointing away): a ramp from 0.45 m to 1.2 m is
+// cut at the band.
+TEST(Segmentation, TheBlobEndsAtTheDepthBand) {
+  const Intrinsics K{160, 120, 140.0, 140.0, 79.5, 59.5, 0.001, Handedness::kRight};
+  DepthImage depth(K.width, K.height, 3.0f);  // a far wall
+  for (int v = 10; v < 110; ++v)
+    for (int u = 50; u < 110; ++u) depth.at(u, v) = 0.45f + 0.0075f * (v - 10);  // 7.5 mm a row
+  SegmentationOptions o;
+  o.cut_wrist = false;
+  SegmentationReport rep;
+  const LabelImage mask = segment_hand(depth, K, o, &rep);
+  long in_band = 0, beyond = 0;
+  for (size_t i = 0; i < mask.label.size(); ++i) {
+    const float z = depth.depth[i];
+    if (z > 2) continue;
+    if (z <= rep.seed_depth_m + o.depth_band_m) {
+      ++in_band;
+      EXPECT_EQ(mask.label[i], kMaskHand) << "pixel " << i << " at " << z << " m";
+    } else {
+      ++beyond;
+      EXPECT_EQ(mask.label[i], 0) << "pixel " << i << " at " << z << " m";
+    }
+  }
+  EXPECT_GT(in_band, 1000);
+  EXPECT_GT(beyond, 2000);  // the ramp goes on well past the band
 }
 
 const std::string& kHadjust = testing_support::kHadjustDir;
@@ -187,12 +233,16 @@ TEST(FramePreparation, HolesTheMaskEnclosesAreUnknown) {
   set(8, 6, 0), set(9, 6, 0), set(8, 7, 0);   // enclosed hole, 3 pixels
   for (int v = 3; v < 8; ++v) set(12, v, 0);  // a slit from the top edge of the mask: open
   set(9, 9, 255);                             // a mask pixel without depth
+  // An enclosed pixel with a far depth: the wall seen through a ring of fingers.
+  mask.label[size_t(9) * W + 6] = 0, depth.depth[size_t(9) * W + 6] = 1.5f;
   const std::vector<char> enclosed = enclosed_by_mask(mask);
-  EXPECT_EQ(std::count(enclosed.begin(), enclosed.end(), 1), 3);
+  EXPECT_EQ(std::count(enclosed.begin(), enclosed.end(), 1), 4);
+  EXPECT_TRUE(enclosed[9 * W + 6]);
   EXPECT_TRUE(enclosed[6 * W + 8] && enclosed[6 * W + 9] && enclosed[7 * W + 8]);
   auto at = [&](const DepthImage& d, int u, int v) { return d.depth[size_t(v) * W + u]; };
   const DepthImage on = classify_observation(depth, mask);
   EXPECT_EQ(at(on, 8, 6), 0.0f);               // shadow: unknown
+  EXPECT_EQ(at(on, 6, 9), kBackgroundDepth);   // measured free space, enclosed or not
   EXPECT_EQ(at(on, 12, 5), kBackgroundDepth);  // open slit: free
   EXPECT_EQ(at(on, 9, 9), 0.0f);               // a mask hole stays missing
   EXPECT_EQ(at(on, 0, 0), kBackgroundDepth);
