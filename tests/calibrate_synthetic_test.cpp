@@ -365,13 +365,18 @@ TEST(LiftedEnergy, LocalShapeComponentsHaveTheNarrowerBox) {
 // The normal equations linearize() accumulates (digit columns drawn as the moving triangles over
 // the rest, a fused residual pass, only informative pixels) equal those of the plain definition:
 // every stencil mesh rendered whole, eq. (12) per pixel, JᵀJ and Jᵀr summed in double.
-TEST(LiftedEnergy, NormalEquationsMatchBruteForceCentralDifferences) {
+// Parameter: β_1's box narrower than its finite-difference step (0.02 against 0.04), so its
+// stencil is the whole box and the column divides by the box's width, not the step's.
+class BruteForceTest : public ::testing::TestWithParam<bool> {};
+
+TEST_P(BruteForceTest, NormalEquationsMatchBruteForceCentralDifferences) {
   const HandModel model = HandModel::load_default(3);
   const PosePrior& prior = PosePrior::default_prior();
   const SyntheticSubject s = two_frame_subject(model, prior, 21, 96, 3);
   const TileRenderer r(model.triangles(), {}, 96, 96);
   LiftedEnergyOptions opt;
   opt.prior_weight = 0;  // the image part alone
+  if (GetParam()) opt.beta1_min = 0.96, opt.beta1_max = 0.98;
   LiftedEnergy energy(model, r, s.frames, prior, opt);
   std::vector<Pose> init;
   for (const auto& f : s.frames) init.push_back(f.initial_pose);
@@ -423,7 +428,9 @@ TEST(LiftedEnergy, NormalEquationsMatchBruteForceCentralDifferences) {
     EXPECT_LT((neq.frame_g_shape(f) - Jtr.tail(K)).norm(), 1e-5 * Jtr.norm()) << "frame " << f;
     EXPECT_NEAR(neq.frame_energy(f), rv.squaredNorm(), 1e-5 * rv.squaredNorm());
   }
+  if (GetParam()) EXPECT_NEAR(hi[2 * kPoseDims] - lo[2 * kPoseDims], 0.02, 1e-12);
 }
+INSTANTIATE_TEST_SUITE_P(LiftedEnergy, BruteForceTest, ::testing::Bool());
 
 // The sensor model of the synthetic experiments: on a flat patch at 0.5 m inside a 0.8 m one
 // (background beyond), interior pixels get Gaussian noise of SD depth_sd_at_1m · z², only pixels
