@@ -317,6 +317,32 @@ TEST(RenderRaster, SharedEdgesAreWatertight) {
     }
 }
 
+// docs/render.md, "Visibility": the z-test is a strict >, so of two triangles at exactly the
+// same depth the first in mesh order keeps the pixel (its label shows it).
+TEST(RenderRaster, AnExactDepthTieKeepsTheFirstTriangle) {
+  Intrinsics K;
+  K.width = K.height = 32;
+  K.fx = K.fy = 32;
+  K.cx = K.cy = 16;
+  Eigen::Matrix3Xf V(3, 3);
+  V.col(0) << -0.3f, -0.3f, 0.5f;
+  V.col(1) << -0.3f, 0.3f, 0.5f;
+  V.col(2) << 0.3f, 0.0f, 0.5f;
+  for (const bool swap : {false, true}) {
+    Eigen::Matrix3Xi T(3, 2);
+    T.col(0) << 0, 1, 2;
+    T.col(1) << 0, 1, 2;  // the same triangle again
+    const std::vector<std::uint8_t> labels =
+        swap ? std::vector<std::uint8_t>{5, 3} : std::vector<std::uint8_t>{3, 5};
+    const TileRenderer r(T, labels, 32, 32);
+    const LabelImage l = r.render_labels(V, K);
+    int first = 0, second = 0;
+    for (const std::uint8_t x : l.label) first += x == labels[0], second += x == labels[1];
+    EXPECT_GT(first, 50) << (swap ? "swapped" : "in order");
+    EXPECT_EQ(second, 0) << (swap ? "swapped" : "in order");
+  }
+}
+
 // The bottom-right rule (docs/render.md): a square whose corners sit on pixel centres (1, 1) and
 // (5, 5) takes the samples on its bottom and right edges and leaves those on its top and left
 // edges to the neighbours, so it covers exactly columns and rows 2..5; a triangle with two edges
