@@ -194,6 +194,10 @@ TEST(FramePreparation, AMaskPixelOnTheBackgroundKeepsItFree) {
   EXPECT_FLOAT_EQ(farthest_hand_depth(depth, mask), 0.48f);
   mask.label[size_t(4) * W + 16] = 255;  // one mask pixel on the wall
   EXPECT_FLOAT_EQ(farthest_hand_depth(depth, mask), 0.48f);
+  // And one on something in front of the hand: the walk starts at the median, not the nearest.
+  mask.label[size_t(5) * W + 5] = 255;
+  depth.depth[size_t(5) * W + 5] = 0.30f;
+  EXPECT_FLOAT_EQ(farthest_hand_depth(depth, mask), 0.48f);
   const DepthImage c = classify_observation(depth, mask);
   EXPECT_EQ(c.depth[0], kBackgroundDepth);
   EXPECT_EQ(c.depth[size_t(8) * W + 20], kBackgroundDepth);
