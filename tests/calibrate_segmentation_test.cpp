@@ -144,6 +144,27 @@ TEST(Segmentation, TheBlobEndsAtTheDepthBand) {
   EXPECT_GT(beyond, 2000);  // the ramp goes on well past the band
 }
 
+// docs/segmentation.md, step 3: when both ends of the blob are alike in width and depth, the
+// fingertips are the end that does not touch the image border (the arm comes in from outside).
+TEST(Segmentation, TheEndAtTheImageBorderIsTheArm) {
+  const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
+  for (const bool from_top : {false, true}) {
+    DepthImage depth(K.width, K.height, 3.0f);
+    // A uniform strip 6 cm wide and 40 cm long at 0.6 m, cut by the bottom (or top) border.
+    for (int v = 0; v < 190; ++v)
+      for (int u = 146; u < 175; ++u) depth.at(u, from_top ? v : K.height - 1 - v) = 0.6f;
+    SegmentationReport rep;
+    const LabelImage mask = segment_hand(depth, K, {}, &rep);
+    const char* which = from_top ? "arm from the top" : "arm from the bottom";
+    ASSERT_TRUE(rep.wrist_cut) << which;
+    // The axis runs from the fingertips to the arm: towards the border, down or up in the image.
+    EXPECT_GT(from_top ? -rep.axis.y() : rep.axis.y(), 0.99) << which;
+    const int tip_row = from_top ? 189 : K.height - 190, border_row = from_top ? 0 : K.height - 1;
+    EXPECT_EQ(mask.label[size_t(tip_row) * K.width + 160], kMaskHand) << which;
+    EXPECT_EQ(mask.label[size_t(border_row) * K.width + 160], 0) << which;
+  }
+}
+
 const std::string& kHadjust = testing_support::kHadjustDir;
 
 TEST(Segmentation, HadjustAgainstMasks) {
