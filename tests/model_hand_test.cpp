@@ -202,6 +202,17 @@ TEST(Skinning, FlexionCurlsTowardsThePalm) {
   }
 }
 
+// No component moves the wrist joint, so the global pose pivots at the shaped wrist
+// (docs/model.md): the template's wrist is the origin, which β_1 scales about, and every other
+// L_k has its wrist column taken out, exactly.
+TEST(ShapeBasis, NoComponentMovesTheWrist) {
+  const HandModel model = HandModel::load_default(kMaxShapeDims);
+  EXPECT_EQ(model.hand_template().joints.col(kWristJoint).norm(), 0.0);
+  const ShapeBasis& basis = model.shape_basis();
+  for (int k = 0; k < basis.num_components(); ++k)
+    EXPECT_EQ(basis.joint_component(k).col(kWristJoint).norm(), 0.0) << "component " << k + 1;
+}
+
 TEST(ShapeBasis, MeanShapeIsTheTemplateAndBeta1Scales) {
   const HandModel& m = model5();
   const auto& basis = m.shape_basis();
@@ -398,6 +409,25 @@ TEST(Subdivision, TetrahedronStencil) {
     EXPECT_EQ(w, (std::multiset<double>{1.0 / 8, 1.0 / 8, 3.0 / 8, 3.0 / 8}));
   }
   for (int r = 0; r < 10; ++r) EXPECT_NEAR(S.row(r).sum(), 1.0, 1e-12);
+}
+
+// Valence 4 (an octahedron), where Loop's weight (5/8 − (3/8 + cos(2π/n)/4)²)/n = 0.12109375
+// differs from Warren's simpler 3/(8n) = 0.09375; at valence 3 both give 3/16.
+TEST(Subdivision, OctahedronStencilHasLoopsWeight) {
+  Eigen::Matrix3Xi T(3, 8);     // vertices 0/1 = ±x, 2/3 = ±y, 4/5 = ±z
+  T << 0, 2, 1, 3, 2, 0, 3, 1,  //
+      2, 1, 3, 0, 0, 3, 1, 2,   //
+      4, 4, 4, 4, 5, 5, 5, 5;
+  ASSERT_EQ(check_closed_manifold(T, 6), "");
+  const LoopSubdivision s(T, 6);
+  const auto S = Eigen::MatrixXd(s.stencil());
+  const double w = (5.0 / 8 - 0.375 * 0.375) / 4;
+  ASSERT_DOUBLE_EQ(w, 0.12109375);
+  for (int v = 0; v < 6; ++v)
+    for (int u = 0; u < 6; ++u) {
+      const bool opposite = u / 2 == v / 2 && u != v;  // ±x, ±y, ±z pairs are not neighbours
+      EXPECT_NEAR(S(v, u), u == v ? 1 - 4 * w : (opposite ? 0.0 : w), 1e-15) << v << "," << u;
+    }
 }
 
 TEST(ManifoldCheck, RejectsHolesFinsAndFlips) {
