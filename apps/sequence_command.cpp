@@ -69,14 +69,17 @@ void run_sequence(SequenceArgs a) {
   begin_output_dir(a.out, "intrinsics.json");
   clear_old_frames(a.out, o.frames, true);
   const fs::path dir(a.out);
-  fs::create_directories(dir / "truth");
+  std::error_code ec;
+  fs::create_directories(dir / "truth", ec);
+  if (ec) throw Error((dir / "truth").string(), "cannot create the folder: " + ec.message());
   nlohmann::ordered_json poses = nlohmann::ordered_json::array();
   std::string joints;
   for (const std::string& n : s.marker_names) joints += n + ' ';
   joints.back() = '\n';
   for (int f = 0; f < o.frames; ++f) {
     const fs::path fd = dir / std::to_string(f + 1);
-    fs::create_directories(fd);
+    fs::create_directories(fd, ec);
+    if (ec) throw Error(fd.string(), "cannot create the folder: " + ec.message());
     write_depth_png_mm((fd / "depth.png").string(), s.frames[f].depth);
     write_mask_png((fd / "mask.png").string(), *s.frames[f].mask);
     // As glove track's poses.json names and holds them.
@@ -114,8 +117,9 @@ void add_sequence_command(CLI::App& app) {
       "synth-sequence",
       "Write a synthetic depth sequence with its ground truth (poses, joints, shape) for glove "
       "track and glove eval markers");
-  c->add_option("--frames", a->options.frames, "number of frames")
-      ->check(CLI::Range(1, 100000))
+  // The sequence is made in memory before it is written (~0.5 MB a frame with its labels).
+  c->add_option("--frames", a->options.frames, "number of frames (at most 2000)")
+      ->check(CLI::Range(1, 2000))
       ->capture_default_str();
   c->add_option("--seed", a->options.seed, "random seed: the subject, its motion and the noise")
       ->check(kSeed)

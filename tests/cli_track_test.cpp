@@ -177,6 +177,10 @@ TEST_F(CliTrack, SynthSequenceWritesASequenceAndItsTruth) {
   EXPECT_TRUE(fs::exists(path("seq/5/depth.png")));
   EXPECT_TRUE(fs::exists(path("seq/intrinsics.json")));
   EXPECT_FALSE(fs::exists(path("seq/truth")));
+  // More frames than it will hold in memory.
+  r = run("synth-sequence --frames 2001 --out '" + path("big") + "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_FALSE(fs::exists(path("big")));
 }
 
 TEST_F(CliTrack, RefusesAModelOfTheOtherHand) {
