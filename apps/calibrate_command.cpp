@@ -91,13 +91,7 @@ void run_calibrate(const CalibrateArgs& a) {
 
   PersonalizationOptions po = a.fit.fit();
   po.calibration.energy.prior_weight = a.lambda;
-  // The bar spans one calibrate() call: a run per step scale.
-  po.calibration.solver.callback = progress_printer(
-      "calibrate", a.fit.max_iterations * static_cast<int>(po.calibration.step_scales.size()));
-  po.log = [](const std::string& s) {
-    finish_progress();
-    std::fprintf(stderr, "calibrate: %s\n", s.c_str());
-  };
+  print_pipeline_progress(po);
   std::fprintf(stderr, "calibrate: %zu frames from %s, K = %d, %dx%d tiles, %s, lambda %.3g\n",
                frames.size(), set.source.c_str(), a.K, a.fit.tile, a.fit.tile,
                a.prior.empty() ? "the built-in prior" : ("prior " + a.prior).c_str(), a.lambda);

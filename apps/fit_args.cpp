@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include "apps/commands.h"
+#include "apps/output.h"
 #include "common/error.h"
 #include "io/pose_io.h"
 
@@ -24,6 +25,16 @@ PersonalizationOptions FitArgs::fit() const {
   o.polish_rounds = polish_rounds;
   o.search = init();
   return o;
+}
+
+void print_pipeline_progress(PersonalizationOptions& po) {
+  po.calibration.solver.callback =
+      progress_printer("calibrate", po.calibration.solver.max_iterations *
+                                        static_cast<int>(po.calibration.step_scales.size()));
+  po.log = [](const std::string& s) {
+    finish_progress();
+    std::fprintf(stderr, "calibrate: %s\n", s.c_str());
+  };
 }
 
 namespace {

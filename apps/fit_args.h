@@ -36,6 +36,11 @@ struct FitArgs {
 // --no-reinit to `c`.
 void add_fit_options(CLI::App* c, FitArgs& a);
 
+// Progress of a personalize() run on stderr, as `glove calibrate` prints it: the LM's iteration
+// lines (the bar spans one calibrate() call, a run per step scale) and the re-search and polish
+// lines, prefixed "calibrate: ".
+void print_pipeline_progress(PersonalizationOptions& po);
+
 // The re-initialization of a personalize() run as metrics.json records it: run, kept, the
 // lifted energy and LM iterations of each calibration.
 nlohmann::ordered_json reinit_json(const PersonalizationResult& p);

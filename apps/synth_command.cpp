@@ -49,14 +49,9 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   if (a.pipeline) {
     PersonalizationOptions po;
     po.calibration.solver.max_iterations = a.max_iterations;
-    po.calibration.solver.callback = progress_printer(
-        "calibrate", a.max_iterations * static_cast<int>(po.calibration.step_scales.size()));
     po.search.tile = a.tile;
     po.search.seed = a.seed;
-    po.log = [](const std::string& s) {
-      finish_progress();
-      std::fprintf(stderr, "calibrate: %s\n", s.c_str());
-    };
+    print_pipeline_progress(po);
     run = run_synthetic_experiment(model, prior, so, po);
   } else {
     CalibrationOptions co;
