@@ -317,6 +317,48 @@ TEST(RenderRaster, SharedEdgesAreWatertight) {
     }
 }
 
+// Slivers: a triangle a few subpixels tall whose long edge runs through pixel centres, its
+// depth changing from 0.3 m to 2.5 m across that height. 1/z's plane, evaluated in float far
+// from the origin with such a gradient (up to ~700 per pixel), misses the edge's exact value by
+// up to 1 %; the renderer clamps it to the vertices' range. Without the clamp about half of these
+// samples fall outside it (measured when the AVX2 clamp was removed: 5278 of 11088, 1 % worst).
+TEST(RenderRaster, SliverDepthsStayWithinTheirVerticesRange) {
+  constexpr int n = 256;
+  Intrinsics K;
+  K.width = K.height = n;
+  K.fx = K.fy = 300;
+  K.cx = K.cy = 0;
+  // The point at depth z that projects to pixel coordinates (u, v).
+  const auto at = [&](double u, double v, float z) {
+    return Eigen::Vector3f(float(u * z / K.fx), float(v * z / K.fy), z);
+  };
+  int samples = 0;
+  for (int u = 8; u < n - 8; u += 37)
+    for (int v = 8; v < n - 8; v += 29)
+      for (const int side : {-1, 1})
+        for (const int subpixels : {1, 2, 5})
+          for (const int half : {1, 3, 7})
+            for (const bool near_edge : {false, true})
+              for (const bool winding : {false, true}) {
+                const float z_edge = near_edge ? 0.3f : 2.5f, z_apex = near_edge ? 2.5f : 0.3f;
+                Eigen::Matrix3Xf V(3, 3);
+                V.col(0) = at(u - half, v, z_edge);
+                V.col(1) = at(u + half, v, z_edge);
+                V.col(2) = at(u, v + side * subpixels / 256.0, z_apex);
+                Eigen::Matrix3Xi T(3, 1);
+                T.col(0) << 0, winding ? 1 : 2, winding ? 2 : 1;
+                const DepthImage d = TileRenderer(T, {}, n, n).render(V, K);
+                for (const float z : d.depth) {
+                  if (z == kBackgroundDepth) continue;
+                  ++samples;
+                  ASSERT_GE(z, 0.3f * (1 - 1e-6f)) << u << "," << v << " side " << side;
+                  ASSERT_LE(z, 2.5f * (1 + 1e-6f)) << u << "," << v << " side " << side;
+                }
+              }
+  // The edge's samples are taken by one of the two sides: the test saw slivers.
+  EXPECT_GT(samples, 5000);
+}
+
 // docs/render.md, "Visibility": the z-test is a strict >, so of two triangles at exactly the
 // same depth the first in mesh order keeps the pixel (its label shows it).
 TEST(RenderRaster, AnExactDepthTieKeepsTheFirstTriangle) {
