@@ -95,9 +95,13 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   m["accepted_steps"] = r.summary.accepted_steps;
   m["rejected_steps"] = r.summary.rejected_steps;
   m["seconds"] = run.seconds;
-  m["seconds_per_iteration"] = run.seconds / std::max(1, r.summary.iterations);
+  // Rates of the LM alone (the runs kept), as glove calibrate's: with --pipeline, `seconds`
+  // also holds the pose re-search and the polish, which render tiles of their own.
+  const double lm = r.summary.seconds_total;
+  m["lm_seconds"] = lm;
+  m["seconds_per_iteration"] = lm / std::max(1, r.summary.iterations);
   m["tiles_rendered"] = r.tiles_rendered;
-  m["tiles_per_second"] = r.tiles_rendered / std::max(1e-9, run.seconds);
+  m["tiles_per_second"] = r.tiles_rendered / std::max(1e-9, lm);
   nlohmann::json per_frame = nlohmann::json::array();
   for (size_t f = 0; f < r.energies_final.size(); ++f)
     per_frame.push_back({{"golden_initial", r.energies_initial[f].golden},

@@ -213,7 +213,8 @@ TEST_F(CliCalibrate, SynthIsDeterministicForASeed) {
         path("stdout"), path("stderr"));
     EXPECT_EQ(r.exit_code, 0) << r.err;
     json m = json::parse(slurp(path("syn_" + env + "/metrics.json")));
-    for (const char* t : {"seconds", "seconds_per_iteration", "tiles_per_second"}) m.erase(t);
+    for (const char* t : {"seconds", "lm_seconds", "seconds_per_iteration", "tiles_per_second"})
+      m.erase(t);
     return m;
   };
   const json a = metrics("--seed 5", "a");
@@ -243,7 +244,14 @@ TEST_F(CliCalibrate, SynthPipelineRecordsItsStepsAndEndsNoHigher) {
         path("stdout"), path("stderr"));
     EXPECT_EQ(r.exit_code, 0) << r.err;
     json m = json::parse(slurp(path(name + "/metrics.json")));
-    for (const char* t : {"seconds", "seconds_per_iteration", "tiles_per_second"}) m.erase(t);
+    // The rates are the LM's, which is part of the fit (the pipeline's searches are not).
+    const double lm = m["lm_seconds"].get<double>();
+    EXPECT_GT(lm, 0);
+    EXPECT_LE(lm, m["seconds"].get<double>());
+    EXPECT_NEAR(m["tiles_per_second"].get<double>() * lm, m["tiles_rendered"].get<double>(),
+                1e-6 * m["tiles_rendered"].get<double>());
+    for (const char* t : {"seconds", "lm_seconds", "seconds_per_iteration", "tiles_per_second"})
+      m.erase(t);
     return m;
   };
   const json single = metrics("", "one");
