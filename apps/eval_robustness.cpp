@@ -25,7 +25,7 @@ struct RobustnessArgs {
 void run_robustness(const RobustnessArgs& a) {
   check_seed_range(a.options.first_seed, a.options.seeds);
   const RobustnessOptions& o = a.options;
-  check_output_dir(a.out);
+  check_output_dir(a.out, {}, {"robustness.json", "robustness.png"});
   const HandModel model = HandModel::load_default(o.K);
   const PosePrior& prior = PosePrior::default_prior();
   std::printf(

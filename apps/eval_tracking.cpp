@@ -21,7 +21,8 @@ struct EvalTrackingArgs {
 };
 
 void run_eval_tracking(EvalTrackingArgs a) {
-  check_output_dir(a.out);
+  check_output_dir(a.out, {},
+                   {"metrics.json", "report.html", "marker_curves.png", "part_accuracy.png"});
   TrackingExperimentOptions& o = a.options;
   o.oracle = !a.no_oracle;
   if (o.calibration_frames > o.frames)

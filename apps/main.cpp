@@ -7,6 +7,7 @@
 
 #include "apps/commands.h"
 #include "common/error.h"
+#include "io/file.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"glove: a hand model that fits its user (Tan et al., Fits Like a Glove, CVPR 2016)"};
@@ -24,9 +25,16 @@ int main(int argc, char** argv) {
   glove::cli::add_track_command(app);
   glove::cli::add_eval_command(app);
   try {
+    // Every file a command writes is staged and put in place when it succeeds, so a failed run
+    // leaves the previous run's outputs as they were (io/file.h).
+    glove::OutputBatch outputs;
     app.parse(argc, argv);
+    outputs.commit();
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
+  } catch (const glove::WriteError& e) {
+    std::fprintf(stderr, "glove: error: %s\n", e.what());
+    return 3;
   } catch (const glove::Error& e) {
     std::fprintf(stderr, "glove: error: %s\n", e.what());
     return 2;

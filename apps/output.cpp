@@ -82,6 +82,21 @@ void require_utf8_inputs(const std::vector<std::string>& inputs) {
     if (!in.empty()) require_utf8_path(in, "an input's path");
 }
 
+// An output file and the temporary it is written through ("<name>.tmp", io/file.h) may be absent,
+// regular files or symbolic links (the rename replaces the link). A folder, a device or a FIFO
+// there would only fail the write after the work, so it is refused now.
+void require_regular_or_absent(const std::string& path, const std::string& advice) {
+  namespace fs = std::filesystem;
+  for (const std::string& p : {path, path + ".tmp"}) {
+    std::error_code ec;
+    const fs::file_status st = fs::symlink_status(p, ec);
+    if (!ec && fs::exists(st) && !fs::is_regular_file(st) && !fs::is_symlink(st))
+      throw Error(p, std::string(p == path ? "is in the way of an output file"
+                                           : "is in the way of an output's temporary file") +
+                         " (not a regular file); " + advice);
+  }
+}
+
 }  // namespace
 
 void check_output_dir(const std::string& dir) {
@@ -104,8 +119,24 @@ void check_output_dir(const std::string& dir) {
     if (::access(p.c_str(), W_OK | X_OK) != 0) throw Error(dir, "--out is not writable");
     return;
   }
+  // The nearest ancestor that exists, as a name (a link counts): one that cannot be looked up
+  // (a loop of links) or a link to nothing would fail create_directories after the work.
   fs::path q = p.parent_path();
-  while (!q.empty() && !fs::exists(q, ec)) q = q.parent_path();
+  for (; !q.empty(); q = q.parent_path()) {
+    const fs::file_status st = fs::symlink_status(q, ec);
+    if (ec && ec != std::errc::no_such_file_or_directory && ec != std::errc::not_a_directory)
+      throw Error(dir, "cannot create --out: " + q.string() + ": " + ec.message());
+    if (!fs::exists(st)) continue;
+    if (fs::is_symlink(st)) {
+      (void)fs::status(q, ec);
+      if (ec)
+        throw Error(dir, "cannot create --out: " + q.string() +
+                             " is a symbolic link that does "
+                             "not resolve (" +
+                             ec.message() + ")");
+    }
+    break;
+  }
   if (q.empty()) q = ".";
   if (!fs::is_directory(q, ec))
     throw Error(dir, "cannot create --out: " + q.string() + " is not a directory");
@@ -155,13 +186,7 @@ void check_output_dir(const std::string& dir, const std::vector<std::string>& in
   for (const std::string& name : outputs) {
     // A folder (or a device, a pipe) where an output goes would fail its rename only after the
     // work. A symbolic link is fine: the rename replaces the link itself.
-    std::error_code ec;
-    const auto st = std::filesystem::symlink_status(d / name, ec);
-    if (!ec && std::filesystem::exists(st) && !std::filesystem::is_regular_file(st) &&
-        !std::filesystem::is_symlink(st))
-      throw Error((d / name).string(),
-                  "is in the way of an output file (not a regular file); "
-                  "remove it or choose another --out");
+    require_regular_or_absent((d / name).string(), "remove it or choose another --out");
     if (input_ids.empty()) continue;
     const auto id = file_id((d / name).string());
     if (!id) continue;
@@ -180,6 +205,7 @@ void check_output_file(const std::string& file, const std::vector<std::string>& 
   require_utf8_path(file, option.c_str());
   require_utf8_inputs(inputs);
   if (fs::is_directory(file, ec)) throw Error(file, option + " is a directory; give a file name");
+  require_regular_or_absent(file, "give another " + option);
   // The file is written into an existing folder (nothing creates it).
   const fs::path parent =
       fs::path(file).parent_path().empty() ? fs::path(".") : fs::path(file).parent_path();
@@ -205,11 +231,7 @@ void begin_output_dir(const std::string& dir, const std::string& marker) {
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw Error(dir, "cannot create the output directory: " + ec.message());
-  if (!marker.empty()) {
-    fs::remove(fs::path(dir) / marker, ec);
-    if (ec)
-      throw Error(dir + "/" + marker, "cannot remove the previous run's file: " + ec.message());
-  }
+  if (!marker.empty()) remove_output((fs::path(dir) / marker).string());
 }
 
 void remove_stale_frame_outputs(const std::string& dir,
@@ -244,10 +266,7 @@ void remove_stale_frame_outputs(const std::string& dir,
     stale.push_back(e.path());
   }
   if (ec) throw Error(dir, "cannot list the output directory: " + ec.message());
-  for (const fs::path& p : stale) {
-    fs::remove(p, ec);
-    if (ec) throw Error(p.string(), "cannot remove the previous run's file: " + ec.message());
-  }
+  for (const fs::path& p : stale) remove_output(p.string());
 }
 
 void write_json(const std::string& path, const nlohmann::json& j) {

@@ -1,4 +1,6 @@
 // glove render: pose and shape a hand, render it with given intrinsics, write depth and mesh.
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -32,11 +34,23 @@ void run_render(const RenderArgs& a) {
   const TileRenderer renderer(model.triangles(), model.triangle_parts(), K.width, K.height);
   const DepthImage depth = renderer.render(mesh, K);
   int hits = 0;
-  for (float z : depth.depth) hits += z < kBackgroundDepth;
+  float z_near = kBackgroundDepth, z_far = 0;
+  for (float z : depth.depth)
+    if (z < kBackgroundDepth) ++hits, z_near = std::min(z_near, z), z_far = std::max(z_far, z);
   // An all-background depth.png is a file every other command refuses as an empty frame.
   if (hits == 0)
     throw Error(a.pose, "the posed hand is not in view of the camera of " + a.intrinsics +
                             " (behind it or outside the image): nothing written");
+  // Counts of depth_unit in 16 bits: the hand's depths must neither round to 0 (read back as no
+  // measurement) nor pass 65535 units (clamped).
+  if (std::round(z_near / K.depth_unit) < 1 || z_far / K.depth_unit > 65535) {
+    char what[200];
+    std::snprintf(what, sizeof what,
+                  "depth_unit %g m cannot hold the hand's depths, %.3f to %.3f m, in a 16-bit PNG "
+                  "(1 to 65535 units); nothing written",
+                  K.depth_unit, z_near, z_far);
+    throw Error(a.intrinsics, what);
+  }
   begin_output_dir(a.out);
   // In the camera's own depth unit, so the same intrinsics file reads it back.
   write_depth_png(a.out + "/depth.png", depth, K.depth_unit);

@@ -49,15 +49,17 @@ void clear_old_frames(const std::string& dir, int frames, bool remove) {
       throw Error(dir, "holds frame folders (" + name +
                            "/) that glove synth-sequence did not write; choose an empty --out");
     if (remove && (name.size() > 9 || std::stol(name) > frames)) {
-      for (const char* f : {"depth.png", "mask.png"}) fs::remove(e.path() / f, ec);
-      fs::remove(e.path(), ec);  // only when empty: anything else the user put there stays
+      for (const char* f : {"depth.png", "mask.png"}) remove_output((e.path() / f).string());
+      // Only when empty: anything else the user put there stays.
+      remove_output(e.path().string(), /*may_fail=*/true);
     }
   }
   if (ec) throw Error(dir, "cannot clear the previous sequence: " + ec.message());
 }
 
 void run_sequence(SequenceArgs a) {
-  check_output_dir(a.out);
+  check_output_dir(a.out, {},
+                   {"intrinsics.json", "truth/poses.json", "truth/joints.txt", kSubjectFile});
   clear_old_frames(a.out, a.options.frames, false);
   SyntheticSequenceOptions& o = a.options;
   o.noise.enabled = !a.no_noise;

@@ -31,7 +31,9 @@ nlohmann::json vec(const Eigen::VectorXd& v) {
 }
 
 int run_synth(const SynthArgs& a, bool is_demo) {
-  check_output_dir(a.out);
+  check_output_dir(a.out, {},
+                   {"metrics.json", "report.html", "convergence.png", "heatmap_initial.png",
+                    "heatmap_final.png", "heatmap_signed.png"});
   const HandModel model = HandModel::load_default(a.K);
   const PosePrior& prior = PosePrior::default_prior();
   SyntheticOptions so;

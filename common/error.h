@@ -20,4 +20,11 @@ class Error : public std::runtime_error {
   std::string problem_;
 };
 
+// An output that could not be written (a full disk, a failed rename): not the input's fault, so
+// the CLI exits 3 rather than 2 (docs/cli.md).
+class WriteError : public Error {
+ public:
+  using Error::Error;
+};
+
 }  // namespace glove

@@ -1,5 +1,8 @@
 #include "io/file.h"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -51,9 +54,31 @@ std::string read_file(const std::string& path) {
 }
 
 void write_file_atomic(const std::string& path, std::string_view bytes) {
+  namespace fs = std::filesystem;
   const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) throw Error(path, "cannot create " + tmp + ": " + errno_text());
+  std::error_code ec;
+  // The rename would put a regular file in place of a device or a FIFO (as root, of /dev/null
+  // itself). A symbolic link is replaced as a link, its target left alone.
+  const fs::file_status at = fs::symlink_status(path, ec);
+  if (!ec && fs::exists(at) && !fs::is_regular_file(at) && !fs::is_symlink(at))
+    throw Error(path, "is in the way of an output file (not a regular file); nothing written");
+  // The temporary is created afresh (O_EXCL: never through a link, never into a FIFO, where the
+  // open would block, or a device); a regular one a crashed run left is replaced.
+  const fs::file_status tmp_at = fs::symlink_status(tmp, ec);
+  if (!ec && fs::exists(tmp_at)) {
+    if (!fs::is_regular_file(tmp_at))
+      throw Error(path, "cannot create " + tmp + ": it exists and is not a regular file");
+    fs::remove(tmp, ec);
+  }
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+  if (fd < 0) throw Error(path, "cannot create " + tmp + ": " + errno_text());
+  std::FILE* f = ::fdopen(fd, "wb");
+  if (!f) {
+    const std::string why = errno_text();
+    ::close(fd);
+    fs::remove(tmp, ec);
+    throw Error(path, "cannot create " + tmp + ": " + why);
+  }
   bool ok = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
   std::string problem = ok ? "" : "write failed: " + errno_text();
   // fclose flushes, so a full disk may only show up here.
@@ -61,7 +86,10 @@ void write_file_atomic(const std::string& path, std::string_view bytes) {
     ok = false;
     problem = "write failed: " + errno_text();
   }
-  std::error_code ec;
+  if (ok && OutputBatch::current()) {
+    OutputBatch::current()->stage(tmp, path);
+    return;
+  }
   if (ok) {
     std::filesystem::rename(tmp, path, ec);
     if (ec) {
@@ -71,8 +99,65 @@ void write_file_atomic(const std::string& path, std::string_view bytes) {
   }
   if (!ok) {
     std::filesystem::remove(tmp, ec);
-    throw Error(path, problem);
+    throw WriteError(path, problem);
   }
+}
+
+namespace {
+thread_local OutputBatch* open_batch = nullptr;
+}  // namespace
+
+OutputBatch::OutputBatch() : outer_(open_batch) { open_batch = this; }
+
+OutputBatch::~OutputBatch() {
+  open_batch = outer_;
+  if (done_) return;
+  std::error_code ec;
+  for (const auto& [tmp, path] : staged_) std::filesystem::remove(tmp, ec);
+}
+
+OutputBatch* OutputBatch::current() { return open_batch; }
+
+void OutputBatch::stage(const std::string& tmp, const std::string& path) {
+  // Written twice: the second write replaced the temporary; it is renamed once.
+  for (const auto& s : staged_)
+    if (s.first == tmp) return;
+  staged_.emplace_back(tmp, path);
+}
+
+void OutputBatch::remove_at_commit(const std::string& path, bool may_fail) {
+  removals_.emplace_back(path, may_fail);
+}
+
+void remove_output(const std::string& path, bool may_fail) {
+  if (OutputBatch* b = OutputBatch::current()) {
+    b->remove_at_commit(path, may_fail);
+    return;
+  }
+  std::error_code ec;
+  std::filesystem::remove(path, ec);
+  if (ec && !may_fail)
+    throw WriteError(path, "cannot remove the previous run's file: " + ec.message());
+}
+
+void OutputBatch::commit() {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  for (const auto& [p, may_fail] : removals_) {
+    fs::remove(p, ec);
+    if (ec && !may_fail)
+      throw WriteError(p, "cannot remove the previous run's file: " + ec.message());
+  }
+  for (size_t i = 0; i < staged_.size(); ++i) {
+    fs::rename(staged_[i].first, staged_[i].second, ec);
+    if (ec) {
+      // What is renamed stays; the rest is removed with its temporaries by the destructor.
+      staged_.erase(staged_.begin(), staged_.begin() + static_cast<std::ptrdiff_t>(i));
+      throw WriteError(staged_.front().second,
+                       "cannot rename " + staged_.front().first + " to it: " + ec.message());
+    }
+  }
+  done_ = true;
 }
 
 }  // namespace glove

@@ -11,6 +11,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <utility>
@@ -347,6 +348,48 @@ TEST_F(CliCalibrate, RefusesAnOutputFolderWithAFolderInTheWay) {
   EXPECT_FALSE(fs::exists(path("out/rest.ply")));
 }
 
+// A rerun that fails while writing (a full disk, here a file-size limit) leaves the previous run's
+// files as they were, byte for byte, and no temporary: the outputs are put in place together
+// when the command succeeds (io/file.h, OutputBatch). The failure exits 3, not 2: the input was
+// fine. `glove synth` writes metrics.json first and larger figures after it, so the limit lets
+// the first writes through and stops a later one.
+TEST_F(CliCalibrate, AFailedWriteLeavesThePreviousResultAsItWas) {
+  const std::string out = path("out");
+  const auto synth = [&](int seed) {
+    return "synth --frames 2 --K 2 --tile 48 --seed " + std::to_string(seed) + " --out '" + out +
+           "'";
+  };
+  const auto files = [&] {
+    std::map<std::string, std::string> bytes;
+    for (const auto& e : fs::directory_iterator(out))
+      bytes[e.path().filename().string()] = slurp(e.path());
+    return bytes;
+  };
+  ASSERT_EQ(run(synth(5)).exit_code, 0);
+  const std::map<std::string, std::string> before = files();
+  size_t largest = 0;
+  for (const auto& [name, bytes] : before) largest = std::max(largest, bytes.size());
+  const size_t first = before.at("metrics.json").size();
+  ASSERT_GT(largest, 4 * first);
+  // ulimit -f counts 512-byte blocks; XFSZ ignored, so the write fails instead of killing.
+  const size_t blocks = (first + largest) / 2 / 512;
+  const RunResult r =
+      testing_cli::run_glove(synth(6), path("stdout"), path("stderr"), "",
+                             "ulimit -f " + std::to_string(blocks) + " && trap '' XFSZ && ");
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find("write failed"), std::string::npos) << r.err;
+  const std::map<std::string, std::string> after = files();
+  EXPECT_EQ(after.size(), before.size());
+  for (const auto& [name, bytes] : after) {
+    const auto it = before.find(name);
+    ASSERT_NE(it, before.end()) << name << " is new";
+    EXPECT_TRUE(it->second == bytes) << name << " changed";
+  }
+  // Without the limit the same rerun replaces them.
+  ASSERT_EQ(run(synth(6)).exit_code, 0);
+  EXPECT_NE(slurp(out + "/metrics.json"), before.at("metrics.json"));
+}
+
 TEST_F(CliCalibrate, RefusesAWrongPoseLength) {
   write_text("1/pose.json", json{{"theta", std::vector<double>(27, 0.0)}}.dump());
   expect_refused(path("1/pose.json"), "27 entries");
@@ -422,17 +465,20 @@ TEST_F(CliCalibrate, RefusesAnOutputBelowAFile) {
   EXPECT_EQ(r.err.find("calibrate: 2 frames"), std::string::npos) << "it calibrated first";
 }
 
-// A rerun into a finished folder that fails part way leaves no personalized.json (the file that
-// says a run finished) beside its partial files.
-TEST_F(CliCalibrate, AFailedRerunLeavesNoFinishedMarker) {
+// A folder where an output's temporary goes (the atomic write of frame_0.obj would fail) is
+// refused before the fit, and the finished folder of the earlier run stays as it was.
+TEST_F(CliCalibrate, AFolderInTheWayOfATemporaryIsRefusedFirst) {
   const std::string out = path("out");
   ASSERT_EQ(run(calibrate_args(path("manifest.json"), out)).exit_code, 0);
-  ASSERT_TRUE(fs::exists(out + "/personalized.json"));
-  fs::create_directories(out + "/frame_0.obj.tmp");  // the atomic write of frame_0.obj fails
+  const std::string finished = slurp(out + "/personalized.json");
+  fs::create_directories(out + "/frame_0.obj.tmp");
   const RunResult r = run(calibrate_args(path("manifest.json"), out));
-  EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("frame_0.obj"), std::string::npos) << r.err;
-  EXPECT_FALSE(fs::exists(out + "/personalized.json"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(out + "/frame_0.obj.tmp: is in the way of an output's temporary file"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.err.find("calibrate: 2 frames"), std::string::npos) << "it calibrated first";
+  EXPECT_EQ(slurp(out + "/personalized.json"), finished);
 }
 
 // The per-frame outputs (frame_<i>.ply/.obj, overlay_<i>.png) are checked against every file

@@ -168,6 +168,23 @@ TEST_F(CliCommands, RenderRefusesAHandOutOfView) {
   EXPECT_FALSE(fs::exists(path("out")));
 }
 
+// A depth unit in which the hand's depths (about 0.5 m here) round to 0 or pass 65535 counts would
+// write a depth.png that reads back empty or clamped: refused, naming the intrinsics.
+TEST_F(CliCommands, RenderRefusesADepthUnitThatCannotHoldTheHand) {
+  Intrinsics K = read_intrinsics_json(path("cam.json"));
+  for (const double unit : {10.0, 1e-6}) {
+    K.depth_unit = unit;
+    write_intrinsics_json(path("unit.json"), K);
+    const RunResult r = run(render_args(path("pose.json"), path("unit.json")));
+    expect_failure(r, path("unit.json") + ": depth_unit");
+    EXPECT_NE(r.err.find("cannot hold the hand's depths"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(path("out"))) << unit;
+  }
+  K.depth_unit = 1e-4;  // a tenth of a millimetre holds up to 6.5 m
+  write_intrinsics_json(path("unit.json"), K);
+  EXPECT_EQ(run(render_args(path("pose.json"), path("unit.json"))).exit_code, 0);
+}
+
 // CRLF line ends and blank lines are read; an angle outside the joint's limits is refused, as a
 // pose file's would be.
 TEST_F(CliCommands, PriorFitReadsCrlfAndRefusesImpossibleAngles) {
@@ -336,6 +353,38 @@ TEST_F(CliCommands, OutputsThatWouldFailLaterAreRefusedFirst) {
   r = run("render --pose '" + path("img.png") + "' --intrinsics '" + path("cam.json") + "'");
   expect_failure(r, path("img.png") + ": is a PNG image, not a JSON file");
   EXPECT_EQ(r.err.find('\xff'), std::string::npos) << r.err;
+}
+
+// A FIFO (or a device: as root a rename would replace /dev/null itself) where an output file
+// goes is refused before the work and left as it is, by the commands writing one file and those
+// writing a folder; so are a link to nothing and a loop of links above --out.
+TEST_F(CliCommands, NoOutputReplacesAFifoOrFollowsABrokenLink) {
+  ASSERT_EQ(::mkfifo(path("fifo.json").c_str(), 0600), 0);
+  RunResult r = run("prior default --out '" + path("fifo.json") + "'");
+  expect_failure(r, path("fifo.json") + ": is in the way of an output file (not a regular file)");
+  r = run("bench speed --frames 1 --repeats 1 --tile 16 --K 1 --json '" + path("fifo.json") + "'");
+  expect_failure(r, "is in the way of an output file");
+  EXPECT_EQ(r.out.find("median"), std::string::npos) << "refused only after the runs: " << r.out;
+  EXPECT_TRUE(fs::is_fifo(path("fifo.json")));
+  fs::create_directories(path("s"));
+  ASSERT_EQ(::mkfifo(path("s/metrics.json").c_str(), 0600), 0);
+  r = run("synth --frames 1 --K 1 --tile 16 --out '" + path("s") + "'");
+  expect_failure(r, path("s/metrics.json") + ": is in the way of an output file");
+  EXPECT_TRUE(r.out.empty()) << "refused only after the work: " << r.out;
+  EXPECT_TRUE(fs::is_fifo(path("s/metrics.json")));
+  fs::create_directories(path("q"));
+  ASSERT_EQ(::mkfifo(path("q/intrinsics.json").c_str(), 0600), 0);
+  expect_failure(run("synth-sequence --frames 1 --out '" + path("q") + "'"),
+                 path("q/intrinsics.json") + ": is in the way of an output file");
+  EXPECT_FALSE(fs::exists(path("q/1")));
+  // Above --out: a link to nothing, a loop.
+  fs::create_symlink(path("nowhere/deeper"), path("dangling"));
+  fs::create_symlink(path("loop"), path("loop"));
+  for (const std::string& out : {path("dangling/sub"), path("loop/sub/x")}) {
+    r = run("synth --frames 1 --K 1 --tile 16 --out '" + out + "'");
+    expect_failure(r, out + ": cannot create --out");
+    EXPECT_TRUE(r.out.empty()) << "refused only after the work: " << r.out;
+  }
 }
 
 }  // namespace

@@ -23,11 +23,13 @@ inline std::string slurp(const std::filesystem::path& p) {
 }
 
 // Runs `glove ARGS` (GLOVE_CLI), capturing its output in the two given files; in folder `cwd`
-// when one is given.
+// when one is given; after the shell commands `shell_prefix` (e.g. a ulimit) when given.
 inline RunResult run_glove(const std::string& args, const std::string& stdout_path,
-                           const std::string& stderr_path, const std::string& cwd = "") {
-  const std::string cmd = (cwd.empty() ? std::string() : "cd '" + cwd + "' && ") + "'" + GLOVE_CLI +
-                          "' " + args + " >'" + stdout_path + "' 2>'" + stderr_path + "'";
+                           const std::string& stderr_path, const std::string& cwd = "",
+                           const std::string& shell_prefix = "") {
+  const std::string cmd = (cwd.empty() ? std::string() : "cd '" + cwd + "' && ") + shell_prefix +
+                          "'" + GLOVE_CLI + "' " + args + " >'" + stdout_path + "' 2>'" +
+                          stderr_path + "'";
   const int status = std::system(cmd.c_str());
   RunResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;

@@ -1,6 +1,7 @@
 // PNG, depth, mask and colour-map io: round trips and every kind of bad file.
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
 #include <unistd.h>
 #include <zlib.h>
 #include "tests/test_support.h"
@@ -8,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <limits>
 #include <string>
 #include <vector>
@@ -152,17 +154,75 @@ TEST_F(IoPng, FailedWriteLeavesNothingBehind) {
   // Directory missing: cannot create the temporary.
   const std::string missing = path("no/such/dir/x.png");
   expect_error([&] { write_png_grey8(missing, 2, 2, px.data()); }, missing, {"cannot create"});
-  // Target is a directory: the rename fails, and the temporary is cleaned up.
+  // Target is a directory, or a FIFO (as a device would be, a rename would replace it): refused
+  // before anything is written.
   fs::create_directories(path("taken.png"));
   fs::create_directories(path("taken.png/inside"));
   expect_error([&] { write_png_grey8(path("taken.png"), 2, 2, px.data()); }, path("taken.png"),
-               {"cannot rename"});
+               {"not a regular file"});
   EXPECT_FALSE(fs::exists(path("taken.png.tmp")));
+  ASSERT_EQ(::mkfifo(path("fifo.png").c_str(), 0600), 0);
+  expect_error([&] { write_png_grey8(path("fifo.png"), 2, 2, px.data()); }, path("fifo.png"),
+               {"not a regular file"});
+  EXPECT_TRUE(fs::is_fifo(path("fifo.png")));
+  EXPECT_FALSE(fs::exists(path("fifo.png.tmp")));
+  // A FIFO where the temporary goes: refused, not opened (that would block).
+  ASSERT_EQ(::mkfifo(path("t.png.tmp").c_str(), 0600), 0);
+  expect_error([&] { write_png_grey8(path("t.png"), 2, 2, px.data()); }, path("t.png"),
+               {"not a regular file"});
+  EXPECT_FALSE(fs::exists(path("t.png")));
+  // A regular temporary a killed run left is replaced.
+  write_bytes(path("u.png.tmp"), "stale");
+  write_png_grey8(path("u.png"), 2, 2, px.data());
+  EXPECT_EQ(read_png_grey8(path("u.png")).pixels, px);
+  EXPECT_FALSE(fs::exists(path("u.png.tmp")));
   // An old file survives a failed overwrite.
   write_png_grey8(path("old.png"), 2, 2, px.data());
   expect_error([&] { write_png_grey8(path("old.png"), 0, 2, px.data()); }, path("old.png"),
                {"0x2"});
   EXPECT_EQ(read_png_grey8(path("old.png")).pixels, px);
+}
+
+// An OutputBatch stages its files: nothing changes until commit(), and a batch given up leaves
+// the previous files as they were and no temporary.
+TEST_F(IoPng, AnOutputBatchChangesNothingUntilItCommits) {
+  const auto text = [&](const std::string& name) {
+    if (!fs::exists(path(name))) return std::string("(none)");
+    std::ifstream in(path(name), std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  const auto temporaries = [&] {
+    int n = 0;
+    for (const auto& e : fs::directory_iterator(dir_)) n += e.path().extension() == ".tmp";
+    return n;
+  };
+  write_file_atomic(path("a.json"), "old");
+  write_file_atomic(path("stale.json"), "stale");
+  fs::create_directories(path("empty"));
+  for (const bool commit : {false, true}) {
+    {
+      OutputBatch batch;
+      ASSERT_EQ(OutputBatch::current(), &batch);
+      write_file_atomic(path("a.json"), "new");
+      write_file_atomic(path("b.json"), "first");
+      write_file_atomic(path("b.json"), "second");  // written twice: the last one counts
+      remove_output(path("stale.json"));
+      remove_output(path("empty"), /*may_fail=*/true);
+      EXPECT_EQ(text("a.json"), "old");
+      EXPECT_EQ(text("b.json"), "(none)");
+      EXPECT_EQ(text("stale.json"), "stale");
+      if (commit) batch.commit();
+    }
+    EXPECT_EQ(OutputBatch::current(), nullptr);
+    EXPECT_EQ(temporaries(), 0);
+    EXPECT_EQ(text("a.json"), commit ? "new" : "old");
+    EXPECT_EQ(text("b.json"), commit ? "second" : "(none)");
+    EXPECT_EQ(text("stale.json"), commit ? "(none)" : "stale");
+    EXPECT_EQ(fs::exists(path("empty")), !commit);
+  }
+  // Without a batch a write is in place at once.
+  write_file_atomic(path("c.json"), "now");
+  EXPECT_EQ(text("c.json"), "now");
 }
 
 TEST_F(IoPng, DepthPngToMetres) {
