@@ -177,7 +177,8 @@ void add_bench_command(CLI::App& app) {
   cal->add_option("--max-iterations", a->max_iterations, "LM iteration cap of each run")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
-  cal->add_option("--json", a->out, "also write the figures to this JSON file");
+  cal->add_option("--json", a->out, "also write the figures to this JSON file")
+      ->check(kNonEmptyPath);
   cal->callback([a] { bench_calibration(*a); });
   auto* speed = bench->add_subcommand("speed", "Calibration time for several frame counts");
   speed->add_option("--frames", a->frame_counts, "frame counts F")
@@ -195,7 +196,8 @@ void add_bench_command(CLI::App& app) {
   speed->add_option("--tile", a->tile, "tile size")
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();
-  speed->add_option("--json", a->out, "also write the figures to this JSON file");
+  speed->add_option("--json", a->out, "also write the figures to this JSON file")
+      ->check(kNonEmptyPath);
   speed->callback([a] { bench_speed(*a); });
 }
 

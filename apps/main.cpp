@@ -2,12 +2,42 @@
 #include <cstdio>
 #include <exception>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include "apps/commands.h"
 #include "common/error.h"
 #include "io/file.h"
+
+namespace {
+
+// CLI11 answers a misspelt command ("glove calibrat", "glove prior bogus") with "A subcommand is
+// required". The leading words of the command line are commands: the first one that names none
+// at its level is reported with the commands there. Options, and words after a command without
+// subcommands, are left to CLI11.
+std::string unknown_command(CLI::App& app, int argc, char** argv) {
+  CLI::App* level = &app;
+  std::string path = "glove";
+  for (int i = 1; i < argc; ++i) {
+    const std::string word = argv[i];
+    if (word.empty() || word[0] == '-') return "";
+    const std::vector<CLI::App*> commands = level->get_subcommands([](CLI::App*) { return true; });
+    if (commands.empty()) return "";
+    CLI::App* next = nullptr;
+    std::string names;
+    for (CLI::App* c : commands) {
+      if (c->get_name() == word) next = c;
+      names += (names.empty() ? "" : ", ") + c->get_name();
+    }
+    if (!next) return "'" + word + "' is not a command of " + path + " (" + names + ")";
+    level = next;
+    path += " " + word;
+  }
+  return "";
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"glove: a hand model that fits its user (Tan et al., Fits Like a Glove, CVPR 2016)"};
@@ -24,6 +54,10 @@ int main(int argc, char** argv) {
   glove::cli::add_init_command(app);
   glove::cli::add_track_command(app);
   glove::cli::add_eval_command(app);
+  if (const std::string unknown = unknown_command(app, argc, argv); !unknown.empty()) {
+    std::fprintf(stderr, "glove: error: %s; see glove --help\n", unknown.c_str());
+    return static_cast<int>(CLI::ExitCodes::ExtrasError);
+  }
   try {
     // Every file a command writes is staged and put in place when it succeeds, so a failed run
     // leaves the previous run's outputs as they were (io/file.h).

@@ -18,6 +18,13 @@
 namespace glove::cli {
 namespace {
 
+// For messages: %g, not std::to_string's %f (1e308 as 309 digits, 1e-300 as 0.000000).
+std::string number_text(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", x);
+  return buf;
+}
+
 struct PriorArgs {
   std::string poses, out = "prior.json";
   double regularization = PosePriorFitOptions{}.diagonal_regularization;
@@ -114,6 +121,13 @@ PosePrior prior_from_json(const nlohmann::json& j, const std::string& path) {
   if (!j.is_object() || !j.contains("mean") || !j.contains("covariance") ||
       !j.contains("parameters"))
     fail("a prior file needs 'parameters', 'mean' and 'covariance'");
+  for (const auto& [key, value] : j.items())
+    if (key != "parameters" && key != "units" && key != "mean" && key != "covariance")
+      fail("unknown field '" + key + "' (a prior file has parameters, units, mean, covariance)");
+  // The mean and covariance are read as radians; a file that says otherwise would be misread.
+  if (j.contains("units") && j["units"] != "radians")
+    fail("'units' is " + j["units"].dump() +
+         "; a prior file is in radians (mean in rad, covariance in rad^2)");
   const auto& names = j["parameters"];
   if (!names.is_array() || names.size() != kArticulationDims)
     fail("'parameters' must list the " + std::to_string(kArticulationDims) +
@@ -150,12 +164,12 @@ PosePrior prior_from_json(const nlohmann::json& j, const std::string& path) {
     const PoseParamInfo& info = pose_params()[r + kGlobalPoseDims];
     if (mean[r] < info.min || mean[r] > info.max)
       fail("mean[" + std::to_string(r) + "] (" + std::string(info.name) +
-           ") = " + std::to_string(mean[r]) + " rad is outside the joint's limits [" +
-           std::to_string(info.min) + ", " + std::to_string(info.max) + "] rad");
+           ") = " + number_text(mean[r]) + " rad is outside the joint's limits [" +
+           number_text(info.min) + ", " + number_text(info.max) + "] rad");
     constexpr double kMaxVariance = 16 * 3.14159265358979323846 * 3.14159265358979323846;
     if (!(cov(r, r) > 0) || cov(r, r) > kMaxVariance)
       fail("covariance[" + std::to_string(r) + "][" + std::to_string(r) + "] (" +
-           std::string(info.name) + ") = " + std::to_string(cov(r, r)) +
+           std::string(info.name) + ") = " + number_text(cov(r, r)) +
            " rad^2 must be positive and at most (4 pi)^2");
   }
   try {
@@ -200,7 +214,7 @@ void add_prior_command(CLI::App& app) {
       p = PosePrior::fit(poses, {.diagonal_regularization = a->regularization});
     } catch (const Error& e) {
       throw Error(a->poses, e.problem() + " (raise --regularization, now " +
-                                std::to_string(a->regularization) + " rad^2)");
+                                number_text(a->regularization) + " rad^2)");
     }
     // What is written must be a prior `calibrate --prior` accepts (the reader's bounds).
     const nlohmann::json j = prior_to_json(p);
@@ -208,8 +222,8 @@ void add_prior_command(CLI::App& app) {
       prior_from_json(j, a->out);
     } catch (const Error& e) {
       throw Error(a->poses, "the fitted prior would be refused: " + e.problem() +
-                                " (lower --regularization, now " +
-                                std::to_string(a->regularization) + " rad^2)");
+                                " (lower --regularization, now " + number_text(a->regularization) +
+                                " rad^2)");
     }
     write_json(a->out, j);
     std::printf("fitted the pose prior to %zu poses; wrote %s\n", poses.size(), a->out.c_str());

@@ -71,7 +71,13 @@ void add_render_command(CLI::App& app) {
   c->add_option("--pose", a->pose, "pose JSON (28 named parameters; metres and degrees)")
       ->required()
       ->check(kNonEmptyPath);
-  c->add_option("--beta", a->beta, "shape coefficients, comma separated (default beta_mean)");
+  c->add_option("--beta", a->beta, "shape coefficients, comma separated (default beta_mean)")
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            return text.empty() ? "a list of numbers, not \"\" (leave --beta out for beta_mean)"
+                                : "";
+          },
+          ""));
   c->add_option("--K", a->K, "shape basis size")
       ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();

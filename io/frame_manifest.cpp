@@ -289,9 +289,15 @@ FrameSet load_frame_folder(const std::string& dir) {
   std::vector<std::pair<unsigned long long, fs::path>> numbered;
   for (const auto& entry : fs::directory_iterator(root, ec)) {
     const std::string n = entry.path().filename().string();
-    if (!entry.is_directory() || n.empty() ||
-        n.find_first_not_of("0123456789") != std::string::npos)
-      continue;
+    if (n.empty() || n.find_first_not_of("0123456789") != std::string::npos) continue;
+    // A numbered entry is a frame: one that is no folder (a file, a link to nothing or a loop of
+    // links) would drop that frame without a word.
+    std::error_code entry_ec;
+    if (!entry.is_directory(entry_ec))
+      throw Error(entry.path().string(),
+                  entry_ec ? "a numbered entry that cannot be followed (" + entry_ec.message() +
+                                 "); numbered entries are frame folders"
+                           : std::string("is numbered like a frame folder but is not a folder"));
     if (n.size() > 9) throw Error(entry.path().string(), "a frame number of more than 9 digits");
     numbered.emplace_back(std::stoull(n), entry.path());
   }

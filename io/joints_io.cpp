@@ -128,6 +128,19 @@ std::vector<double> row_numbers(const Row& row, int skip, int frame, const std::
   return v;
 }
 
+// A marker error over a joint kilometres away is no figure (a pose's translation has the same
+// bound); such a value is a unit or a column mistake.
+void check_joint_distance(const Eigen::Vector3d& p, int index, const std::string& name, int line,
+                          int frame, const std::string& what) {
+  const double far = p.cwiseAbs().maxCoeff();
+  if (far > kMaxJointCoordinateM)
+    throw Error(what, where(line, frame) + ": joint " + std::to_string(index) + " (" + name +
+                          ") lies " + display(far) +
+                          " m from the camera along an axis, more than "
+                          "the " +
+                          display(kMaxJointCoordinateM) + " m a hand can be (wrong unit?)");
+}
+
 std::string labels_of(const Row& row, int skip) {
   std::string s;
   for (int i = 0; i < skip; ++i) {
@@ -304,6 +317,7 @@ MarkerTrack parse_joints_text(const std::string& text, const std::string& what,
       if (!P.col(k).allFinite())
         throw Error(what, where(row.line, frame) + ": joint " + std::to_string(keep[k]) +
                               " is too large to convert to metres");
+      check_joint_distance(P.col(k), keep[k], all_names[keep[k]], row.line, frame, what);
     }
     track.positions.push_back(std::move(P));
     track.lines.push_back(row.line);
@@ -392,6 +406,7 @@ MarkerTrack parse_nyu_uvd_csv(const std::string& text, const std::string& what, 
       if (!P.col(k).allFinite())
         throw Error(what, where(row.line, frame) + ": joint " + std::to_string(t) +
                               " is too large to convert to metres");
+      check_joint_distance(P.col(k), t, std::string(nyu_joint_names()[t]), row.line, frame, what);
     }
     track.positions.push_back(std::move(P));
     track.lines.push_back(row.line);

@@ -38,6 +38,10 @@ struct MarkerTrack {
   bool visible(int frame, int marker) const { return positions[frame].col(marker).allFinite(); }
 };
 
+// The farthest a ground-truth joint may lie from the camera along any axis, in metres (as a pose's
+// global translation, io/pose_io.h); beyond it a file is refused.
+inline constexpr double kMaxJointCoordinateM = 10;
+
 struct JointsTextOptions {
   double unit = 0.001;            // metres per file unit: 0.001 = millimetres, 1 = metres
   bool y_up = false;              // the file's y axis points up (e.g. NYU joint_xyz): y is negated

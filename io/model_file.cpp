@@ -1,6 +1,8 @@
 #include "io/model_file.h"
 
 #include <cmath>
+#include <set>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
@@ -14,6 +16,16 @@ namespace glove {
 PersonalizedModel parse_personalized_model(const std::string& text, const std::string& what) {
   nlohmann::json j = json_util::parse(text, what);
   if (!j.is_object()) throw Error(what, "expected a JSON object with \"K\" and \"beta\"");
+  // What glove calibrate and eval real write besides the model (the fit's record, not read) is
+  // allowed; anything else is a typo that would otherwise pass silently ("handednes": "left"
+  // would track a right hand).
+  static const std::set<std::string> known = {"K",     "beta",     "handedness", "frames",
+                                              "poses", "energies", "summary"};
+  for (const auto& [key, value] : j.items())
+    if (!known.count(key))
+      throw Error(what, "unknown field \"" + key +
+                            "\" (a model file has K, beta, handedness, and the fit's frames, "
+                            "poses, energies, summary)");
   PersonalizedModel m;
   if (!j.contains("K") || !j["K"].is_number_integer())
     throw Error(what, "\"K\" (the number of shape parameters) is missing or not an integer");

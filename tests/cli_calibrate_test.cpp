@@ -14,6 +14,7 @@
 #include <map>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -453,6 +454,20 @@ TEST_F(CliCalibrate, RefusesANonsensePrior) {
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find(path("prior.json")), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("outside the joint's limits"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+  // A file in degrees, or one with a misspelt key, would be misread: refused.
+  ASSERT_EQ(run("prior default --out '" + path("prior.json") + "'").exit_code, 0);
+  for (const auto& [key, value, words] : std::vector<std::tuple<std::string, json, std::string>>{
+           {"units", "degrees", "'units' is \"degrees\"; a prior file is in radians"},
+           {"covariances", json::array(), "unknown field 'covariances'"}}) {
+    json bad = json::parse(slurp(path("prior.json")));
+    bad[key] = value;
+    write_text("bad_prior.json", bad.dump());
+    const RunResult b = run(calibrate_args(path("manifest.json"), path("out")) + " --prior '" +
+                            path("bad_prior.json") + "'");
+    EXPECT_EQ(b.exit_code, 2) << key;
+    EXPECT_NE(b.err.find(path("bad_prior.json") + ": " + words), std::string::npos) << b.err;
+  }
   EXPECT_FALSE(fs::exists(path("out")));
 }
 

@@ -355,6 +355,29 @@ TEST_F(CliCommands, OutputsThatWouldFailLaterAreRefusedFirst) {
   EXPECT_EQ(r.err.find('\xff'), std::string::npos) << r.err;
 }
 
+// A misspelt command is named with the commands there (CLI11 alone says "A subcommand is
+// required"); an empty --beta or --json is refused rather than read as "not given".
+TEST_F(CliCommands, AMisspeltCommandOrAnEmptyValueIsNamed) {
+  RunResult r = run("calibrat --frames x");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("'calibrat' is not a command of glove (demo, render, synth, synth-sequence, "
+                       "calibrate,"),
+            std::string::npos)
+      << r.err;
+  r = run("prior bogus");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("'bogus' is not a command of glove prior (fit, default)"), std::string::npos)
+      << r.err;
+  EXPECT_EQ(run("prior default --out '" + path("p.json") + "'").exit_code, 0);
+  r = run(render_args(path("pose.json"), path("cam.json"), "--beta ''"));
+  expect_failure(r, "--beta");
+  EXPECT_NE(r.err.find("not \"\""), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+  r = run("bench speed --frames 1 --repeats 1 --tile 16 --K 1 --json ''");
+  expect_failure(r, "--json");
+  EXPECT_EQ(r.out.find("median"), std::string::npos) << r.out;
+}
+
 // A FIFO (or a device: as root a rename would replace /dev/null itself) where an output file
 // goes is refused before the work and left as it is, by the commands writing one file and those
 // writing a folder; so are a link to nothing and a loop of links above --out.

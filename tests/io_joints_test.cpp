@@ -129,6 +129,11 @@ TEST_F(IoJoints, TextErrors) {
                {"line 2 (frame 2)", "'inf'", "infinite"});
   expect_error([&] { parse_joints_text("1 -infinity 3\n", "mem"); }, "mem", {"infinite"});
   expect_error([&] { parse_joints_text("1 2 1e400\n", "mem"); }, "mem", {"out of double range"});
+  // Finite but no hand's: 1e300 mm, and 10.001 m (the bound is 10 m; 9999 mm passes).
+  expect_error([&] { parse_joints_text("1 2 3\n1 1e300 3\n", "mem"); }, "mem",
+               {"line 2 (frame 2)", "joint 0 (joint_0)", "more than the 10 m", "wrong unit"});
+  expect_error([&] { parse_joints_text("1 2 -10001\n", "mem"); }, "mem", {"10.001 m"});
+  EXPECT_NO_THROW(parse_joints_text("1 2 -9999\n", "mem"));
   expect_error([&] { parse_joints_text("1,,2,3\n", "mem"); }, "mem", {"line 1", "empty entry"});
   expect_error([&] { parse_joints_text("1,2,3,\n", "mem"); }, "mem", {"line 1", "empty entry"});
   expect_error([&] { parse_joints_text(",1,2,3\n", "mem"); }, "mem", {"line 1", "empty entry"});
@@ -261,6 +266,8 @@ TEST_F(IoJoints, NyuErrors) {
   bad.replace(bad.find("700"), 3, "7o0");
   expect_error([&] { parse_nyu_uvd_csv(nyu_row() + bad, "n.csv", K); }, "n.csv",
                {"line 2 (frame 2)", "entry 3 '7o0", "not a number"});
+  expect_error([&] { parse_nyu_uvd_csv(nyu_row(-1, 1e9), "n.csv", K); }, "n.csv",
+               {"line 1 (frame 1)", "joint 0 (F1_KNU3_A)", "more than the 10 m"});
   std::string inf = nyu_row();
   inf.replace(0, 3, "inf");
   expect_error([&] { parse_nyu_uvd_csv(inf, "n.csv", K); }, "n.csv", {"line 1", "infinite"});

@@ -349,6 +349,19 @@ TEST_F(IoManifest, RefusesAmbiguousOrUnreadableInputs) {
   fs::create_directories(dir_ / "1234567890");
   expect_error([&] { load_frame_folder(dir_.string()); }, path("1234567890"),
                {"more than 9 digits"});
+  fs::remove_all(dir_ / "1234567890");
+  // A numbered entry that is no folder would drop its frame silently: a file, a link to
+  // nothing, a loop of links.
+  write_text("7", "");
+  expect_error([&] { load_frame_folder(dir_.string()); }, path("7"), {"is not a folder"});
+  fs::remove(dir_ / "7");
+  fs::create_directory_symlink(dir_ / "absent", dir_ / "8");
+  expect_error([&] { load_frame_folder(dir_.string()); }, path("8"),
+               {"cannot be followed", "No such file"});
+  fs::remove(dir_ / "8");
+  fs::create_directory_symlink(dir_ / "9", dir_ / "9");
+  expect_error([&] { load_frame_folder(dir_.string()); }, path("9"), {"cannot be followed"});
+  fs::remove(dir_ / "9");
   write_text("deep.json", "{\"frames\": " + std::string(5000, '[') + std::string(5000, ']') + "}");
   expect_error([&] { load_frame_manifest(path("deep.json")); }, path("deep.json"),
                {"nested more than 64 levels"});

@@ -251,7 +251,8 @@ TEST(ModelFile, ParsesWhatCalibrateWritesAndRefusesBadFiles) {
       {R"({"K": 1, "beta": [1], "handedness": 3})", "\"handedness\" must be"},
       {R"({"K": 4294967298, "beta": [1, 0]})", "\"K\" is 4294967298"},
       {R"({"K": 2, "beta": [1e300, 0.1]})", "\"beta\": "},
-      {R"({"K": 2, "beta": [1, 50]})", "\"beta\": "}};
+      {R"({"K": 2, "beta": [1, 50]})", "\"beta\": "},
+      {R"({"K": 1, "beta": [1], "handednes": "left"})", "unknown field \"handednes\""}};
   for (const auto& [text, words] : bad) {
     SCOPED_TRACE(text);
     testing_support::expect_error([&] { parse_personalized_model(text, "bad.json"); }, "bad.json",
