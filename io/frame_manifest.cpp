@@ -235,6 +235,13 @@ FrameSet load_frame_manifest(const std::string& path) {
     if (e.contains("name")) {
       if (!e.at("name").is_string()) throw Error(path, s.where + ": field 'name' must be a string");
       s.name = e.at("name").get<std::string>();
+      // Names head progress lines, tables and the report: one line of printable text.
+      if (s.name.empty() || s.name.size() > 200 ||
+          std::any_of(s.name.begin(), s.name.end(),
+                      [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; }))
+        throw Error(path, s.where +
+                              ": field 'name' must be 1 to 200 characters of one line of text, "
+                              "without control characters");
     }
     if (!e.contains("depth")) throw Error(path, s.where + ": missing field 'depth' (a depth PNG)");
     s.depth_path = resolve(base, string_field(e, "depth", path, s.where));

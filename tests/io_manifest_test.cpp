@@ -371,6 +371,15 @@ TEST_F(IoManifest, RefusesAmbiguousOrUnreadableInputs) {
   named["frames"][0]["name"] = "index bent";
   expect_error([&] { load_frame_manifest(write_manifest(named)); }, m,
                {"frames[1]", "the name \"index bent\" is another frame's too"});
+  // A name heads progress lines and the report's tables: empty, multi-line or with a NUL it
+  // would garble them.
+  for (const std::string bad : {std::string(), std::string("two\nlines"), std::string("a\0b", 3),
+                                std::string(201, 'x')}) {
+    json odd = good_manifest();
+    odd["frames"][0]["name"] = bad;
+    expect_error([&] { load_frame_manifest(write_manifest(odd)); }, m,
+                 {"frames[0]", "field 'name' must be 1 to 200 characters"});
+  }
   // A binary file where JSON is expected is named as such, not quoted byte by byte.
   expect_error([&] { load_frame_manifest(path("1/depth.png")); }, path("1/depth.png"),
                {"is a PNG image"});
