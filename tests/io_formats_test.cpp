@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/error.h"
+#include "common/limits.h"
 #include "io/depth_io.h"
 #include "io/file.h"
 #include "io/intrinsics_io.h"
@@ -91,6 +92,24 @@ TEST_F(IoFormats, IntrinsicsDefaultsAndRoundTrip) {
 TEST_F(IoFormats, IntrinsicsMissingFile) {
   expect_error([&] { read_intrinsics_json(path("nope.json")); }, path("nope.json"),
                {"cannot open"});
+}
+
+// depth_unit_m is read as depth_unit (the hadjust file spells it so); the largest image side is
+// accepted and one pixel more is not.
+TEST_F(IoFormats, IntrinsicsUnitSpellingAndLargestSide) {
+  const Intrinsics K = read_intrinsics_json(
+      write_text("m.json", R"({"width": 320, "height": 240, "fx": 287, "fy": 287, "cx": 159,
+                               "cy": 119, "depth_unit_m": 0.0001})"));
+  EXPECT_DOUBLE_EQ(K.depth_unit, 0.0001);
+  const std::string side = std::to_string(kMaxImageSide);
+  EXPECT_EQ(read_intrinsics_json(write_text("big.json", intrinsics_with("width", side))).width,
+            kMaxImageSide);
+  expect_error(
+      [&] {
+        read_intrinsics_json(write_text(
+            "bigger.json", intrinsics_with("height", std::to_string(kMaxImageSide + 1))));
+      },
+      path("bigger.json"), {"larger than the " + side});
 }
 
 TEST_F(IoFormats, IntrinsicsBadFields) {

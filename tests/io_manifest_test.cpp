@@ -267,6 +267,10 @@ TEST_F(IoManifest, RefusesSizeMismatchesAndEmptyFrames) {
   write_depth_png_mm(path("2/depth.png"), DepthImage(80, 60, 0.5f));
   expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("2/depth.png"),
                {"80x60", "160x120", "frames[1]"});
+  // Only the height differs (as only the width may): refused all the same.
+  write_depth_png_mm(path("2/depth.png"), DepthImage(160, 121, 0.5f));
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("2/depth.png"),
+               {"160x121", "160x120"});
   write_depth_png_mm(path("2/depth.png"), rendered().b);
   // Mask not the depth's size.
   write_mask_png(path("1/mask.png"), LabelImage(80, 60));
@@ -276,7 +280,31 @@ TEST_F(IoManifest, RefusesSizeMismatchesAndEmptyFrames) {
   write_mask_png(path("1/mask.png"), LabelImage(160, 120));
   expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("1/mask.png"),
                {"empty mask", "frames[0]"});
+  // A mask only over pixels without depth: nothing of the hand was measured.
+  {
+    LabelImage off(160, 120);
+    for (size_t i = 0; i < off.label.size(); ++i)
+      off.label[i] = rendered().a.depth[i] >= kBackgroundDepth ? kMaskHand : 0;
+    write_mask_png(path("1/mask.png"), off);
+    DepthImage holes = rendered().a;
+    for (float& z : holes.depth) z = z >= kBackgroundDepth ? 0.0f : z;
+    write_depth_png_mm(path("1/depth.png"), holes);
+    expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("1/mask.png"),
+                 {"hand pixels has a depth measurement", "frames[0]"});
+    write_depth_png_mm(path("1/depth.png"), rendered().a);
+  }
   write_mask_png(path("1/mask.png"), rendered().mask_a);
+  // Without a mask the hand is the nearest percent of the depths, not their median: a frame
+  // mostly of a far wall (9 m, beyond any hand) with the hand in front of it loads.
+  {
+    json no_mask = j;
+    no_mask["frames"][0].erase("mask");
+    DepthImage wall = rendered().a;
+    for (float& z : wall.depth) z = z >= kBackgroundDepth ? 9.0f : z;
+    write_depth_png_mm(path("1/depth.png"), wall);
+    EXPECT_NO_THROW(load_frame_manifest(write_manifest(no_mask)));
+    write_depth_png_mm(path("1/depth.png"), rendered().a);
+  }
   // Depth all zero.
   write_depth_png_mm(path("2/depth.png"), DepthImage(160, 120, 0.0f));
   expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("2/depth.png"),
@@ -373,8 +401,8 @@ TEST_F(IoManifest, RefusesAmbiguousOrUnreadableInputs) {
                {"frames[1]", "the name \"index bent\" is another frame's too"});
   // A name heads progress lines and the report's tables: empty, multi-line or with a NUL it
   // would garble them.
-  for (const std::string bad : {std::string(), std::string("two\nlines"), std::string("a\0b", 3),
-                                std::string(201, 'x')}) {
+  for (const std::string bad :
+       {std::string(), std::string("two\nlines"), std::string("a\0b", 3), std::string(201, 'x')}) {
     json odd = good_manifest();
     odd["frames"][0]["name"] = bad;
     expect_error([&] { load_frame_manifest(write_manifest(odd)); }, m,

@@ -294,6 +294,45 @@ TEST_F(IoPng, MaskRoundTripAndChecks) {
   expect_error([&] { read_mask_png(path("m16.png"), 4, 2); }, path("m16.png"), {"16-bit"});
 }
 
+// A greyscale PNG of `bit_depth` 1, 2 or 4 bits a pixel (what no writer here makes), from its
+// packed rows (filter byte 0 added here).
+std::string packed_grey_png(int w, int h, int bit_depth, const std::vector<std::string>& rows) {
+  const auto be32 = [](std::uint32_t x) {
+    return std::string{static_cast<char>(x >> 24), static_cast<char>(x >> 16),
+                       static_cast<char>(x >> 8), static_cast<char>(x)};
+  };
+  const auto chunk = [&](const std::string& type, const std::string& data) {
+    const std::string body = type + data;
+    const uLong crc = crc32(0L, reinterpret_cast<const Bytef*>(body.data()), body.size());
+    return be32(static_cast<std::uint32_t>(data.size())) + body +
+           be32(static_cast<std::uint32_t>(crc));
+  };
+  std::string raw;
+  for (const std::string& r : rows) raw += '\0' + r;
+  uLongf size = compressBound(raw.size());
+  std::string z(size, '\0');
+  compress(reinterpret_cast<Bytef*>(z.data()), &size, reinterpret_cast<const Bytef*>(raw.data()),
+           raw.size());
+  z.resize(size);
+  const std::string ihdr =
+      be32(w) + be32(h) + std::string{static_cast<char>(bit_depth), 0, 0, 0, 0};
+  return std::string("\x89PNG\r\n\x1a\n", 8) + chunk("IHDR", ihdr) + chunk("IDAT", z) +
+         chunk("IEND", "");
+}
+
+// Masks may come as 1-, 2- or 4-bit greyscale (image editors write them so): read as 8-bit,
+// non-zero = hand.
+TEST_F(IoPng, PackedGreyMasksAreRead) {
+  // 10 x 2 at 1 bit: 1010000011 and 0000000001, packed MSB first.
+  write_bytes(path("m1.png"), packed_grey_png(10, 2, 1, {"\xa0\xc0", std::string("\x00\x40", 2)}));
+  EXPECT_EQ(read_mask_png(path("m1.png"), 10, 2).label,
+            (std::vector<std::uint8_t>{255, 0, 255, 0, 0, 0, 0, 0, 255, 255,  //
+                                       0,   0, 0,   0, 0, 0, 0, 0, 0,   255}));
+  // 3 x 1 at 4 bits: 0, 15, 1.
+  write_bytes(path("m4.png"), packed_grey_png(3, 1, 4, {std::string("\x0f\x10", 2)}));
+  EXPECT_EQ(read_mask_png(path("m4.png"), 3, 1).label, (std::vector<std::uint8_t>{0, 255, 255}));
+}
+
 TEST_F(IoPng, Colormaps) {
   EXPECT_EQ(colormap(Colormap::kViridis, 0.0), (Rgb8{68, 1, 84}));
   EXPECT_EQ(colormap(Colormap::kViridis, 1.0), (Rgb8{253, 231, 37}));

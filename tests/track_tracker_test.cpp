@@ -125,6 +125,72 @@ TEST(Tracker, ReinitializesWhenTheTrackIsLost) {
   EXPECT_THROW(Tracker(model, Eigen::VectorXd::Ones(3), PosePrior::default_prior(), o), Error);
 }
 
+// A cheap initializer for the tests below (one restart, few rounds, no global search).
+PoseInitOptions cheap_init() {
+  PoseInitOptions o;
+  o.tile = 64;
+  o.rounds = 1;
+  o.refine = 1;
+  o.lm_iterations = 5;
+  o.digit_rounds = 0;
+  o.global_rounds = 0;
+  o.global_branches = 0;
+  return o;
+}
+
+// Without temporal coherence (S1/S2) every frame is seeded by the initializer, not by the last
+// pose, and an initialized frame is never judged against the frames before: not suspect, not
+// lost, even with the two tests set to fire at any energy.
+TEST(Tracker, WithoutTemporalCoherenceEveryFrameIsInitializedAndNeverFlagged) {
+  const HandModel model = HandModel::load_default(5);
+  const SyntheticSequence seq = short_sequence(model, 3, 9);
+  TrackerOptions o;
+  o.tile = 64;
+  o.max_iterations = 4;
+  o.temporal_coherence = false;
+  o.init = cheap_init();
+  o.refine_factor = 1e-9;
+  o.lost_factor = 1e-9;
+  o.lost_floor = 0;
+  o.refine_every = 0;
+  const TrackingResult r =
+      track_sequence(model, seq.beta_gt, seq.frames, PosePrior::default_prior(), o);
+  ASSERT_EQ(r.frames.size(), 3u);
+  for (size_t f = 0; f < 3; ++f) {
+    EXPECT_TRUE(r.frames[f].initialized) << f;
+    EXPECT_FALSE(r.frames[f].refined) << f;
+    EXPECT_FALSE(r.frames[f].lost) << f;
+  }
+}
+
+// With both tests firing on every frame after the first, the refinement's and the
+// re-initialization's results replace the frame-to-frame fit only when they lower its energy:
+// no frame ends higher than the same frame tracked with both tests off (same start, same fit).
+TEST(Tracker, ARefinementOrReinitializationIsKeptOnlyWhenItLowersTheEnergy) {
+  const HandModel model = HandModel::load_default(5);
+  SyntheticSequence seq = short_sequence(model, 3, 10);
+  seq.frames[0].initial_pose = seq.poses_gt[0];
+  TrackerOptions plain;
+  plain.tile = 64;
+  plain.max_iterations = 4;
+  plain.init = cheap_init();
+  plain.refine_factor = 0;
+  plain.lost_factor = 0;
+  plain.refine_every = 0;
+  TrackerOptions eager = plain;
+  eager.refine_factor = 1e-9;
+  eager.lost_factor = 1e-9;
+  eager.lost_floor = 0;
+  const PosePrior& prior = PosePrior::default_prior();
+  Tracker a(model, seq.beta_gt, prior, plain), b(model, seq.beta_gt, prior, eager);
+  EXPECT_EQ(a.step(seq.frames[0]).golden, b.step(seq.frames[0]).golden);
+  // Frame 1 starts from the same pose in both: frame 0's fit.
+  const TrackedFrame fa = a.step(seq.frames[1]), fb = b.step(seq.frames[1]);
+  EXPECT_FALSE(fa.refined || fa.lost);
+  EXPECT_TRUE(fb.refined && fb.lost);
+  EXPECT_LE(fb.golden + fb.prior, fa.golden + fa.prior);
+}
+
 // A track that starts with a finger bent the wrong way: the frame-to-frame LM has no gradient
 // to unbend it (no overlap), the periodic refinement's digit search does.
 TEST(Tracker, RefinementPullsBackAWronglyBentFinger) {
