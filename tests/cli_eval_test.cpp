@@ -163,8 +163,12 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
   for (const char* model : {"template", "personalized"}) {
     const json& t = m.at(model).at("total");
     EXPECT_GT(t.at("iou").get<double>(), 0.7) << model;
-    EXPECT_TRUE(t.contains("depth_mae_mm")) << model;
     EXPECT_EQ(m.at(model).at("frames").size(), 1u);
+    // One frame: the minimum IoU is its IoU; the MAE is in millimetres (a fit of a few
+    // iterations is off by a millimetre or more, not by a thousandth of one).
+    EXPECT_EQ(t.at("iou_min"), m.at(model).at("frames").at(0).at("iou")) << model;
+    EXPECT_GT(t.at("depth_mae_mm").get<double>(), 0.05) << model;
+    EXPECT_LT(t.at("depth_mae_mm").get<double>(), 30) << model;
     EXPECT_EQ(m.at(model).at("beta").size(), 2u);
     // The silhouette errors by part, per frame and in total: with one frame the two are equal.
     const json& e = m.at(model).at("frames").at(0).at("silhouette_errors");
