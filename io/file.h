@@ -12,8 +12,9 @@ namespace glove {
 std::string read_file(const std::string& path);
 
 // Writes `bytes` to "<path>.tmp", then renames it over `path`. Throws glove::WriteError(path, ...)
-// (and removes the temporary) if any step fails, glove::Error(path, ...) if a folder, a device or
-// a FIFO is where the file goes. While an OutputBatch is open on this thread the rename waits
+// (and removes the temporary) if the write or the rename fails; glove::Error(path, ...) if the
+// temporary cannot be created (no such folder) or a folder, a device or a FIFO is where the file
+// or its temporary goes. While an OutputBatch is open on this thread the rename waits
 // for its commit().
 void write_file_atomic(const std::string& path, std::string_view bytes);
 
