@@ -152,6 +152,27 @@ TEST(PoseInit, DigitSearchRecoversAFlexedFinger) {
   EXPECT_EQ(p, search_digits(tile, model, model.mean_shape(), start, o));
 }
 
+// The search's finest step is 12 degrees: a finger that far off is put back to within the LM's
+// reach (the start's flexion is off by exactly one step, so only the step itself recovers it).
+TEST(PoseInit, DigitSearchTakesItsTwelveDegreeStep) {
+  const HandModel model = HandModel::load_default(5);
+  Pose gt = facing_pose(model, 0.0);
+  gt[digit_param(kIndex, kSlotProximalFlexion)] = 47 * kDeg;
+  gt[digit_param(kIndex, kSlotMiddleFlexion)] = 33 * kDeg;
+  gt[digit_param(kIndex, kSlotDistalFlexion)] = 21 * kDeg;
+  LoadedFrame f = rendered_frame(model, gt);
+  f.initial_pose = gt;
+  const CalibrationFrame tile = prepare_calibration_frame(f, model, model.mean_shape(), 128);
+  Pose start = gt;
+  start[digit_param(kIndex, kSlotProximalFlexion)] -= 12 * kDeg;
+  PoseInitOptions o;
+  o.digit_rounds = 1;
+  o.digit_prior_samples = 0;
+  const Pose p = search_digits(tile, model, model.mean_shape(), start, o);
+  for (int slot : {kSlotProximalFlexion, kSlotMiddleFlexion, kSlotDistalFlexion})
+    EXPECT_NEAR(p[digit_param(kIndex, slot)], gt[digit_param(kIndex, slot)], 1 * kDeg) << slot;
+}
+
 // The derivative-free polish from a pose a few millimetres and degrees off the truth.
 TEST(PoseInit, PolishImprovesAPerturbedPose) {
   const HandModel model = HandModel::load_default(5);
@@ -362,6 +383,34 @@ TEST(PoseInit, HadjustFrameOneSilhouette) {
 // A 12 x 8 frame drawn by hand: the model's palm covers free space, its index misses a mask pixel
 // next to it, a mask pixel far from the model has no part, one model pixel is over unknown, and a
 // thumb pixel lies over free space away from the mask's edge.
+// Four pixels: one hit in the mask (2 mm deep), one mask pixel missed, the model over an unknown
+// pixel and a free pixel nobody covers. The IoU counts the unknown pixel against the model,
+// IoU* leaves it out, and the depth MAE is in millimetres.
+TEST(RealEval, FitMetricsOfFourPixels) {
+  DepthImage obs(4, 1), rendered(4, 1);
+  LabelImage mask(4, 1);
+  mask.label = {kMaskHand, kMaskHand, 0, 0};
+  obs.depth = {0.500f, 0.500f, 0.0f, kBackgroundDepth};
+  rendered.depth = {0.502f, kBackgroundDepth, 0.5f, kBackgroundDepth};
+  const FitMetrics m = fit_metrics("four", obs, mask, rendered);
+  EXPECT_NEAR(m.iou, 1.0 / 3, 1e-12);
+  EXPECT_NEAR(m.iou_known, 1.0 / 2, 1e-12);
+  EXPECT_EQ(m.depth_pixels, 1);
+  EXPECT_NEAR(m.depth_mae_mm, 2.0, 1e-3);
+}
+
+// Frames of both hands cannot share one shape: refused before any work, naming the frame.
+TEST(RealEval, FramesOfBothHandsAreRefused) {
+  FrameSet set;
+  set.source = "both.json";
+  LoadedFrame a, b;
+  a.name = "frame 1", b.name = "frame 2";
+  b.camera.handedness = Handedness::kLeft;
+  set.frames = {a, b};
+  testing_support::expect_error([&] { evaluate_real_frames(set, {}); }, "both.json",
+                                {"frame 2", "different hand"});
+}
+
 TEST(RealEval, SilhouetteErrorPartsNameTheParts) {
   const int W = 12, H = 8;
   DepthImage obs(W, H), rendered(W, H);

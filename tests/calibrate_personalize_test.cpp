@@ -173,6 +173,17 @@ TEST(Personalize, AnAbortedFirstFitEndsThePipeline) {
   EXPECT_EQ(r.fit.summary.iterations, 2);
 }
 
+// A first fit that spends the time budget ends the pipeline too: the budget is the pipeline's.
+TEST(Personalize, ASpentTimeBudgetEndsThePipeline) {
+  const Small t;
+  PersonalizationOptions o = t.options();
+  o.calibration.solver.time_budget_seconds = 1e-9;
+  const PersonalizationResult r = personalize(t.model, t.s.frames, PosePrior::default_prior(), o);
+  EXPECT_EQ(r.fit.summary.termination, TerminationReason::kTimeBudget);
+  EXPECT_FALSE(r.reinit_run);
+  EXPECT_EQ(r.polished_frames, 0);
+}
+
 // eval real's template fit: the same pipeline with the shape held.
 TEST(Personalize, AFixedShapeStaysFixedThroughEveryStep) {
   const Small t;

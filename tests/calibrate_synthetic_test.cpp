@@ -1,7 +1,9 @@
 // End-to-end calibration on small synthetic problems, and the finite-difference machinery.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <random>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -158,6 +160,21 @@ TEST(Calibration, FinerStepScalesContinueFromTheCoarseFit) {
   const CalibrationResult c = calibrate(model, s.frames, prior, abort);
   EXPECT_EQ(c.summary.termination, TerminationReason::kUserAbort);
   EXPECT_EQ(c.summary.iterations, 2);
+  // So does a time budget the first run spends: a later run gets what is left, never a fresh
+  // one. Once the budget is spent inside the first run's last iteration, it ends on its
+  // iteration limit, and the finer runs must not start.
+  CalibrationOptions budget = three;
+  budget.solver.max_iterations = 1;
+  budget.solver.time_budget_seconds = 0.5;
+  budget.solver.callback = [](const IterationRecord& r) {
+    if (r.iteration == 1) std::this_thread::sleep_for(std::chrono::milliseconds(600));
+    return true;
+  };
+  const CalibrationResult d = calibrate(model, s.frames, prior, budget);
+  if (d.summary.iterations == 0) GTEST_SKIP() << "the first linearization took the 0.5 s budget";
+  EXPECT_EQ(d.summary.termination, TerminationReason::kMaxIterations);
+  EXPECT_EQ(d.summary.iterations, 1);
+  EXPECT_GE(d.summary.seconds_total, 0.5);
 
   CalibrationOptions bad = one;
   bad.step_scales = {};
@@ -428,7 +445,9 @@ TEST_P(BruteForceTest, NormalEquationsMatchBruteForceCentralDifferences) {
     EXPECT_LT((neq.frame_g_shape(f) - Jtr.tail(K)).norm(), 1e-5 * Jtr.norm()) << "frame " << f;
     EXPECT_NEAR(neq.frame_energy(f), rv.squaredNorm(), 1e-5 * rv.squaredNorm());
   }
-  if (GetParam()) EXPECT_NEAR(hi[2 * kPoseDims] - lo[2 * kPoseDims], 0.02, 1e-12);
+  if (GetParam()) {
+    EXPECT_NEAR(hi[2 * kPoseDims] - lo[2 * kPoseDims], 0.02, 1e-12);
+  }
 }
 INSTANTIATE_TEST_SUITE_P(LiftedEnergy, BruteForceTest, ::testing::Bool());
 

@@ -121,6 +121,15 @@ TEST(Report, SyntheticCalibrationReport) {
   EXPECT_NE(html.find(to_string(res.summary.termination)), std::string::npos);
   EXPECT_EQ(html.find("http://"), std::string::npos);  // self-contained
   EXPECT_EQ(html.find("https://"), std::string::npos);
+  // The vertex-error cards: the start's error against the truth, then the fit's.
+  const Eigen::VectorXd err0 = rest_vertex_errors(model, res.beta_initial, subject.beta_gt),
+                        err1 = rest_vertex_errors(model, res.beta, subject.beta_gt);
+  ASSERT_GT(std::abs(err0.mean() - err1.mean()), 1e-5);  // the card could not tell them apart
+  for (const auto& [e0, e1] :
+       {std::pair(err0.mean(), err1.mean()), std::pair(err0.maxCoeff(), err1.maxCoeff())}) {
+    std::snprintf(buf, sizeof buf, "%.2f \u2192 %.2f mm", e0 * 1000, e1 * 1000);
+    EXPECT_NE(html.find(buf), std::string::npos) << buf;
+  }
   cleanup(dir);
 }
 
@@ -378,6 +387,25 @@ TEST(Report, TrackingReportStatesItsMarkerFraction) {
   EXPECT_NE(html.find("equally spaced 10 % of its frames"), std::string::npos);
   EXPECT_EQ(html.find("equally spaced 5 %"), std::string::npos);
   expect_png(dir / "marker_curves.png");
+  cleanup(dir);
+}
+
+// The per-subject table gives each run's mean marker error in millimetres.
+TEST(Report, TrackingReportGivesMarkerErrorsInMillimetres) {
+  TrackingExperimentResult r;
+  r.marker_fraction = 0.05;
+  SubjectTracking subject;
+  subject.beta_gt = Eigen::VectorXd::Ones(1);
+  TrackingRun run;
+  run.setting = "S3";
+  run.beta = Eigen::VectorXd::Ones(1);
+  run.markers.mean_m = 0.0123;
+  subject.runs.push_back(run);
+  r.subjects.push_back(subject);
+  const fs::path dir = temp_dir("tracking_mm");
+  write_tracking_report(dir.string(), r, {});
+  const std::string html = read_file((dir / "report.html").string());
+  EXPECT_NE(html.find("<td>12.30</td>"), std::string::npos);
   cleanup(dir);
 }
 
