@@ -1,6 +1,7 @@
 // glove calibrate: personalize the hand model to real depth frames (paper Sec. 5-6).
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 
@@ -31,6 +32,20 @@ struct CalibrateArgs {
   double lambda = LiftedEnergyOptions{}.prior_weight;
   std::string prior;  // prior.json; empty: Glove's default prior
 };
+
+// A frame's golden energy is at most τ = 0.01 m² (eq. 4-5), a plausible pose's prior term some
+// tens: at λ = 1e6 the frames already make less than a billionth of the energy, so the poses are
+// the prior's mean whatever the data. Far above it (λ ~ 1e300) the normal equations overflow and
+// the solver fails on a non-finite Jacobian.
+constexpr double kMaxLambda = 1e6;
+const CLI::Validator kLambdaAtMostMax(
+    [](std::string& text) -> std::string {
+      if (std::strtod(text.c_str(), nullptr) <= kMaxLambda) return {};
+      return "must be at most 1e6 (the prior would outweigh the frames a billion times over), "
+             "got " +
+             text;
+    },
+    "AT MOST 1e6");
 
 void run_calibrate(const CalibrateArgs& a) {
   namespace fs = std::filesystem;
@@ -204,9 +219,10 @@ void add_calibrate_command(CLI::App& app) {
       "(and --init-restarts 1 for frames without poses).");
   c->add_option("--prior", a->prior, "pose prior JSON from `glove prior fit` (default: built in)")
       ->check(kNonEmptyPath);
-  c->add_option("--lambda", a->lambda, "pose prior weight lambda_prior of eq. (8)")
+  c->add_option("--lambda", a->lambda, "pose prior weight lambda_prior of eq. (8), 0 to 1e6")
       ->check(kFiniteNumber)
       ->check(kNonNegativeNumber)
+      ->check(kLambdaAtMostMax)
       ->capture_default_str();
   c->callback([a] { run_calibrate(*a); });
 }

@@ -22,6 +22,8 @@ namespace glove {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
+// Fewer hand points than this leave the principal axes of step 1 undetermined.
+constexpr size_t kMinInitPixels = 20;
 
 Eigen::Matrix3d random_rotation(std::mt19937_64& rng, double sd_rad) {
   std::normal_distribution<double> n01;
@@ -429,9 +431,18 @@ Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eig
       const double z = frame.depth.at(u, v);
       if (std::abs(z - zmed) < 0.1) pts.push_back(K.unproject(u, v, z));
     }
-  if (pts.size() < 20)
+  if (pts.size() < kMinInitPixels) {
+    // A given mask decides which pixels are the hand, so a tiny one is the mask's fault.
+    if (frame.mask && !frame.mask_path.empty())
+      throw Error(frame.mask_path, frame.name + ": the mask marks " + std::to_string(pts.size()) +
+                                       (pts.size() == 1 ? " hand pixel" : " hand pixels") +
+                                       " with depth, too few to initialize a pose "
+                                       "(at least " +
+                                       std::to_string(kMinInitPixels) + ")");
     throw Error(frame.depth_path, frame.name + ": too few hand pixels to initialize a pose (" +
-                                      std::to_string(pts.size()) + ")");
+                                      std::to_string(pts.size()) + ", at least " +
+                                      std::to_string(kMinInitPixels) + ")");
+  }
   Eigen::Vector3d c = Eigen::Vector3d::Zero();
   for (const auto& p : pts) c += p;
   c /= double(pts.size());

@@ -357,6 +357,19 @@ TEST(PoseInit, EmptyFrameIsAClearError) {
   }
 }
 
+// A mask of a few pixels: the mask, which says where the hand is, is named, not the depth.
+TEST(PoseInit, ATinyMaskIsTheMasksFault) {
+  const HandModel model = HandModel::load_default(5);
+  LoadedFrame f = rendered_frame(model, facing_pose(model, 0.0));
+  f.depth_path = "depth.png";
+  f.mask_path = "tiny-mask.png";
+  long kept = 0;
+  for (size_t i = 0; i < f.mask->label.size(); ++i)
+    if (f.mask->label[i] && kept++ >= 5) f.mask->label[i] = 0;
+  testing_support::expect_error([&] { initialize_pose(f, model, model.mean_shape()); },
+                                "tiny-mask.png", {"marks 5 hand pixels", "at least 20"});
+}
+
 TEST(PoseInit, HadjustFrameOneSilhouette) {
   const std::string& dir = testing_support::kHadjustDir;
   if (const std::string why = testing_support::hadjust_absent(); !why.empty()) GTEST_SKIP() << why;

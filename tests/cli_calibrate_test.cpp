@@ -442,6 +442,15 @@ TEST_F(CliCalibrate, RefusesANegativeLambdaInOneLine) {
   EXPECT_FALSE(fs::exists(path("out")));
 }
 
+// A weight so large that the frames no longer count (1e308 used to fail inside the solver on a
+// non-finite Jacobian, then write the template as the result) is refused up front.
+TEST_F(CliCalibrate, RefusesALambdaThatDrownsTheFrames) {
+  const RunResult r = run(calibrate_args(path("manifest.json"), path("out")) + " --lambda 1e308");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("--lambda: must be at most 1e6"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
 // A prior whose mean lies outside the joint limits would make the energy overflow: refused
 // naming the file, before any work.
 TEST_F(CliCalibrate, RefusesANonsensePrior) {
