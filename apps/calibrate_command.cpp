@@ -51,7 +51,7 @@ void run_calibrate(const CalibrateArgs& a) {
   namespace fs = std::filesystem;
   // Everything that can be wrong with the inputs is found before DIR is touched, so a failed
   // run never leaves a half-written result behind.
-  FrameSet set = load_frames(a.frames);
+  FrameSet set = load_frames_with_warnings(a.frames, "calibrate");
   const PosePrior prior = a.prior.empty() ? PosePrior::default_prior() : read_prior_json(a.prior);
   const Handedness hand = set.frames.front().camera.handedness;
   for (const LoadedFrame& f : set.frames) {

@@ -108,7 +108,7 @@ nlohmann::ordered_json model_json(const ModelEval& m, const RealEvalResult& r) {
 
 void run_eval_real(const EvalRealArgs& a) {
   namespace fs = std::filesystem;
-  const FrameSet set = load_frames(a.frames);
+  const FrameSet set = load_frames_with_warnings(a.frames, "eval real");
   for (const LoadedFrame& f : set.frames)
     if (!f.mask)
       throw Error(set.source, f.name +

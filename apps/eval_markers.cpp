@@ -38,7 +38,7 @@ void run_eval_markers(const EvalMarkersArgs& a) {
   namespace fs = std::filesystem;
   check_output_dir(a.out, {a.frames, a.joints, a.poses, a.model == "template" ? "" : a.model},
                    {"metrics.json", "marker_curve.png", "report.html"});
-  const FrameSet set = load_frames(a.frames);
+  const FrameSet set = load_frames_with_warnings(a.frames, "eval markers");
   {
     std::vector<std::string> inputs = frame_set_files(set);
     for (const std::string* p : {&a.joints, &a.poses, &a.model})

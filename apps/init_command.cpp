@@ -33,7 +33,7 @@ void run_init(const InitArgs& a) {
   namespace fs = std::filesystem;
   // Before any work: a folder to write into, and not the manifest being read.
   check_output_file(a.out, {a.frames});
-  const FrameSet set = load_frames(a.frames);
+  const FrameSet set = load_frames_with_warnings(a.frames, "init");
   check_output_file(a.out, frame_set_files(set));
   PoseInitOptions o = RealEvalOptions{}.init;
   o.seed = a.seed;

@@ -166,6 +166,13 @@ std::vector<std::string> frame_set_files(const FrameSet& set) {
   return files;
 }
 
+FrameSet load_frames_with_warnings(const std::string& path, const char* command) {
+  FrameSet set = load_frames(path);
+  for (const std::string& n : set.notices)
+    std::fprintf(stderr, "%s: warning: %s\n", command, n.c_str());
+  return set;
+}
+
 std::vector<std::string> numbered_names(const std::string& stem, int count,
                                         const std::string& ext) {
   std::vector<std::string> names;

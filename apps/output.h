@@ -34,6 +34,9 @@ void check_output_dir(const std::string& dir, const std::vector<std::string>& in
 // Every file a frame set was read from: the manifest (not a folder) and each frame's depth, mask,
 // pose and intrinsics file. These are inputs to check outputs against.
 std::vector<std::string> frame_set_files(const FrameSet& set);
+// load_frames (io/frame_manifest.h), printing the loader's notices to stderr as
+// "<command>: warning: ...".
+FrameSet load_frames_with_warnings(const std::string& path, const char* command);
 // The per-frame output names `<stem><i><ext>` for i in [0, count).
 std::vector<std::string> numbered_names(const std::string& stem, int count, const std::string& ext);
 // --out FILE: its folder exists and is writable, FILE is no folder, and FILE is none of

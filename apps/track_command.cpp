@@ -92,7 +92,7 @@ void run_track(const TrackArgs& a) {
     throw Error("--K", "the model file " + a.model + " sets K; --K is for the template only");
   check_output_dir(a.out, {a.frames, a.model == "template" ? "" : a.model},
                    {"poses.json", "summary.json", "energy.png", "report.html"});
-  const FrameSet set = load_frames(a.frames);
+  const FrameSet set = load_frames_with_warnings(a.frames, "track");
   // Now that the frames are known: none of their files, nor the model, is an output.
   std::vector<std::string> inputs = frame_set_files(set);
   inputs.push_back(a.model == "template" ? "" : a.model);

@@ -64,10 +64,14 @@ LabelImage segment_hand(const DepthImage& depth, const Intrinsics& K, const Segm
     for (size_t i = 0; i < depth.depth.size(); ++i)
       if (!rejected[i] && valid(depth.depth[i])) zs.push_back(depth.depth[i]);
     if (zs.empty()) {
-      if (attempt == 0)
-        throw Error(frame_name, "no valid depth (all pixels missing or outside [" +
-                                    std::to_string(o.min_depth_m) + ", " +
-                                    std::to_string(o.max_depth_m) + "] m): nothing to segment");
+      if (attempt == 0) {
+        char msg[160];
+        std::snprintf(msg, sizeof msg,
+                      "no valid depth (all pixels missing or outside the segmentation's %g-%g m): "
+                      "nothing to segment; give a mask for a hand nearer or farther than that",
+                      o.min_depth_m, o.max_depth_m);
+        throw Error(frame_name, msg);
+      }
       break;
     }
     // A quantile, not the minimum: single flying pixels in front of the hand are common.

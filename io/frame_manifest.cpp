@@ -3,10 +3,12 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <map>
 #include <set>
+#include <tuple>
 #include <utility>
 
 #include "common/error.h"
@@ -163,6 +165,31 @@ std::string string_field(const json& entry, const char* key, const std::string& 
   return v.get<std::string>();
 }
 
+// A file in `folder` whose name is `name` but for letter case ("Mask.png" for "mask.png"), or
+// "" if none. Names are case-sensitive here; on a drive from a case-insensitive system a file
+// that looks right would be passed over without a word.
+std::string case_variant(const fs::path& folder, const std::string& name) {
+  const auto lower = [](std::string t) {
+    for (char& c : t) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    return t;
+  };
+  const std::string want = lower(name);
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(folder, ec)) {
+    const std::string n = entry.path().filename().string();
+    if (n != name && lower(n) == want) return n;
+  }
+  return {};
+}
+
+// " (there is Depth.png: names are case-sensitive)" when a case variant of `file` exists.
+std::string case_hint(const fs::path& file) {
+  const std::string v = case_variant(file.parent_path(), file.filename().string());
+  return v.empty() ? std::string()
+                   : " (there is " + v + ": file names are case-sensitive, this one must be " +
+                         file.filename().string() + ")";
+}
+
 }  // namespace
 
 FrameSet load_frame_manifest(const std::string& path) {
@@ -290,7 +317,8 @@ FrameSet load_frame_folder(const std::string& dir) {
   if (!fs::exists(intrinsics_path, ec))
     throw Error(intrinsics_path,
                 "missing: a frame folder needs intrinsics.json beside its "
-                "numbered frame folders 1/, 2/, ...");
+                "numbered frame folders 1/, 2/, ..." +
+                    case_hint(intrinsics_path));
   const Intrinsics camera = read_intrinsics_json(intrinsics_path);
 
   std::vector<std::pair<unsigned long long, fs::path>> numbered;
@@ -319,6 +347,29 @@ FrameSet load_frame_folder(const std::string& dir) {
 
   FrameSet set;
   set.source = dir;
+  // Frames are named by their folders' numbers, so a gap loses nothing; it may still be a
+  // folder that did not get copied.
+  std::vector<std::string> gaps;
+  unsigned long long missing = 0;
+  for (size_t i = 0; i < numbered.size(); ++i) {
+    const unsigned long long expected = i == 0 ? 1 : numbered[i - 1].first + 1;
+    if (numbered[i].first <= expected) continue;
+    missing += numbered[i].first - expected;
+    gaps.push_back(numbered[i].first == expected + 1
+                       ? std::to_string(expected)
+                       : std::to_string(expected) + "-" + std::to_string(numbered[i].first - 1));
+  }
+  if (!gaps.empty()) {
+    std::string list;
+    for (size_t i = 0; i < gaps.size() && i < 5; ++i) list += (i ? ", " : "") + gaps[i];
+    if (gaps.size() > 5) list += ", ...";
+    set.notices.push_back(
+        (missing == 1 ? "frame folder " + list + " is" : "frame folders " + list + " are") +
+        " missing from " + dir + " (" + std::to_string(numbered.size()) +
+        (numbered.size() == 1 ? " frame" : " frames") + " read, numbered " +
+        std::to_string(numbered.front().first) + " to " + std::to_string(numbered.back().first) +
+        ")");
+  }
   for (const auto& [number, sub] : numbered) {
     FrameSpec s;
     s.name = "frame " + sub.filename().string();
@@ -327,7 +378,8 @@ FrameSet load_frame_folder(const std::string& dir) {
     s.intrinsics_path = intrinsics_path;
     s.depth_path = (sub / "depth.png").string();
     if (!fs::exists(s.depth_path, ec))
-      throw Error(s.depth_path, "missing: every numbered frame folder needs a depth.png");
+      throw Error(s.depth_path, "missing: every numbered frame folder needs a depth.png" +
+                                    case_hint(s.depth_path));
     // Optional files: absent is fine; present but unreachable (a dangling or looping link) is
     // an error, not silently "absent" (a frame would be segmented instead of masked).
     // (sub is passed in: a lambda capturing a structured binding needs clang 16.)
@@ -341,6 +393,14 @@ FrameSet load_frame_folder(const std::string& dir) {
     };
     s.mask_path = optional_file(sub, "mask.png");
     s.pose_path = optional_file(sub, "pose.json");
+    for (const auto& [got, name, instead] :
+         {std::tuple(&s.mask_path, "mask.png", "the hand is segmented from the depth instead"),
+          std::tuple(&s.pose_path, "pose.json", "the pose comes from the initializer instead")})
+      if (got->empty())
+        if (const std::string v = case_variant(sub, name); !v.empty())
+          set.notices.push_back((sub / v).string() +
+                                " is not read (file names are case-sensitive: " + name + "); " +
+                                instead);
     depth_files.check(s, dir);
     set.frames.push_back(load_frame(s, dir));
   }

@@ -41,6 +41,9 @@ struct FrameSet {
   std::string source;                              // the manifest or folder it was loaded from
   DepthFormat depth_format = DepthFormat::kPng16;  // how its depth PNGs were decoded
   std::vector<LoadedFrame> frames;                 // at least one
+  // What the loader noticed that is not an error but may be a mistake: a gap in a folder's frame
+  // numbers, a "Mask.png" that is not read as the mask. The CLI prints them as warnings.
+  std::vector<std::string> notices;
 };
 
 // A manifest JSON file.

@@ -199,6 +199,11 @@ TEST(Segmentation, EmptyFrameIsAnErrorNamingTheFrame) {
     EXPECT_NE(std::string(e.what()).find("frame 7"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("no valid depth"), std::string::npos) << e.what();
   }
+  // Depth only beyond the segmentation's band (which the loader accepts, up to 8 m): the message
+  // gives the band.
+  const DepthImage far(32, 24, 5.0f);
+  testing_support::expect_error([&] { segment_hand(far, K, {}, nullptr, "frame 8"); }, "frame 8",
+                                {"outside the segmentation's 0.1-4 m", "give a mask"});
 }
 
 // A mask that bleeds onto the background by one pixel must not turn the background behind the

@@ -274,5 +274,20 @@ TEST_F(CliEval, EvalRealRefusesFramesWithoutMasks) {
   EXPECT_FALSE(fs::exists(path("eval")));
 }
 
+// The same from a folder whose mask is named Mask.png: the warning says why there is none.
+TEST_F(CliEval, EvalRealWarnsOfAMaskNamedInAnotherCase) {
+  fs::copy_file(path("cam.json"), path("intrinsics.json"));
+  fs::rename(path("1/mask.png"), path("1/Mask.png"));
+  fs::remove(path("manifest.json"));
+  const RunResult r =
+      run("eval real --frames '" + dir_.string() + "' --out '" + path("eval") + "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("eval real: warning: " + path("1/Mask.png") + " is not read"),
+            std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("has no mask"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("eval")));
+}
+
 }  // namespace
 }  // namespace glove

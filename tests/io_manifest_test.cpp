@@ -342,6 +342,39 @@ TEST_F(IoManifest, LoadsAFolderInNumericOrder) {
   EXPECT_TRUE(set.frames[0].initial_pose);
   EXPECT_FALSE(set.frames[1].initial_pose);
   EXPECT_TRUE(set.frames[2].initial_pose);
+  // Folders 3 to 9 are not there: read as numbered, and said.
+  ASSERT_EQ(set.notices.size(), 1u);
+  EXPECT_EQ(set.notices[0], "frame folders 3-9 are missing from " + dir_.string() +
+                                " (3 frames read, numbered 1 to 10)");
+  fs::remove_all(dir_ / "10");
+  EXPECT_TRUE(load_frames(dir_.string()).notices.empty());
+  fs::rename(dir_ / "1", dir_ / "3");  // 2, 3: the first frame folder is not 1
+  EXPECT_EQ(load_frames(dir_.string()).notices,
+            std::vector<std::string>{"frame folder 1 is missing from " + dir_.string() +
+                                     " (2 frames read, numbered 2 to 3)"});
+}
+
+// On a case-sensitive file system "Mask.png" is not "mask.png": what looks right to the user is
+// said (an optional file) or named in the error (a required one).
+TEST_F(IoManifest, NamesFilesThatDifferOnlyInCase) {
+  fs::copy_file(path("cam.json"), path("Intrinsics.json"));
+  expect_error([&] { load_frame_folder(dir_.string()); }, path("intrinsics.json"),
+               {"missing", "there is Intrinsics.json", "case-sensitive"});
+  fs::rename(path("Intrinsics.json"), path("intrinsics.json"));
+  fs::rename(path("1/mask.png"), path("1/Mask.png"));
+  fs::rename(path("1/pose.json"), path("1/pose.JSON"));
+  const FrameSet set = load_frame_folder(dir_.string());
+  EXPECT_FALSE(set.frames[0].mask);
+  EXPECT_FALSE(set.frames[0].initial_pose);
+  ASSERT_EQ(set.notices.size(), 2u);
+  EXPECT_EQ(set.notices[0], path("1/Mask.png") +
+                                " is not read (file names are case-sensitive: mask.png); the "
+                                "hand is segmented from the depth instead");
+  EXPECT_NE(set.notices[1].find(path("1/pose.JSON") + " is not read"), std::string::npos);
+  EXPECT_NE(set.notices[1].find("initializer"), std::string::npos);
+  fs::rename(path("2/depth.png"), path("2/DEPTH.PNG"));
+  expect_error([&] { load_frame_folder(dir_.string()); }, path("2/depth.png"),
+               {"missing", "there is DEPTH.PNG"});
 }
 
 TEST_F(IoManifest, RefusesBadFolders) {
