@@ -182,7 +182,7 @@ std::string case_variant(const fs::path& folder, const std::string& name) {
   return {};
 }
 
-// " (there is Depth.png: names are case-sensitive)" when a case variant of `file` exists.
+// " (there is Depth.png: file names are case-sensitive, ...)" when `file` has a case variant.
 std::string case_hint(const fs::path& file) {
   const std::string v = case_variant(file.parent_path(), file.filename().string());
   return v.empty() ? std::string()
