@@ -553,5 +553,21 @@ TEST_F(CliCalibrate, RefusesAnOutputThatIsAFile) {
   EXPECT_NE(r.err.find("not a directory"), std::string::npos) << r.err;
 }
 
+// personalized.json's initial figures are of the start point: the frames' initial energies sum to
+// the summary's energy_initial (calibrate/calibrator.cpp), as the final ones do to energy_final.
+TEST_F(CliCalibrate, InitialFrameEnergiesSumToTheInitialEnergy) {
+  const std::string out = path("out");
+  const RunResult r = run(calibrate_args(path("manifest.json"), out));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json p = json::parse(slurp(out + "/personalized.json"));
+  ASSERT_EQ(p.at("energies").size(), 2u);
+  double initial = 0;
+  for (const json& e : p.at("energies"))
+    initial += e.at("golden_initial").get<double>() + e.at("prior_initial").get<double>();
+  EXPECT_NEAR(p.at("summary").at("energy_initial").get<double>(), initial, 1e-15);
+  EXPECT_GT(p.at("summary").at("energy_initial").get<double>(),
+            p.at("summary").at("energy_final").get<double>());
+}
+
 }  // namespace
 }  // namespace glove

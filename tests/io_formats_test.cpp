@@ -336,5 +336,65 @@ TEST(IoHadjust, ReadsFrameOne) {
   EXPECT_GT(hand_valid, hand * 9 / 10);
 }
 
+// Global rotations are angles too: degrees in pose files, both ways.
+TEST_F(IoFormats, PoseGlobalRotationsAreDegrees) {
+  std::vector<std::string> v(kPoseDims, "0");
+  v[kTransZ] = "0.5";
+  v[kRotX] = "90";
+  v[kRotZ] = "-45";
+  const Pose theta = read_pose_json(write_text("t.json", theta_json(v)));
+  EXPECT_NEAR(theta[kRotX], std::numbers::pi / 2, 1e-12);
+  EXPECT_NEAR(theta[kRotZ], -std::numbers::pi / 4, 1e-12);
+  Pose p = rest_pose(0, 0, 0.5);
+  p[kRotY] = std::numbers::pi / 6;
+  write_pose_json(path("p.json"), p);
+  const nlohmann::json j = nlohmann::json::parse(read_file(path("p.json")));
+  EXPECT_NEAR(j["pose"]["global_ry"].get<double>(), 30.0, 1e-9);
+}
+
+// A value a rounding past a limit (within the reader's slack) is stored at the limit, so the
+// pose read is within limits.
+TEST_F(IoFormats, PoseJustPastALimitIsClampedToIt) {
+  std::vector<std::string> v(kPoseDims, "0");
+  v[kTransZ] = "0.5";
+  const int pip = digit_param(kIndex, kSlotMiddleFlexion);
+  v[pip] = "110.00000001";
+  const Pose theta = read_pose_json(write_text("t.json", theta_json(v)));
+  EXPECT_TRUE(pose_within_limits(theta));
+  EXPECT_EQ(theta[pip], pose_upper_bounds()[pip]);
+}
+
+// A pose sequence with no frames is refused, in both of its forms.
+TEST_F(IoFormats, PoseSequenceWithoutFramesIsRefused) {
+  for (const char* text : {"[]", R"({"frames": []})"}) {
+    SCOPED_TRACE(text);
+    const std::string p = write_text("seq.json", text);
+    expect_error([&] { read_pose_sequence_json(p); }, p, {"no frames"});
+  }
+}
+
+// A negative vertex index is out of range as much as one past the end.
+TEST_F(IoFormats, MeshWithANegativeIndexIsRefused) {
+  Eigen::Matrix3Xf V = Eigen::Matrix3Xf::Zero(3, 3);
+  V(0, 1) = 1, V(1, 2) = 1;
+  Eigen::Matrix3Xi F(3, 1);
+  F << 0, -1, 2;
+  expect_error([&] { write_ply(path("neg.ply"), V, F); }, path("neg.ply"),
+               {"triangle 0", "vertex -1"});
+  expect_error([&] { write_obj(path("neg.obj"), V, F); }, path("neg.obj"), {"vertex -1"});
+  EXPECT_FALSE(fs::exists(path("neg.ply")));
+  EXPECT_FALSE(fs::exists(path("neg.obj")));
+}
+
+// A NaN vertex would write "nan", which no viewer reads: refused, nothing written.
+TEST_F(IoFormats, MeshWithANonFiniteVertexIsRefused) {
+  Eigen::Matrix3Xd V = Eigen::Matrix3Xd::Zero(3, 3);
+  V(0, 1) = 1, V(1, 2) = std::nan("");
+  Eigen::Matrix3Xi F(3, 1);
+  F << 0, 1, 2;
+  expect_error([&] { write_ply(path("nan.ply"), V, F); }, path("nan.ply"), {"non-finite"});
+  EXPECT_FALSE(fs::exists(path("nan.ply")));
+}
+
 }  // namespace
 }  // namespace glove

@@ -295,5 +295,20 @@ TEST_F(IoJoints, NyuErrors) {
                {"invalid intrinsics", "fx = 0"});
 }
 
+// Header names go into metrics.json and the report, which hold UTF-8 only: a header that is not
+// is refused when read, naming its line.
+TEST_F(IoJoints, NonUtf8HeaderNameIsRefused) {
+  expect_error([] { parse_joints_text("# c\nthumb idx\xff\n1 2 3 4 5 6\n", "mem"); }, "mem",
+               {"line 2", "not valid UTF-8"});
+}
+
+// depth_unit scales d to metres: zero (every joint at the camera) is invalid intrinsics.
+TEST(IoNyu, ZeroDepthUnitIsRefused) {
+  Intrinsics K = nyu_kinect_intrinsics();
+  K.depth_unit = 0;
+  expect_error([&] { parse_nyu_uvd_csv(nyu_row(), "n.csv", K); }, "n.csv",
+               {"invalid intrinsics", "depth_unit = 0"});
+}
+
 }  // namespace
 }  // namespace glove

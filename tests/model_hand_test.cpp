@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -126,7 +127,7 @@ TEST(PoseTable, NamesLimitsAndPaperSteps) {
 // same rotation.
 TEST(PoseTable, RotationAnglesNearAGivenTriple) {
   Pose p = Pose::Zero();
-  for (const Eigen::Vector3d want :
+  for (const Eigen::Vector3d& want :
        {Eigen::Vector3d(0.3, -1.2, 2.9), Eigen::Vector3d(-3.0, 2.5, 7.0),
         Eigen::Vector3d(0.2, std::numbers::pi / 2, -0.4)}) {
     p.segment<3>(kRotX) = want;
@@ -136,7 +137,9 @@ TEST(PoseTable, RotationAnglesNearAGivenTriple) {
     Pose q = Pose::Zero();
     q.segment<3>(kRotX) = got;
     EXPECT_LT((global_rotation(q) - R).norm(), 1e-9) << want.transpose();
-    if (std::abs(std::cos(want[1])) > 1e-6) EXPECT_LT((got - want).norm(), 1e-9) << got.transpose();
+    if (std::abs(std::cos(want[1])) > 1e-6) {
+      EXPECT_LT((got - want).norm(), 1e-9) << got.transpose();
+    }
   }
 }
 
@@ -521,6 +524,89 @@ TEST(HandTemplateErrors, TransformedParentOfTheJointsIsRefused) {
         gm.nodes[parent].scale = {2, 2, 2};
       },
       "transformed.glb", "which has a transform");
+}
+
+// A fine triangle is labelled with the part most of its coarse parent's corners belong to
+// (hand_model.cpp): where two or three corners agree, that part.
+TEST(Upsilon, FineTrianglePartIsTheMajorityOfItsParentsCorners) {
+  const HandModel& m = model5();
+  const HandTemplate& t = m.hand_template();
+  const std::vector<int>& parent = m.subdivision().fine_triangle_parent();
+  ASSERT_EQ(m.triangle_parts().size(), parent.size());
+  int checked = 0;
+  for (size_t f = 0; f < parent.size(); ++f) {
+    const auto c = t.triangles.col(parent[f]);
+    const std::uint8_t a = t.vertex_parts[c[0]], b = t.vertex_parts[c[1]], d = t.vertex_parts[c[2]];
+    const int majority = (a == b || a == d) ? a : (b == d) ? b : -1;
+    if (majority < 0) continue;
+    ++checked;
+    EXPECT_EQ(m.triangle_parts()[f], majority) << "fine triangle " << f;
+  }
+  EXPECT_GT(checked, 9000);
+}
+
+// The thumb's metacarpal lies inside the palm: flesh skinned mostly to it is palm, not thumb,
+// as the finger metacarpals' is; the thumb's phalanges are thumb.
+TEST(HandTemplate, MetacarpalFleshIsPalm) {
+  const HandTemplate& t = model5().hand_template();
+  int metacarpal = 0, phalanx = 0;
+  for (int v = 0; v < t.vertices.cols(); ++v) {
+    Eigen::Index best = 0;
+    t.skin_weights.col(v).maxCoeff(&best);
+    const int joint = t.skin_joints(best, v);
+    if (joint == digit_joint(kThumb, 0)) {
+      ++metacarpal;
+      EXPECT_EQ(t.vertex_parts[v], static_cast<std::uint8_t>(HandPart::kPalm)) << v;
+    } else if (joint == digit_joint(kThumb, 1)) {
+      ++phalanx;
+      EXPECT_EQ(t.vertex_parts[v], static_cast<std::uint8_t>(HandPart::kThumb)) << v;
+    }
+  }
+  EXPECT_GT(metacarpal, 0);
+  EXPECT_GT(phalanx, 0);
+}
+
+// A vertex where two otherwise closed surfaces touch (its triangles form two fans) is not a
+// 2-manifold: two tetrahedra sharing one corner.
+TEST(ManifoldCheck, RejectsAPinchedVertex) {
+  Eigen::Matrix3Xi tet(3, 4);
+  tet << 0, 0, 0, 1,  //
+      2, 1, 3, 2,     //
+      1, 3, 2, 3;
+  ASSERT_EQ(check_closed_manifold(tet, 4), "");
+  Eigen::Matrix3Xi two(3, 8);
+  two.leftCols(4) = tet;
+  two.rightCols(4) = tet.unaryExpr([](int v) { return v == 0 ? 0 : v + 3; });
+  const std::string why = check_closed_manifold(two, 7);
+  EXPECT_NE(why.find("vertex 0"), std::string::npos) << why;
+  EXPECT_NE(why.find("several fans"), std::string::npos) << why;
+}
+
+// A negative skin weight in the glb is refused, not normalized into the others.
+TEST(HandTemplateErrors, NegativeSkinWeightIsRefused) {
+  expect_edited_template_refused(
+      [](tinygltf::Model& gm) {
+        const tinygltf::Accessor& acc =
+            gm.accessors[gm.meshes[0].primitives[0].attributes.at("WEIGHTS_0")];
+        ASSERT_EQ(acc.componentType, TINYGLTF_COMPONENT_TYPE_FLOAT);
+        const tinygltf::BufferView& view = gm.bufferViews[acc.bufferView];
+        unsigned char* p = gm.buffers[view.buffer].data.data() + view.byteOffset + acc.byteOffset;
+        // Vertex 0: its largest weight stays, a second weight becomes negative.
+        float w[4];
+        std::memcpy(w, p, sizeof w);
+        w[1] = -0.25f;
+        std::memcpy(p, w, sizeof w);
+      },
+      "negative_weight.glb", "negative skin weight");
+}
+
+// A joint node with a scale is refused: its translation would not be its rest position.
+TEST(HandTemplateErrors, ScaledJointIsRefused) {
+  expect_edited_template_refused(
+      [](tinygltf::Model& gm) {
+        gm.nodes[gm.skins[0].joints[3]].scale = {2, 2, 2};
+      },
+      "scaled_joint.glb", "a matrix or a scale");
 }
 
 }  // namespace

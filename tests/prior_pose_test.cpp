@@ -102,5 +102,33 @@ TEST(PosePrior, DefaultPriorPrefersPlausiblePoses) {
   }
 }
 
+// Σ is the unbiased sample covariance (divided by N − 1, energy/pose_prior.h), plus the diagonal
+// regularization: two poses 0.2 rad apart in one joint have variance 0.2² / 2 there, not 0.2² / 4.
+TEST(PosePrior, FitDividesByNMinusOne) {
+  const int i = kWristFlexion;
+  std::vector<Pose> two(2, Pose::Zero());
+  two[0][i] = 0.1;
+  two[1][i] = -0.1;
+  const PosePrior prior = PosePrior::fit(two);
+  const double reg = PosePriorFitOptions{}.diagonal_regularization;
+  const int a = i - (kPoseDims - kArticulationDims);  // the joint's index among the articulations
+  EXPECT_NEAR(prior.mean()[a], 0.0, 1e-15);
+  EXPECT_NEAR(prior.covariance()(a, a) - reg, 0.02, 1e-12);
+  EXPECT_NEAR(prior.covariance()(a + 1, a + 1), reg, 1e-15);
+}
+
+// A symmetric Σ that is not positive definite has no Cholesky factor: refused, not used.
+TEST(PosePrior, RefusesACovarianceThatIsNotPositiveDefinite) {
+  ArticulationMatrix neg = ArticulationMatrix::Identity();
+  neg(3, 3) = -1;
+  try {
+    PosePrior(ArticulationVector::Zero(), neg);
+    ADD_FAILURE() << "no glove::Error for an indefinite covariance";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("positive definite"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(PosePrior(ArticulationVector::Zero(), ArticulationMatrix::Zero()), Error);
+}
+
 }  // namespace
 }  // namespace glove

@@ -417,5 +417,92 @@ TEST(Report, Helpers) {
   EXPECT_EQ(html_escape("a<b & \"c\"'"), "a&lt;b &amp; &quot;c&quot;&#39;");
 }
 
+// The energy panel marks accepted steps only: one dot flag per iteration, as recorded.
+TEST(Report, EnergyConvergencePlotDotsTheAcceptedSteps) {
+  LevenbergMarquardtSummary s;
+  for (int i = 0; i < 4; ++i) {
+    IterationRecord r;
+    r.iteration = i;
+    r.energy = 1.0 / (i + 1);
+    r.accepted = i != 2;
+    s.history.push_back(r);
+  }
+  const LinePlot p = energy_convergence_plot(s);
+  ASSERT_EQ(p.series.size(), 1u);
+  EXPECT_TRUE(p.log_y);
+  EXPECT_TRUE(p.series[0].dots);
+  EXPECT_EQ(p.series[0].x, (std::vector<double>{0, 1, 2, 3}));
+  EXPECT_EQ(p.series[0].dot_mask, (std::vector<bool>{true, true, false, true}));
+}
+
+// A non-positive or non-finite truncation is refused before anything is drawn or written.
+TEST(Report, FrameOverlayRefusesAMeaninglessTruncation) {
+  const fs::path dir = temp_dir("overlay_truncation");
+  fs::create_directories(dir);
+  const HandModel model = HandModel::load_default(1);
+  CalibrationFrame frame;
+  frame.name = "f";
+  frame.camera = Intrinsics{16, 16, 20, 20, 7.5, 7.5, 0.001, Handedness::kRight};
+  frame.observed = DepthImage(16, 16, kBackgroundDepth);
+  frame.initial_pose = rest_pose(0, 0, 0.5);
+  for (double t : {0.0, -0.01, std::nan("")}) {
+    SCOPED_TRACE(t);
+    const std::string out = (dir / "o.png").string();
+    try {
+      write_frame_overlay_png(out, model, frame, frame.initial_pose, model.mean_shape(),
+                              frame.initial_pose, model.mean_shape(), t);
+      ADD_FAILURE() << "no glove::Error for truncation " << t;
+    } catch (const Error& e) {
+      EXPECT_EQ(e.subject(), out) << e.what();
+      EXPECT_NE(std::string(e.what()).find("truncation must be finite and positive"),
+                std::string::npos)
+          << e.what();
+    }
+    EXPECT_FALSE(fs::exists(out));
+  }
+  cleanup(dir);
+}
+
+// The shape-error panel plots |β_k − β_gt,k|: errors below and above the truth are both positive
+// (the axis is logarithmic, where a negative value would vanish).
+TEST(Report, ShapeErrorPlotShowsAbsoluteErrors) {
+  LevenbergMarquardtSummary s;
+  for (int i = 0; i < 3; ++i) {
+    IterationRecord r;
+    r.iteration = i;
+    r.accepted = true;
+    r.shape = Eigen::Vector2d(1.0 - 0.1 / (i + 1), 0.5 + 0.2 / (i + 1));
+    s.history.push_back(r);
+  }
+  const Eigen::VectorXd gt = Eigen::Vector2d(1.0, 0.5);
+  const LinePlot p = shape_error_convergence_plot(s, gt);
+  ASSERT_EQ(p.series.size(), 2u);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(p.series[0].y[i], 0.1 / (i + 1), 1e-12) << i;
+    EXPECT_NEAR(p.series[1].y[i], 0.2 / (i + 1), 1e-12) << i;
+  }
+}
+
+// vmax 0 scales the colours to the largest value (the largest magnitude for a signed map): the
+// figure is the one drawn with that vmax given.
+TEST(Report, HeatmapAutoScaleIsTheLargestValue) {
+  const fs::path dir = temp_dir("heat_auto");
+  fs::create_directories(dir);
+  const HandModel model = HandModel::load_default(4);
+  Eigen::VectorXd thin = model.mean_shape();
+  thin[3] = -2.0;
+  const Eigen::VectorXd in = rest_normal_displacements(model, thin, model.mean_shape());
+  const Eigen::VectorXd err = in.cwiseAbs();
+  const auto same = [&](const Eigen::VectorXd& v, double vmax, bool is_signed) {
+    const std::string a = (dir / "auto.png").string(), b = (dir / "given.png").string();
+    write_vertex_heatmap_png(a, model, thin, v, 0, "t", "d", is_signed);
+    write_vertex_heatmap_png(b, model, thin, v, vmax, "t", "d", is_signed);
+    return read_file(a) == read_file(b);
+  };
+  EXPECT_TRUE(same(err, err.maxCoeff(), false));
+  EXPECT_TRUE(same(in, in.cwiseAbs().maxCoeff(), true));
+  cleanup(dir);
+}
+
 }  // namespace
 }  // namespace glove
