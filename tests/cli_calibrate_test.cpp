@@ -279,6 +279,68 @@ TEST_F(CliCalibrate, SynthPipelineRecordsItsStepsAndEndsNoHigher) {
   EXPECT_EQ(slurp(path("one/report.html")).find("fit time"), std::string::npos);
 }
 
+// What synth's metrics.json says is in millimetres and of the quantity it names: the same seed's
+// run through bench calibration gives the same rest-pose vertex errors, the worst frame is the
+// largest final per-frame error, and the initial mean is the per-frame initial errors' mean.
+// An LM that takes no step lowers no energy. The report knows the true shape.
+TEST_F(CliCalibrate, SynthMetricsAgreeWithBenchAndPerFrame) {
+  const std::string common = "--frames 2 --K 2 --tile 48 --max-iterations 2";
+  RunResult r = run("synth " + common + " --seed 5 --out '" + path("syn") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json m = json::parse(slurp(path("syn/metrics.json")));
+  r = run("bench calibration --seeds 1 --first-seed 5 " + common + " --json '" + path("b.json") +
+          "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json b = json::parse(slurp(path("b.json")));
+  ASSERT_EQ(b["runs"].size(), 1u);
+  const json& run0 = b["runs"][0];
+  const json& v = m["vertex_err_mm"];
+  EXPECT_DOUBLE_EQ(v["initial_mean"].get<double>(),
+                   run0["vertex_err_initial_mean_mm"].get<double>());
+  EXPECT_DOUBLE_EQ(v["final_mean"].get<double>(), run0["vertex_err_final_mean_mm"].get<double>());
+  EXPECT_DOUBLE_EQ(v["final_max"].get<double>(), run0["vertex_err_final_max_mm"].get<double>());
+  EXPECT_DOUBLE_EQ(b["median_vertex_err_final_mean_mm"].get<double>(),
+                   v["final_mean"].get<double>());
+  EXPECT_GT(v["initial_mean"].get<double>(), 0.1);  // millimetres: a template is that far off
+  double worst = 0, initial_sum = 0;
+  for (const json& f : m["per_frame"]) {
+    worst = std::max(worst, f["posed_err_final_mm"].get<double>());
+    initial_sum += f["posed_err_initial_mm"].get<double>();
+  }
+  const json& e = m["posed_err_mm"];
+  EXPECT_NEAR(e["final_worst_frame"].get<double>(), worst, 1e-9);
+  EXPECT_NEAR(e["initial_mean"].get<double>(), initial_sum / 2, 1e-9);
+  EXPECT_NE(slurp(path("syn/report.html")).find("<th>ground truth</th>"), std::string::npos);
+  r = run("bench calibration --seeds 1 --frames 1 --K 1 --tile 16 --max-iterations 0 --json '" +
+          path("b0.json") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(json::parse(slurp(path("b0.json")))["seeds_lowering_energy"], 0);
+}
+
+// A folder where one of synth's outputs goes is refused before the experiment, whichever output.
+TEST_F(CliCalibrate, SynthRefusesAFolderInTheWayOfAnyOutput) {
+  for (const char* name : {"heatmap_signed.png", "convergence.png", "report.html"}) {
+    SCOPED_TRACE(name);
+    fs::remove_all(path("syn"));
+    fs::create_directories(path("syn") + "/" + name + "/x");
+    const RunResult r = run("synth --frames 1 --K 1 --tile 16 --out '" + path("syn") + "'");
+    EXPECT_EQ(r.exit_code, 2) << r.err;
+    EXPECT_NE(r.err.find(path("syn") + "/" + name), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("synth: 1 synthetic frames"), std::string::npos)
+        << "refused only after the work: " << r.err;
+  }
+}
+
+// The step scales' bounds are in the range, as the help says ("each in [0.01, 100]").
+TEST_F(CliCalibrate, AcceptsStepScalesAtTheirBounds) {
+  const RunResult r = run("calibrate --frames '" + path("manifest.json") +
+                          "' --K 2 --tile 32 --max-iterations 0 --step-scales 0.01,100 "
+                          "--no-reinit --polish-rounds 0 --init-restarts 1 --out '" +
+                          path("out") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(json::parse(slurp(path("out/metrics.json")))["step_scales"].size(), 2u);
+}
+
 TEST_F(CliCalibrate, RefusesAMissingManifest) {
   const std::string out = path("out");
   const RunResult r = run(calibrate_args(path("absent.json"), out));

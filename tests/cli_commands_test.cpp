@@ -185,6 +185,84 @@ TEST_F(CliCommands, RenderRefusesADepthUnitThatCannotHoldTheHand) {
   EXPECT_EQ(run(render_args(path("pose.json"), path("unit.json"))).exit_code, 0);
 }
 
+// A depth unit that holds the nearest of the hand's depths but not the farthest would clamp the
+// far side of the hand: refused too (the bound is the far depth's, not the near one's).
+TEST_F(CliCommands, RenderRefusesADepthUnitThatClampsTheFarSide) {
+  Intrinsics K = read_intrinsics_json(path("cam.json"));
+  const HandModel model = HandModel::load_default(5);
+  const TileRenderer renderer(model.triangles(), {}, K.width, K.height);
+  const DepthImage d = renderer.render(model.upsilon(rest_pose(0, 0, 0.5), model.mean_shape()), K);
+  float z_near = kBackgroundDepth, z_far = 0;
+  for (const float z : d.depth)
+    if (z < kBackgroundDepth) z_near = std::min(z_near, z), z_far = std::max(z_far, z);
+  ASSERT_LT(z_near, z_far * 0.999f);
+  K.depth_unit = 0.5 * (z_near + z_far) / 65535;  // z_near fits in 16 bits, z_far does not
+  write_intrinsics_json(path("unit.json"), K);
+  const RunResult r = run(render_args(path("pose.json"), path("unit.json")));
+  expect_failure(r, path("unit.json") + ": depth_unit");
+  EXPECT_NE(r.err.find("cannot hold the hand's depths"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
+// Intrinsics of a left-hand camera render the left hand (the mirrored template), as every
+// other command reading them fits it.
+TEST_F(CliCommands, RenderDrawsTheHandTheIntrinsicsName) {
+  Intrinsics K = read_intrinsics_json(path("cam.json"));
+  K.handedness = Handedness::kLeft;
+  write_intrinsics_json(path("left.json"), K);
+  Pose p = rest_pose(0, 0, 0.5);
+  p[kRotY] = 0.6;  // turned, so that the mirror image differs from the hand
+  write_pose_json(path("turned.json"), p);
+  const RunResult r = run(render_args(path("turned.json"), path("left.json"), "--K 2"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const HandModel left = HandModel::load_default(2, Handedness::kLeft);
+  const HandModel right = HandModel::load_default(2, Handedness::kRight);
+  const DepthImage got = read_depth_png(path("out/depth.png"), K);
+  const TileRenderer lr(left.triangles(), {}, K.width, K.height);
+  const TileRenderer rr(right.triangles(), {}, K.width, K.height);
+  const DepthImage want = lr.render(left.upsilon(p, left.mean_shape()), K);
+  const DepthImage other = rr.render(right.upsilon(p, right.mean_shape()), K);
+  ASSERT_EQ(got.depth.size(), want.depth.size());
+  int differ_from_right = 0;
+  for (size_t i = 0; i < got.depth.size(); ++i) {
+    ASSERT_EQ(got.depth[i] > 0, want.depth[i] < kBackgroundDepth) << i;
+    differ_from_right += (got.depth[i] > 0) != (other.depth[i] < kBackgroundDepth);
+  }
+  EXPECT_GT(differ_from_right, 0) << "the test's pose does not tell the hands apart";
+}
+
+// One pose has no spread to fit; a header naming fewer than 28 columns is no header of a pose.
+TEST_F(CliCommands, PriorFitRefusesOnePoseAndAShortHeader) {
+  std::string line = "0";
+  for (int i = 1; i < 28; ++i) line.append(",0");
+  write_text("one.csv", line + "\n");
+  RunResult r = run("prior fit --poses '" + path("one.csv") + "' --out '" + path("p.json") + "'");
+  expect_failure(r, path("one.csv") + ": need at least two poses, found 1");
+  EXPECT_FALSE(fs::exists(path("p.json")));
+  std::string header = "global_tx";
+  for (int i = 1; i < 27; ++i) header.append(",").append(pose_params()[i].name);
+  write_text("short_header.csv", header + "\n" + line + "\n" + line + "\n");
+  r = run("prior fit --poses '" + path("short_header.csv") + "' --out '" + path("p.json") + "'");
+  expect_failure(r, path("short_header.csv") + ": line 1: the header names 27 columns");
+  EXPECT_FALSE(fs::exists(path("p.json")));
+}
+
+// The seed ranges of bench calibration and eval robustness are checked before any run, as bench
+// speed's are.
+TEST_F(CliCommands, SeedRangesThatWrapAreRefusedFirst) {
+  RunResult r =
+      run("bench calibration --seeds 2 --first-seed 18446744073709551615 --frames 1 "
+          "--K 1 --tile 16 --max-iterations 0");
+  expect_failure(r, "--first-seed: 2 seeds from 18446744073709551615 would pass");
+  EXPECT_EQ(r.out.find("median"), std::string::npos) << r.out;
+  r =
+      run("eval robustness --seeds 2 --first-seed 18446744073709551615 --frames 1 --tile 16 "
+          "--out '" +
+          path("rob") + "'");
+  expect_failure(r, "--first-seed: 2 seeds from 18446744073709551615 would pass");
+  EXPECT_FALSE(fs::exists(path("rob")));
+}
+
 // CRLF line ends and blank lines are read; an angle outside the joint's limits is refused, as a
 // pose file's would be.
 TEST_F(CliCommands, PriorFitReadsCrlfAndRefusesImpossibleAngles) {

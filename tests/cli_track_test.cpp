@@ -183,6 +183,97 @@ TEST_F(CliTrack, SynthSequenceWritesASequenceAndItsTruth) {
   EXPECT_FALSE(fs::exists(path("big")));
 }
 
+// eval markers' figures are millimetres of the quantities they name: the held-out mean is of the
+// same size as the overall one, the per-marker means average to it (every marker seen in every
+// frame), and the same joints given in metres (--unit 1) or with y up (--y-up) score the same.
+TEST_F(CliTrack, EvalMarkersFiguresAreMillimetresWhateverTheJointsUnit) {
+  {
+    std::ofstream ps(path("gt_poses.json"));
+    ps << "[";
+    for (int f = 0; f < kFrames; ++f)
+      ps << (f ? ", " : "") << "{\"pose\": " << pose_to_json(poses_gt_[f]) << "}";
+    ps << "]";
+  }
+  // The same joints in metres, y up.
+  {
+    std::ifstream in(path("joints.txt"));
+    std::ofstream out(path("joints_m_yup.txt"));
+    std::string header;
+    std::getline(in, header);
+    out << header << '\n';
+    for (int f = 0; f < kFrames; ++f) {
+      for (int t = 0; t < 10; ++t)
+        for (int c = 0; c < 3; ++c) {
+          double v;
+          in >> v;
+          out << (c == 1 ? -v : v) / 1000 << ' ';
+        }
+      out << '\n';
+    }
+  }
+  auto metrics = [&](const std::string& joints, const std::string& flags, const std::string& out) {
+    const RunResult e =
+        run("eval markers --frames '" + path("seq") + "' --joints '" + joints + "' --poses '" +
+            path("gt_poses.json") + "' --fraction 0.4 " + flags + " --out '" + path(out) + "'");
+    EXPECT_EQ(e.exit_code, 0) << e.err;
+    return nlohmann::json::parse(slurp(path(out + "/metrics.json")));
+  };
+  const nlohmann::json m = metrics(path("joints.txt"), "", "mk");
+  const double mean = m["mean_marker_error_mm"].get<double>();
+  EXPECT_GT(mean, 0.5);  // the template's shape against the true one: millimetres off
+  const double held = m["held_out_mean_marker_error_mm"].get<double>();
+  EXPECT_GT(held, 0.5 * mean);
+  EXPECT_LT(held, 2 * mean);
+  double sum = 0;
+  for (const auto& [name, v] : m["per_marker_mean_mm"].items()) sum += v.get<double>();
+  EXPECT_NEAR(sum / 10, mean, 1e-6 * mean);
+  const nlohmann::json mm = metrics(path("joints_m_yup.txt"), "--unit 1 --y-up", "mk2");
+  EXPECT_NEAR(mm["mean_marker_error_mm"].get<double>(), mean, 1e-3 * mean);
+  EXPECT_NEAR(mm["held_out_mean_marker_error_mm"].get<double>(), held, 1e-3 * held);
+}
+
+// Frames of both hands in one sequence are refused before the first is tracked.
+TEST_F(CliTrack, RefusesASequenceOfBothHands) {
+  Intrinsics left = read_intrinsics_json(path("seq/intrinsics.json"));
+  left.handedness = Handedness::kLeft;
+  nlohmann::json manifest = {{"intrinsics", path("seq/intrinsics.json")},
+                             {"frames", nlohmann::json::array()}};
+  for (int f = 1; f <= 2; ++f) {
+    nlohmann::json e = {{"depth", path("seq/" + std::to_string(f) + "/depth.png")},
+                        {"mask", path("seq/" + std::to_string(f) + "/mask.png")}};
+    if (f == 1) e["pose"] = path("seq/1/pose.json");
+    if (f == 2) e["intrinsics"] = nlohmann::json::parse(intrinsics_to_json(left));
+    manifest["frames"].push_back(e);
+  }
+  std::ofstream(path("both.json")) << manifest.dump(2);
+  const RunResult t = run("track --frames '" + path("both.json") +
+                          "' --tile 32 --max-iterations 1 --out '" + path("trk") + "'");
+  EXPECT_NE(t.exit_code, 0);
+  EXPECT_NE(t.err.find("has a different handedness from the first frame"), std::string::npos)
+      << t.err;
+  EXPECT_FALSE(fs::exists(path("trk")));
+}
+
+// --no-noise writes the noise-free frames of the same subject and motion.
+TEST_F(CliTrack, SynthSequenceNoNoiseWritesCleanFrames) {
+  const RunResult r =
+      run("synth-sequence --frames 1 --seed 2 --no-noise --out '" + path("gen") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  SyntheticSequenceOptions o;
+  o.frames = 1;
+  o.seed = 2;
+  o.noise.enabled = false;
+  const SyntheticSequence s =
+      make_synthetic_sequence(HandModel::load_default(5), PosePrior::default_prior(), o);
+  const FrameSet set = load_frames(path("gen"));
+  ASSERT_EQ(set.frames.size(), 1u);
+  const DepthImage& got = set.frames[0].depth;
+  const DepthImage& want = s.frames[0].depth;
+  ASSERT_EQ(got.depth.size(), want.depth.size());
+  for (size_t i = 0; i < got.depth.size(); ++i)
+    ASSERT_NEAR(got.depth[i], want.depth[i], 0.0005 + 1e-6) << i;
+}
+
 TEST_F(CliTrack, RefusesAModelOfTheOtherHand) {
   std::ofstream(path("left.json")) << R"({"K": 2, "beta": [1.0, 0.0], "handedness": "left"})";
   const RunResult t = run("track --frames '" + path("seq") + "' --model '" + path("left.json") +
