@@ -111,18 +111,29 @@ TEST(PoseInit, RecoversGlobalPoseOfRenderedHand) {
   }
 }
 
+// The facing hand with the index finger's MCP, PIP and DIP flexed by the given degrees.
+Pose index_flexed(const HandModel& model, double mcp_deg, double pip_deg, double dip_deg) {
+  Pose p = facing_pose(model, 0.0);
+  p[digit_param(kIndex, kSlotProximalFlexion)] = mcp_deg * kDeg;
+  p[digit_param(kIndex, kSlotMiddleFlexion)] = pip_deg * kDeg;
+  p[digit_param(kIndex, kSlotDistalFlexion)] = dip_deg * kDeg;
+  return p;
+}
+
+// rendered_frame at `gt`, prepared into a 128 x 128 tile around that pose.
+CalibrationFrame rendered_tile(const HandModel& model, const Pose& gt) {
+  LoadedFrame f = rendered_frame(model, gt);
+  f.initial_pose = gt;
+  return prepare_calibration_frame(f, model, model.mean_shape(), 128);
+}
+
 // A frame rendered with the index finger flexed, searched from the same pose with the index
 // straight: the digit search must find the flexion (the LM alone cannot: the straight finger
 // overlaps no finger pixels of the data).
 TEST(PoseInit, DigitSearchRecoversAFlexedFinger) {
   const HandModel model = HandModel::load_default(5);
-  Pose gt = facing_pose(model, 0.0);
-  gt[digit_param(kIndex, kSlotProximalFlexion)] = 60 * kDeg;
-  gt[digit_param(kIndex, kSlotMiddleFlexion)] = 70 * kDeg;
-  gt[digit_param(kIndex, kSlotDistalFlexion)] = 40 * kDeg;
-  LoadedFrame f = rendered_frame(model, gt);
-  f.initial_pose = gt;
-  const CalibrationFrame tile = prepare_calibration_frame(f, model, model.mean_shape(), 128);
+  const Pose gt = index_flexed(model, 60, 70, 40);
+  const CalibrationFrame tile = rendered_tile(model, gt);
   Pose start = gt;
   for (int slot : {kSlotProximalFlexion, kSlotMiddleFlexion, kSlotDistalFlexion})
     start[digit_param(kIndex, slot)] = 0;
@@ -156,13 +167,8 @@ TEST(PoseInit, DigitSearchRecoversAFlexedFinger) {
 // reach (the start's flexion is off by exactly one step, so only the step itself recovers it).
 TEST(PoseInit, DigitSearchTakesItsTwelveDegreeStep) {
   const HandModel model = HandModel::load_default(5);
-  Pose gt = facing_pose(model, 0.0);
-  gt[digit_param(kIndex, kSlotProximalFlexion)] = 47 * kDeg;
-  gt[digit_param(kIndex, kSlotMiddleFlexion)] = 33 * kDeg;
-  gt[digit_param(kIndex, kSlotDistalFlexion)] = 21 * kDeg;
-  LoadedFrame f = rendered_frame(model, gt);
-  f.initial_pose = gt;
-  const CalibrationFrame tile = prepare_calibration_frame(f, model, model.mean_shape(), 128);
+  const Pose gt = index_flexed(model, 47, 33, 21);
+  const CalibrationFrame tile = rendered_tile(model, gt);
   Pose start = gt;
   start[digit_param(kIndex, kSlotProximalFlexion)] -= 12 * kDeg;
   PoseInitOptions o;
@@ -177,9 +183,7 @@ TEST(PoseInit, DigitSearchTakesItsTwelveDegreeStep) {
 TEST(PoseInit, PolishImprovesAPerturbedPose) {
   const HandModel model = HandModel::load_default(5);
   const Pose gt = facing_pose(model, 20.0);
-  LoadedFrame f = rendered_frame(model, gt);
-  f.initial_pose = gt;
-  const CalibrationFrame tile = prepare_calibration_frame(f, model, model.mean_shape(), 128);
+  const CalibrationFrame tile = rendered_tile(model, gt);
   Pose start = gt;
   start[kTransX] += 0.004;
   start[kRotZ] += 4 * kDeg;
@@ -199,9 +203,7 @@ TEST(PoseInit, PolishImprovesAPerturbedPose) {
 TEST(PoseInit, GlobalSearchRecoversATiltedPalm) {
   const HandModel model = HandModel::load_default(5);
   const Pose gt = facing_pose(model, 20.0);
-  LoadedFrame f = rendered_frame(model, gt);
-  f.initial_pose = gt;
-  const CalibrationFrame tile = prepare_calibration_frame(f, model, model.mean_shape(), 128);
+  const CalibrationFrame tile = rendered_tile(model, gt);
   Pose start = gt;
   start.segment<3>(kRotX) = global_rotation_angles(
       Eigen::AngleAxisd(12 * kDeg, Eigen::Vector3d::UnitX()).toRotationMatrix() * rotation(gt));
