@@ -65,7 +65,7 @@ LabelImage segment_hand(const DepthImage& depth, const Intrinsics& K, const Segm
       if (!rejected[i] && valid(depth.depth[i])) zs.push_back(depth.depth[i]);
     if (zs.empty()) {
       if (attempt == 0) {
-        char msg[160];
+        char msg[256];
         std::snprintf(msg, sizeof msg,
                       "no valid depth (all pixels missing or outside the segmentation's %g-%g m): "
                       "nothing to segment; give a mask for a hand nearer or farther than that",

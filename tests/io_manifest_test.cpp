@@ -434,7 +434,7 @@ TEST_F(IoManifest, RefusesAmbiguousOrUnreadableInputs) {
                {"frames[1]", "the name \"index bent\" is another frame's too"});
   // A name heads progress lines and the report's tables: empty, multi-line or with a NUL it
   // would garble them.
-  for (const std::string bad :
+  for (const std::string& bad :
        {std::string(), std::string("two\nlines"), std::string("a\0b", 3), std::string(201, 'x')}) {
     json odd = good_manifest();
     odd["frames"][0]["name"] = bad;

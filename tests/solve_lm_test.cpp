@@ -167,7 +167,9 @@ TEST_P(BoxTest, ConstraintActiveAtOptimum) {
   EXPECT_EQ(s.accepted_steps + s.rejected_steps, s.iterations);
   // The literal eq. 10 step may zig-zag on the bound until the iteration cap (docs/solve.md,
   // "Active bounds"; measured: the lower-bound case does); with the active set it converges.
-  if (fix_active) EXPECT_TRUE(s.converged()) << s.full_report();
+  if (fix_active) {
+    EXPECT_TRUE(s.converged()) << s.full_report();
+  }
   EXPECT_EQ(x(ib), bound);  // exactly on the bound: Π clamps
   for (const IterationRecord& h : s.history) {
     if (lower) {
