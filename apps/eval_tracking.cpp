@@ -29,6 +29,10 @@ void run_eval_tracking(EvalTrackingArgs a) {
     throw Error("--calibration-frames", std::to_string(o.calibration_frames) +
                                             " is more than the " + std::to_string(o.frames) +
                                             " frames per subject (--frames)");
+  for (size_t i = 0; i < o.part_K.size(); ++i)
+    for (size_t j = 0; j < i; ++j)
+      if (o.part_K[j] == o.part_K[i])
+        throw Error("--part-K", std::to_string(o.part_K[i]) + " is given twice");
   o.log = [](const std::string& s) {
     std::fprintf(stderr, "%s\n", s.c_str());
     std::fflush(stderr);
@@ -106,6 +110,8 @@ void run_eval_tracking(EvalTrackingArgs a) {
                       {"seed", o.seed},
                       {"calibration_frames", o.calibration_frames},
                       {"calibration_rounds", o.calibration_rounds},
+                      {"calibration_tile", o.calibration_tile},
+                      {"part_K", o.part_K},
                       {"oracle", o.oracle},
                       {"independent_stride", o.independent_stride},
                       {"tracker_tile", o.tracker.tile},
@@ -149,6 +155,14 @@ void add_eval_tracking_subcommand(CLI::App& eval) {
       ->capture_default_str();
   // A plain flag: CLI11's "!--no-oracle" form would print the negated default as "{false}".
   c->add_flag("--no-oracle", a->no_oracle, "skip the run with the subjects' true shape (GT)");
+  c->add_option("--calibration-tile", o.calibration_tile, "tile size of the personalization")
+      ->check(CLI::Range(16, 1024))
+      ->capture_default_str();
+  c->add_option("--part-K", o.part_K,
+                "K values of the personalized runs (5: S4; 1..4: the part-accuracy curve)")
+      ->delimiter(',')
+      ->check(CLI::Range(1, 5))
+      ->capture_default_str();
   c->add_option("--tile", o.tracker.tile, "tracker tile size")
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();

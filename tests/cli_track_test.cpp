@@ -314,6 +314,40 @@ TEST_F(CliTrack, SaysWhichFramesStartFromTheManifest) {
             std::string::npos);
 }
 
+// `glove eval tracking` at its smallest: the personalization may use every frame of the track
+// (--calibration-frames = --frames), the per-subject figures are in mm like the pooled ones, and
+// --part-K / --calibration-tile choose what runs (here S3 and S4 only, on 64^2 tiles).
+TEST_F(CliTrack, EvalTrackingOnEveryFrameReportsMillimetres) {
+  const std::string base =
+      "eval tracking --subjects 1 --frames 2 --independent-stride 0 "
+      "--no-oracle --tile 64 --calibration-rounds 1 --calibration-tile 64 ";
+  const RunResult twice =
+      run(base + "--calibration-frames 2 --part-K 5,2,5 --out '" + path("e") + "'");
+  EXPECT_EQ(twice.exit_code, 2);
+  EXPECT_NE(twice.err.find("--part-K: 5 is given twice"), std::string::npos) << twice.err;
+  EXPECT_FALSE(fs::exists(path("e")));
+  const RunResult r = run(base + "--calibration-frames 2 --part-K 5 --out '" + path("e") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json m = nlohmann::json::parse(slurp(path("e/metrics.json")));
+  EXPECT_EQ(m["calibration_frames"], 2);
+  EXPECT_EQ(m["calibration_tile"], 64);
+  EXPECT_EQ(m["part_K"], nlohmann::json::array({5}));
+  EXPECT_EQ(m["settings"].size(), 2u) << m["settings"].dump();
+  for (const char* name : {"S3", "S4"}) {
+    SCOPED_TRACE(name);
+    const nlohmann::json& pooled = m["settings"][name];
+    const nlohmann::json& own = m["per_subject"][0]["runs"][name];
+    // One subject: its run is the pool.
+    EXPECT_DOUBLE_EQ(own["marker_mean_mm"].get<double>(), pooled["marker_mean_mm"].get<double>());
+    EXPECT_DOUBLE_EQ(own["marker_held_out_mean_mm"].get<double>(),
+                     pooled["marker_held_out_mean_mm"].get<double>());
+    // Millimetres: a tracked hand's markers are off by some mm, not by some metres or microns.
+    EXPECT_GT(own["marker_mean_mm"].get<double>(), 0.5);
+    EXPECT_LT(own["marker_mean_mm"].get<double>(), 50.0);
+  }
+  EXPECT_EQ(m["per_subject"][0]["runs"]["S4"]["K"], 5);
+}
+
 TEST_F(CliTrack, BadInputsAreClearErrors) {
   // `glove init`'s default output is poses.json, track's own result file: tracking it into its
   // own folder would replace the manifest with the results. Refused before any work.

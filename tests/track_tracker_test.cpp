@@ -238,6 +238,26 @@ TEST(Tracker, RefinementPullsBackAWronglyBentFinger) {
   EXPECT_LT(index_error(suspect.pose), 0.5 * index_error(plain.pose));
 }
 
+// Options the experiment cannot run are refused before any subject is made, naming the field.
+TEST(TrackingExperiment, RefusesOptionsItCannotRun) {
+  const PosePrior& prior = PosePrior::default_prior();
+  auto refused = [&](auto edit, const std::string& what) {
+    SCOPED_TRACE(what);
+    TrackingExperimentOptions o;
+    edit(o);
+    testing_support::expect_error([&] { run_tracking_experiment(prior, o); }, "tracking experiment",
+                                  {what});
+  };
+  refused([](auto& o) { o.subjects = 0; }, "at least one subject");
+  refused([](auto& o) { o.frames = 1; }, "at least two frames");
+  refused([](auto& o) { o.calibration_frames = 0; }, "need calibration frames");
+  refused([](auto& o) { o.calibration_rounds = 0; }, "calibration_rounds must be at least 1");
+  refused([](auto& o) { o.calibration_tile = 0; }, "calibration_tile must be positive");
+  refused([](auto& o) { o.part_K = {2, 6}; }, "part_K values must be in 1..5");
+  refused([](auto& o) { o.part_K = {0}; }, "part_K values must be in 1..5");
+  refused([](auto& o) { o.part_K = {3, 5, 3}; }, "part_K holds 3 twice");
+}
+
 // The experiment end to end on a tiny problem: every setting runs on every frame, the oracle
 // tracks with the true β, the personalized runs carry their K, and it is deterministic.
 TEST(TrackingExperiment, RunsEverySettingDeterministically) {

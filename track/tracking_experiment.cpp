@@ -102,8 +102,17 @@ TrackingExperimentResult run_tracking_experiment(const PosePrior& prior,
   if (o.calibration_frames < 1) throw Error("tracking experiment", "need calibration frames");
   if (o.calibration_rounds < 1)
     throw Error("tracking experiment", "calibration_rounds must be at least 1");
-  for (const int K : o.part_K)
-    if (K < 1 || K > 5) throw Error("tracking experiment", "part_K values must be in 1..5");
+  if (o.calibration_tile < 1)
+    throw Error("tracking experiment", "calibration_tile must be positive");
+  for (size_t i = 0; i < o.part_K.size(); ++i) {
+    if (o.part_K[i] < 1 || o.part_K[i] > 5)
+      throw Error("tracking experiment", "part_K values must be in 1..5");
+    // A K twice would run its setting twice under one name; the pooled figures would mix them.
+    for (size_t j = 0; j < i; ++j)
+      if (o.part_K[j] == o.part_K[i])
+        throw Error("tracking experiment",
+                    "part_K holds " + std::to_string(o.part_K[i]) + " twice");
+  }
   auto log = [&](const std::string& s) {
     if (o.log) o.log(s);
   };
