@@ -98,7 +98,8 @@ void write_obj(const std::string& path, const Eigen::Matrix3Xf& vertices,
 }
 
 PlyMesh read_ply(const std::string& path) {
-  std::istringstream in(read_file(path));
+  const std::string text = read_file(path);
+  std::istringstream in(text);
   std::string line, word;
   if (!std::getline(in, line) || line != "ply") throw Error(path, "not a PLY file");
   long num_vertices = -1, num_faces = -1;
@@ -114,6 +115,8 @@ PlyMesh read_ply(const std::string& path) {
       std::string name;
       long count = -1;
       h >> name >> count;
+      if (name != "vertex" && name != "face")
+        throw Error(path, "element '" + name + "' is not one write_ply makes (vertex, face)");
       in_vertex = name == "vertex";
       (in_vertex ? num_vertices : num_faces) = count;
     } else if (word == "property" && in_vertex) {
@@ -124,23 +127,40 @@ PlyMesh read_ply(const std::string& path) {
     throw Error(path, "malformed PLY header");
   if (vertex_props != 3 && vertex_props != 6)
     throw Error(path, "expected 3 or 6 vertex properties, got " + std::to_string(vertex_props));
+  // Every number takes at least two bytes ("0 "): a count the body cannot hold is refused
+  // before anything is allocated for it.
+  const std::streamoff at = in.tellg();  // -1 when the header ends the file
+  const long body = at < 0 ? 0 : static_cast<long>(text.size() - static_cast<size_t>(at));
+  if (num_vertices > body / (2 * vertex_props) || num_faces > body / 8)
+    throw Error(path, "the header declares " + std::to_string(num_vertices) + " vertices and " +
+                          std::to_string(num_faces) + " faces, more than the " +
+                          std::to_string(body) + " bytes after it can hold");
   PlyMesh mesh;
   mesh.vertices.resize(3, num_vertices);
   mesh.triangles.resize(3, num_faces);
   if (vertex_props == 6) mesh.rgb.resize(3 * num_vertices);
-  for (long i = 0; i < num_vertices; ++i) {
+  for (long i = 0; i < num_vertices && in; ++i) {
     in >> mesh.vertices(0, i) >> mesh.vertices(1, i) >> mesh.vertices(2, i);
     for (int k = 0; k < 3 && vertex_props == 6; ++k) {
       int c = 0;
       in >> c;
+      if (in && (c < 0 || c > 255))
+        throw Error(path, "vertex " + std::to_string(i) + " has colour " + std::to_string(c) +
+                              ", outside 0..255");
       mesh.rgb[3 * i + k] = static_cast<std::uint8_t>(c);
     }
   }
-  for (long t = 0; t < num_faces; ++t) {
+  for (long t = 0; t < num_faces && in; ++t) {
     int n = 0;
     in >> n;
-    if (n != 3) throw Error(path, "face " + std::to_string(t) + " is not a triangle");
-    in >> mesh.triangles(0, t) >> mesh.triangles(1, t) >> mesh.triangles(2, t);
+    if (in && n != 3) throw Error(path, "face " + std::to_string(t) + " is not a triangle");
+    for (int k = 0; k < 3 && in; ++k) {
+      in >> mesh.triangles(k, t);
+      if (in && (mesh.triangles(k, t) < 0 || mesh.triangles(k, t) >= num_vertices))
+        throw Error(path, "face " + std::to_string(t) + " refers to vertex " +
+                              std::to_string(mesh.triangles(k, t)) + " of " +
+                              std::to_string(num_vertices));
+    }
   }
   if (!in) throw Error(path, "PLY body is truncated or malformed");
   return mesh;

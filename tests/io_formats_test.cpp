@@ -282,6 +282,53 @@ TEST(IoBeta, Errors) {
   expect_error([] { parse_beta("1,0,11", 5, "--beta"); }, "--beta", {"beta_3 = 11", "10"});
 }
 
+// read_ply refuses what write_ply cannot have made, with the file named and no huge allocation
+// for a count the file cannot hold (inputs found by fuzzing).
+TEST_F(IoFormats, ReadPlyRefusesWhatWritePlyCannotMake) {
+  const std::string header3 =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::string vertices3 = "0 0 0\n1 0 0\n0 1 0\n";
+  auto refused = [&](const std::string& text, const std::vector<std::string>& parts) {
+    SCOPED_TRACE(text.substr(0, 200));
+    {
+      std::ofstream f(path("x.ply"), std::ios::binary);
+      f << text;
+    }
+    expect_error([&] { read_ply(path("x.ply")); }, path("x.ply"), parts);
+  };
+  {
+    std::ofstream f(path("x.ply"), std::ios::binary);
+    f << header3 << vertices3 << "3 0 1 2\n";
+  }
+  EXPECT_EQ(read_ply(path("x.ply")).triangles.col(0), Eigen::Vector3i(0, 1, 2));
+  refused(header3 + vertices3 + "3 0 1 -5\n", {"face 0 refers to vertex -5 of 3"});
+  refused(header3 + vertices3 + "3 0 1 3\n", {"face 0 refers to vertex 3 of 3"});
+  refused(header3 + vertices3 + "4 0 1 2 0\n", {"face 0 is not a triangle"});
+  // (A stream reads neither "nan" nor "inf" as a number.)
+  refused(header3 + "0 0 0\n1 nan 0\n0 1 0\n3 0 1 2\n", {"truncated or malformed"});
+  refused(header3 + vertices3, {"truncated or malformed"});
+  refused(header3 + "0 0 0\n1 0 0\n", {"more than the 12 bytes after it can hold"});
+  std::string many = header3;
+  many.replace(many.find("vertex 3"), 8, "vertex 1000");
+  refused(many + vertices3 + "3 0 1 2\n", {"declares 1000 vertices and 1 faces", "26 bytes"});
+  refused(
+      "ply\nformat ascii 1.0\nelement vertex 99999999999999\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 0\nend_header\n",
+      {"declares 99999999999999 vertices"});
+  refused(
+      "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+      "property float z\nproperty uchar red\nproperty uchar green\nproperty uchar blue\n"
+      "element face 0\nend_header\n0 0 0 -1 256 7\n",
+      {"vertex 0 has colour -1, outside 0..255"});
+  refused(
+      "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\n"
+      "property float z\nelement edge 0\nend_header\n0 0 0\n",
+      {"element 'edge' is not one write_ply makes"});
+  refused("ply\nformat binary_little_endian 1.0\nend_header\n", {"only ASCII PLY"});
+  refused("PLY\n", {"not a PLY file"});
+}
+
 TEST_F(IoFormats, PlyAndObj) {
   Eigen::Matrix3Xf V(3, 4);
   V << 0, 1, 0, 0.1f, 0, 0, 1, 0.2f, 0, 0, 0, 1.0f / 3;
