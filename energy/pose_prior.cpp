@@ -1,11 +1,17 @@
 #include "energy/pose_prior.h"
 
+#include <cstdio>
+
 #include <Eigen/Cholesky>
 
 #include "common/error.h"
 #include "energy/pose_corpus.h"
 
 namespace glove {
+
+namespace {
+constexpr double kMaxSqrtInformation = 1e6;  // 1 / rad
+}  // namespace
 
 PosePrior::PosePrior() : PosePrior(ArticulationVector::Zero(), ArticulationMatrix::Identity()) {}
 
@@ -23,6 +29,18 @@ PosePrior::PosePrior(const ArticulationVector& mean, const ArticulationMatrix& c
   cov_sqrt_ = llt.matrixL();
   // Σ = C Cᵀ  =>  Σ⁻¹ = C⁻ᵀ C⁻¹, so with L = C⁻ᵀ: Σ⁻¹ = L Lᵀ and r = Lᵀ(θ − μ) = C⁻¹(θ − μ).
   sqrt_info_ = cov_sqrt_.triangularView<Eigen::Lower>().solve(ArticulationMatrix::Identity());
+  // A Σ that is positive definite in floating point can still be so near singular (a variance of
+  // 1e-320 rad²) that its inverse overflows and every prior energy is infinite. The bound is a
+  // direction known to 1 µrad; the default prior's largest entry is about 13.
+  const double largest = sqrt_info_.cwiseAbs().maxCoeff();
+  if (!(largest <= kMaxSqrtInformation)) {
+    char what[160];
+    std::snprintf(what, sizeof what,
+                  "covariance is too close to singular: its inverse square root reaches %g per "
+                  "radian (at most %g, a direction known to 1 microradian)",
+                  largest, kMaxSqrtInformation);
+    throw Error("pose prior", what);
+  }
 }
 
 PosePrior PosePrior::fit(std::span<const Pose> poses, const PosePriorFitOptions& options) {

@@ -1,4 +1,5 @@
 // The pose prior (eq. 7, 9), its fit, and the generated pose corpus.
+#include <cmath>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -6,6 +7,7 @@
 #include "common/error.h"
 #include "energy/pose_corpus.h"
 #include "energy/pose_prior.h"
+#include "tests/test_support.h"
 
 #include <Eigen/LU>
 
@@ -128,6 +130,26 @@ TEST(PosePrior, RefusesACovarianceThatIsNotPositiveDefinite) {
     EXPECT_NE(std::string(e.what()).find("positive definite"), std::string::npos) << e.what();
   }
   EXPECT_THROW(PosePrior(ArticulationVector::Zero(), ArticulationMatrix::Zero()), Error);
+}
+
+// A Σ positive definite in floating point but so near singular that Σ^-1/2 overflows (a variance
+// of 1e-320 rad², found by fuzzing the prior file) is refused; one at the bound's safe side is not.
+TEST(PosePrior, RefusesACovarianceTooNearSingular) {
+  for (const double variance : {1e-320, 1e-100, 1e-13}) {
+    SCOPED_TRACE(variance);
+    ArticulationMatrix tiny = ArticulationMatrix::Identity();
+    tiny(5, 5) = variance;
+    testing_support::expect_error([&] { PosePrior(ArticulationVector::Zero(), tiny); },
+                                  "pose prior", {"too close to singular", "at most 1e+06"});
+  }
+  ArticulationMatrix small = ArticulationMatrix::Identity();
+  small(5, 5) = 1.1e-12;  // an SD of about 1 µrad
+  const PosePrior ok(ArticulationVector::Zero(), small);
+  EXPECT_TRUE(std::isfinite(ok.energy(Pose::Constant(0.5))));
+  // Nearly collinear joints: every variance is 1, yet one direction is known to 1e-8 rad.
+  ArticulationMatrix collinear = ArticulationMatrix::Identity();
+  collinear(0, 1) = collinear(1, 0) = 1 - 1e-16;
+  EXPECT_THROW(PosePrior(ArticulationVector::Zero(), collinear), Error);
 }
 
 }  // namespace
