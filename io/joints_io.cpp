@@ -139,6 +139,13 @@ void check_joint_distance(const Eigen::Vector3d& p, int index, const std::string
                           " m from the camera along an axis, more than "
                           "the " +
                           display(kMaxJointCoordinateM) + " m a hand can be (wrong unit?)");
+  // Camera frame, z along the optical axis: a joint at or behind the camera is a flipped axis
+  // or another frame, and its marker error would be a figure of nothing.
+  if (!(p.z() >= kMinJointDepthM))
+    throw Error(what, where(line, frame) + ": joint " + std::to_string(index) + " (" + name +
+                          ") lies at z = " + display(p.z()) +
+                          " m, not in front of the camera (at least " + display(kMinJointDepthM) +
+                          " m; the file must be in the camera frame, z along the optical axis)");
 }
 
 std::string labels_of(const Row& row, int skip) {
@@ -191,8 +198,17 @@ std::vector<std::string> header_names(const Row& header, int skip, int T, const 
     if (!json_util::valid_utf8(std::string(token)))
       throw Error(what, where(header.line) + ": a header name is not valid UTF-8 text");
   std::vector<std::string> names;
+  // metrics.json keys the per-marker errors by name: a name twice would keep one of the two.
+  auto check_unique = [&] {
+    for (size_t a = 0; a < names.size(); ++a)
+      for (size_t b = 0; b < a; ++b)
+        if (names[a] == names[b])
+          throw Error(what, where(header.line) + ": header names joints " + std::to_string(b) +
+                                " and " + std::to_string(a) + " both '" + names[a] + "'");
+  };
   if (n == T) {
     for (int t = 0; t < T; ++t) names.emplace_back(header.tokens[skip + t]);
+    check_unique();
     return names;
   }
   if (n == 3 * T) {
@@ -208,6 +224,7 @@ std::vector<std::string> header_names(const Row& header, int skip, int T, const 
                               "' are not <name>_x <name>_y <name>_z");
       names.push_back(*base[0]);
     }
+    check_unique();
     return names;
   }
   throw Error(what, where(header.line) + ": header has " + std::to_string(n) +
@@ -402,6 +419,14 @@ MarkerTrack parse_nyu_uvd_csv(const std::string& text, const std::string& what, 
         throw Error(what, where(row.line, frame) + ": joint " + std::to_string(t) + " (" +
                               std::string(nyu_joint_names()[t]) + ") has negative depth d = " +
                               display(d) + " (0 means no depth; a 3D point needs d > 0)");
+      // A joint may lie off the image (a hand at its edge), but not by more than the image's
+      // own size: such a u or v is another camera's or a column mistake.
+      if (!(u >= -K.width && u <= 2.0 * K.width && vv >= -K.height && vv <= 2.0 * K.height))
+        throw Error(what, where(row.line, frame) + ": joint " + std::to_string(t) + " (" +
+                              std::string(nyu_joint_names()[t]) + ") is at (u, v) = (" +
+                              display(u) + ", " + display(vv) + ") px, more than the image's " +
+                              std::to_string(K.width) + " x " + std::to_string(K.height) +
+                              " px off it (wrong intrinsics or columns?)");
       P.col(k) = K.unproject(u, vv, d * K.depth_unit);
       if (!P.col(k).allFinite())
         throw Error(what, where(row.line, frame) + ": joint " + std::to_string(t) +

@@ -41,6 +41,8 @@ struct MarkerTrack {
 // The farthest a ground-truth joint may lie from the camera along any axis, in metres (as a pose's
 // global translation, io/pose_io.h); beyond it a file is refused.
 inline constexpr double kMaxJointCoordinateM = 10;
+// A visible joint lies in front of the camera, at least this far along its axis (z).
+inline constexpr double kMinJointDepthM = 1e-3;
 
 struct JointsTextOptions {
   double unit = 0.001;            // metres per file unit: 0.001 = millimetres, 1 = metres

@@ -104,13 +104,14 @@ PlyMesh read_ply(const std::string& path) {
   if (!std::getline(in, line) || line != "ply") throw Error(path, "not a PLY file");
   long num_vertices = -1, num_faces = -1;
   int vertex_props = 0;
-  bool in_vertex = false;
+  bool in_vertex = false, ascii = false;
   while (std::getline(in, line) && line != "end_header") {
     std::istringstream h(line);
     h >> word;
     if (word == "format") {
       h >> word;
       if (word != "ascii") throw Error(path, "only ASCII PLY is supported, got " + word);
+      ascii = true;
     } else if (word == "element") {
       std::string name;
       long count = -1;
@@ -123,6 +124,7 @@ PlyMesh read_ply(const std::string& path) {
       ++vertex_props;
     }
   }
+  if (!ascii) throw Error(path, "no 'format ascii 1.0' line in the header");
   if (line != "end_header" || num_vertices < 0 || num_faces < 0)
     throw Error(path, "malformed PLY header");
   if (vertex_props != 3 && vertex_props != 6)

@@ -327,6 +327,14 @@ TEST_F(IoFormats, ReadPlyRefusesWhatWritePlyCannotMake) {
       {"element 'edge' is not one write_ply makes"});
   refused("ply\nformat binary_little_endian 1.0\nend_header\n", {"only ASCII PLY"});
   refused("PLY\n", {"not a PLY file"});
+  refused(
+      "ply\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 9999999999999999999\nend_header\n",
+      {"no 'format ascii 1.0' line"});
+  refused(
+      "ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 9999999999999999999\nend_header\n",
+      {"declares 0 vertices and"});
 }
 
 TEST_F(IoFormats, PlyAndObj) {

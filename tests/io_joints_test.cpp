@@ -133,7 +133,21 @@ TEST_F(IoJoints, TextErrors) {
   expect_error([&] { parse_joints_text("1 2 3\n1 1e300 3\n", "mem"); }, "mem",
                {"line 2 (frame 2)", "joint 0 (joint_0)", "more than the 10 m", "wrong unit"});
   expect_error([&] { parse_joints_text("1 2 -10001\n", "mem"); }, "mem", {"10.001 m"});
-  EXPECT_NO_THROW(parse_joints_text("1 2 -9999\n", "mem"));
+  EXPECT_NO_THROW(parse_joints_text("1 -9999 9999\n", "mem"));
+  // At or behind the camera (found by fuzzing): a flipped z axis or another frame. 1 mm passes.
+  expect_error([&] { parse_joints_text("1 2 3\n10 20 -300\n", "mem"); }, "mem",
+               {"line 2 (frame 2)", "joint 0 (joint_0) lies at z = -0.3 m",
+                "not in front of the camera", "camera frame"});
+  expect_error([&] { parse_joints_text("10 20 0\n", "mem"); }, "mem", {"z = 0 m"});
+  expect_error([&] { parse_joints_text("10 20 0.999\n", "mem"); }, "mem", {"at least 0.001 m"});
+  EXPECT_NO_THROW(parse_joints_text("10 20 1\n", "mem"));
+  // A joint name twice would keep one of the two in metrics.json's per-marker errors.
+  expect_error([&] { parse_joints_text("a a\n1 2 300 4 5 300\n", "mem"); }, "mem",
+               {"line 1", "joints 0 and 1 both 'a'"});
+  expect_error(
+      [&] { parse_joints_text("a_x a_y a_z b_x b_y b_z a.x a.y a.z\n1 2 3 4 5 6 7 8 9\n", "mem"); },
+      "mem", {"joints 0 and 2 both 'a'"});
+  EXPECT_NO_THROW(parse_joints_text("a A\n1 2 300 4 5 300\n", "mem"));
   expect_error([&] { parse_joints_text("1,,2,3\n", "mem"); }, "mem", {"line 1", "empty entry"});
   expect_error([&] { parse_joints_text("1,2,3,\n", "mem"); }, "mem", {"line 1", "empty entry"});
   expect_error([&] { parse_joints_text(",1,2,3\n", "mem"); }, "mem", {"line 1", "empty entry"});
@@ -268,6 +282,19 @@ TEST_F(IoJoints, NyuErrors) {
                {"line 2 (frame 2)", "entry 3 '7o0", "not a number"});
   expect_error([&] { parse_nyu_uvd_csv(nyu_row(-1, 1e9), "n.csv", K); }, "n.csv",
                {"line 1 (frame 1)", "joint 0 (F1_KNU3_A)", "more than the 10 m"});
+  // Off the image by more than its size, or (almost) at the camera: found by fuzzing.
+  auto with_u = [](const std::string& u) { return u + nyu_row().substr(3); };
+  expect_error([&] { parse_nyu_uvd_csv(with_u("-1000000"), "n.csv", K); }, "n.csv",
+               {"line 1 (frame 1)", "joint 0 (F1_KNU3_A)", "(u, v) = (-1000000, 200) px",
+                "640 x 480 px off it"});
+  expect_error([&] { parse_nyu_uvd_csv(with_u("1281"), "n.csv", K); }, "n.csv", {"px off it"});
+  EXPECT_NO_THROW(parse_nyu_uvd_csv(with_u("-640"), "n.csv", K));
+  EXPECT_NO_THROW(parse_nyu_uvd_csv(with_u("1280"), "n.csv", K));
+  std::string v_off = nyu_row();
+  v_off.replace(4, 3, "961");
+  expect_error([&] { parse_nyu_uvd_csv(v_off, "n.csv", K); }, "n.csv", {"(300, 961) px"});
+  expect_error([&] { parse_nyu_uvd_csv(nyu_row(-1, 0.5), "n.csv", K); }, "n.csv",
+               {"joint 0 (F1_KNU3_A)", "not in front of the camera"});
   std::string inf = nyu_row();
   inf.replace(0, 3, "inf");
   expect_error([&] { parse_nyu_uvd_csv(inf, "n.csv", K); }, "n.csv", {"line 1", "infinite"});
