@@ -263,9 +263,18 @@ FrameSet load_frame_manifest(const std::string& path) {
       if (!e.at("name").is_string()) throw Error(path, s.where + ": field 'name' must be a string");
       s.name = e.at("name").get<std::string>();
       // Names head progress lines, tables and the report: one line of printable text.
-      if (s.name.empty() || s.name.size() > 200 ||
-          std::any_of(s.name.begin(), s.name.end(),
-                      [](char c) { return static_cast<unsigned char>(c) < 0x20 || c == 0x7f; }))
+      // (JSON strings are UTF-8: besides ASCII's controls, the C1 controls U+0080-U+009F, NEL
+      // among them, are C2 80-9F, and the line and paragraph separators U+2028/9 E2 80 A8/A9.)
+      const std::string& n = s.name;
+      bool control = false;
+      for (size_t i = 0; i < n.size() && !control; ++i) {
+        const auto b = [&](size_t k) { return static_cast<unsigned char>(n[k]); };
+        control = b(i) < 0x20 || b(i) == 0x7f ||
+                  (b(i) == 0xc2 && i + 1 < n.size() && b(i + 1) >= 0x80 && b(i + 1) <= 0x9f) ||
+                  (b(i) == 0xe2 && i + 2 < n.size() && b(i + 1) == 0x80 &&
+                   (b(i + 2) == 0xa8 || b(i + 2) == 0xa9));
+      }
+      if (n.empty() || n.size() > 200 || control)
         throw Error(path, s.where +
                               ": field 'name' must be 1 to 200 characters of one line of text, "
                               "without control characters");

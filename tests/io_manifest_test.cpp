@@ -435,11 +435,22 @@ TEST_F(IoManifest, RefusesAmbiguousOrUnreadableInputs) {
   // A name heads progress lines and the report's tables: empty, multi-line or with a NUL it
   // would garble them.
   for (const std::string& bad :
-       {std::string(), std::string("two\nlines"), std::string("a\0b", 3), std::string(201, 'x')}) {
+       {std::string(), std::string("two\nlines"), std::string("a\0b", 3), std::string(201, 'x'),
+        std::string("next\xc2\x85line"), std::string("c1\xc2\x9f"),
+        std::string("line\xe2\x80\xa8sep"), std::string("par\xe2\x80\xa9sep")}) {
     json odd = good_manifest();
     odd["frames"][0]["name"] = bad;
     expect_error([&] { load_frame_manifest(write_manifest(odd)); }, m,
                  {"frames[0]", "field 'name' must be 1 to 200 characters"});
+  }
+  // Other text outside ASCII is a name like any other (\xc2\xa0 a no-break space, \xe2\x80\xa6 …).
+  for (const std::string& fine : {std::string("caf\xc3\xa9"),
+                                  std::string("a\xc2\xa0"
+                                              "b"),
+                                  std::string("wait\xe2\x80\xa6")}) {
+    json odd = good_manifest();
+    odd["frames"][0]["name"] = fine;
+    EXPECT_EQ(load_frame_manifest(write_manifest(odd)).frames[0].name, fine);
   }
   // A binary file where JSON is expected is named as such, not quoted byte by byte.
   expect_error([&] { load_frame_manifest(path("1/depth.png")); }, path("1/depth.png"),
