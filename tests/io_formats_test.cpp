@@ -312,6 +312,9 @@ TEST_F(IoFormats, ReadPlyRefusesWhatWritePlyCannotMake) {
   std::string many = header3;
   many.replace(many.find("vertex 3"), 8, "vertex 1000");
   refused(many + vertices3 + "3 0 1 2\n", {"declares 1000 vertices and 1 faces", "26 bytes"});
+  std::string faces = header3;  // 26 bytes after it hold 3 faces of 8 bytes, not 4
+  faces.replace(faces.find("face 1"), 6, "face 4");
+  refused(faces + vertices3 + "3 0 1 2\n", {"declares 3 vertices and 4 faces", "26 bytes"});
   refused(
       "ply\nformat ascii 1.0\nelement vertex 99999999999999\nproperty float x\n"
       "property float y\nproperty float z\nelement face 0\nend_header\n",

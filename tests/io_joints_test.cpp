@@ -293,6 +293,10 @@ TEST_F(IoJoints, NyuErrors) {
   std::string v_off = nyu_row();
   v_off.replace(4, 3, "961");
   expect_error([&] { parse_nyu_uvd_csv(v_off, "n.csv", K); }, "n.csv", {"(300, 961) px"});
+  v_off.replace(4, 3, "-481");
+  expect_error([&] { parse_nyu_uvd_csv(v_off, "n.csv", K); }, "n.csv", {"(300, -481) px"});
+  v_off.replace(4, 4, "-480");
+  EXPECT_NO_THROW(parse_nyu_uvd_csv(v_off, "n.csv", K));
   expect_error([&] { parse_nyu_uvd_csv(nyu_row(-1, 0.5), "n.csv", K); }, "n.csv",
                {"joint 0 (F1_KNU3_A)", "not in front of the camera"});
   std::string inf = nyu_row();
