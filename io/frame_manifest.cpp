@@ -266,9 +266,9 @@ FrameSet load_frame_manifest(const std::string& path) {
       // (JSON strings are UTF-8: besides ASCII's controls, the C1 controls U+0080-U+009F, NEL
       // among them, are C2 80-9F, and the line and paragraph separators U+2028/9 E2 80 A8/A9.)
       const std::string& n = s.name;
+      const auto b = [&](size_t k) { return static_cast<unsigned char>(n[k]); };
       bool control = false;
       for (size_t i = 0; i < n.size() && !control; ++i) {
-        const auto b = [&](size_t k) { return static_cast<unsigned char>(n[k]); };
         control = b(i) < 0x20 || b(i) == 0x7f ||
                   (b(i) == 0xc2 && i + 1 < n.size() && b(i + 1) >= 0x80 && b(i + 1) <= 0x9f) ||
                   (b(i) == 0xe2 && i + 2 < n.size() && b(i + 1) == 0x80 &&
