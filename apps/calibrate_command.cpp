@@ -87,14 +87,26 @@ void run_calibrate(const CalibrateArgs& a) {
   io.prior = &prior;
   io.prior_weight = a.lambda;
   int initialized = 0;
+  std::vector<LoadedFrame> init_frames;  // as initialized, for the handedness check
+  std::vector<double> init_energies;
   for (LoadedFrame& f : set.frames) {
     if (f.initial_pose) continue;
     ++initialized;
     PoseInitReport rep;
+    init_frames.push_back(f);
     f.initial_pose = initialize_pose(f, model, beta0, io, &rep);
+    init_energies.push_back(rep.energy);
     std::fprintf(stderr, "calibrate: %s: initialized pose, energy %.4g (%.2f s)\n", f.name.c_str(),
                  rep.energy, rep.seconds);
   }
+  // Only the initializer's frames: a given pose was chosen for the hand the intrinsics name.
+  const HandednessCheck hand_check =
+      check_handedness(init_frames, init_energies, a.K, io, a.fit.handedness_check());
+  init_frames.clear();
+  if (hand_check.ran)
+    std::fprintf(stderr, "calibrate: %s\n", handedness_check_line(hand_check).c_str());
+  const std::string hand_warning = handedness_warning(hand_check);
+  if (!hand_warning.empty()) std::fprintf(stderr, "calibrate: warning: %s\n", hand_warning.c_str());
   std::vector<CalibrationFrame> frames;
   for (const LoadedFrame& f : set.frames)
     frames.push_back(prepare_calibration_frame(f, model, beta0, a.fit.tile));
@@ -152,6 +164,7 @@ void run_calibrate(const CalibrateArgs& a) {
   m["energy_lm_final"] = pr.lm_energy;
   m["per_frame"] = nlohmann::json::parse(energies.dump());
   m["init"] = {{"frames_initialized", initialized}, {"restarts", io.restarts}, {"seed", io.seed}};
+  m["handedness_check"] = handedness_check_json(hand_check);
   m["step_scales"] = po.calibration.step_scales;
   m["reinit"] = reinit_json(pr);
   m["polish_rounds"] = po.polish_rounds;
@@ -159,6 +172,7 @@ void run_calibrate(const CalibrateArgs& a) {
   m["stop_reason"] = to_string(r.summary.termination);
   m["stop_message"] = r.summary.message;
   std::vector<std::string> warnings = frame_warnings;
+  if (!hand_warning.empty()) warnings.push_back(hand_warning);
   for (std::string& w : check_fit(r, names)) warnings.push_back(std::move(w));
   m["warnings"] = warnings;
 
@@ -177,8 +191,8 @@ void run_calibrate(const CalibrateArgs& a) {
     write_obj(stem + ".obj", mesh, model.triangles());
   }
   write_json(dir + "/metrics.json", m);
-  write_report(dir, "Calibration of " + set.source, model, frames, r, Eigen::VectorXd(), m,
-               seconds);
+  write_report(dir, "Calibration of " + set.source, model, frames, r, Eigen::VectorXd(), m, seconds,
+               warnings);
   // Last, so that its presence means the run finished.
   write_file_atomic(dir + "/personalized.json", personalized.dump(2) + "\n");
 

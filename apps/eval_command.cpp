@@ -136,6 +136,7 @@ void run_eval_real(const EvalRealArgs& a) {
   o.init = a.fit.init();
   o.fit = a.fit.fit();
   o.holdout = a.holdout;
+  o.handedness_check = a.fit.handedness_check();
   o.log = [](const std::string& s) { std::fprintf(stderr, "eval real: %s\n", s.c_str()); };
   const RealEvalResult r = evaluate_real_frames(set, o);
 
@@ -159,6 +160,7 @@ void run_eval_real(const EvalRealArgs& a) {
                            {"golden", r.init[f].golden},
                            {"seconds", r.init[f].seconds}});
   m["init"]["frames"] = init_frames;
+  m["handedness_check"] = handedness_check_json(r.handedness);
   m["template"] = model_json(T, r);
   m["personalized"] = model_json(P, r);
   m["template"]["reinit"] = reinit_json(r.template_steps);
@@ -249,6 +251,8 @@ void run_eval_real(const EvalRealArgs& a) {
   in.max_overlays = int(r.frames.size());
   in.truncation = o.fit.calibration.energy.golden.truncation;
   in.overlay_labels = {"template", "personalized"};
+  const std::string hand_warning = handedness_warning(r.handedness);
+  if (!hand_warning.empty()) in.warnings.push_back(hand_warning);
   {
     // The figures stdout prints, and the targets with what was measured against them.
     CalibrationReportInputs::Table per;
@@ -354,6 +358,7 @@ void run_eval_real(const EvalRealArgs& a) {
   }
   std::printf("targets: IoU >= 0.90 every frame: %s; MAE <= 8 mm: %s; better than template: %s\n",
               iou_ok ? "yes" : "NO", mae_ok ? "yes" : "NO", better ? "yes" : "NO");
+  if (!hand_warning.empty()) std::fprintf(stderr, "eval real: warning: %s\n", hand_warning.c_str());
   std::printf(
       "wrote %s/metrics.json, personalized.json (for glove track --model) and report.html\n",
       dir.c_str());

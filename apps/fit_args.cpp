@@ -43,6 +43,12 @@ namespace {
 constexpr double kMinStepScale = 0.01, kMaxStepScale = 100;
 }  // namespace
 
+HandednessCheckOptions FitArgs::handedness_check() const {
+  HandednessCheckOptions o;
+  o.max_frames = handedness_frames;
+  return o;
+}
+
 std::vector<double> FitArgs::step_scales() const {
   return parse_number_list(step_scales_text, "--step-scales");
 }
@@ -90,6 +96,30 @@ void add_fit_options(CLI::App* c, FitArgs& a) {
       ->capture_default_str();
   c->add_flag("--no-reinit", a.no_reinit,
               "skip re-searching every pose with the fitted beta and fitting again");
+  add_handedness_check_option(c, a.handedness_frames);
+}
+
+void add_handedness_check_option(CLI::App* c, int& frames) {
+  c->add_option("--handedness-check", frames,
+                "frames the initializer runs on again with the other hand's model, to warn "
+                "when it fits better than the hand the intrinsics name (0: off)")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+}
+
+nlohmann::ordered_json handedness_check_json(const HandednessCheck& c) {
+  nlohmann::ordered_json j = {{"ran", c.ran}};
+  if (!c.ran) return j;
+  j["given"] = handedness_name(c.given);
+  j["other"] = handedness_name(c.other);
+  j["frames"] = c.frames;
+  j["given_energy"] = c.given_energy;
+  j["other_energy"] = c.other_energy;
+  j["energy_ratio"] = c.energy_ratio;
+  j["warn_below_ratio"] = c.ratio;
+  j["other_fits_better"] = c.other_fits_better;
+  j["seconds"] = c.seconds;
+  return j;
 }
 
 nlohmann::ordered_json reinit_json(const PersonalizationResult& p) {

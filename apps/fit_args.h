@@ -8,6 +8,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "calibrate/handedness_check.h"
 #include "calibrate/personalize.h"
 #include "calibrate/real_eval.h"
 #include "io/pose_io.h"
@@ -24,17 +25,27 @@ struct FitArgs {
   std::string step_scales_text =
       format_number_list(PersonalizationOptions{}.calibration.step_scales);
   int polish_rounds = PersonalizationOptions{}.polish_rounds;
+  int handedness_frames = HandednessCheckOptions{}.max_frames;  // --handedness-check
 
   // The initializer's settings: RealEvalOptions' (three restarts), scoring at the fit's tile.
   PoseInitOptions init() const;
   // The pipeline's settings, its searches seeded as the initializer.
   PersonalizationOptions fit() const;
   std::vector<double> step_scales() const;
+  HandednessCheckOptions handedness_check() const;
 };
 
-// Adds --tile, --max-iterations, --seed, --init-restarts, --step-scales, --polish-rounds and
-// --no-reinit to `c`.
+// Adds --tile, --max-iterations, --seed, --init-restarts, --step-scales, --polish-rounds,
+// --no-reinit and --handedness-check to `c`.
 void add_fit_options(CLI::App* c, FitArgs& a);
+
+// Adds --handedness-check (frames the initializer runs on again with the other hand) to `c`;
+// `glove init` has it too.
+void add_handedness_check_option(CLI::App* c, int& frames);
+
+// The handedness check as metrics.json records it (ran false: no frame was initialized, or the
+// check is off).
+nlohmann::ordered_json handedness_check_json(const HandednessCheck& c);
 
 // Progress of a personalize() run on stderr, as `glove calibrate` prints it: the LM's iteration
 // lines (the bar spans one calibrate() call, a run per step scale) and the re-search and polish

@@ -1,4 +1,5 @@
 // glove init: automatic per-frame pose initialization from depth frames (issue 4, §3).
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -6,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/commands.h"
+#include "apps/fit_args.h"
 #include "apps/output.h"
 #include "calibrate/pose_init.h"
 #include "calibrate/real_eval.h"
@@ -27,6 +29,7 @@ struct InitArgs {
   std::uint64_t seed = RealEvalOptions{}.init.seed;
   int tile = RealEvalOptions{}.init.tile;
   int restarts = RealEvalOptions{}.init.restarts;
+  int handedness_frames = HandednessCheckOptions{}.max_frames;
 };
 
 void run_init(const InitArgs& a) {
@@ -45,10 +48,12 @@ void run_init(const InitArgs& a) {
   // The depth files are referenced, not rewritten: keep how they are decoded.
   if (set.depth_format == DepthFormat::kNyu) manifest["depth_format"] = "nyu";
   manifest["frames"] = nlohmann::ordered_json::array();
+  std::vector<double> energies;
   for (const LoadedFrame& f : set.frames) {
     const HandModel model = HandModel::load_default(a.K, f.camera.handedness);
     PoseInitReport rep;
     const Pose p = initialize_pose(f, model, model.mean_shape(), o, &rep);
+    energies.push_back(rep.energy);
     std::fprintf(stderr, "init: %s: energy %.4g (golden %.4g), %d hypotheses, %.2f s\n",
                  f.name.c_str(), rep.energy, rep.golden, rep.hypotheses_rendered, rep.seconds);
     nlohmann::ordered_json e;
@@ -62,6 +67,19 @@ void run_init(const InitArgs& a) {
     e["intrinsics"] = nlohmann::ordered_json::parse(intrinsics_to_json(f.camera));
     e["pose"] = nlohmann::ordered_json::parse(pose_to_json(p));
     manifest["frames"].push_back(e);
+  }
+  // Frames of both hands are the user's evident choice; one hand's are checked against the other.
+  const bool one_hand =
+      std::all_of(set.frames.begin(), set.frames.end(), [&](const LoadedFrame& f) {
+        return f.camera.handedness == set.frames.front().camera.handedness;
+      });
+  if (one_hand) {
+    HandednessCheckOptions ho;
+    ho.max_frames = a.handedness_frames;
+    const HandednessCheck c = check_handedness(set.frames, energies, a.K, o, ho);
+    if (c.ran) std::fprintf(stderr, "init: %s\n", handedness_check_line(c).c_str());
+    if (const std::string w = handedness_warning(c); !w.empty())
+      std::fprintf(stderr, "init: warning: %s\n", w.c_str());
   }
   write_file_atomic(a.out, manifest.dump(2) + "\n");
   std::printf("wrote %s (%zu poses; usable as --frames for glove calibrate)\n", a.out.c_str(),
@@ -92,6 +110,7 @@ void add_init_command(CLI::App& app) {
                 "independent runs of the search per frame, the lowest energy kept")
       ->check(CLI::Range(1, 100))
       ->capture_default_str();
+  add_handedness_check_option(c, a->handedness_frames);
   c->callback([a] { run_init(*a); });
 }
 

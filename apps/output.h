@@ -70,10 +70,10 @@ nlohmann::ordered_json personalized_model_json(const CalibrationResult& r, int K
                                                const std::string& mesh_stem, double seconds);
 
 // report.html and its figures in dir. fit_seconds: the whole fit's wall time when it is more
-// than the LM's (CalibrationReportInputs::fit_seconds; 0: not shown).
+// than the LM's (CalibrationReportInputs::fit_seconds; 0: not shown); warnings: shown at the top.
 void write_report(const std::string& dir, const std::string& title, const HandModel& model,
                   std::span<const CalibrationFrame> frames, const CalibrationResult& result,
                   const Eigen::VectorXd& beta_gt, const nlohmann::json& metrics,
-                  double fit_seconds = 0);
+                  double fit_seconds = 0, const std::vector<std::string>& warnings = {});
 
 }  // namespace glove::cli

@@ -6,8 +6,8 @@ namespace glove::cli {
 
 void write_report(const std::string& dir, const std::string& title, const HandModel& model,
                   std::span<const CalibrationFrame> frames, const CalibrationResult& result,
-                  const Eigen::VectorXd& beta_gt, const nlohmann::json& metrics,
-                  double fit_seconds) {
+                  const Eigen::VectorXd& beta_gt, const nlohmann::json& metrics, double fit_seconds,
+                  const std::vector<std::string>& warnings) {
   CalibrationReportInputs in;
   in.title = title;
   in.model = &model;
@@ -16,6 +16,7 @@ void write_report(const std::string& dir, const std::string& title, const HandMo
   if (beta_gt.size()) in.beta_gt = beta_gt;
   in.metrics = metrics;
   in.fit_seconds = fit_seconds;
+  in.warnings = warnings;
   write_calibration_report(dir, in);
 }
 

@@ -240,6 +240,13 @@ RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& 
     r.images.push_back(std::move(im));
   }
   r.init_seconds = since(t_init);
+  {
+    std::vector<double> energies;
+    for (const PoseInitReport& rep : r.init) energies.push_back(rep.energy);
+    r.handedness = check_handedness(set.frames, energies, o.K, o.init, o.handedness_check);
+    if (r.handedness.ran) log(handedness_check_line(r.handedness));
+    if (const std::string w = handedness_warning(r.handedness); !w.empty()) log("warning: " + w);
+  }
 
   const PosePrior& prior = eval_prior(o);
   PersonalizationOptions po = fit_options(o);

@@ -13,6 +13,7 @@
 
 #include "calibrate/calibrator.h"
 #include "calibrate/frame_preparation.h"
+#include "calibrate/handedness_check.h"
 #include "calibrate/personalize.h"
 #include "calibrate/pose_init.h"
 #include "io/frame_manifest.h"
@@ -47,6 +48,9 @@ struct RealEvalOptions {
   // polish). The template fit (β_mean) sees no frame's shape either, so the two compare how well
   // each shape explains a frame it was not fitted to. Needs two frames or more.
   bool holdout = false;
+  // After the initialization: the initializer again with the other hand's model on a few frames
+  // (calibrate/handedness_check.h), so that a left hand read as the default right one is said.
+  HandednessCheckOptions handedness_check;
   // Called with a line of progress ("init frame 3: ...", "template: ...").
   std::function<void(const std::string&)> log;
 };
@@ -117,7 +121,8 @@ struct RealEvalResult {
   std::vector<LabelImage> tile_masks;    // the masks resampled to the tiles
   std::vector<PreparedImage> images;     // the frames at their own resolution, classified
   std::vector<PoseInitReport> init;
-  double init_seconds = 0;
+  double init_seconds = 0;  // the handedness check's time apart (handedness.seconds)
+  HandednessCheck handedness;
   ModelEval template_fit, personalized;
   // What personalize() reports of each fit's re-initialization (PersonalizationOptions::reinit).
   // template_fit.seconds and personalized.seconds include it.

@@ -35,6 +35,9 @@ p.sub { color: var(--muted); margin: 0 0 18px; }
 .card .k { color: var(--muted); font-size: 12px; text-transform: uppercase; letter-spacing: .04em; }
 .card .v { font-size: 20px; font-weight: 600; }
 .ok { color: #2a7d2a; } .warn { color: #b35c00; }
+.warnings { background: #fff6e8; border: 1px solid #e8b774; border-radius: 8px;
+            padding: 8px 16px; margin: 0 0 18px; }
+.warnings ul { margin: 4px 0; padding-left: 20px; }
 table { border-collapse: collapse; background: #fff; margin: 6px 0 14px; font-size: 14px; }
 th, td { border: 1px solid var(--line); padding: 4px 10px; text-align: right; }
 th { background: #f0f3f7; font-weight: 600; }
@@ -217,6 +220,12 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
               : "")
     << ", truncation \u221a\u03c4 = " << num(in.truncation * 1000, 3) << " mm"
     << (in.beta_gt ? ", ground truth known" : "") << "</p>\n";
+  if (!in.warnings.empty()) {
+    h << "<div class=\"warnings\"><strong class=\"warn\">Warning"
+      << (in.warnings.size() == 1 ? "" : "s") << "</strong>\n<ul>\n";
+    for (const std::string& w : in.warnings) h << "<li>" << html_escape(w) << "</li>\n";
+    h << "</ul></div>\n";
+  }
 
   // Rule 5 of docs/calibrate.md, the usual end of a fit: the undamped step stopped lowering E.
   // Not a failure, so not coloured as one.

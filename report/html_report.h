@@ -29,6 +29,9 @@ struct CalibrationReportInputs {
   // searches and polish), seconds; shown beside the LM's time. 0: not shown.
   double fit_seconds = 0;
   OverlayLabels overlay_labels;  // what "before" and "after" are called in the overlays
+  // What the run warned of (plain text, escaped), shown in a box above everything else: a reader
+  // of the report may never see the terminal.
+  std::vector<std::string> warnings;
   // Result tables the caller computed, shown first, after the summary cards (cells are plain
   // text, escaped; the first column is left-aligned, the others right-aligned).
   struct Table {

@@ -5,10 +5,12 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <numbers>
 
 #include <Eigen/Geometry>
 
+#include "calibrate/handedness_check.h"
 #include "calibrate/pose_init.h"
 #include "calibrate/real_eval.h"
 #include "common/error.h"
@@ -250,6 +252,109 @@ PoseInitOptions light_init_options() {
   o.refine = 1;
   o.lm_iterations = 3;
   return o;
+}
+
+// A right hand whose intrinsics say "left" (or leave out the default "right" for a left hand):
+// the other hand's model fits it better, and the check says so and what to set; read as the
+// right hand it is, no warning.
+TEST(HandednessCheck, NamesTheHandThatFitsBetter) {
+  const HandModel right = HandModel::load_default(5);
+  const HandModel left = HandModel::load_default(5, Handedness::kLeft);
+  const LoadedFrame as_right = rendered_frame(right, facing_pose(right, 10.0));
+  LoadedFrame as_left = as_right;
+  as_left.camera.handedness = Handedness::kLeft;
+  // RecoversGlobalPoseOfRenderedHand's options: the right hand's fit is near its floor.
+  PoseInitOptions o;
+  o.global_branches = 1;
+  o.global_rounds = 4;
+  PoseInitReport given;
+  initialize_pose(as_left, left, left.mean_shape(), o, &given);
+  const HandednessCheck c = check_handedness({&as_left, 1}, {&given.energy, 1}, 5, o);
+  ASSERT_TRUE(c.ran);
+  EXPECT_EQ(c.given, Handedness::kLeft);
+  EXPECT_EQ(c.other, Handedness::kRight);
+  EXPECT_EQ(c.frames, std::vector<std::string>{"rendered"});
+  EXPECT_EQ(c.given_total, given.energy);
+  EXPECT_LT(c.other_total, 0.8 * c.given_total);  // measured: 0.64 of it
+  EXPECT_TRUE(c.other_fits_better);
+  const std::string w = handedness_warning(c);
+  for (const char* part : {"the right hand's model fits rendered better than the left hand's",
+                           "set \"handedness\": \"right\""})
+    EXPECT_NE(w.find(part), std::string::npos) << w;
+
+  // Read as the right hand it is: the right hand's energy is the check's above.
+  const HandednessCheck d = check_handedness({&as_right, 1}, {&c.other_total, 1}, 5, o);
+  ASSERT_TRUE(d.ran);
+  EXPECT_EQ(d.other, Handedness::kLeft);
+  EXPECT_EQ(d.other_total, c.given_total);  // the left hand's search, as deterministic
+  EXPECT_FALSE(d.other_fits_better);
+  EXPECT_EQ(handedness_warning(d), "");
+}
+
+// Which frames the check runs on, its ratio, and what it refuses; energies are given, so a huge
+// given energy makes any other fit "better" and a tiny one none.
+TEST(HandednessCheck, ChecksEvenlySpacedFramesAgainstTheRatio) {
+  const HandModel model = HandModel::load_default(2);
+  std::vector<LoadedFrame> frames;
+  for (int i = 0; i < 5; ++i) {
+    frames.push_back(rendered_frame(model, facing_pose(model, 10.0 * i)));
+    frames.back().name = "f" + std::to_string(i + 1);
+  }
+  PoseInitOptions o = light_init_options();
+  o.rounds = 0;
+  o.refine = 1;
+  o.lm_iterations = 1;
+  o.digit_rounds = 0;
+  o.global_rounds = 0;
+  HandednessCheckOptions ho;
+  const std::vector<double> huge(5, 1.0), tiny(5, 1e-12);
+  const HandednessCheck c = check_handedness(frames, huge, 2, o, ho);
+  EXPECT_EQ(c.frames, (std::vector<std::string>{"f1", "f3", "f5"}));
+  EXPECT_EQ(c.given_total, 3.0);
+  EXPECT_EQ(c.other_energy.size(), 3u);
+  EXPECT_EQ(c.ratio, 0.9);
+  EXPECT_TRUE(c.other_fits_better);
+  EXPECT_FALSE(check_handedness(frames, tiny, 2, o, ho).other_fits_better);
+  // The ratio is the margin: above other/given the other hand is reported, below it not.
+  const double r = c.other_total / c.given_total;
+  EXPECT_EQ(c.energy_ratio, r);
+  // An exact fit with the hand named (energy 0) is never beaten.
+  const HandednessCheck exact = check_handedness(frames, std::vector<double>(5, 0.0), 2, o, ho);
+  EXPECT_EQ(exact.energy_ratio, std::numeric_limits<double>::infinity());
+  EXPECT_FALSE(exact.other_fits_better);
+  ho.ratio = r * 0.99;
+  EXPECT_FALSE(check_handedness(frames, huge, 2, o, ho).other_fits_better);
+  ho.ratio = r * 1.01;
+  EXPECT_TRUE(check_handedness(frames, huge, 2, o, ho).other_fits_better);
+  ho = {};
+  ho.max_frames = 2;
+  EXPECT_EQ(check_handedness(frames, huge, 2, o, ho).frames,
+            (std::vector<std::string>{"f1", "f5"}));
+  ho.max_frames = 1;
+  EXPECT_EQ(check_handedness(frames, huge, 2, o, ho).frames, std::vector<std::string>{"f1"});
+  ho.max_frames = 9;
+  EXPECT_EQ(check_handedness(frames, huge, 2, o, ho).frames.size(), 5u);
+  ho.max_frames = 0;
+  const HandednessCheck off = check_handedness(frames, huge, 2, o, ho);
+  EXPECT_FALSE(off.ran);
+  EXPECT_TRUE(off.frames.empty());
+  EXPECT_EQ(handedness_warning(off), "");
+  EXPECT_EQ(handedness_check_line(off), "");
+  EXPECT_EQ(
+      handedness_check_line(c).rfind("handedness check: the left hand's initializer energy is ", 0),
+      0u)
+      << handedness_check_line(c);
+  EXPECT_NE(handedness_check_line(c).find(" of the right's on 3 frame(s)"), std::string::npos);
+  EXPECT_FALSE(check_handedness({}, {}, 2, o).ran);
+
+  testing_support::expect_error(
+      [&] {
+        check_handedness(frames, {huge.data(), 4}, 2, o);
+      },
+      "handedness check", {"one initializer energy per frame", "4", "5"});
+  frames[3].camera.handedness = Handedness::kLeft;
+  testing_support::expect_error([&] { check_handedness(frames, huge, 2, o); }, "f4",
+                                {"left hand", "f1's the right"});
 }
 
 TEST(PoseInit, DeterministicForASeed) {

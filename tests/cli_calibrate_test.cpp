@@ -127,6 +127,8 @@ TEST_F(CliCalibrate, CalibratesATinyManifest) {
   const json m = json::parse(slurp(out + "/metrics.json"));
   EXPECT_TRUE(m.at("reinit").at("run").get<bool>());
   EXPECT_EQ(m.at("step_scales").size(), 3u);
+  // Every pose was given: nothing initialized, so no handedness check.
+  EXPECT_EQ(m.at("handedness_check"), json({{"ran", false}}));
   // The polish only ever lowers the energy, so the result is at most the LM's last.
   const double lm_last = m.at("reinit").at("kept").get<bool>()
                              ? m.at("reinit").at("reinit_energy").get<double>()
@@ -484,6 +486,16 @@ TEST_F(CliCalibrate, InitializesFramesWithoutPoses) {
   const json m = json::parse(slurp(path("out") + "/metrics.json"));
   EXPECT_EQ(m.at("init").at("frames_initialized"), 1);
   EXPECT_EQ(m.at("init").at("restarts"), 1);  // --init-restarts 1 of calibrate_args
+  // The initialized frame alone is checked against the other hand (a given pose is the user's).
+  const json& hc = m.at("handedness_check");
+  EXPECT_TRUE(hc.at("ran").get<bool>());
+  EXPECT_EQ(hc.at("frames"), json::array({"frame 2"}));
+  EXPECT_EQ(hc.at("given_energy").size(), 1u);
+  EXPECT_FALSE(hc.at("other_fits_better").get<bool>());
+  EXPECT_EQ(m.at("warnings"), json::array());
+  EXPECT_NE(r.err.find("calibrate: handedness check: the left hand's initializer energy is "),
+            std::string::npos)
+      << r.err;
 }
 
 // CLI11's number checks let "nan" through; every floating-point option refuses it.

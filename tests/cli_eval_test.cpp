@@ -85,6 +85,7 @@ TEST_F(CliEval, InitWritesAManifestThatCalibrateTakes) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   // The per-frame line is progress (stderr); stdout has the result.
   EXPECT_NE(r.err.find("init: frame 1: energy"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;  // the right hand, checked
   EXPECT_NE(r.out.find("wrote " + path("poses.json")), std::string::npos) << r.out;
   const json j = json::parse(slurp(path("poses.json")));
   ASSERT_EQ(j.at("frames").size(), 1u);
@@ -117,7 +118,7 @@ TEST_F(CliEval, InitKeepsTheDepthFormat) {
        {{{"depth", "1/nyu.png"},
          {"mask", "1/mask.png"}}}}}.dump(2);
   RunResult r = run("init --frames '" + path("nyu.json") + "' --out '" + path("nyu_init.json") +
-                    "' --restarts 1 --tile 128");
+                    "' --restarts 1 --tile 128 --handedness-check 0");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(json::parse(slurp(path("nyu_init.json"))).at("depth_format"), "nyu");
   r = run("calibrate --frames '" + path("nyu_init.json") +
@@ -160,6 +161,17 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const json m = json::parse(slurp(path("eval/metrics.json")));
   EXPECT_EQ(m.at("init").at("restarts").get<int>(), 2);
+  // The right hand read as the right hand: checked against the left, no warning.
+  const json& hc = m.at("handedness_check");
+  EXPECT_TRUE(hc.at("ran").get<bool>());
+  EXPECT_EQ(hc.at("given"), "right");
+  EXPECT_EQ(hc.at("frames"), json::array({"frame 1"}));
+  EXPECT_GT(hc.at("energy_ratio").get<double>(), 1.0);
+  EXPECT_FALSE(hc.at("other_fits_better").get<bool>());
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("eval real: handedness check: the left hand's initializer energy is "),
+            std::string::npos)
+      << r.err;
   for (const char* model : {"template", "personalized"}) {
     const json& t = m.at(model).at("total");
     EXPECT_GT(t.at("iou").get<double>(), 0.7) << model;
@@ -211,6 +223,43 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
   EXPECT_EQ(m.at("template").at("beta"), json::array({1.0, 0.0}));
 }
 
+// A right hand whose intrinsics say "left": init, and eval real in its report too, say that the
+// right hand's model fits better and what to set.
+TEST_F(CliEval, WarnsWhenTheOtherHandFitsBetter) {
+  Intrinsics K = read_intrinsics_json(path("cam.json"));
+  K.handedness = Handedness::kLeft;
+  write_intrinsics_json(path("left.json"), K);
+  std::ofstream(path("left_manifest.json"))
+      << json{{"intrinsics", "left.json"},
+              {"frames", {{{"depth", "1/depth.png"}, {"mask", "1/mask.png"}}}}}
+             .dump(2);
+  const std::string warning =
+      "warning: the right hand's model fits frame 1 better than the left hand's, which the "
+      "intrinsics name";
+  RunResult r = run("init --frames '" + path("left_manifest.json") + "' --out '" +
+                    path("poses.json") + "' --restarts 1 --tile 64");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("init: " + warning), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("set \"handedness\": \"right\""), std::string::npos) << r.err;
+
+  r = run("eval real --frames '" + path("left_manifest.json") +
+          "' --K 2 --tile 64 --max-iterations 1 --init-restarts 1 --polish-rounds 0 --no-reinit "
+          "--out '" +
+          path("eval") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("eval real: " + warning), std::string::npos) << r.err;
+  const json hc = json::parse(slurp(path("eval/metrics.json"))).at("handedness_check");
+  EXPECT_EQ(hc.at("given"), "left");
+  EXPECT_EQ(hc.at("other"), "right");
+  std::printf("right over left initializer energy: %.3f\n", hc.at("energy_ratio").get<double>());
+  EXPECT_LT(hc.at("energy_ratio").get<double>(), 0.9);
+  EXPECT_EQ(hc.at("warn_below_ratio").get<double>(), 0.9);
+  EXPECT_TRUE(hc.at("other_fits_better").get<bool>());
+  const std::string html = slurp(path("eval/report.html"));
+  EXPECT_NE(html.find("<div class=\"warnings\">"), std::string::npos);
+  EXPECT_NE(html.find("set &quot;handedness&quot;: &quot;right&quot;"), std::string::npos);
+}
+
 // Leave one out on two frames of a larger hand than the template, in two poses: each frame is
 // fitted with the β of the other (so the two folds differ), and metrics.json says so beside the
 // template's figures.
@@ -234,11 +283,12 @@ TEST_F(CliEval, EvalRealHoldoutFitsEachFrameWithTheOthersShape) {
   std::ofstream(path("two.json")) << json{{"intrinsics", "cam.json"}, {"frames", frames}}.dump(2);
   const RunResult r = run("eval real --frames '" + path("two.json") +
                           "' --K 2 --tile 64 --max-iterations 2 --init-restarts 1 --holdout "
-                          "--no-reinit --out '" +
+                          "--no-reinit --handedness-check 0 --out '" +
                           path("eval") + "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("held out"), std::string::npos) << r.out;
   const json m = json::parse(slurp(path("eval/metrics.json")));
+  EXPECT_EQ(m.at("handedness_check"), json({{"ran", false}}));  // --handedness-check 0
   const json& h = m.at("holdout");
   ASSERT_EQ(h.at("frames").size(), 2u);
   double mean = 0;

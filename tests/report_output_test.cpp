@@ -211,6 +211,20 @@ TEST(Report, HandMadeResultWithoutGroundTruth) {
   EXPECT_GT(red, 3 * blue);
   EXPECT_NE(html.find("1.0200"), std::string::npos);
   EXPECT_EQ(html.find("ground truth</th>"), std::string::npos);
+  EXPECT_EQ(html.find("<div class=\"warnings\">"), std::string::npos);  // none given
+
+  // The run's warnings, escaped, in a box before the summary cards.
+  in.warnings = {"the <right> hand's model fits better", "a second one"};
+  write_calibration_report(dir.string(), in);
+  const std::string warned = read_file((dir / "report.html").string());
+  const size_t box =
+      warned.find("<div class=\"warnings\"><strong class=\"warn\">Warnings</strong>");
+  ASSERT_NE(box, std::string::npos);
+  EXPECT_LT(box, warned.find("<div class=\"cards\">"));
+  EXPECT_NE(warned.find("<li>the &lt;right&gt; hand&#39;s model fits better</li>"),
+            std::string::npos)
+      << warned.substr(box, 300);
+  EXPECT_NE(warned.find("<li>a second one</li>"), std::string::npos);
   cleanup(dir);
 }
 
