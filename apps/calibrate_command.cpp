@@ -87,13 +87,13 @@ void run_calibrate(const CalibrateArgs& a) {
   io.prior = &prior;
   io.prior_weight = a.lambda;
   int initialized = 0;
-  std::vector<LoadedFrame> init_frames;  // as initialized, for the handedness check
+  std::vector<const LoadedFrame*> init_frames;  // those initialized, for the handedness check
   std::vector<double> init_energies;
   for (LoadedFrame& f : set.frames) {
     if (f.initial_pose) continue;
     ++initialized;
     PoseInitReport rep;
-    init_frames.push_back(f);
+    init_frames.push_back(&f);
     f.initial_pose = initialize_pose(f, model, beta0, io, &rep);
     init_energies.push_back(rep.energy);
     std::fprintf(stderr, "calibrate: %s: initialized pose, energy %.4g (%.2f s)\n", f.name.c_str(),
@@ -102,7 +102,6 @@ void run_calibrate(const CalibrateArgs& a) {
   // Only the initializer's frames: a given pose was chosen for the hand the intrinsics name.
   const HandednessCheck hand_check =
       check_handedness(init_frames, init_energies, a.K, io, a.fit.handedness_check());
-  init_frames.clear();
   if (hand_check.ran)
     std::fprintf(stderr, "calibrate: %s\n", handedness_check_line(hand_check).c_str());
   const std::string hand_warning = handedness_warning(hand_check);

@@ -1,5 +1,6 @@
 #include "apps/fit_args.h"
 
+#include <cmath>
 #include <cstdio>
 
 #include "apps/commands.h"
@@ -115,7 +116,9 @@ nlohmann::ordered_json handedness_check_json(const HandednessCheck& c) {
   j["frames"] = c.frames;
   j["given_energy"] = c.given_energy;
   j["other_energy"] = c.other_energy;
-  j["energy_ratio"] = c.energy_ratio;
+  // null when only the given hand's energy is 0 (JSON has no infinity).
+  j["energy_ratio"] = std::isfinite(c.energy_ratio) ? nlohmann::ordered_json(c.energy_ratio)
+                                                    : nlohmann::ordered_json(nullptr);
   j["warn_below_ratio"] = c.ratio;
   j["other_fits_better"] = c.other_fits_better;
   j["seconds"] = c.seconds;

@@ -22,6 +22,16 @@ HandednessCheck check_handedness(std::span<const LoadedFrame> frames,
                                  std::span<const double> given_energies, int K,
                                  const PoseInitOptions& init,
                                  const HandednessCheckOptions& options) {
+  std::vector<const LoadedFrame*> ptrs;
+  for (const LoadedFrame& f : frames) ptrs.push_back(&f);
+  return check_handedness(std::span<const LoadedFrame* const>(ptrs), given_energies, K, init,
+                          options);
+}
+
+HandednessCheck check_handedness(std::span<const LoadedFrame* const> frames,
+                                 std::span<const double> given_energies, int K,
+                                 const PoseInitOptions& init,
+                                 const HandednessCheckOptions& options) {
   if (frames.size() != given_energies.size())
     throw Error("handedness check", "needs one initializer energy per frame, got " +
                                         std::to_string(given_energies.size()) + " for " +
@@ -32,21 +42,21 @@ HandednessCheck check_handedness(std::span<const LoadedFrame> frames,
   const int n = static_cast<int>(frames.size());
   const int m = std::min(options.max_frames, n);
   if (m == 0) return c;
-  c.given = frames.front().camera.handedness;
+  c.given = frames.front()->camera.handedness;
   c.other = other_hand(c.given);
-  for (const LoadedFrame& f : frames)
-    if (f.camera.handedness != c.given)
-      throw Error(f.name, std::string("its intrinsics name the ") + handedness_name(c.other) +
-                              " hand, " + frames.front().name + "'s the " +
-                              handedness_name(c.given) + "; the check compares one hand's frames");
+  for (const LoadedFrame* f : frames)
+    if (f->camera.handedness != c.given)
+      throw Error(f->name, std::string("its intrinsics name the ") + handedness_name(c.other) +
+                               " hand, " + frames.front()->name + "'s the " +
+                               handedness_name(c.given) + "; the check compares one hand's frames");
   const auto t0 = std::chrono::steady_clock::now();
   const HandModel other = HandModel::load_default(K, c.other);
   for (int i = 0; i < m; ++i) {
     // Evenly spaced, the first and the last frame among them: poses vary over a recording.
     const int f = m == 1 ? 0 : (2 * i * (n - 1) + (m - 1)) / (2 * (m - 1));
     PoseInitReport rep;
-    initialize_pose(frames[f], other, other.mean_shape(), init, &rep);
-    c.frames.push_back(frames[f].name);
+    initialize_pose(*frames[f], other, other.mean_shape(), init, &rep);
+    c.frames.push_back(frames[f]->name);
     c.given_energy.push_back(given_energies[f]);
     c.other_energy.push_back(rep.energy);
     c.given_total += given_energies[f];

@@ -41,7 +41,8 @@ struct HandednessCheck {
   // Initializer energies (golden + λ·prior) per checked frame, and their sums.
   std::vector<double> given_energy, other_energy;
   double given_total = 0, other_total = 0;
-  // other_total / given_total; 1 when both are 0 (a λ = 0 fit of a rendered hand can be exact).
+  // other_total / given_total; 1 when both are 0 (a λ = 0 fit of a rendered hand can be exact),
+  // +inf when only the given hand's is (metrics.json writes null then).
   double energy_ratio = 1;
   double ratio = 0;                // HandednessCheckOptions::ratio, as run
   bool other_fits_better = false;  // other_total < ratio · given_total
@@ -55,6 +56,12 @@ struct HandednessCheck {
 // same options, so that both energies are one search's. Throws glove::Error when the sizes
 // differ or the frames name two hands.
 HandednessCheck check_handedness(std::span<const LoadedFrame> frames,
+                                 std::span<const double> given_energies, int K,
+                                 const PoseInitOptions& init,
+                                 const HandednessCheckOptions& options = {});
+// The same for frames held elsewhere (`glove calibrate` checks those it initialized, among
+// frames that came with a pose, without copying them).
+HandednessCheck check_handedness(std::span<const LoadedFrame* const> frames,
                                  std::span<const double> given_energies, int K,
                                  const PoseInitOptions& init,
                                  const HandednessCheckOptions& options = {});

@@ -307,10 +307,12 @@ TEST(HandednessCheck, ChecksEvenlySpacedFramesAgainstTheRatio) {
   o.digit_rounds = 0;
   o.global_rounds = 0;
   HandednessCheckOptions ho;
-  const std::vector<double> huge(5, 1.0), tiny(5, 1e-12);
+  // Energies far above any fit's, each frame its own: the checked frames' are the ones summed.
+  const std::vector<double> huge = {1, 2, 3, 4, 5}, tiny(5, 1e-12);
   const HandednessCheck c = check_handedness(frames, huge, 2, o, ho);
   EXPECT_EQ(c.frames, (std::vector<std::string>{"f1", "f3", "f5"}));
-  EXPECT_EQ(c.given_total, 3.0);
+  EXPECT_EQ(c.given_energy, (std::vector<double>{1, 3, 5}));
+  EXPECT_EQ(c.given_total, 9.0);
   EXPECT_EQ(c.other_energy.size(), 3u);
   EXPECT_EQ(c.ratio, 0.9);
   EXPECT_TRUE(c.other_fits_better);
@@ -330,6 +332,10 @@ TEST(HandednessCheck, ChecksEvenlySpacedFramesAgainstTheRatio) {
   ho.max_frames = 2;
   EXPECT_EQ(check_handedness(frames, huge, 2, o, ho).frames,
             (std::vector<std::string>{"f1", "f5"}));
+  // Rounded to the nearest frame: 3 of 4 are f1, f3 (1.5 rounded up) and f4.
+  ho.max_frames = 3;
+  EXPECT_EQ(check_handedness({frames.data(), 4}, {huge.data(), 4}, 2, o, ho).frames,
+            (std::vector<std::string>{"f1", "f3", "f4"}));
   ho.max_frames = 1;
   EXPECT_EQ(check_handedness(frames, huge, 2, o, ho).frames, std::vector<std::string>{"f1"});
   ho.max_frames = 9;
@@ -345,7 +351,7 @@ TEST(HandednessCheck, ChecksEvenlySpacedFramesAgainstTheRatio) {
       0u)
       << handedness_check_line(c);
   EXPECT_NE(handedness_check_line(c).find(" of the right's on 3 frame(s)"), std::string::npos);
-  EXPECT_FALSE(check_handedness({}, {}, 2, o).ran);
+  EXPECT_FALSE(check_handedness(std::span<const LoadedFrame>(), {}, 2, o).ran);
 
   testing_support::expect_error(
       [&] {

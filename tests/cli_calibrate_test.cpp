@@ -496,6 +496,13 @@ TEST_F(CliCalibrate, InitializesFramesWithoutPoses) {
   EXPECT_NE(r.err.find("calibrate: handedness check: the left hand's initializer energy is "),
             std::string::npos)
       << r.err;
+  // --handedness-check 0: the frame is initialized, not checked.
+  const RunResult off =
+      run(calibrate_args(path("manifest.json"), path("off")) + " --handedness-check 0");
+  ASSERT_EQ(off.exit_code, 0) << off.err;
+  EXPECT_EQ(off.err.find("handedness check"), std::string::npos) << off.err;
+  EXPECT_EQ(json::parse(slurp(path("off") + "/metrics.json")).at("handedness_check"),
+            json({{"ran", false}}));
 }
 
 // CLI11's number checks let "nan" through; every floating-point option refuses it.

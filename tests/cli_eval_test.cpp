@@ -85,7 +85,11 @@ TEST_F(CliEval, InitWritesAManifestThatCalibrateTakes) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   // The per-frame line is progress (stderr); stdout has the result.
   EXPECT_NE(r.err.find("init: frame 1: energy"), std::string::npos) << r.err;
-  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;  // the right hand, checked
+  // The right hand, checked against the left: no warning.
+  EXPECT_NE(r.err.find("init: handedness check: the left hand's initializer energy is "),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
   EXPECT_NE(r.out.find("wrote " + path("poses.json")), std::string::npos) << r.out;
   const json j = json::parse(slurp(path("poses.json")));
   ASSERT_EQ(j.at("frames").size(), 1u);
@@ -120,6 +124,7 @@ TEST_F(CliEval, InitKeepsTheDepthFormat) {
   RunResult r = run("init --frames '" + path("nyu.json") + "' --out '" + path("nyu_init.json") +
                     "' --restarts 1 --tile 128 --handedness-check 0");
   ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err.find("handedness check"), std::string::npos) << r.err;  // off
   EXPECT_EQ(json::parse(slurp(path("nyu_init.json"))).at("depth_format"), "nyu");
   r = run("calibrate --frames '" + path("nyu_init.json") +
           "' --K 2 --tile 32 --max-iterations 1 --out '" + path("cal") + "'");
@@ -241,6 +246,20 @@ TEST_F(CliEval, WarnsWhenTheOtherHandFitsBetter) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("init: " + warning), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("set \"handedness\": \"right\""), std::string::npos) << r.err;
+  // Frames of both hands, each named by its intrinsics: the user's evident choice, not checked.
+  fs::create_directories(path("2"));
+  fs::copy_file(path("1/depth.png"), path("2/depth.png"));
+  fs::copy_file(path("1/mask.png"), path("2/mask.png"));
+  std::ofstream(path("both_manifest.json"))
+      << json{{"frames",
+               {{{"depth", "1/depth.png"}, {"mask", "1/mask.png"}, {"intrinsics", "cam.json"}},
+                {{"depth", "2/depth.png"}, {"mask", "2/mask.png"}, {"intrinsics", "left.json"}}}}}
+             .dump(2);
+  r = run("init --frames '" + path("both_manifest.json") + "' --out '" + path("both.json") +
+          "' --restarts 1 --tile 32");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.err.find("handedness check"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
 
   r = run("eval real --frames '" + path("left_manifest.json") +
           "' --K 2 --tile 64 --max-iterations 1 --init-restarts 1 --polish-rounds 0 --no-reinit "
@@ -251,8 +270,10 @@ TEST_F(CliEval, WarnsWhenTheOtherHandFitsBetter) {
   const json hc = json::parse(slurp(path("eval/metrics.json"))).at("handedness_check");
   EXPECT_EQ(hc.at("given"), "left");
   EXPECT_EQ(hc.at("other"), "right");
+  // Measured 0.62 in these 64² tiles (a lighter search in 64² tiles can come near 0.9:
+  // docs/init.md, "Which hand").
   std::printf("right over left initializer energy: %.3f\n", hc.at("energy_ratio").get<double>());
-  EXPECT_LT(hc.at("energy_ratio").get<double>(), 0.9);
+  EXPECT_LT(hc.at("energy_ratio").get<double>(), 0.8);
   EXPECT_EQ(hc.at("warn_below_ratio").get<double>(), 0.9);
   EXPECT_TRUE(hc.at("other_fits_better").get<bool>());
   const std::string html = slurp(path("eval/report.html"));
