@@ -498,7 +498,9 @@ TEST_F(CliCalibrate, InitializesFramesWithoutPoses) {
       << r.err;
   // --handedness-check 0: the frame is initialized, not checked.
   const RunResult off =
-      run(calibrate_args(path("manifest.json"), path("off")) + " --handedness-check 0");
+      run("calibrate --frames '" + path("manifest.json") + "' --out '" + path("off") +
+          "' --K 2 --tile 32 --max-iterations 0 --step-scales 1 --no-reinit --polish-rounds 0 "
+          "--init-restarts 1 --handedness-check 0");
   ASSERT_EQ(off.exit_code, 0) << off.err;
   EXPECT_EQ(off.err.find("handedness check"), std::string::npos) << off.err;
   EXPECT_EQ(json::parse(slurp(path("off") + "/metrics.json")).at("handedness_check"),
