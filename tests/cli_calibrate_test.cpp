@@ -193,6 +193,11 @@ TEST_F(CliCalibrate, WarnsOfAWrongMaskBeforeTheFit) {
   const json m = json::parse(slurp(out + "/metrics.json"));
   ASSERT_GE(m.at("warnings").size(), 1u);
   EXPECT_NE(m.at("warnings")[0].get<std::string>().find("have no depth"), std::string::npos);
+  // And at the top of the report, for whoever reads it and not the terminal.
+  const std::string html = slurp(out + "/report.html");
+  const size_t box = html.find("<div class=\"warnings\">");
+  ASSERT_NE(box, std::string::npos);
+  EXPECT_NE(html.find("have no depth", box), std::string::npos);
 }
 
 // Given relative paths, personalized.json still names the depth files absolutely, as `glove
