@@ -312,7 +312,7 @@ nlohmann::ordered_json personalized_model_json(const CalibrationResult& r, int K
   nlohmann::ordered_json p;
   p["K"] = K;
   p["beta"] = std::vector<double>(r.beta.data(), r.beta.data() + r.beta.size());
-  p["handedness"] = hand == Handedness::kRight ? "right" : "left";
+  p["handedness"] = handedness_name(hand);
   p["frames"] = frame_info;
   p["poses"] = poses;
   p["energies"] = energies;

@@ -100,7 +100,7 @@ void run_sequence(SequenceArgs a) {
   const nlohmann::ordered_json subject = {
       {"K", s.beta_gt.size()},
       {"beta", std::vector<double>(s.beta_gt.data(), s.beta_gt.data() + s.beta_gt.size())},
-      {"handedness", o.sensor.handedness == Handedness::kRight ? "right" : "left"}};
+      {"handedness", handedness_name(o.sensor.handedness)}};
   write_file_atomic((dir / kSubjectFile).string(), subject.dump(2) + "\n");
   // Last: without it the folder is not a frame set, so a run cut short leaves nothing trackable.
   write_intrinsics_json((dir / "intrinsics.json").string(), o.sensor);

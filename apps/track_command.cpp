@@ -106,10 +106,9 @@ void run_track(const TrackArgs& a) {
   if (a.model != "template") {
     const PersonalizedModel pm = read_personalized_model(a.model);
     if (pm.handedness != hand)
-      throw Error(a.model, "the model is a " +
-                               std::string(pm.handedness == Handedness::kLeft ? "left" : "right") +
-                               " hand but " + set.source + " shows a " +
-                               (hand == Handedness::kLeft ? "left" : "right") + " hand");
+      throw Error(a.model, std::string("the model is a ") + handedness_name(pm.handedness) +
+                               " hand but " + set.source + " shows a " + handedness_name(hand) +
+                               " hand");
     K = pm.K;
     beta = pm.beta;
   }

@@ -10,14 +10,6 @@
 
 namespace glove {
 
-const char* handedness_name(Handedness hand) {
-  return hand == Handedness::kRight ? "right" : "left";
-}
-
-Handedness other_hand(Handedness hand) {
-  return hand == Handedness::kRight ? Handedness::kLeft : Handedness::kRight;
-}
-
 HandednessCheck check_handedness(std::span<const LoadedFrame> frames,
                                  std::span<const double> given_energies, int K,
                                  const PoseInitOptions& init,

@@ -16,11 +16,6 @@
 
 namespace glove {
 
-// "right" or "left", as the intrinsics spell it.
-const char* handedness_name(Handedness hand);
-// The mirror image's hand.
-Handedness other_hand(Handedness hand);
-
 struct HandednessCheckOptions {
   // Frames the initializer runs on again with the other hand, evenly spaced over those given
   // (the first and the last among them); 0: no check. Each costs one initialization (6-7 s at

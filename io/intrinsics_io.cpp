@@ -76,13 +76,11 @@ Intrinsics parse_intrinsics_json(const std::string& text, const std::string& wha
     if (j.contains(key)) K.depth_unit = within(j.at(key), key, what, 1e-6, 10, "metres");
   if (j.contains("handedness")) {
     const json& h = j.at("handedness");
-    if (h == "right") {
-      K.handedness = Handedness::kRight;
-    } else if (h == "left") {
-      K.handedness = Handedness::kLeft;
-    } else {
+    const std::optional<Handedness> hand =
+        h.is_string() ? parse_handedness(h.get<std::string>()) : std::nullopt;
+    if (!hand)
       throw Error(what, "field 'handedness' must be \"right\" or \"left\", got " + h.dump());
-    }
+    K.handedness = *hand;
   }
   if (j.contains("pixel_origin")) {
     const json& o = j.at("pixel_origin");
@@ -110,7 +108,7 @@ std::string intrinsics_to_json(const Intrinsics& K) {
   j["cx"] = K.cx;
   j["cy"] = K.cy;
   j["depth_unit"] = K.depth_unit;
-  j["handedness"] = K.handedness == Handedness::kRight ? "right" : "left";
+  j["handedness"] = handedness_name(K.handedness);
   j["pixel_origin"] = "0-based index of the pixel centre";
   return j.dump(2) + "\n";
 }

@@ -52,9 +52,10 @@ PersonalizedModel parse_personalized_model(const std::string& text, const std::s
     throw Error(what, "\"beta\": " + problem);
   if (j.contains("handedness")) {
     const auto& h = j["handedness"];
-    if (!h.is_string() || (h != "right" && h != "left"))
-      throw Error(what, "\"handedness\" must be \"right\" or \"left\"");
-    m.handedness = h == "left" ? Handedness::kLeft : Handedness::kRight;
+    const std::optional<Handedness> hand =
+        h.is_string() ? parse_handedness(h.get<std::string>()) : std::nullopt;
+    if (!hand) throw Error(what, "\"handedness\" must be \"right\" or \"left\"");
+    m.handedness = *hand;
   }
   return m;
 }

@@ -374,7 +374,7 @@ HandTemplate default_hand_template() {
 
 HandTemplate mirror_hand(const HandTemplate& right) {
   HandTemplate left = right;
-  left.handedness = right.handedness == Handedness::kRight ? Handedness::kLeft : Handedness::kRight;
+  left.handedness = other_hand(right.handedness);
   left.vertices.row(0) *= -1;
   left.joints.row(0) *= -1;
   left.dorsal.row(0) *= -1;

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/error.h"
+#include "common/handedness.h"
 #include "common/limits.h"
 #include "io/depth_io.h"
 #include "io/file.h"
@@ -89,6 +90,13 @@ TEST_F(IoFormats, IntrinsicsDefaultsAndRoundTrip) {
   EXPECT_FALSE(fs::exists(path("bad.json")));
 }
 
+// The one spelling of each hand: what is written reads back; nothing else reads.
+static_assert(parse_handedness(handedness_name(Handedness::kRight)) == Handedness::kRight);
+static_assert(parse_handedness(handedness_name(Handedness::kLeft)) == Handedness::kLeft);
+static_assert(!parse_handedness("Right") && !parse_handedness("") && !parse_handedness("left "));
+static_assert(other_hand(Handedness::kRight) == Handedness::kLeft &&
+              other_hand(Handedness::kLeft) == Handedness::kRight);
+
 TEST_F(IoFormats, IntrinsicsMissingFile) {
   expect_error([&] { read_intrinsics_json(path("nope.json")); }, path("nope.json"),
                {"cannot open"});
@@ -138,6 +146,8 @@ TEST_F(IoFormats, IntrinsicsBadFields) {
       {"depth_unit", "1e-300", "'depth_unit' must be between 1e-06 and 10 metres"},
       {"depth_unit", "1e300", "'depth_unit' must be between 1e-06 and 10 metres"},
       {"handedness", "\"both\"", "'handedness'"},
+      {"handedness", "\"Right\"", "'handedness' must be \"right\" or \"left\", got \"Right\""},
+      {"handedness", "1", "'handedness' must be \"right\" or \"left\", got 1"},
       {"fxx", "1", "unknown field 'fxx'"},
       {"depth_unit_m", "0.001", "not both"},
       {"pixel_origin", "\"1-based\"", "pixel_origin"},

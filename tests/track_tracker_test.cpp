@@ -335,6 +335,7 @@ TEST(ModelFile, ParsesWhatCalibrateWritesAndRefusesBadFiles) {
       {R"({"K": 1, "beta": ["x"]})", "\"beta\"[0] is not a finite number"},
       {R"({"K": 1, "beta": [-1]})", "\"beta\"[0] (the scale) must be positive"},
       {R"({"K": 1, "beta": [1], "handedness": 3})", "\"handedness\" must be"},
+      {R"({"K": 1, "beta": [1], "handedness": "Left"})", "\"handedness\" must be"},
       {R"({"K": 4294967298, "beta": [1, 0]})", "\"K\" is 4294967298"},
       {R"({"K": 2, "beta": [1e300, 0.1]})", "\"beta\": "},
       {R"({"K": 2, "beta": [1, 50]})", "\"beta\": "},
