@@ -53,12 +53,7 @@ void run_calibrate(const CalibrateArgs& a) {
   // run never leaves a half-written result behind.
   FrameSet set = load_frames_with_warnings(a.frames, "calibrate");
   const PosePrior prior = a.prior.empty() ? PosePrior::default_prior() : read_prior_json(a.prior);
-  const Handedness hand = set.frames.front().camera.handedness;
-  for (const LoadedFrame& f : set.frames) {
-    if (f.camera.handedness != hand)
-      throw Error(set.source, f.name + "'s intrinsics say a different hand than " +
-                                  set.frames.front().name + "'s; calibrate one hand at a time");
-  }
+  const Handedness hand = frame_set_handedness(set, "calibrate one hand at a time");
   std::vector<std::string> inputs = frame_set_files(set);
   std::vector<std::string> outputs = {"personalized.json",  "metrics.json",     "report.html",
                                       "rest.ply",           "rest.obj",         "convergence.png",

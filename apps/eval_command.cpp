@@ -199,7 +199,7 @@ void run_eval_real(const EvalRealArgs& a) {
   remove_stale_frame_outputs(a.out, {{"overlay_", ".png"}, {"silhouette_", ".png"}}, outputs,
                              inputs, {"heatmap_initial.png"});
   const std::string dir = a.out;
-  write_json(dir + "/metrics.json", nlohmann::json::parse(m.dump()));
+  write_ordered_json(dir + "/metrics.json", m);
   {
     // The personalized fit as a model file, for `glove track --model` (the same format as
     // `glove calibrate`'s).

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
@@ -25,7 +26,8 @@ namespace glove::cli {
 namespace {
 
 struct EvalMarkersArgs {
-  std::string frames, joints, format = "text", poses, model = "template", out = "markers-out";
+  // model: empty = the one the --poses file records, else the template.
+  std::string frames, joints, format = "text", poses, model, out = "markers-out";
   double unit = 0.001;
   bool y_up = false, nan_invisible = false;
   int skip_columns = 0;
@@ -36,23 +38,27 @@ struct EvalMarkersArgs {
 
 void run_eval_markers(const EvalMarkersArgs& a) {
   namespace fs = std::filesystem;
-  check_output_dir(a.out, {a.frames, a.joints, a.poses, a.model == "template" ? "" : a.model},
+  const bool model_file = !a.model.empty() && a.model != "template";
+  check_output_dir(a.out, {a.frames, a.joints, a.poses, model_file ? a.model : ""},
                    {"metrics.json", "marker_curve.png", "report.html"});
   const FrameSet set = load_frames_with_warnings(a.frames, "eval markers");
   {
     std::vector<std::string> inputs = frame_set_files(set);
     for (const std::string* p : {&a.joints, &a.poses, &a.model})
-      if (*p != "template") inputs.push_back(*p);
+      if (!p->empty() && *p != "template") inputs.push_back(*p);
     check_output_dir(a.out, inputs, {"metrics.json", "marker_curve.png", "report.html"});
   }
-  const Handedness hand = set.frames.front().camera.handedness;
+  const Handedness hand = frame_set_handedness(set, "evaluate one hand at a time");
   MarkerTrack gt;
   if (a.format == "nyu-uvd") {
     NyuUvdOptions o;
     o.joints = a.select;
     o.skip_columns = a.skip_columns;
     o.nan_is_invisible = a.nan_invisible;
-    gt = load_nyu_uvd_csv(a.joints, set.frames.front().camera, o);
+    // Each line in its own frame's pixels: a manifest may give frames intrinsics of their own.
+    std::vector<Intrinsics> cameras;
+    for (const LoadedFrame& f : set.frames) cameras.push_back(f.camera);
+    gt = load_nyu_uvd_csv(a.joints, cameras, o);
   } else {
     JointsTextOptions o;
     o.unit = a.unit;
@@ -65,25 +71,53 @@ void run_eval_markers(const EvalMarkersArgs& a) {
   if (gt.num_frames() != static_cast<int>(set.frames.size()))
     throw Error(a.joints, std::to_string(gt.num_frames()) + " frames of joints but " +
                               std::to_string(set.frames.size()) + " depth frames in " + set.source);
-  int K = 5;
-  Eigen::VectorXd beta;
-  if (a.model != "template") {
-    const PersonalizedModel pm = read_personalized_model(a.model);
-    if (pm.handedness != hand)
-      throw Error(a.model, "the model's handedness differs from the frames'");
-    K = pm.K;
-    beta = pm.beta;
-  }
-  const HandModel model = HandModel::load_default(K, hand);
-  if (beta.size() == 0) beta = model.mean_shape();
-  std::vector<Pose> poses;
-  double track_seconds = 0;
+  PoseSequence given;
   if (!a.poses.empty()) {
-    poses = read_pose_sequence_json(a.poses);
-    if (poses.size() != set.frames.size())
-      throw Error(a.poses, std::to_string(poses.size()) + " poses but " +
+    given = read_pose_sequence(a.poses);
+    if (given.poses.size() != set.frames.size())
+      throw Error(a.poses, std::to_string(given.poses.size()) + " poses but " +
                                std::to_string(set.frames.size()) + " frames in " + set.source);
-  } else {
+  }
+  // Which shape the poses are posed with. Poses that record theirs are scored with it: the
+  // template's joints at poses tracked with a personalized model are not the track's.
+  std::optional<PersonalizedModel> pm;
+  std::string model_name = "template";
+  if (model_file) {
+    pm = read_personalized_model(a.model);
+    if (pm->handedness != hand)
+      throw Error(a.model, std::string("the model is a ") + handedness_name(pm->handedness) +
+                               " hand but " + set.source + " shows a " + handedness_name(hand) +
+                               " hand");
+    model_name = a.model;
+  }
+  if (given.model) {
+    const PersonalizedModel& g = *given.model;
+    const bool same = a.model.empty() ||
+                      (pm ? pm->K == g.K && pm->beta == g.beta && pm->handedness == g.handedness
+                          : g.beta == HandModel::load_default(g.K, g.handedness).mean_shape());
+    if (!same)
+      throw Error(a.poses, "its poses were fitted with another shape (K = " + std::to_string(g.K) +
+                               ", beta = " + format_beta(g.beta) + ") than --model " + a.model +
+                               " gives; leave --model out to score them with theirs");
+    if (g.handedness != hand)
+      throw Error(a.poses, std::string("its poses are a ") + handedness_name(g.handedness) +
+                               " hand's but " + set.source + " shows a " + handedness_name(hand) +
+                               " hand");
+    if (a.model.empty()) {
+      pm = g;
+      model_name = a.poses;
+    }
+  }
+  const int K = pm ? pm->K : 5;
+  const HandModel model = HandModel::load_default(K, hand);
+  const Eigen::VectorXd beta = pm ? pm->beta : model.mean_shape();
+  if (a.model.empty() && !a.poses.empty())
+    std::fprintf(stderr, "eval markers: the poses are scored with %s (K = %d, beta = %s)\n",
+                 given.model ? ("the shape " + a.poses + " records").c_str() : "the template", K,
+                 format_beta(beta).c_str());
+  std::vector<Pose> poses = given.poses;
+  double track_seconds = 0;
+  if (a.poses.empty()) {
     check_tracking_inputs(model, beta, set.frames, a.tracker, set.source);
     const TrackingResult r =
         track_sequence(model, beta, set.frames, PosePrior::default_prior(), a.tracker,
@@ -107,8 +141,7 @@ void run_eval_markers(const EvalMarkersArgs& a) {
   plot.xlabel = "D (mm)";
   plot.ylabel = "fraction of frames with worst marker error < D";
   plot.y_range = {0.0, 1.0};
-  plot.series = {
-      marker_curve_series(a.model == "template" ? "template" : "personalized", e.d_mm, e.fraction)};
+  plot.series = {marker_curve_series(pm ? "personalized" : "template", e.d_mm, e.fraction)};
   write_line_plot_png(a.out + "/marker_curve.png", plot);
   nlohmann::json per_marker = nlohmann::json::object();
   for (int t = 0; t < gt.num_markers(); ++t) {
@@ -120,7 +153,7 @@ void run_eval_markers(const EvalMarkersArgs& a) {
   }
   nlohmann::json m = {{"frames", set.frames.size()},
                       {"markers", gt.num_markers()},
-                      {"model", a.model},
+                      {"model", model_name},
                       {"K", K},
                       {"fitted_frames", ev.fitted_frames},
                       {"mean_marker_error_mm", 1000 * e.mean_m},
@@ -175,8 +208,9 @@ void add_eval_markers_subcommand(CLI::App& eval) {
       ->delimiter(',');
   c->add_option("--poses", a->poses, "poses.json from glove track (default: track the frames here)")
       ->check(kNonEmptyPath);
-  c->add_option("--model", a->model, "personalized.json, or 'template'")
-      ->capture_default_str()
+  c->add_option("--model", a->model,
+                "personalized.json, or 'template' (default: the shape the --poses file records, "
+                "else the template)")
       ->check(kNonEmptyPath);
   c->add_option("--fraction", a->fraction, "fraction of frames the markers are fitted on")
       ->check(kFiniteNumber)

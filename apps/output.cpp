@@ -280,6 +280,16 @@ void write_json(const std::string& path, const nlohmann::json& j) {
   write_file_atomic(path, j.dump(2) + "\n");
 }
 
+void write_ordered_json(const std::string& path, const nlohmann::ordered_json& j) {
+  write_file_atomic(path, j.dump(2) + "\n");
+}
+
+nlohmann::ordered_json model_file_json(const Eigen::VectorXd& beta, Handedness hand) {
+  return {{"K", beta.size()},
+          {"beta", std::vector<double>(beta.data(), beta.data() + beta.size())},
+          {"handedness", handedness_name(hand)}};
+}
+
 nlohmann::ordered_json personalized_model_json(const CalibrationResult& r, int K, Handedness hand,
                                                const std::vector<std::string>& names,
                                                const std::vector<std::string>& depth_paths,
@@ -309,10 +319,8 @@ nlohmann::ordered_json personalized_model_json(const CalibrationResult& r, int K
                                     {"energy_initial", r.summary.initial_energy},
                                     {"energy_final", r.summary.final_energy},
                                     {"seconds", seconds}};
-  nlohmann::ordered_json p;
-  p["K"] = K;
-  p["beta"] = std::vector<double>(r.beta.data(), r.beta.data() + r.beta.size());
-  p["handedness"] = handedness_name(hand);
+  nlohmann::ordered_json p = model_file_json(r.beta, hand);
+  p["K"] = K;  // the basis the fit used (r.beta has K entries)
   p["frames"] = frame_info;
   p["poses"] = poses;
   p["energies"] = energies;

@@ -59,6 +59,12 @@ void remove_stale_frame_outputs(const std::string& dir,
                                 const std::vector<std::string>& inputs,
                                 const std::vector<std::string>& retired = {});
 void write_json(const std::string& path, const nlohmann::json& j);
+// Keeps the keys in the order they were added.
+void write_ordered_json(const std::string& path, const nlohmann::ordered_json& j);
+
+// {"K", "beta", "handedness"}: a model as a model file (io/model_file.h) spells it; the head of
+// personalized.json, and the "model" of the pose files `glove track` and `synth-sequence` write.
+nlohmann::ordered_json model_file_json(const Eigen::VectorXd& beta, Handedness hand);
 
 // The personalized model file (io/model_file.h: K, beta, handedness, which `glove track --model`
 // reads) with what the fit saw and found: per frame its name, depth file (absolute) and, when

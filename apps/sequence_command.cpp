@@ -95,12 +95,11 @@ void run_sequence(SequenceArgs a) {
         joints += v;
       }
   }
-  write_file_atomic((dir / "truth/poses.json").string(), poses.dump(2) + "\n");
+  const nlohmann::ordered_json subject = model_file_json(s.beta_gt, o.sensor.handedness);
+  // The true poses with the true shape they belong to, as glove track writes its poses.
+  const nlohmann::ordered_json truth = {{"model", subject}, {"frames", poses}};
+  write_file_atomic((dir / "truth/poses.json").string(), truth.dump(2) + "\n");
   write_file_atomic((dir / "truth/joints.txt").string(), joints);
-  const nlohmann::ordered_json subject = {
-      {"K", s.beta_gt.size()},
-      {"beta", std::vector<double>(s.beta_gt.data(), s.beta_gt.data() + s.beta_gt.size())},
-      {"handedness", handedness_name(o.sensor.handedness)}};
   write_file_atomic((dir / kSubjectFile).string(), subject.dump(2) + "\n");
   // Last: without it the folder is not a frame set, so a run cut short leaves nothing trackable.
   write_intrinsics_json((dir / "intrinsics.json").string(), o.sensor);

@@ -100,7 +100,7 @@ void run_track(const TrackArgs& a) {
   for (const int i : evenly_spaced_frames(static_cast<int>(set.frames.size()), kOverlays))
     outputs.push_back("overlay_" + std::to_string(i) + ".png");
   check_output_dir(a.out, inputs, outputs);
-  const Handedness hand = set.frames.front().camera.handedness;
+  const Handedness hand = frame_set_handedness(set, "track one hand at a time");
   int K = a.K;
   Eigen::VectorXd beta;
   if (a.model != "template") {
@@ -114,9 +114,6 @@ void run_track(const TrackArgs& a) {
   }
   const HandModel model = HandModel::load_default(K, hand);
   if (beta.size() == 0) beta = model.mean_shape();
-  for (const LoadedFrame& f : set.frames)
-    if (f.camera.handedness != hand)
-      throw Error(set.source, f.name + " has a different handedness from the first frame");
   TrackerOptions o = a.tracker;
   o.temporal_coherence = !a.independent;
   o.init.seed = a.seed;
@@ -209,9 +206,13 @@ void run_track(const TrackArgs& a) {
   }
   body += frame_table(r, set);
   write_file_atomic(a.out + "/report.html", html_document("Glove tracking", body));
-  write_json(a.out + "/summary.json", nlohmann::json::parse(summary.dump()));
+  write_ordered_json(a.out + "/summary.json", summary);
   // Last, so that its presence means the run finished.
-  write_file_atomic(a.out + "/poses.json", frames.dump(2) + "\n");
+  // The shape beside the poses: joints are the pose's and the shape's (glove eval markers
+  // scores the poses with it).
+  const nlohmann::ordered_json poses = {
+      {"model", model_file_json(beta, hand)}, {"model_file", a.model}, {"frames", frames}};
+  write_file_atomic(a.out + "/poses.json", poses.dump(2) + "\n");
   std::printf(
       "%zu frames in %.2f s (%.1f frames/s), %d refinements, %d re-initializations; wrote "
       "%s/poses.json, summary.json, report.html\n",

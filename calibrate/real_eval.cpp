@@ -207,11 +207,7 @@ RealEvalResult evaluate_real_frames(const FrameSet& set, const RealEvalOptions& 
   RealEvalResult r;
   r.source = set.source;
   if (set.frames.empty()) throw Error(set.source, "no frames to evaluate");
-  const Handedness hand = set.frames.front().camera.handedness;
-  for (const LoadedFrame& f : set.frames)
-    if (f.camera.handedness != hand)
-      throw Error(set.source, f.name + "'s intrinsics say a different hand than " +
-                                  set.frames.front().name + "'s; evaluate one hand at a time");
+  const Handedness hand = frame_set_handedness(set, "evaluate one hand at a time");
   if (o.holdout && set.frames.size() < 2)
     throw Error(set.source, "the leave-one-out evaluation needs at least two frames, got " +
                                 std::to_string(set.frames.size()));

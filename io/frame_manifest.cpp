@@ -422,4 +422,16 @@ FrameSet load_frames(const std::string& path) {
   return load_frame_manifest(path);
 }
 
+Handedness frame_set_handedness(const FrameSet& set, const std::string& advice) {
+  if (set.frames.empty()) throw Error(set.source, "no frames");
+  const LoadedFrame& first = set.frames.front();
+  for (const LoadedFrame& f : set.frames)
+    if (f.camera.handedness != first.camera.handedness)
+      throw Error(set.source, f.name + "'s intrinsics say a different hand (" +
+                                  handedness_name(f.camera.handedness) + ") than " + first.name +
+                                  "'s (" + handedness_name(first.camera.handedness) + "); " +
+                                  advice);
+  return first.camera.handedness;
+}
+
 }  // namespace glove

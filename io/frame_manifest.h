@@ -53,4 +53,9 @@ FrameSet load_frame_folder(const std::string& dir);
 // A folder if `path` is a directory, else a manifest.
 FrameSet load_frames(const std::string& path);
 
+// The hand every frame of `set` shows: one shape, or one track, is one hand's. Throws
+// glove::Error naming set.source and the first frame whose intrinsics name the other hand;
+// `advice` ends the message ("calibrate one hand at a time").
+Handedness frame_set_handedness(const FrameSet& set, const std::string& advice);
+
 }  // namespace glove

@@ -374,14 +374,21 @@ Intrinsics nyu_kinect_intrinsics() {
   return K;
 }
 
-MarkerTrack parse_nyu_uvd_csv(const std::string& text, const std::string& what, const Intrinsics& K,
-                              const NyuUvdOptions& options) {
-  check_intrinsics(K, what);
+namespace {
+
+// cameras: one for every line, or (shared) one for all.
+MarkerTrack parse_uvd(const std::string& text, const std::string& what,
+                      std::span<const Intrinsics> cameras, bool shared,
+                      const NyuUvdOptions& options) {
+  for (const Intrinsics& K : cameras) check_intrinsics(K, what);
   check_skip(options.skip_columns, what);
   const int skip = options.skip_columns;
   const std::vector<int> keep = selection(options.joints, kNyuJointCount, what);
   const Table table = split_table(content_rows(text, what), skip, what);
   constexpr int kNumbers = 3 * kNyuJointCount;
+  if (!shared && table.data.size() != cameras.size())
+    throw Error(what, std::to_string(table.data.size()) + " frames of joints but " +
+                          std::to_string(cameras.size()) + " cameras (one per depth frame)");
 
   MarkerTrack track;
   track.source = what;
@@ -389,6 +396,7 @@ MarkerTrack parse_nyu_uvd_csv(const std::string& text, const std::string& what, 
   for (size_t f = 0; f < table.data.size(); ++f) {
     const Row& row = table.data[f];
     const int frame = static_cast<int>(f) + 1;
+    const Intrinsics& K = cameras[shared ? 0 : f];
     const std::vector<double> v = row_numbers(row, skip, frame, what);
     if (static_cast<int>(v.size()) != kNumbers)
       throw Error(what, where(row.line, frame) + ": has " + std::to_string(v.size()) +
@@ -440,9 +448,26 @@ MarkerTrack parse_nyu_uvd_csv(const std::string& text, const std::string& what, 
   return track;
 }
 
+}  // namespace
+
+MarkerTrack parse_nyu_uvd_csv(const std::string& text, const std::string& what, const Intrinsics& K,
+                              const NyuUvdOptions& options) {
+  return parse_uvd(text, what, std::span<const Intrinsics>(&K, 1), true, options);
+}
+
 MarkerTrack load_nyu_uvd_csv(const std::string& path, const Intrinsics& K,
                              const NyuUvdOptions& options) {
   return parse_nyu_uvd_csv(read_file(path), path, K, options);
+}
+
+MarkerTrack parse_nyu_uvd_csv(const std::string& text, const std::string& what,
+                              std::span<const Intrinsics> cameras, const NyuUvdOptions& options) {
+  return parse_uvd(text, what, cameras, false, options);
+}
+
+MarkerTrack load_nyu_uvd_csv(const std::string& path, std::span<const Intrinsics> cameras,
+                             const NyuUvdOptions& options) {
+  return parse_uvd(read_file(path), path, cameras, false, options);
 }
 
 }  // namespace glove

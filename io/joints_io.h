@@ -16,6 +16,7 @@
 // Every failure is a glove::Error naming the file and, for a bad line, its 1-based line number
 // and the 1-based frame number.
 #include <array>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -86,6 +87,14 @@ struct NyuUvdOptions {
 MarkerTrack load_nyu_uvd_csv(const std::string& path, const Intrinsics& K,
                              const NyuUvdOptions& options = {});
 MarkerTrack parse_nyu_uvd_csv(const std::string& text, const std::string& what, const Intrinsics& K,
+                              const NyuUvdOptions& options = {});
+// The same with the camera of each frame: line f is in cameras[f]'s pixels (a manifest may give
+// every frame intrinsics of its own). A file with another number of lines than `cameras` is
+// refused, naming both counts.
+MarkerTrack load_nyu_uvd_csv(const std::string& path, std::span<const Intrinsics> cameras,
+                             const NyuUvdOptions& options = {});
+MarkerTrack parse_nyu_uvd_csv(const std::string& text, const std::string& what,
+                              std::span<const Intrinsics> cameras,
                               const NyuUvdOptions& options = {});
 
 }  // namespace glove

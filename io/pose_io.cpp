@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <numbers>
 #include <vector>
 
@@ -127,22 +128,43 @@ void write_pose_json(const std::string& path, const Pose& theta) {
   write_file_atomic(path, text);
 }
 
-std::vector<Pose> read_pose_sequence_json(const std::string& path) {
+PoseSequence read_pose_sequence(const std::string& path) {
   nlohmann::json j = json_util::parse(read_file(path), path);
   const nlohmann::json* entries = &j;
-  if (j.is_object() && j.contains("frames")) entries = &j["frames"];
+  PoseSequence s;
+  if (j.is_object() && j.contains("frames")) {
+    entries = &j["frames"];
+    if (j.contains("model"))
+      s.model = parse_personalized_model(j["model"].dump(), path + ", \"model\"");
+  }
   if (!entries->is_array())
     throw Error(path, "expected an array of frames, or an object with a \"frames\" array");
   if (entries->empty()) throw Error(path, "no frames");
-  std::vector<Pose> poses;
   for (size_t i = 0; i < entries->size(); ++i) {
     const nlohmann::json& e = (*entries)[i];
     const std::string where = path + ", frame " + std::to_string(i + 1);
+    if (e.is_object() && e.contains("pose") && e["pose"].is_string()) {
+      // A manifest's pose file, relative to the manifest's folder as the manifest reader takes it.
+      const std::filesystem::path f(e["pose"].get<std::string>());
+      const std::string file =
+          (f.is_absolute() ? f : std::filesystem::path(path).parent_path() / f).string();
+      try {
+        s.poses.push_back(read_pose_json(file));
+      } catch (const Error& err) {
+        throw Error(err.subject(),
+                    err.problem() + " (frame " + std::to_string(i + 1) + " of " + path + ")");
+      }
+      continue;
+    }
     if (!e.is_object() || !e.contains("pose") || !e["pose"].is_object())
-      throw Error(where, "has no inline \"pose\" object");
-    poses.push_back(parse_pose_json(e["pose"].dump(), where));
+      throw Error(where, "has no \"pose\" (a pose object, or a pose file's path)");
+    s.poses.push_back(parse_pose_json(e["pose"].dump(), where));
   }
-  return poses;
+  return s;
+}
+
+std::vector<Pose> read_pose_sequence_json(const std::string& path) {
+  return read_pose_sequence(path).poses;
 }
 
 std::vector<double> parse_number_list(const std::string& csv, const std::string& what) {

@@ -8,12 +8,14 @@
 //   {"theta": [28 numbers]}  in θ order (pose_params()).
 // An optional "units": {"translation": "m", "angle": "deg"} is checked if present (the writer
 // emits it). Values must be finite and inside the parameter's limits.
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
 
+#include "io/model_file.h"
 #include "model/pose.h"
 
 namespace glove {
@@ -25,9 +27,22 @@ Pose parse_pose_json(const std::string& text, const std::string& what);
 std::string pose_to_json(const Pose& theta);
 void write_pose_json(const std::string& path, const Pose& theta);
 
-// A pose per frame from `glove track`'s poses.json (a JSON array of objects, each with a "pose"
-// in the form above) or from a frame manifest ({"frames": [{..., "pose": ...}]}, e.g. glove
-// init's output; every frame needs an inline pose). Errors name the file and the entry.
+// A pose per frame, and the shape they were fitted with when the file records it.
+struct PoseSequence {
+  std::vector<Pose> poses;
+  // A pose means joints only with its shape: `glove track` and `glove synth-sequence` record
+  // the model (K, β, handedness) their poses belong to; a manifest or a hand-written file may not.
+  std::optional<PersonalizedModel> model;
+};
+
+// A pose per frame from an object {"model": {"K", "beta", "handedness"} (optional), "frames":
+// [{..., "pose": ...}]} (`glove track`'s poses.json, `glove synth-sequence`'s truth/poses.json,
+// a frame manifest such as glove init's output), or from a bare JSON array of such frames.
+// Every frame needs a "pose": an object in the form above, or a pose file's path (relative to
+// the file's folder, as in a manifest). "model" is read as a model file (io/model_file.h).
+// Errors name the file and the entry.
+PoseSequence read_pose_sequence(const std::string& path);
+// read_pose_sequence(path).poses.
 std::vector<Pose> read_pose_sequence_json(const std::string& path);
 
 // β from a comma-separated list such as "1,0.5,-0.2" (spaces around entries allowed). At most K

@@ -73,8 +73,14 @@ TEST_F(CliTrack, TrackThenEvalMarkers) {
   const RunResult t =
       run("track --frames '" + path("seq") + "' --tile 64 --out '" + path("trk") + "'");
   ASSERT_EQ(t.exit_code, 0) << t.err;
-  const nlohmann::json poses = nlohmann::json::parse(slurp(path("trk/poses.json")));
+  const nlohmann::json file = nlohmann::json::parse(slurp(path("trk/poses.json")));
+  const nlohmann::json& poses = file["frames"];
   ASSERT_EQ(poses.size(), size_t(kFrames));
+  // The shape the poses were tracked with: the template's.
+  EXPECT_EQ(file["model_file"], "template");
+  EXPECT_EQ(file["model"]["K"], 5);
+  EXPECT_EQ(file["model"]["handedness"], "right");
+  EXPECT_EQ(file["model"]["beta"], nlohmann::json::parse("[1.0, 0.0, 0.0, 0.0, 0.0]"));
   EXPECT_TRUE(fs::exists(path("trk/report.html")));
   const nlohmann::json sum = nlohmann::json::parse(slurp(path("trk/summary.json")));
   EXPECT_GT(sum["frames_per_second"].get<double>(), 0);
@@ -138,6 +144,26 @@ TEST_F(CliTrack, TracksWithAPersonalizedModel) {
   const nlohmann::json m = nlohmann::json::parse(slurp(path("mk/metrics.json")));
   EXPECT_EQ(m["K"], 5);
   EXPECT_LT(m["mean_marker_error_mm"].get<double>(), 4.0);  // measured 2.4
+  // Without --model the poses are scored with the shape poses.json records (the same figures);
+  // with another shape than theirs they are refused, not scored on the template.
+  const RunResult own = run("eval markers --frames '" + path("seq") + "' --joints '" +
+                            path("joints.txt") + "' --poses '" + path("trk/poses.json") +
+                            "' --fraction 0.4 --out '" + path("mk_own") + "'");
+  ASSERT_EQ(own.exit_code, 0) << own.err;
+  EXPECT_NE(own.err.find("scored with the shape " + path("trk/poses.json") + " records"),
+            std::string::npos)
+      << own.err;
+  const nlohmann::json mo = nlohmann::json::parse(slurp(path("mk_own/metrics.json")));
+  EXPECT_EQ(mo["mean_marker_error_mm"], m["mean_marker_error_mm"]);
+  EXPECT_EQ(mo["model"], path("trk/poses.json"));
+  const RunResult other = run("eval markers --frames '" + path("seq") + "' --joints '" +
+                              path("joints.txt") + "' --poses '" + path("trk/poses.json") +
+                              "' --model template --fraction 0.4 --out '" + path("mk_t") + "'");
+  EXPECT_EQ(other.exit_code, 2);
+  EXPECT_NE(other.err.find(path("trk/poses.json") + ": its poses were fitted with another shape"),
+            std::string::npos)
+      << other.err;
+  EXPECT_FALSE(fs::exists(path("mk_t")));
   EXPECT_LT(m["held_out_mean_marker_error_mm"].get<double>(), 4.0);
 }
 
@@ -155,10 +181,14 @@ TEST_F(CliTrack, SynthSequenceWritesASequenceAndItsTruth) {
   }
   const PersonalizedModel subject = read_personalized_model(path("gen/truth/subject.json"));
   EXPECT_EQ(subject.K, 5);
-  ASSERT_EQ(read_pose_sequence_json(path("gen/truth/poses.json")).size(), 4u);
+  const PoseSequence truth = read_pose_sequence(path("gen/truth/poses.json"));
+  ASSERT_EQ(truth.poses.size(), 4u);
+  // The true poses carry the true shape: eval markers needs no --model to score them with it.
+  ASSERT_TRUE(truth.model.has_value());
+  EXPECT_EQ(truth.model->beta, subject.beta);
   r = run("eval markers --frames '" + path("gen") + "' --joints '" + path("gen/truth/joints.txt") +
-          "' --poses '" + path("gen/truth/poses.json") + "' --model '" +
-          path("gen/truth/subject.json") + "' --fraction 0.5 --out '" + path("mk") + "'");
+          "' --poses '" + path("gen/truth/poses.json") + "' --fraction 0.5 --out '" + path("mk") +
+          "'");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json m = nlohmann::json::parse(slurp(path("mk/metrics.json")));
   EXPECT_EQ(m["markers"], 10);
@@ -249,9 +279,18 @@ TEST_F(CliTrack, RefusesASequenceOfBothHands) {
   const RunResult t = run("track --frames '" + path("both.json") +
                           "' --tile 32 --max-iterations 1 --out '" + path("trk") + "'");
   EXPECT_NE(t.exit_code, 0);
-  EXPECT_NE(t.err.find("has a different handedness from the first frame"), std::string::npos)
+  EXPECT_NE(t.err.find("frame 2's intrinsics say a different hand (left) than frame 1's (right); "
+                       "track one hand at a time"),
+            std::string::npos)
       << t.err;
   EXPECT_FALSE(fs::exists(path("trk")));
+  // eval markers refuses them too, before the joints file (of another length) is read.
+  const RunResult e = run("eval markers --frames '" + path("both.json") + "' --joints '" +
+                          path("joints.txt") + "' --out '" + path("mk") + "'");
+  EXPECT_EQ(e.exit_code, 2);
+  EXPECT_NE(e.err.find("frame 2's intrinsics say a different hand (left)"), std::string::npos)
+      << e.err;
+  EXPECT_FALSE(fs::exists(path("mk")));
 }
 
 // --no-noise writes the noise-free frames of the same subject and motion.
@@ -307,7 +346,7 @@ TEST_F(CliTrack, SaysWhichFramesStartFromTheManifest) {
       << t.err;
   const nlohmann::json sum = nlohmann::json::parse(slurp(path("trk/summary.json")));
   EXPECT_EQ(sum["later_frames_from_manifest_pose"], 1);
-  const nlohmann::json poses = nlohmann::json::parse(slurp(path("trk/poses.json")));
+  const nlohmann::json poses = nlohmann::json::parse(slurp(path("trk/poses.json")))["frames"];
   for (int f = 0; f < kFrames; ++f)
     EXPECT_EQ(poses[f]["from_manifest_pose"].get<bool>(), f == 0 || f == 2) << f;
   EXPECT_NE(slurp(path("trk/report.html")).find("1 later frame from its manifest pose"),

@@ -441,6 +441,43 @@ TEST_F(IoFormats, PoseSequenceWithoutFramesIsRefused) {
   }
 }
 
+// What glove track writes: the poses with the shape they were fitted with. A manifest's pose
+// files are read relative to it; a bad model or pose file is named.
+TEST_F(IoFormats, PoseSequenceKeepsItsModelAndReadsPoseFiles) {
+  Pose theta = Pose::Zero();
+  theta[2] = 0.5;
+  const std::string pose = pose_to_json(theta);
+  const std::string p =
+      write_text("track.json", R"({"model": {"K": 2, "beta": [0.9, 0.5], "handedness": "left"},
+                        "model_file": "m.json", "frames": [{"name": "frame 1", "pose": )" +
+                                   pose + "}]}");
+  const PoseSequence s = read_pose_sequence(p);
+  ASSERT_EQ(s.poses.size(), 1u);
+  EXPECT_EQ(s.poses[0], theta);
+  ASSERT_TRUE(s.model.has_value());
+  EXPECT_EQ(s.model->K, 2);
+  EXPECT_EQ(s.model->beta, Eigen::Vector2d(0.9, 0.5));
+  EXPECT_EQ(s.model->handedness, Handedness::kLeft);
+  // A bare array, and a manifest with a pose file beside it: no model.
+  write_text("p1.json", pose);
+  const std::string m =
+      write_text("manifest.json", R"({"frames": [{"depth": "d.png", "pose": "p1.json"}]})");
+  const PoseSequence fromfile = read_pose_sequence(m);
+  EXPECT_FALSE(fromfile.model.has_value());
+  ASSERT_EQ(fromfile.poses.size(), 1u);
+  EXPECT_EQ(fromfile.poses[0], theta);
+  EXPECT_FALSE(read_pose_sequence(write_text("a.json", "[{\"pose\": " + pose + "}]")).model);
+  const std::string absent =
+      write_text("absent.json", R"({"frames": [{"pose": "p1.json"}, {"pose": "nowhere.json"}]})");
+  expect_error([&] { read_pose_sequence(absent); }, (dir_ / "nowhere.json").string(),
+               {"frame 2 of " + absent});
+  const std::string bad = write_text(
+      "bad.json", R"({"model": {"K": 2, "beta": [0.9]}, "frames": [{"pose": "p1.json"}]})");
+  expect_error([&] { read_pose_sequence(bad); }, bad + ", \"model\"", {"\"beta\" has 1 entries"});
+  const std::string none = write_text("none.json", R"({"frames": [{"name": "frame 1"}]})");
+  expect_error([&] { read_pose_sequence(none); }, none + ", frame 1", {"has no \"pose\""});
+}
+
 // A negative vertex index is out of range as much as one past the end.
 TEST_F(IoFormats, MeshWithANegativeIndexIsRefused) {
   Eigen::Matrix3Xf V = Eigen::Matrix3Xf::Zero(3, 3);

@@ -265,6 +265,24 @@ TEST_F(IoJoints, NyuSelectionHeaderSkipAndZeroDepth) {
   for (int k = 0; k < 14; ++k) EXPECT_EQ(m.visible(1, k), k != 9) << k;
 }
 
+// A camera per frame: each line is unprojected with its own frame's intrinsics, and a count
+// that is not the lines' is refused, naming both.
+TEST_F(IoJoints, NyuCameraPerFrame) {
+  Intrinsics a = nyu_kinect_intrinsics(), b = a;
+  b.fx = 2 * a.fx;
+  b.cx = 300;
+  const std::vector<Intrinsics> cameras = {a, b};
+  const MarkerTrack m = parse_nyu_uvd_csv(nyu_row() + nyu_row(), "n.csv", cameras);
+  ASSERT_EQ(m.num_frames(), 2);
+  EXPECT_NEAR((m.positions[0].col(0) - a.unproject(300, 200, 0.7)).norm(), 0.0, 1e-15);
+  EXPECT_NEAR((m.positions[1].col(0) - b.unproject(300, 200, 0.7)).norm(), 0.0, 1e-15);
+  EXPECT_GT((m.positions[0].col(0) - m.positions[1].col(0)).norm(), 1e-3);
+  expect_error([&] { parse_nyu_uvd_csv(nyu_row(), "n.csv", cameras); }, "n.csv",
+               {"1 frames of joints but 2 cameras"});
+  expect_error([&] { parse_nyu_uvd_csv(nyu_row() + nyu_row() + nyu_row(), "n.csv", cameras); },
+               "n.csv", {"3 frames of joints but 2 cameras"});
+}
+
 TEST_F(IoJoints, NyuErrors) {
   const Intrinsics K = nyu_kinect_intrinsics();
   expect_error([&] { load_nyu_uvd_csv(path("absent.csv"), K); }, path("absent.csv"),
