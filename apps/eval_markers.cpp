@@ -31,10 +31,23 @@ struct EvalMarkersArgs {
   double unit = 0.001;
   bool y_up = false, nan_invisible = false;
   int skip_columns = 0;
-  std::vector<int> select;
+  std::string select;  // 0-based joint indices, comma separated; empty: all
   double fraction = 0.05;
   TrackerOptions tracker;
 };
+
+// "0,3,6" as joint indices: whole numbers 0 or more, no entry empty (an empty --select would
+// otherwise read as joint 0 alone, and "0,,3" drop its gap without a word).
+std::vector<int> joint_selection(const std::string& text) {
+  std::vector<int> joints;
+  for (const double v : parse_number_list(text, "--select")) {
+    if (!(v >= 0 && v <= 1000000 && v == std::floor(v)))
+      throw Error("--select", "a joint index is a whole number 0 or more, got " +
+                                  format_number_list(std::span<const double>(&v, 1)));
+    joints.push_back(static_cast<int>(v));
+  }
+  return joints;
+}
 
 void run_eval_markers(const EvalMarkersArgs& a) {
   namespace fs = std::filesystem;
@@ -52,7 +65,7 @@ void run_eval_markers(const EvalMarkersArgs& a) {
   MarkerTrack gt;
   if (a.format == "nyu-uvd") {
     NyuUvdOptions o;
-    o.joints = a.select;
+    if (!a.select.empty()) o.joints = joint_selection(a.select);
     o.skip_columns = a.skip_columns;
     o.nan_is_invisible = a.nan_invisible;
     // Each line in its own frame's pixels: a manifest may give frames intrinsics of their own.
@@ -65,7 +78,7 @@ void run_eval_markers(const EvalMarkersArgs& a) {
     o.y_up = a.y_up;
     o.skip_columns = a.skip_columns;
     o.nan_is_invisible = a.nan_invisible;
-    o.joints = a.select;
+    if (!a.select.empty()) o.joints = joint_selection(a.select);
     gt = load_joints_text(a.joints, o);
   }
   if (gt.num_frames() != static_cast<int>(set.frames.size()))
@@ -202,10 +215,21 @@ void add_eval_markers_subcommand(CLI::App& eval) {
       ->capture_default_str();
   c->add_flag("--y-up", a->y_up, "text format: the file's y axis points up");
   c->add_option("--skip-columns", a->skip_columns, "leading columns per line to ignore")
+      ->check(CLI::Range(0, 1000000))
       ->capture_default_str();
   c->add_flag("--nan-invisible", a->nan_invisible, "NaN joints are not visible (else an error)");
   c->add_option("--select", a->select, "0-based joint indices to keep (e.g. 0,3,6)")
-      ->delimiter(',');
+      ->type_name("LIST")
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            try {
+              joint_selection(text);
+            } catch (const Error& e) {
+              return e.problem();
+            }
+            return {};
+          },
+          ""));
   c->add_option("--poses", a->poses, "poses.json from glove track (default: track the frames here)")
       ->check(kNonEmptyPath);
   c->add_option("--model", a->model,

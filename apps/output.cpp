@@ -82,18 +82,21 @@ void require_utf8_inputs(const std::vector<std::string>& inputs) {
     if (!in.empty()) require_utf8_path(in, "an input's path");
 }
 
-// An output file and the temporary it is written through ("<name>.tmp", io/file.h) may be absent,
-// regular files or symbolic links (the rename replaces the link). A folder, a device or a FIFO
-// there would only fail the write after the work, so it is refused now.
+// An output file may be absent, a regular file or a symbolic link (the rename replaces the link);
+// the temporary it is written through ("<name>.tmp", io/file.h) absent or a regular file (the
+// writer creates it exclusively and never follows a link there). Anything else would only fail
+// the write after the work, so it is refused now.
 void require_regular_or_absent(const std::string& path, const std::string& advice) {
   namespace fs = std::filesystem;
   for (const std::string& p : {path, path + ".tmp"}) {
     std::error_code ec;
     const fs::file_status st = fs::symlink_status(p, ec);
-    if (!ec && fs::exists(st) && !fs::is_regular_file(st) && !fs::is_symlink(st))
-      throw Error(p, std::string(p == path ? "is in the way of an output file"
-                                           : "is in the way of an output's temporary file") +
-                         " (not a regular file); " + advice);
+    const bool temporary = p != path;
+    if (!ec && fs::exists(st) && !fs::is_regular_file(st) && (temporary || !fs::is_symlink(st)))
+      throw Error(p, std::string(temporary ? "is in the way of an output's temporary file"
+                                           : "is in the way of an output file") +
+                         (fs::is_symlink(st) ? " (a symbolic link)" : " (not a regular file)") +
+                         "; " + advice);
   }
 }
 
@@ -268,7 +271,9 @@ void remove_stale_frame_outputs(const std::string& dir,
   std::vector<fs::path> stale;
   for (const fs::directory_entry& e : fs::directory_iterator(dir.empty() ? "." : dir, ec)) {
     const std::string name = e.path().filename().string();
-    if (!e.is_regular_file(ec) || keep.count(name) || !is_family(name)) continue;
+    // Its own error code: a dangling link in the folder is no output of ours, not a listing error.
+    std::error_code entry_ec;
+    if (!e.is_regular_file(entry_ec) || keep.count(name) || !is_family(name)) continue;
     if (const auto id = file_id(e.path().string()); id && input_ids.count(*id)) continue;
     stale.push_back(e.path());
   }

@@ -33,7 +33,12 @@ struct PriorArgs {
 // poses.csv: one pose per line, 28 numbers in θ order (metres, degrees), comma separated; an
 // optional header line of parameter names; '#' starts a comment line.
 std::vector<Pose> read_pose_csv(const std::string& path) {
-  std::istringstream in(read_file(path));  // refuses folders, devices and FIFOs by name
+  const std::string text = read_file(path);  // refuses folders, devices and FIFOs by name
+  // A spreadsheet or an image given by mistake: said as such, not as a first cell's bytes.
+  if (text.starts_with("\x89PNG\r\n\x1a\n")) throw Error(path, "is a PNG image, not a pose CSV");
+  if (text.find('\0') != std::string::npos)
+    throw Error(path, "is not a pose CSV (it holds binary data, not text)");
+  std::istringstream in(text);
   std::vector<Pose> poses;
   std::string line;
   int lineno = 0;

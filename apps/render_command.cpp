@@ -4,11 +4,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <vector>
 
 #include "apps/commands.h"
 #include "apps/output.h"
 #include "common/error.h"
 #include "io/depth_io.h"
+#include "io/frame_manifest.h"
 #include "io/intrinsics_io.h"
 #include "io/mesh_io.h"
 #include "io/pose_io.h"
@@ -39,8 +41,27 @@ void run_render(const RenderArgs& a) {
     if (z < kBackgroundDepth) ++hits, z_near = std::min(z_near, z), z_far = std::max(z_far, z);
   // An all-background depth.png is a file every other command refuses as an empty frame.
   if (hits == 0)
-    throw Error(a.pose, "the posed hand is not in view of the camera of " + a.intrinsics +
-                            " (behind it or outside the image): nothing written");
+    throw Error(a.pose,
+                "the posed hand is not in view of the camera of " + a.intrinsics +
+                    " (behind it, outside the image, or nearer than " +
+                    std::to_string(static_cast<int>(std::lround(100 * renderer.near_plane()))) +
+                    " cm): nothing written");
+  // Nor is a hand where no depth camera sees one: the loaders take it for a wrong depth_unit.
+  {
+    std::vector<float> z;
+    for (float d : depth.depth)
+      if (d < kBackgroundDepth) z.push_back(d);
+    const size_t k = z.size() / 100;  // as the loaders measure a frame without a mask
+    std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(k), z.end());
+    if (z[k] < kNearestHandM || z[k] > kFarthestHandM) {
+      char what[200];
+      std::snprintf(what, sizeof what,
+                    "the posed hand lies %.3g m from the camera, where no depth camera sees a hand "
+                    "(%.2g to %.0f m) and no command reads a frame; nothing written",
+                    z[k], kNearestHandM, kFarthestHandM);
+      throw Error(a.pose, what);
+    }
+  }
   // Counts of depth_unit in 16 bits: the hand's depths must neither round to 0 (read back as no
   // measurement) nor pass 65535 units (clamped).
   if (std::round(z_near / K.depth_unit) < 1 || z_far / K.depth_unit > 65535) {
@@ -74,10 +95,17 @@ void add_render_command(CLI::App& app) {
   c->add_option("--beta", a->beta, "shape coefficients, comma separated (default beta_mean)")
       ->check(CLI::Validator(
           [](std::string& text) -> std::string {
-            return text.empty() ? "a list of numbers, not \"\" (leave --beta out for beta_mean)"
-                                : "";
+            if (text.empty()) return "a list of numbers, not \"\" (leave --beta out for beta_mean)";
+            // The list itself here (exit 105, as for other option values); what depends on --K
+            // (the count, the range of each beta_k) when the command runs.
+            try {
+              parse_number_list(text, "--beta");
+            } catch (const Error& e) {
+              return e.problem();
+            }
+            return {};
           },
-          ""));
+          "LIST"));
   c->add_option("--K", a->K, "shape basis size")
       ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();

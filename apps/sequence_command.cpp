@@ -44,7 +44,8 @@ void clear_old_frames(const std::string& dir, int frames, bool remove) {
   const bool ours = fs::exists(fs::path(dir) / kSubjectFile, ec);
   for (const fs::directory_entry& e : fs::directory_iterator(dir, ec)) {
     const std::string name = e.path().filename().string();
-    if (!e.is_directory(ec) || !all_digits(name)) continue;
+    std::error_code entry_ec;  // a dangling link here is not a folder, and no listing error
+    if (!e.is_directory(entry_ec) || !all_digits(name)) continue;
     if (!ours)
       throw Error(dir, "holds frame folders (" + name +
                            "/) that glove synth-sequence did not write; choose an empty --out");

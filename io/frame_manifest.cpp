@@ -8,7 +8,9 @@
 #include <filesystem>
 #include <map>
 #include <set>
+#include <string_view>
 #include <tuple>
+#include <unordered_map>
 #include <utility>
 
 #include "common/error.h"
@@ -48,9 +50,7 @@ struct FrameSpec {
 // A wrong depth_unit (1 for millimetre data: the hand at 400 m) would fail much later as "no hand
 // pixels", or fit a hand metres away. The hand's distance (the masked pixels' median depth, or
 // without a mask the nearest percent of all measured pixels, where segmentation looks) must be
-// one a depth camera sees a hand at.
-constexpr double kNearestHandM = 0.05, kFarthestHandM = 8.0;  // within the pose's ±10 m
-
+// one a depth camera sees a hand at (kNearestHandM..kFarthestHandM, frame_manifest.h).
 void check_hand_distance(const LoadedFrame& f, const FrameSpec& s, const std::string& source) {
   std::vector<float> z;
   for (size_t i = 0; i < f.depth.depth.size(); ++i)
@@ -88,6 +88,26 @@ class DepthFiles {
  private:
   std::map<std::pair<dev_t, ino_t>, std::string> seen_;  // (device, inode) -> frame name
 };
+
+// A copied frame (a folder copied twice, one file saved under two names) is another file, so
+// DepthFiles does not see it, and it weighs twice in the fit. A sensor never repeats a frame
+// pixel for pixel; a renderer may, so it is a notice, not an error.
+void note_identical_frames(FrameSet& set) {
+  std::unordered_map<size_t, size_t> first_with_hash;
+  for (size_t i = 0; i < set.frames.size(); ++i) {
+    const std::vector<float>& d = set.frames[i].depth.depth;
+    const size_t h = std::hash<std::string_view>{}(
+        std::string_view(reinterpret_cast<const char*>(d.data()), d.size() * sizeof(float)));
+    const auto [it, added] = first_with_hash.emplace(h, i);
+    if (added) continue;
+    const LoadedFrame& a = set.frames[it->second];
+    const LoadedFrame& b = set.frames[i];
+    if (a.depth.width == b.depth.width && a.depth.height == b.depth.height &&
+        a.depth.depth == b.depth.depth)
+      set.notices.push_back(b.name + "'s depth image is " + a.name +
+                            "'s, pixel for pixel: a copied frame? It counts twice in a fit");
+  }
+}
 
 LoadedFrame load_frame(const FrameSpec& s, const std::string& source) {
   LoadedFrame f;
@@ -315,7 +335,15 @@ FrameSet load_frame_manifest(const std::string& path) {
     depth_files.check(s, path);
     set.frames.push_back(load_frame(s, path));
   }
+  note_identical_frames(set);
   return set;
+}
+
+// A link there that leads nowhere (dangling, or a loop) is not a missing file: said as such.
+void require_reachable(const std::string& path) {
+  std::error_code ec;
+  if (fs::is_symlink(fs::symlink_status(path, ec)) && !fs::exists(path, ec))
+    throw Error(path, "is there but cannot be reached (a broken link?)");
 }
 
 FrameSet load_frame_folder(const std::string& dir) {
@@ -323,6 +351,7 @@ FrameSet load_frame_folder(const std::string& dir) {
   const fs::path root(dir);
   const std::string intrinsics_path = (root / "intrinsics.json").string();
   std::error_code ec;
+  require_reachable(intrinsics_path);
   if (!fs::exists(intrinsics_path, ec))
     throw Error(intrinsics_path,
                 "missing: a frame folder needs intrinsics.json beside its "
@@ -386,6 +415,7 @@ FrameSet load_frame_folder(const std::string& dir) {
     s.camera = camera;
     s.intrinsics_path = intrinsics_path;
     s.depth_path = (sub / "depth.png").string();
+    require_reachable(s.depth_path);
     if (!fs::exists(s.depth_path, ec))
       throw Error(s.depth_path, "missing: every numbered frame folder needs a depth.png" +
                                     case_hint(s.depth_path));
@@ -413,6 +443,7 @@ FrameSet load_frame_folder(const std::string& dir) {
     depth_files.check(s, dir);
     set.frames.push_back(load_frame(s, dir));
   }
+  note_identical_frames(set);
   return set;
 }
 

@@ -53,6 +53,11 @@ FrameSet load_frame_folder(const std::string& dir);
 // A folder if `path` is a directory, else a manifest.
 FrameSet load_frames(const std::string& path);
 
+// The distances a depth camera sees a hand at: a frame whose hand (the mask's median depth, or
+// without a mask the nearest percent of its depths) lies outside them is refused by the loaders,
+// since a wrong depth_unit is the likelier cause (within the pose's ±10 m).
+inline constexpr double kNearestHandM = 0.05, kFarthestHandM = 8.0;
+
 // The hand every frame of `set` shows: one shape, or one track, is one hand's. Throws
 // glove::Error naming set.source and the first frame whose intrinsics name the other hand;
 // `advice` ends the message ("calibrate one hand at a time").

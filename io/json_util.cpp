@@ -12,13 +12,10 @@
 
 namespace glove::json_util {
 
-namespace {
-
-// Bytes from 0x80 up as \xNN: what a message quotes of a file may be a piece of a character.
-std::string escape_non_ascii(const std::string& s) {
+std::string printable(std::string_view s) {
   std::string out;
   for (const unsigned char c : s) {
-    if (c < 0x80) {
+    if (c >= 0x20 && c < 0x7F) {
       out += static_cast<char>(c);
     } else {
       char hex[5];
@@ -28,8 +25,6 @@ std::string escape_non_ascii(const std::string& s) {
   }
   return out;
 }
-
-}  // namespace
 
 nlohmann::json parse(const std::string& text, const std::string& what) {
   // nlohmann keeps the last of repeated keys; a file that names a field twice is ambiguous, so
@@ -67,7 +62,7 @@ nlohmann::json parse(const std::string& text, const std::string& what) {
     if (text.starts_with("\x89PNG\r\n\x1a\n")) throw Error(what, "is a PNG image, not a JSON file");
     if (text.find('\0') != std::string::npos)
       throw Error(what, "is not a JSON file (it holds binary data, not text)");
-    throw Error(what, "invalid JSON: " + escape_non_ascii(msg));
+    throw Error(what, "invalid JSON: " + printable(msg));
   }
   if (repeated)
     throw Error(what, "invalid JSON: the key '" + *repeated + "' appears twice in one object");

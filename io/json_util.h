@@ -3,6 +3,7 @@
 // glove::Error naming the file and the field; and the UTF-8 test the CLI applies to what its
 // JSON outputs will name.
 #include <string>
+#include <string_view>
 
 #include <nlohmann/json.hpp>
 
@@ -11,6 +12,10 @@ namespace glove::json_util {
 // Parses `text`; syntax errors, numbers out of double range (nlohmann rejects 1e400) and a key
 // repeated within one object become glove::Error(what, ...).
 nlohmann::json parse(const std::string& text, const std::string& what);
+
+// `s` as a message may quote it: control bytes (a NUL would end the printed message) and bytes
+// from 0x80 up (a piece of a character, or binary data) as \xNN.
+std::string printable(std::string_view s);
 
 // A finite number (integer or floating point). `field` names it in messages.
 double finite_number(const nlohmann::json& v, const std::string& what, const std::string& field);

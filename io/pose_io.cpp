@@ -179,18 +179,22 @@ std::vector<double> parse_number_list(const std::string& csv, const std::string&
     while (b > a && is_space(csv[b - 1])) --b;
     const int index = static_cast<int>(values.size()) + 1;
     if (a == b)
-      throw Error(what, "entry " + std::to_string(index) + " is empty in \"" + csv + "\"");
+      throw Error(what, "entry " + std::to_string(index) + " is empty in \"" +
+                            json_util::printable(csv) + "\"");
     const std::string entry = csv.substr(a, b - a);
+    std::string quoted = "\"";  // appended piecewise: GCC 12 -Wrestrict misfires on "\"" + s
+    quoted += json_util::printable(entry);
+    quoted += '"';
     double x = 0;
     const char* first = entry.data();
     if (*first == '+') ++first;  // from_chars rejects a leading '+'
     const auto res = std::from_chars(first, entry.data() + entry.size(), x);
     if (res.ec == std::errc::result_out_of_range)
-      throw Error(what, "entry " + std::to_string(index) + " \"" + entry + "\" is out of range");
+      throw Error(what, "entry " + std::to_string(index) + " " + quoted + " is out of range");
     if (res.ec != std::errc() || res.ptr != entry.data() + entry.size())
-      throw Error(what, "entry " + std::to_string(index) + " \"" + entry + "\" is not a number");
+      throw Error(what, "entry " + std::to_string(index) + " " + quoted + " is not a number");
     if (!std::isfinite(x))
-      throw Error(what, "entry " + std::to_string(index) + " \"" + entry + "\" is not finite");
+      throw Error(what, "entry " + std::to_string(index) + " " + quoted + " is not finite");
     values.push_back(x);
     if (end == csv.size()) break;
     start = end + 1;

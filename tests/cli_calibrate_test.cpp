@@ -591,6 +591,19 @@ TEST_F(CliCalibrate, AFolderInTheWayOfATemporaryIsRefusedFirst) {
       << r.err;
   EXPECT_EQ(r.err.find("calibrate: 2 frames"), std::string::npos) << "it calibrated first";
   EXPECT_EQ(slurp(out + "/personalized.json"), finished);
+  // So is a symbolic link there: the writer creates the temporary itself, never through a link.
+  fs::remove(out + "/frame_0.obj.tmp");
+  write_text("target.txt", "the link's target");
+  fs::create_symlink(path("target.txt"), out + "/report.html.tmp");
+  const RunResult l = run(calibrate_args(path("manifest.json"), out));
+  EXPECT_EQ(l.exit_code, 2);
+  EXPECT_NE(l.err.find(out + "/report.html.tmp: is in the way of an output's temporary file (a "
+                             "symbolic link)"),
+            std::string::npos)
+      << l.err;
+  EXPECT_EQ(l.err.find("calibrate: 2 frames"), std::string::npos) << "it calibrated first";
+  EXPECT_EQ(slurp(path("target.txt")), "the link's target");
+  EXPECT_EQ(slurp(out + "/personalized.json"), finished);
 }
 
 // The per-frame outputs (frame_<i>.ply/.obj, overlay_<i>.png) are checked against every file

@@ -158,6 +158,19 @@ TEST_F(CliCommands, RenderRefusesANonsenseBeta) {
   EXPECT_FALSE(fs::exists(path("out")));
 }
 
+// A --beta that is no list of numbers is an option value error (CLI11's 105), as a bad
+// --step-scales is; what depends on --K (the count, each beta_k's range) exits 2 above.
+TEST_F(CliCommands, RenderRefusesABetaThatIsNoList) {
+  for (const char* beta : {"1,,2", "nan", "1,x"}) {
+    SCOPED_TRACE(beta);
+    const RunResult r =
+        run(render_args(path("pose.json"), path("cam.json"), std::string("--beta=") + beta));
+    EXPECT_EQ(r.exit_code, 105) << r.err;
+    EXPECT_NE(r.err.find("--beta"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(path("out")));
+  }
+}
+
 // A hand behind the camera renders nothing: an all-background depth.png would be a file every
 // other command refuses as an empty frame, so none is written.
 TEST_F(CliCommands, RenderRefusesAHandOutOfView) {
@@ -166,6 +179,23 @@ TEST_F(CliCommands, RenderRefusesAHandOutOfView) {
   expect_failure(r, path("behind.json"));
   EXPECT_NE(r.err.find("not in view"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("out")));
+  // Nearer than the renderer's near plane: culled, and said so.
+  write_pose_json(path("touching.json"), rest_pose(0, 0, 0.005));
+  const RunResult t = run(render_args(path("touching.json"), path("cam.json")));
+  expect_failure(t, path("touching.json"));
+  EXPECT_NE(t.err.find("nearer than 1 cm"), std::string::npos) << t.err;
+  // In view, but where no depth camera sees a hand (9.5 m; 4 cm): a frame the loaders refuse.
+  Intrinsics tele;  // a long lens, so that the hand at 9.5 m still covers pixels
+  tele.width = 64, tele.height = 48, tele.fx = tele.fy = 3000, tele.cx = 31.5, tele.cy = 23.5;
+  write_intrinsics_json(path("tele.json"), tele);
+  for (const auto& [z, cam] : {std::pair{9.5, "tele.json"}, std::pair{0.04, "cam.json"}}) {
+    write_pose_json(path("far.json"), rest_pose(0, 0, z));
+    const RunResult f = run(render_args(path("far.json"), path(cam)));
+    expect_failure(f, path("far.json"));
+    EXPECT_NE(f.err.find("where no depth camera sees a hand (0.05 to 8 m)"), std::string::npos)
+        << f.err;
+    EXPECT_FALSE(fs::exists(path("out")));
+  }
 }
 
 // A depth unit in which the hand's depths (about 0.5 m here) round to 0 or pass 65535 counts would
@@ -281,6 +311,23 @@ TEST_F(CliCommands, PriorFitReadsCrlfAndRefusesImpossibleAngles) {
             std::string::npos)
       << r.err;
   EXPECT_FALSE(fs::exists(path("q.json")));
+}
+
+// A binary file given by mistake is said to be one: its first cell's bytes, a NUL among them,
+// would cut the printed message short.
+TEST_F(CliCommands, PriorFitRefusesABinaryFile) {
+  write_text("sheet.xlsx", std::string("PK\x03\x04\x14\x00\x06\x00rest\n", 13));
+  RunResult r =
+      run("prior fit --poses '" + path("sheet.xlsx") + "' --out '" + path("p.json") + "'");
+  expect_failure(r, path("sheet.xlsx") + ": is not a pose CSV (it holds binary data, not text)");
+  write_text("img.png", "\x89PNG\r\n\x1a\nrest");
+  r = run("prior fit --poses '" + path("img.png") + "' --out '" + path("p.json") + "'");
+  expect_failure(r, path("img.png") + ": is a PNG image, not a pose CSV");
+  // A control byte in a cell is quoted as \xNN.
+  write_text("tab.csv", "0\x01,0\n");
+  r = run("prior fit --poses '" + path("tab.csv") + "' --out '" + path("p.json") + "'");
+  expect_failure(r, "entry 1 \"0\\x01\" is not a number");
+  EXPECT_FALSE(fs::exists(path("p.json")));
 }
 
 // A header names the columns; columns are read in θ order, so a header in another order is

@@ -293,6 +293,40 @@ TEST_F(CliTrack, RefusesASequenceOfBothHands) {
   EXPECT_FALSE(fs::exists(path("mk")));
 }
 
+// --select and --skip-columns are option values, checked as such (CLI11's 105): an empty list
+// read as joint 0 alone and "0,,3" dropped its gap before.
+TEST_F(CliTrack, EvalMarkersChecksItsJointOptions) {
+  const std::string base = "eval markers --frames '" + path("seq") + "' --joints '" +
+                           path("joints.txt") + "' --out '" + path("mk") + "' ";
+  for (const char* bad : {"--select ''", "--select 0,,3", "--select ,3", "--select 1.5",
+                          "--select -1", "--skip-columns -1"}) {
+    SCOPED_TRACE(bad);
+    const RunResult r = run(base + bad);
+    EXPECT_EQ(r.exit_code, 105) << r.err;
+    EXPECT_NE(r.err.find(std::string(bad).substr(0, std::string(bad).find(' '))), std::string::npos)
+        << r.err;
+  }
+  EXPECT_FALSE(fs::exists(path("mk")));
+}
+
+// A dangling symbolic link in --out is no output of these commands: it neither fails the run
+// after the work (it did, when it was the last entry listed) nor goes away.
+TEST_F(CliTrack, ADanglingLinkInTheOutputFolderIsLeftAlone) {
+  for (const char* out : {"trk", "gen"}) {
+    fs::create_directories(path(out));
+    fs::create_symlink(path("nowhere"), path(std::string(out) + "/dangling"));
+  }
+  const RunResult t = run("track --frames '" + path("seq") +
+                          "' --tile 32 --max-iterations 1 --out '" + path("trk") + "'");
+  EXPECT_EQ(t.exit_code, 0) << t.err;
+  EXPECT_TRUE(fs::exists(path("trk/poses.json")));
+  const RunResult g = run("synth-sequence --frames 1 --out '" + path("gen") + "'");
+  EXPECT_EQ(g.exit_code, 0) << g.err;
+  EXPECT_TRUE(fs::exists(path("gen/1/depth.png")));
+  for (const char* out : {"trk", "gen"})
+    EXPECT_TRUE(fs::is_symlink(fs::symlink_status(path(std::string(out) + "/dangling")))) << out;
+}
+
 // --no-noise writes the noise-free frames of the same subject and motion.
 TEST_F(CliTrack, SynthSequenceNoNoiseWritesCleanFrames) {
   const RunResult r =

@@ -342,10 +342,14 @@ TEST_F(IoManifest, LoadsAFolderInNumericOrder) {
   EXPECT_TRUE(set.frames[0].initial_pose);
   EXPECT_FALSE(set.frames[1].initial_pose);
   EXPECT_TRUE(set.frames[2].initial_pose);
-  // Folders 3 to 9 are not there: read as numbered, and said.
-  ASSERT_EQ(set.notices.size(), 1u);
+  // Folders 3 to 9 are not there: read as numbered, and said. Frame 10 is frame 2's depth again
+  // (another file, so no duplicate path): said too, since it would count twice.
+  ASSERT_EQ(set.notices.size(), 2u);
   EXPECT_EQ(set.notices[0], "frame folders 3-9 are missing from " + dir_.string() +
                                 " (3 frames read, numbered 1 to 10)");
+  EXPECT_EQ(set.notices[1],
+            "frame 10's depth image is frame 2's, pixel for pixel: a copied frame? It counts "
+            "twice in a fit");
   fs::remove_all(dir_ / "10");
   EXPECT_TRUE(load_frames(dir_.string()).notices.empty());
   fs::rename(dir_ / "1", dir_ / "3");  // 2, 3: the first frame folder is not 1
@@ -407,6 +411,15 @@ TEST_F(IoManifest, RefusesAmbiguousOrUnreadableInputs) {
   expect_error([&] { load_frame_folder(dir_.string()); }, path("2/mask.png"),
                {"cannot be reached"});
   fs::remove(dir_ / "2" / "mask.png");
+  // The same for the files a folder must have: a dangling link is not "missing".
+  for (const char* f : {"2/depth.png", "intrinsics.json"}) {
+    SCOPED_TRACE(f);
+    fs::rename(path(f), path("moved"));
+    fs::create_symlink(dir_ / "absent", path(f));
+    expect_error([&] { load_frame_folder(dir_.string()); }, path(f), {"cannot be reached"});
+    fs::remove(path(f));
+    fs::rename(path("moved"), path(f));
+  }
   fs::create_directories(dir_ / "1234567890");
   expect_error([&] { load_frame_folder(dir_.string()); }, path("1234567890"),
                {"more than 9 digits"});
