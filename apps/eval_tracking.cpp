@@ -138,8 +138,9 @@ void add_eval_tracking_subcommand(CLI::App& eval) {
   c->add_option("--subjects", o.subjects, "synthetic subjects")
       ->check(CLI::Range(1, 100))
       ->capture_default_str();
-  c->add_option("--frames", o.frames, "frames per subject")
-      ->check(CLI::Range(2, 100000))
+  // As synth-sequence's: every frame of a subject is made in memory first (~0.5 MB each).
+  c->add_option("--frames", o.frames, "frames per subject (at most 2000)")
+      ->check(CLI::Range(2, 2000))
       ->capture_default_str();
   c->add_option("--seed", o.seed, "random seed")->check(kSeed)->capture_default_str();
   c->add_option("--calibration-frames", o.calibration_frames, "F of the personalization")

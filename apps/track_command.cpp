@@ -54,9 +54,11 @@ std::string frame_table(const TrackingResult& r, const FrameSet& set) {
   char buf[160];
   for (size_t i = 0; i < r.frames.size(); ++i) {
     const TrackedFrame& f = r.frames[i];
-    const char* start = set.frames[i].initial_pose ? "manifest pose"
-                        : f.initialized            ? "initializer"
-                                                   : "previous frame";
+    // Where the kept fit started: a lost frame's re-initialization may have won over its
+    // manifest pose.
+    const char* start = f.initialized                ? "initializer"
+                        : set.frames[i].initial_pose ? "manifest pose"
+                                                     : "previous frame";
     std::string events = f.refined ? "refined" : "";
     if (f.lost) events += std::string(events.empty() ? "" : ", ") + "lost: re-initialized";
     std::snprintf(buf, sizeof buf, "<td>%.4g</td><td>%.3g</td><td>%d</td>", f.golden, f.prior,
@@ -122,14 +124,17 @@ void run_track(const TrackArgs& a) {
   int from_manifest = 0;
   for (size_t i = 1; i < set.frames.size(); ++i)
     from_manifest += set.frames[i].initial_pose ? 1 : 0;
+  const bool all_from_manifest = from_manifest + 1 == static_cast<int>(set.frames.size()) &&
+                                 set.frames.front().initial_pose.has_value();
+  const std::string but_later =
+      ", but " + std::to_string(from_manifest) +
+      (from_manifest == 1 ? " later frame from its" : " later frames from their") +
+      " manifest pose";
   const std::string mode =
-      !o.temporal_coherence ? "every frame on its own"
+      !o.temporal_coherence ? "every frame on its own" + (from_manifest ? but_later : "")
       : from_manifest == 0  ? "temporal coherence"
-      : from_manifest + 1 == static_cast<int>(set.frames.size())
-          ? "every frame from its manifest pose (no temporal coherence)"
-          : "temporal coherence, but " + std::to_string(from_manifest) +
-                (from_manifest == 1 ? " later frame from its" : " later frames from their") +
-                " manifest pose";
+      : all_from_manifest   ? "every frame from its manifest pose (no temporal coherence)"
+                            : "temporal coherence" + but_later;
   // Every frame is prepared once before the first is tracked, so a frame without a usable hand
   // fails the run at once, not minutes in; a manifest pose must touch its frame's hand.
   check_tracking_inputs(model, beta, set.frames, o, set.source);

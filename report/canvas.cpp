@@ -117,6 +117,8 @@ std::vector<double> nice_ticks(double lo, double hi, int target) {
   if (!(std::isfinite(lo) && std::isfinite(hi)) || hi < lo) return ticks;
   if (hi == lo) return {lo};
   const double raw = (hi - lo) / std::max(target, 1);
+  // A span that overflows (finite ends near ±1e308) or underflows has no step to count in.
+  if (!std::isfinite(raw) || !(raw > 0)) return {lo, hi};
   const double mag = std::pow(10.0, std::floor(std::log10(raw)));
   double step = mag;
   for (double m : {1.0, 2.0, 2.5, 5.0, 10.0}) {
@@ -125,7 +127,7 @@ std::vector<double> nice_ticks(double lo, double hi, int target) {
   }
   // Ticks are integer multiples of the step, so none carries a summed rounding error.
   const double first = std::ceil(lo / step - 1e-9);
-  for (int i = 0;; ++i) {
+  for (int i = 0; i < 100; ++i) {  // about `target`; the bound guards a step lost in rounding
     const double t = (first + i) * step;
     if (t > hi + 1e-9 * step) break;
     ticks.push_back(std::abs(t) < 1e-12 * step ? 0.0 : t);

@@ -165,8 +165,10 @@ void write_vertex_heatmap_png(const std::string& path, const HandModel& model,
     wmax = std::max(wmax, px.maxCoeff() - px.minCoeff());
     hmax = std::max(hmax, py.maxCoeff() - py.minCoeff());
   }
+  // Views at most 440 px a side: the height sets the scale unless the hand is so broad that its
+  // width would pass 440 px (a spread hand seen from the side), which then sets it.
   const int view_h = 440;
-  const double scale = (view_h - 24) / hmax;
+  const double scale = std::min((view_h - 24) / hmax, (440 - 24) / std::max(wmax, 1e-9));
   const int view_w = std::clamp(int(std::ceil(wmax * scale)) + 24, 200, 440);
 
   const double largest =

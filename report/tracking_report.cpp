@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "common/error.h"
 #include "io/file.h"
 #include "report/html_report.h"
 
@@ -39,7 +40,9 @@ Series marker_curve_series(const std::string& label, const std::vector<double>& 
 std::vector<std::string> write_tracking_report(const std::string& dir,
                                                const TrackingExperimentResult& r,
                                                const nlohmann::json& metrics) {
-  std::filesystem::create_directories(dir);
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw Error(dir, "cannot create the folder: " + ec.message());
   std::vector<std::string> written;
   LinePlot curves;
   curves.title = "Marker localization (paper Fig. 8)";

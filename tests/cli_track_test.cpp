@@ -385,6 +385,20 @@ TEST_F(CliTrack, SaysWhichFramesStartFromTheManifest) {
     EXPECT_EQ(poses[f]["from_manifest_pose"].get<bool>(), f == 0 || f == 2) << f;
   EXPECT_NE(slurp(path("trk/report.html")).find("1 later frame from its manifest pose"),
             std::string::npos);
+  // Frames on their own (S1) say so too: a later frame still starts from its manifest pose
+  // (two frames, both with a pose: no initializer runs).
+  const nlohmann::json two = {
+      {"intrinsics", path("seq/intrinsics.json")},
+      {"frames",
+       {{{"depth", path("seq/1/depth.png")}, {"pose", path("seq/1/pose.json")}},
+        {{"depth", path("seq/3/depth.png")}, {"pose", path("seq/3/pose.json")}}}}};
+  std::ofstream(path("two.json")) << two.dump();
+  const RunResult i =
+      run("track --frames '" + path("two.json") +
+          "' --independent --tile 32 --max-iterations 1 --out '" + path("ind") + "'");
+  ASSERT_EQ(i.exit_code, 0) << i.err;
+  EXPECT_EQ(nlohmann::json::parse(slurp(path("ind/summary.json")))["mode"],
+            "every frame on its own, but 1 later frame from its manifest pose");
 }
 
 // `glove eval tracking` at its smallest: the personalization may use every frame of the track

@@ -5,15 +5,18 @@
 #include <cairo.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "calibrate/calibrator.h"
 #include "calibrate/synthetic.h"
 #include "common/error.h"
 #include "io/file.h"
+#include "report/canvas.h"
 #include "report/heatmap.h"
 #include "report/html_report.h"
 #include "report/overlay.h"
@@ -237,6 +240,21 @@ std::pair<long, long> dark_and_red_pixels(const fs::path& path) {
 
 // The heat map colours the hand by the error: all zero is Turbo's dark end, all at vmax its red
 // end (the colour bar and the text, the same in both, cancel in the difference).
+// Axis ticks: multiples of a 1-2-2.5-5 step within the range; a span that overflows a double
+// (finite ends near ±1e308) gives its two ends instead of ticks without end.
+TEST(Report, NiceTicksStayFewAndFinite) {
+  using report_detail::nice_ticks;
+  const std::vector<double> unit = nice_ticks(0, 1, 5);
+  ASSERT_EQ(unit.size(), 6u);
+  for (int i = 0; i < 6; ++i) EXPECT_NEAR(unit[i], 0.2 * i, 1e-15) << i;
+  EXPECT_EQ(nice_ticks(3, 3), (std::vector<double>{3}));
+  EXPECT_TRUE(nice_ticks(1, 0).empty());
+  EXPECT_EQ(nice_ticks(-1.7e308, 1.7e308, 5), (std::vector<double>{-1.7e308, 1.7e308}));
+  const std::vector<double> tiny = nice_ticks(1, std::nextafter(1.0, 2.0), 5);
+  EXPECT_FALSE(tiny.empty());
+  EXPECT_LE(tiny.size(), 100u);
+}
+
 TEST(Report, HeatmapColoursTheHandByItsError) {
   const fs::path dir = temp_dir("heat_colours");
   fs::create_directories(dir);

@@ -41,7 +41,10 @@ struct TrackerOptions {
   // lost_factor × the median of the last `lost_window` kept frames, and above lost_floor.
   // Then the initializer re-seeds the frame. lost_factor <= 0 turns re-initialization off.
   double lost_factor = 4.0;
-  double lost_floor = 2e-5;  // ≈ a 5 % silhouette mismatch at √τ = 10 cm
+  // E_gold is a mean over the tile's pixels and a wrong silhouette pixel costs τ = 0.01 m²:
+  // 2e-5 is 0.2 % of the tile's pixels wrong, about 1 % of the hand's where it covers a quarter
+  // of the tile (the synthetic sequences' frames sit at 4-7e-5 with the true shape: noise).
+  double lost_floor = 2e-5;
   int lost_window = 15;
   // Suspect track, checked before the lost test: E_gold above refine_factor × the median of the
   // last `lost_window` kept frames and above lost_floor. Then refine_pose (calibrate/pose_init.h,
