@@ -259,7 +259,9 @@ TEST_F(CliEval, WarnsWhenTheOtherHandFitsBetter) {
           "' --restarts 1 --tile 32");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.err.find("handedness check"), std::string::npos) << r.err;
-  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("hand's model fits"), std::string::npos) << r.err;
+  // (Frame 2 is frame 1's depth copied, which the loader notes.)
+  EXPECT_NE(r.err.find("warning: frame 2's depth image is frame 1's"), std::string::npos) << r.err;
 
   r = run("eval real --frames '" + path("left_manifest.json") +
           "' --K 2 --tile 64 --max-iterations 1 --init-restarts 1 --polish-rounds 0 --no-reinit "
