@@ -1,6 +1,7 @@
 // glove: hand shape personalization from depth images (Tan et al., CVPR 2016).
 #include <cstdio>
 #include <exception>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -72,6 +73,11 @@ int main(int argc, char** argv) {
   } catch (const glove::Error& e) {
     std::fprintf(stderr, "glove: error: %s\n", e.what());
     return 2;
+  } catch (const std::bad_alloc&) {
+    std::fprintf(stderr,
+                 "glove: error: out of memory (frames larger or more numerous than this machine "
+                 "holds, or a --tile too large for them?)\n");
+    return 3;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "glove: error: %s\n", e.what());
     return 3;

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <new>
 #include <set>
 #include <string_view>
 #include <tuple>
@@ -210,6 +211,24 @@ std::string case_hint(const fs::path& file) {
                          file.filename().string() + ")";
 }
 
+// Every frame is held at full resolution until the work: a set larger than the machine's memory
+// fails on the frame that crosses it, named with what was held before it.
+LoadedFrame load_frame_held(const FrameSpec& s, const std::string& source, const FrameSet& held) {
+  try {
+    return load_frame(s, source);
+  } catch (const std::bad_alloc&) {
+    size_t bytes = 0;
+    for (const LoadedFrame& f : held.frames)
+      bytes += f.depth.depth.size() * sizeof(float) + (f.mask ? f.mask->label.size() : 0);
+    char msg[200];
+    std::snprintf(msg, sizeof msg,
+                  "out of memory reading it, with %zu frames (%.0f MB) held before it: more or "
+                  "larger frames than this machine holds",
+                  held.frames.size(), bytes / 1e6);
+    throw Error(s.depth_path, std::string(msg) + " (" + s.where + " of " + source + ")");
+  }
+}
+
 }  // namespace
 
 FrameSet load_frame_manifest(const std::string& path) {
@@ -333,7 +352,7 @@ FrameSet load_frame_manifest(const std::string& path) {
     if (!names.insert(s.name).second)
       throw Error(path, s.where + ": the name \"" + s.name + "\" is another frame's too");
     depth_files.check(s, path);
-    set.frames.push_back(load_frame(s, path));
+    set.frames.push_back(load_frame_held(s, path, set));
   }
   note_identical_frames(set);
   return set;
@@ -441,7 +460,7 @@ FrameSet load_frame_folder(const std::string& dir) {
                                 " is not read (file names are case-sensitive: " + name + "); " +
                                 instead);
     depth_files.check(s, dir);
-    set.frames.push_back(load_frame(s, dir));
+    set.frames.push_back(load_frame_held(s, dir, set));
   }
   note_identical_frames(set);
   return set;

@@ -412,6 +412,40 @@ TEST_F(CliCommands, PriorFitRefusesAMalformedCsv) {
   EXPECT_FALSE(fs::exists(path("q.json")));
 }
 
+// Every frame is held at full resolution until the work, so a frame set larger than memory
+// fails while it is read: on the frame that crosses the limit, named, with what was held
+// before it (it was a nameless std::bad_alloc). 8 frames of 4096² under a 450 MB address
+// space; the sanitizers reserve far more address space than that, so not under them.
+TEST_F(CliCommands, AFrameSetLargerThanMemoryNamesTheFrame) {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  GTEST_SKIP() << "ulimit -v and a sanitizer's shadow memory do not mix";
+#else
+  Intrinsics K;
+  K.width = K.height = 4096;
+  K.fx = K.fy = 3000;
+  K.cx = K.cy = 2047.5;
+  write_intrinsics_json(path("big.json"), K);
+  DepthImage d(K.width, K.height);
+  std::fill(d.depth.begin(), d.depth.end(), 0.5f);
+  write_depth_png_mm(path("d0.png"), d);
+  nlohmann::json m = {{"intrinsics", "big.json"}, {"frames", nlohmann::json::array()}};
+  for (int i = 0; i < 8; ++i) {
+    const std::string name = "d" + std::to_string(i) + ".png";
+    if (i > 0) fs::copy_file(path("d0.png"), path(name));
+    m["frames"].push_back({{"depth", name}});
+  }
+  std::ofstream(path("many.json")) << m.dump();
+  const RunResult r = testing_cli::run_glove(
+      "calibrate --frames '" + path("many.json") + "' --out '" + path("o") + "'", path("stdout"),
+      path("stderr"), dir_.string(), "ulimit -v 450000 && ");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("out of memory reading it, with "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(" (frames["), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("of " + path("many.json") + ")"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("o")));
+#endif
+}
+
 // Every command's help shows each flag as it is typed and each default as a value: CLI11's
 // negated-flag form ("!--no-x") printed "--no-oracle{false}".
 TEST_F(CliCommands, HelpOfEveryCommandIsPlain) {
