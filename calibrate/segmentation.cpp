@@ -218,6 +218,25 @@ LabelImage segment_hand(const DepthImage& depth, const Intrinsics& K, const Segm
   }
   rep.hand_pixels = static_cast<int>(
       std::count(mask.label.begin(), mask.label.end(), static_cast<std::uint8_t>(kMaskHand)));
+  // What the cut kept must be a hand's size: a wall with nothing in front of it is one blob,
+  // and the cut keeps a slab of it the wall's height across.
+  double hand_area = 0, hand_width = 0;
+  for (const int i : idx)
+    if (mask.label[i]) hand_area += double(depth.depth[i]) * depth.depth[i] / (K.fx * K.fy);
+  for (size_t b = 0; b < rep.width_profile_m.size(); ++b)
+    if (!rep.wrist_cut || double(b) * o.bin_m <= rep.cut_at_m)
+      hand_width = std::max(hand_width, rep.width_profile_m[b]);
+  if (hand_area > o.max_hand_area_m2 || hand_width > o.max_hand_width_m) {
+    char msg[360];
+    std::snprintf(msg, sizeof msg,
+                  "the nearest depth blob (at %.2f m) is %.0f cm across and covers %.0f cm² "
+                  "after the wrist cut, more than any hand (at most %.0f cm and %.0f cm²): a "
+                  "wall, a table or a body with no hand in front of it, or a hand touching one; "
+                  "give the frame a mask",
+                  z0, hand_width * 100, hand_area * 1e4, o.max_hand_width_m * 100,
+                  o.max_hand_area_m2 * 1e4);
+    throw Error(frame_name, msg);
+  }
   if (report) *report = std::move(rep);
   return mask;
 }

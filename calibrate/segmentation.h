@@ -34,6 +34,11 @@ struct SegmentationOptions {
   // A blob covering less surface than this (a hand is ≈ 100-150 cm²) is not the hand but
   // something small in front of it: it is dropped and the seed taken again behind it.
   double min_blob_area_m2 = 0.003;
+  // A "hand" covering more surface than this after the wrist cut is none: a wall, a table or a
+  // body with no hand in front of it, or a hand merged with what it touches. Refused (a mask is
+  // needed there) rather than fitted as a slab of wall.
+  double max_hand_area_m2 = 0.06;
+  double max_hand_width_m = 0.30;  // the same for its width across the axis (a spread hand: ~0.22)
   int max_attempts = 8;
   // Wrist cut (all distances along the principal axis, from the fingertip end).
   bool cut_wrist = true;

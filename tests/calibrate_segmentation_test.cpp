@@ -206,6 +206,16 @@ TEST(Segmentation, EmptyFrameIsAnErrorNamingTheFrame) {
                                 {"outside the segmentation's 0.1-4 m", "give a mask"});
 }
 
+// A frame of a flat wall and nothing in front of it: the nearest blob is the wall, which no
+// wrist cut makes a hand (what it keeps is the wall's 0.8 m across). Refused, not segmented.
+TEST(Segmentation, AWallIsNoHand) {
+  const Intrinsics K{320, 240, 287.26, 287.26, 159, 119, 0.001, Handedness::kRight};
+  const DepthImage wall(320, 240, 1.0f);
+  testing_support::expect_error(
+      [&] { segment_hand(wall, K, {}, nullptr, "frame 3"); }, "frame 3",
+      {"covers", "cm² after the wrist cut, more than any hand", "give the frame a mask"});
+}
+
 // A mask that bleeds onto the background by one pixel must not turn the background behind the
 // hand into unknown: the farthest hand depth ignores mask depths beyond a 3 cm gap.
 TEST(FramePreparation, AMaskPixelOnTheBackgroundKeepsItFree) {
