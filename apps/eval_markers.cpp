@@ -131,13 +131,14 @@ void run_eval_markers(const EvalMarkersArgs& a) {
   std::vector<Pose> poses = given.poses;
   double track_seconds = 0;
   if (a.poses.empty()) {
-    check_tracking_inputs(model, beta, set.frames, a.tracker, set.source);
-    const TrackingResult r =
-        track_sequence(model, beta, set.frames, PosePrior::default_prior(), a.tracker,
-                       [](int i, const TrackedFrame& f) {
-                         std::fprintf(stderr, "  track %d: golden %.3g%s\n", i + 1, f.golden,
-                                      f.lost ? " (re-initialized)" : "");
-                       });
+    TrackerOptions to = a.tracker;
+    to.keep_tiles = false;  // only the poses are scored
+    check_tracking_inputs(model, beta, set.frames, to, set.source);
+    const TrackingResult r = track_sequence(
+        model, beta, set.frames, PosePrior::default_prior(), to, [](int i, const TrackedFrame& f) {
+          std::fprintf(stderr, "  track %d: golden %.3g%s\n", i + 1, f.golden,
+                       f.lost ? " (re-initialized)" : "");
+        });
     for (const TrackedFrame& f : r.frames) poses.push_back(f.pose);
     track_seconds = r.seconds;
   }

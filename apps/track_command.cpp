@@ -1,7 +1,9 @@
 // glove track: pose tracking of a depth sequence with a template or personalized model
 // (issue 5, §1; track/tracker.h, docs/track.md).
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <memory>
 
 #include <nlohmann/json.hpp>
@@ -141,13 +143,19 @@ void run_track(const TrackArgs& a) {
   std::fprintf(stderr, "tracking %zu frames of %s with %s (K = %d), %s\n", set.frames.size(),
                set.source.c_str(), a.model == "template" ? "the template" : a.model.c_str(), K,
                mode.c_str());
+  // Only the overlays' frames keep their tiles (each a --tile² of floats and labels).
+  const std::vector<int> overlaid =
+      evenly_spaced_frames(static_cast<int>(set.frames.size()), kOverlays);
+  std::map<int, CalibrationFrame> overlay_tiles;
+  o.keep_tiles = false;
   const TrackingResult r = track_sequence(
       model, beta, set.frames, PosePrior::default_prior(), o, [&](int i, const TrackedFrame& f) {
         std::fprintf(stderr, "  %s: golden %.3g, %d iterations%s%s%s, %.2f s\n", f.name.c_str(),
                      f.golden, f.iterations, f.initialized ? ", initialized" : "",
                      f.refined ? ", refined" : "", f.lost ? ", lost: re-initialized" : "",
                      f.seconds);
-        (void)i;
+        if (std::find(overlaid.begin(), overlaid.end(), i) != overlaid.end())
+          overlay_tiles.emplace(i, f.tile);
       });
   begin_output_dir(a.out, "poses.json");
   remove_stale_frame_outputs(a.out, {{"overlay_", ".png"}}, outputs, inputs);
@@ -200,11 +208,12 @@ void run_track(const TrackArgs& a) {
                      "tile pixel (log scale): a frame far above its neighbours is one the "
                      "track may have lost (docs/track.md).</figcaption></figure>\n"
                      "<h2>Frames</h2>\n";
-  for (const int i : evenly_spaced_frames(static_cast<int>(r.frames.size()), kOverlays)) {
+  for (const int i : overlaid) {
     const TrackedFrame& f = r.frames[i];
+    const CalibrationFrame& tile = overlay_tiles.at(i);
     const std::string name = "overlay_" + std::to_string(i) + ".png";
-    write_frame_overlay_png(a.out + "/" + name, model, f.tile, f.tile.initial_pose, beta, f.pose,
-                            beta, GoldenEnergyOptions{}.truncation, {"start pose", "tracked"});
+    write_frame_overlay_png(a.out + "/" + name, model, tile, tile.initial_pose, beta, f.pose, beta,
+                            GoldenEnergyOptions{}.truncation, {"start pose", "tracked"});
     body += "<figure><img src=\"" + name + "\" alt=\"" + name + "\"><figcaption>" +
             html_escape(f.name) + ": start pose (before) and tracked pose (after)" +
             "</figcaption></figure>\n";

@@ -81,6 +81,18 @@ TEST(Tracker, FollowsASmoothSequenceWithTheTrueShape) {
     EXPECT_GT(r.frames[f].iterations, 0);
   }
   EXPECT_GT(r.frames_per_second(), 0);
+  // Without the tiles kept: the same track, the tiles seen by the callback and dropped after.
+  o.keep_tiles = false;
+  int seen = 0;
+  const TrackingResult lean = track_sequence(
+      model, seq.beta_gt, seq.frames, PosePrior::default_prior(), o,
+      [&](int, const TrackedFrame& f) { seen += f.tile.observed.depth.empty() ? 0 : 1; });
+  EXPECT_EQ(seen, 6);
+  for (size_t f = 0; f < 6; ++f) {
+    EXPECT_EQ(lean.frames[f].pose, r.frames[f].pose) << f;
+    EXPECT_TRUE(lean.frames[f].tile.observed.depth.empty()) << f;
+    EXPECT_EQ(r.frames[f].tile.observed.depth.size(), 64u * 64u) << f;
+  }
 }
 
 // A frame far from the previous pose (the hand jumped): the lost test fires and the

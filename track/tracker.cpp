@@ -158,6 +158,7 @@ TrackingResult track_sequence(const HandModel& model, const Eigen::VectorXd& bet
     r.reinitializations += r.frames.back().lost;
     r.refinements += r.frames.back().refined;
     if (progress) progress(static_cast<int>(i), r.frames.back());
+    if (!options.keep_tiles) r.frames.back().tile = CalibrationFrame{};
   }
   r.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
   return r;

@@ -62,6 +62,10 @@ struct TrackerOptions {
   // The initializer (first frame, re-initialization, S1/S2); default_tracker_init_options().
   PoseInitOptions init = default_tracker_init_options();
   FramePreparationOptions preparation;
+  // track_sequence: keep every frame's tile in its TrackedFrame. false drops each after the
+  // progress callback has seen it (a 2000-frame track at 1024² tiles would hold 8 GiB of them;
+  // glove track copies the few it draws in the callback).
+  bool keep_tiles = true;
 };
 
 struct TrackedFrame {
@@ -122,7 +126,8 @@ void check_tracking_inputs(const HandModel& model, const Eigen::VectorXd& beta,
                            std::span<const LoadedFrame> frames, const TrackerOptions& options,
                            const std::string& source);
 
-// Tracks a sequence with one Tracker. progress (optional) is called after every frame.
+// Tracks a sequence with one Tracker. progress (optional) is called after every frame, with its
+// tile whatever options.keep_tiles says.
 TrackingResult track_sequence(const HandModel& model, const Eigen::VectorXd& beta,
                               std::span<const LoadedFrame> frames, const PosePrior& prior,
                               const TrackerOptions& options = {},
