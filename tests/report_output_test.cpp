@@ -138,15 +138,16 @@ TEST(Report, SyntheticCalibrationReport) {
 
 // The number of pixels of a PNG whose (r, g, b) satisfy `pick`.
 template <class Pick>
-long count_pixels(const fs::path& path, Pick pick) {
+long count_pixels(const fs::path& path, Pick pick, int u_from = 0, int u_to = 1 << 30) {
   cairo_surface_t* s = cairo_image_surface_create_from_png(path.c_str());
   EXPECT_EQ(cairo_surface_status(s), CAIRO_STATUS_SUCCESS);
-  const int w = cairo_image_surface_get_width(s), h = cairo_image_surface_get_height(s);
+  const int h = cairo_image_surface_get_height(s);
+  const int w = std::min(cairo_image_surface_get_width(s), u_to);
   const unsigned char* data = cairo_image_surface_get_data(s);
   const int stride = cairo_image_surface_get_stride(s);
   long n = 0;
   for (int v = 0; v < h; ++v)
-    for (int u = 0; u < w; ++u) {
+    for (int u = u_from; u < w; ++u) {
       const std::uint32_t p = reinterpret_cast<const std::uint32_t*>(data + v * stride)[u];
       n += pick(int((p >> 16) & 255), int((p >> 8) & 255), int(p & 255)) ? 1 : 0;
     }
@@ -238,8 +239,6 @@ std::pair<long, long> dark_and_red_pixels(const fs::path& path) {
           count_pixels(path, [](int r, int, int b) { return r - b >= 60; })};
 }
 
-// The heat map colours the hand by the error: all zero is Turbo's dark end, all at vmax its red
-// end (the colour bar and the text, the same in both, cancel in the difference).
 // Axis ticks: multiples of a 1-2-2.5-5 step within the range; a span that overflows a double
 // (finite ends near ±1e308) gives its two ends instead of ticks without end.
 TEST(Report, NiceTicksStayFewAndFinite) {
@@ -255,6 +254,8 @@ TEST(Report, NiceTicksStayFewAndFinite) {
   EXPECT_LE(tiny.size(), 100u);
 }
 
+// The heat map colours the hand by the error: all zero is Turbo's dark end, all at vmax its red
+// end (the colour bar and the text, the same in both, cancel in the difference).
 TEST(Report, HeatmapColoursTheHandByItsError) {
   const fs::path dir = temp_dir("heat_colours");
   fs::create_directories(dir);
@@ -270,6 +271,33 @@ TEST(Report, HeatmapColoursTheHandByItsError) {
   const auto [dark1, red1] = dark_and_red_pixels(dir / "full.png");
   EXPECT_GT(dark0 - dark1, 5000) << dark0 << " " << dark1;
   EXPECT_GT(red1 - red0, 5000) << red0 << " " << red1;
+  cleanup(dir);
+}
+
+// A hand broader than it is long (short fingers, a broad palm: β_2 = -10, β_5 = +10 SD) is
+// scaled to fit the views' width, not cut at their sides: each view's first and last columns
+// (inside its 12 px margin) hold none of the hand's dark colour.
+TEST(Report, HeatmapFitsABroadHand) {
+  const fs::path dir = temp_dir("heat_broad");
+  fs::create_directories(dir);
+  const HandModel model = HandModel::load_default(5);
+  Eigen::VectorXd beta = model.mean_shape();
+  beta[1] = -10;
+  beta[4] = 10;
+  const Eigen::Index M = rest_vertex_errors(model, beta, beta).size();
+  const fs::path png = dir / "broad.png";
+  write_vertex_heatmap_png(png.string(), model, beta, Eigen::VectorXd::Zero(M), 0.004, "broad");
+  cairo_surface_t* s = cairo_image_surface_create_from_png(png.c_str());
+  const int width = cairo_image_surface_get_width(s);
+  cairo_surface_destroy(s);
+  const int view_w = (width - 140) / 2;  // the canvas: 2 views, 120 px of colour bar, margins
+  const auto dark = [](int r, int g, int b) { return r + g + b < 150; };
+  EXPECT_GT(count_pixels(png, dark), 20000);
+  for (int i = 0; i < 2; ++i) {
+    const int x0 = 10 + i * view_w;
+    EXPECT_EQ(count_pixels(png, dark, x0, x0 + 4), 0) << "view " << i << ", left";
+    EXPECT_EQ(count_pixels(png, dark, x0 + view_w - 4, x0 + view_w), 0) << "view " << i;
+  }
   cleanup(dir);
 }
 
