@@ -29,8 +29,8 @@ struct FramePreparationOptions {
 };
 
 // The frame as the calibration sees it. Needs frame.initial_pose (throws glove::Error naming the
-// frame otherwise) and β with the model's K entries. Throws glove::Error if the tile has no hand
-// pixel, or if the crop window reaches behind the camera.
+// frame otherwise). Throws glove::Error if the tile has no hand pixel. The crop is the mask's
+// bounding box, so it depends on neither the pose nor `model` and `beta` (kept for the callers).
 CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const HandModel& model,
                                            const Eigen::VectorXd& beta, int tile,
                                            const FramePreparationOptions& options = {});

@@ -25,6 +25,11 @@ LiftedEnergy::LiftedEnergy(const HandModel& model, const TileRenderer& renderer,
       tile_pixels_(renderer.tile_width() * renderer.tile_height()),
       render_ws_(1) {
   if (frames.empty()) throw Error("calibration", "no frames");
+  // linearize() leaves the prior out for λ <= 0 while evaluate() adds λ E_prior: the two would
+  // disagree, and a NaN λ would reject every step instead of failing.
+  if (!(std::isfinite(options.prior_weight) && options.prior_weight >= 0))
+    throw Error("calibration", "the prior weight lambda must be a finite number >= 0, got " +
+                                   std::to_string(options.prior_weight));
   if (renderer.num_triangles() != model.triangles().cols())
     throw Error("calibration", "the renderer does not draw the model's triangles");
   for (int d = 0; d < kDigits; ++d) {

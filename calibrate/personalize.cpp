@@ -6,11 +6,13 @@
 namespace glove {
 namespace {
 
-// The searches score with calibrate()'s prior and λ, so their energies compare with the fit's.
+// The searches score with calibrate()'s prior, λ and truncation, so their energies compare with
+// the fit's.
 PoseInitOptions search_options(const PosePrior& prior, const PersonalizationOptions& o) {
   PoseInitOptions s = o.search;
   s.prior = &prior;
   s.prior_weight = o.calibration.energy.prior_weight;
+  s.golden = o.calibration.energy.golden;
   return s;
 }
 

@@ -35,7 +35,8 @@ struct PersonalizationOptions {
   // Rounds of polish_pose per frame in step 3 (0: off).
   int polish_rounds = 10;
   // Settings of the searches in steps 2 and 3 (refine_pose, polish_pose): their tile is the
-  // frames', and their prior and λ are calibrate()'s, so every energy compared is one energy.
+  // frames', and their prior, λ and truncation are calibrate()'s, so every energy compared is
+  // one energy.
   PoseInitOptions search;
   // Called with a line of progress ("re-init frame 3: ...", "polish frame 3: ..."), if set.
   std::function<void(const std::string&)> log;

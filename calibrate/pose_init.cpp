@@ -59,12 +59,13 @@ Pose to_pose(Hypothesis& h, const HandModel& model, const Eigen::VectorXd& beta)
 class TileScorer {
  public:
   TileScorer(const CalibrationFrame& tile, const HandModel& model, const Eigen::VectorXd& beta,
-             const PosePrior& prior, double prior_weight)
+             const PosePrior& prior, double prior_weight, const GoldenEnergyOptions& golden)
       : tile_(tile),
         model_(model),
         beta_(beta),
         prior_(prior),
         lambda_(prior_weight),
+        golden_(golden),
         renderer_(model.triangles(), {}, tile.observed.width, tile.observed.height) {}
 
   const TileRenderer& renderer() const { return renderer_; }
@@ -91,7 +92,7 @@ class TileScorer {
     rendered_ += int(n);
     out.resize(n);
     for (size_t i = 0; i < n; ++i)
-      out[i] = golden_energy(tile_.observed.depth.data(), depth_out[i], n_pix) +
+      out[i] = golden_energy(tile_.observed.depth.data(), depth_out[i], n_pix, golden_) +
                lambda_ * prior_.energy(thetas[i]);
   }
 
@@ -101,6 +102,7 @@ class TileScorer {
   Eigen::VectorXd beta_;
   const PosePrior& prior_;
   double lambda_;
+  GoldenEnergyOptions golden_;
   TileRenderer renderer_;
   HandModel::Batch upsilon_ws_;
   TileRenderer::Workspace render_ws_;
@@ -365,6 +367,7 @@ Pose lm_refine(const CalibrationFrame& tile, const TileRenderer& renderer, const
   frames[0].initial_pose = start;
   LiftedEnergyOptions eo;
   eo.prior_weight = o.prior_weight;
+  eo.golden = o.golden;
   eo.optimize_shape = false;
   LevenbergMarquardtOptions so = CalibrationOptions::default_solver_options();
   so.max_iterations = o.lm_iterations;
@@ -551,7 +554,7 @@ Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eig
     }
   }
 
-  TileScorer scorer(tile, model, beta, prior, o.prior_weight);
+  TileScorer scorer(tile, model, beta, prior, o.prior_weight, o.golden);
   std::vector<Pose> thetas;
   std::vector<double> scores;
   auto score = [&](std::vector<Hypothesis>& hs) {
@@ -639,7 +642,7 @@ Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eig
       double gold = 0, pri = 0;
       const Pose p = lm_refine(tile, scorer.renderer(), model, beta, g, prior, o, &gold, &pri);
       if (gold + pri < winner_e)
-        winner = p, winner_e = gold + pri, winner_gold = gold, winner_digit = gs;
+        winner = p, winner_e = gold + pri, winner_gold = gold;  // digit_energy stays step 5's
     }
   }
   if (o.polish_iterations > 0) {
@@ -693,7 +696,7 @@ Pose search_digits(const CalibrationFrame& tile, const HandModel& model,
   if (beta.size() != model.num_shape_params())
     throw Error(tile.name, "beta size differs from the model's K");
   const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
-  TileScorer scorer(tile, model, beta, prior, o.prior_weight);
+  TileScorer scorer(tile, model, beta, prior, o.prior_weight, o.golden);
   const Pose p = digit_search(scorer, pose, o, prior, score);
   if (rendered) *rendered = scorer.rendered();
   return p;
@@ -705,7 +708,7 @@ Pose search_global(const CalibrationFrame& tile, const HandModel& model,
   if (beta.size() != model.num_shape_params())
     throw Error(tile.name, "beta size differs from the model's K");
   const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
-  TileScorer scorer(tile, model, beta, prior, o.prior_weight);
+  TileScorer scorer(tile, model, beta, prior, o.prior_weight, o.golden);
   const Pose p = global_search(scorer, model, beta, pose, o, prior, score);
   if (rendered) *rendered = scorer.rendered();
   return p;
@@ -716,7 +719,7 @@ Pose polish_pose(const CalibrationFrame& tile, const HandModel& model, const Eig
   if (beta.size() != model.num_shape_params())
     throw Error(tile.name, "beta size differs from the model's K");
   const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
-  TileScorer scorer(tile, model, beta, prior, o.prior_weight);
+  TileScorer scorer(tile, model, beta, prior, o.prior_weight, o.golden);
   return pattern_polish(scorer, pose, rounds, score);
 }
 
@@ -726,7 +729,7 @@ Pose refine_pose(const CalibrationFrame& tile, const HandModel& model, const Eig
   if (beta.size() != model.num_shape_params())
     throw Error(tile.name, "beta size differs from the model's K");
   const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
-  TileScorer scorer(tile, model, beta, prior, o.prior_weight);
+  TileScorer scorer(tile, model, beta, prior, o.prior_weight, o.golden);
   double digit_score = 0;
   const Pose g =
       o.global_rounds > 0 ? global_search(scorer, model, beta, pose, o, prior, nullptr) : pose;

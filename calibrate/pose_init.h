@@ -21,6 +21,7 @@
 
 #include "calibrate/frame_preparation.h"
 #include "calibrate/segmentation.h"
+#include "energy/golden_energy.h"
 #include "energy/pose_prior.h"
 #include "io/frame_manifest.h"
 #include "model/hand_model.h"
@@ -57,6 +58,9 @@ struct PoseInitOptions {
   int polish_iterations = 0;
   int lm_iterations = 40;      // per refinement
   double prior_weight = 1e-7;  // λ_prior, as in calibration
+  // The golden energy scored (√τ = 10 cm), as in calibration: personalize() passes the
+  // calibration's, so that every energy its steps compare is one energy.
+  GoldenEnergyOptions golden;
   std::uint64_t seed = 1;
   // Independent runs of the whole search (seeds seed, seed + 1000003, ...), the lowest final
   // energy kept. The search is stochastic and one run in a few lands in a mirrored or

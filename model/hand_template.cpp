@@ -66,10 +66,19 @@ std::vector<double> read_accessor(const tinygltf::Model& m, int index, int comps
   const auto& buf = m.buffers[view.buffer].data;
   const int csize = tinygltf::GetComponentSizeInBytes(acc.componentType);
   if (csize <= 0) throw Error(what, std::string(attribute) + " has an unknown component type");
-  const size_t stride = view.byteStride ? view.byteStride : size_t(csize) * comps;
+  if (acc.sparse.isSparse)
+    throw Error(what, std::string(attribute) + " is a sparse accessor, which is not supported");
+  const size_t elem = size_t(csize) * comps;
+  const size_t stride = view.byteStride ? view.byteStride : elem;
+  // Without wrapping (a crafted count near 2^64 / 3 would pass a check written as a sum): the
+  // view within its buffer, then the accessor's count elements within its view.
+  if (view.byteOffset > buf.size() || view.byteLength > buf.size() - view.byteOffset)
+    throw Error(what, std::string(attribute) + "'s buffer view reaches past the end of its buffer");
+  if (acc.count == 0 || acc.byteOffset > view.byteLength ||
+      elem > view.byteLength - acc.byteOffset ||
+      acc.count - 1 > (view.byteLength - acc.byteOffset - elem) / stride)
+    throw Error(what, std::string(attribute) + " reaches past the end of its buffer view");
   const size_t start = view.byteOffset + acc.byteOffset;
-  if (acc.count == 0 || start + stride * (acc.count - 1) + size_t(csize) * comps > buf.size())
-    throw Error(what, std::string(attribute) + " reaches past the end of its buffer");
   std::vector<double> out(acc.count * comps);
   for (size_t i = 0; i < acc.count; ++i) {
     const unsigned char* p = buf.data() + start + i * stride;

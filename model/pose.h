@@ -60,7 +60,9 @@ const std::array<PoseParamInfo, kPoseDims>& pose_params();
 // Index of a parameter by name, or nullopt.
 std::optional<int> pose_param_index(std::string_view name);
 
-// Box limits as vectors, and the projection Π onto them.
+// Box limits as vectors, and the projection Π onto them (±inf clamps to the limit; a NaN entry
+// stays NaN: callers that take unchecked input test pose_within_limits, and the solver refuses a
+// non-finite step before it projects).
 Pose pose_lower_bounds();
 Pose pose_upper_bounds();
 Pose project_pose(const Pose& theta);

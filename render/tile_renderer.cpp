@@ -382,6 +382,7 @@ TileRenderer::TriangleSubset TileRenderer::subset(std::span<const int> triangle_
   }
   for (int v = 0; v < num_vertices_; ++v)
     if (used[v]) sub.vertices_.push_back(v);
+  sub.num_vertices_ = num_vertices_;
   return sub;
 }
 
@@ -423,6 +424,13 @@ void TileRenderer::render(std::span<const float* const> vertices, std::span<cons
     throw Error("TileRenderer", "need one bounds entry per tile");
   if (!subsets.empty() && subsets.size() != vertices.size())
     throw Error("TileRenderer", "need one subset entry (or nullptr) per tile");
+  // A subset indexes its renderer's vertices and labels: another renderer's would read or write
+  // past this one's buffers.
+  for (const TriangleSubset* sub : subsets)
+    if (sub && (sub->num_vertices_ != num_vertices_ ||
+                (!labels_out.empty() && sub->labels_.size() != size_t(sub->num_triangles()))))
+      throw Error("TileRenderer", "a triangle subset made by a renderer of another mesh" +
+                                      std::string(labels_out.empty() ? "" : " or without labels"));
   if (hit_bounds_only && bounds_out.empty())
     throw Error("TileRenderer", "hit_bounds_only needs bounds_out to tell the caller where");
   const int n = int(vertices.size());

@@ -55,6 +55,8 @@ class TileRenderer {
     std::vector<std::int32_t> tris_;      // 3 per triangle
     std::vector<std::int32_t> labels_;    // per triangle, when the renderer has labels
     std::vector<std::int32_t> vertices_;  // the vertices these triangles use (projected alone)
+    int num_vertices_ = 0;  // of the renderer that made it: render() refuses a subset of another
+                            // mesh size, or one without labels in a label render
   };
 
   // triangles: 3 x T vertex indices, counter-clockwise seen from outside. triangle_labels: empty

@@ -88,8 +88,12 @@ void LevenbergMarquardtSummary::append(const LevenbergMarquardtSummary& s) {
   seconds_solve += s.seconds_solve;
   // The next run's iteration 0 repeats our last point unless the caller moved it in between (a
   // re-initialization): then it is kept, as an accepted point, so the plot shows the jump.
-  const bool moved =
-      !s.history.empty() && !history.empty() && s.history.front().energy != history.back().energy;
+  // Compared to rounding: linearize() and evaluate() sum the same energy in another order.
+  const auto differ = [](double a, double b) {
+    return std::abs(a - b) > 1e-9 * std::max(std::abs(a), std::abs(b));
+  };
+  const bool moved = !s.history.empty() && !history.empty() &&
+                     differ(s.history.front().energy, history.back().energy);
   for (size_t k = moved ? 0 : 1; k < s.history.size(); ++k) {
     IterationRecord rec = s.history[k];
     rec.iteration += it0;

@@ -443,6 +443,19 @@ TEST(PoseInit, ScoresInTheTileCalibrationSees) {
   const double golden_q = golden_energy(
       tile_q.observed, tr.render(model.upsilon(q, model.mean_shape()), tile_q.camera));
   EXPECT_NEAR(rep.golden, golden_q, 1e-9 * golden_q);
+  // With another truncation the initializer scores that energy (personalize() passes the
+  // calibration's, so its steps compare one energy).
+  o.golden.truncation = 0.02;
+  const Pose t = initialize_pose(f, model, model.mean_shape(), o, &rep);
+  g.initial_pose = t;
+  const CalibrationFrame tile_t = prepare_calibration_frame(g, model, model.mean_shape(), o.tile);
+  const double golden_t = golden_energy(
+      tile_t.observed, tr.render(model.upsilon(t, model.mean_shape()), tile_t.camera), o.golden);
+  EXPECT_NEAR(rep.golden, golden_t, 1e-9 * golden_t);
+  EXPECT_GT(std::abs(golden_t -
+                     golden_energy(tile_t.observed,
+                                   tr.render(model.upsilon(t, model.mean_shape()), tile_t.camera))),
+            1e-3 * golden_t);
 }
 
 // A library caller's empty frame set is an error, not a crash on frames.front().

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <thread>
 #include <vector>
@@ -13,6 +14,7 @@
 #include "calibrate/synthetic.h"
 #include "common/error.h"
 #include "io/depth_io.h"
+#include "tests/test_support.h"
 
 namespace glove {
 namespace {
@@ -287,6 +289,24 @@ TEST(LiftedEnergy, LinearizeAgreesWithEvaluateAndSeesTheShape) {
   // Every bound of x is respected by the box the solver sees.
   const Eigen::VectorXd lo = energy.lower_bounds(), hi = energy.upper_bounds();
   EXPECT_TRUE((x.array() >= lo.array()).all() && (x.array() <= hi.array()).all());
+}
+
+// A prior weight that linearize() and evaluate() would treat apart (linearize leaves λ <= 0 out,
+// evaluate adds it; NaN rejects every step) is refused when the problem is made.
+TEST(LiftedEnergy, RefusesAPriorWeightThatIsNoWeight) {
+  const HandModel model = HandModel::load_default(2);
+  const PosePrior& prior = PosePrior::default_prior();
+  const SyntheticSubject s = two_frame_subject(model, prior, 9);
+  const TileRenderer r(model.triangles(), {}, 64, 64);
+  for (const double lambda : {-1e-7, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    LiftedEnergyOptions o;
+    o.prior_weight = lambda;
+    testing_support::expect_error([&] { LiftedEnergy(model, r, s.frames, prior, o); },
+                                  "calibration", {"prior weight lambda must be a finite number"});
+  }
+  LiftedEnergyOptions zero;
+  zero.prior_weight = 0;
+  EXPECT_NO_THROW(LiftedEnergy(model, r, s.frames, prior, zero));
 }
 
 // The solver takes E(x0) from linearize() and compares it with evaluate()'s: they must agree at

@@ -509,6 +509,28 @@ TEST(HandTemplateErrors, NonManifoldMeshIsRefused) {
       "holed.glb", "not a closed, consistently oriented 2-manifold");
 }
 
+// An accessor's count is checked against its own buffer view without wrapping: a count near
+// 2^64 / 3 once passed a check written as a sum and overflowed the output (found by a review
+// under ASan); one element too many, or a view past its buffer, are refused as well.
+TEST(HandTemplateErrors, AccessorBeyondItsViewIsRefused) {
+  const auto position = [](tinygltf::Model& gm) -> tinygltf::Accessor& {
+    return gm.accessors[gm.meshes[0].primitives[0].attributes.at("POSITION")];
+  };
+  expect_edited_template_refused(
+      [&](tinygltf::Model& gm) { position(gm).count = (~size_t(0)) / 3 + 1; }, "wrap.glb",
+      "POSITION reaches past the end of its buffer view");
+  expect_edited_template_refused(
+      [&](tinygltf::Model& gm) {
+        tinygltf::Accessor& a = position(gm);
+        const tinygltf::BufferView& v = gm.bufferViews[a.bufferView];
+        a.count = (v.byteLength - a.byteOffset) / (v.byteStride ? v.byteStride : 12) + 1;
+      },
+      "one_more.glb", "POSITION reaches past the end of its buffer view");
+  expect_edited_template_refused(
+      [&](tinygltf::Model& gm) { gm.bufferViews[position(gm).bufferView].byteLength += 1u << 30; },
+      "long_view.glb", "POSITION's buffer view reaches past the end of its buffer");
+}
+
 // Joint positions are read as the joints' own translations, which holds only when nothing above
 // them in the node tree moves them: a rotated and scaled parent is refused, not ignored.
 TEST(HandTemplateErrors, TransformedParentOfTheJointsIsRefused) {

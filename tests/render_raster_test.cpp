@@ -632,6 +632,27 @@ TEST(RenderRaster, ComplementarySubsetsComposeToTheFullRender) {
   const TileRenderer::TriangleSubset* two[2] = {&s, &s};
   TileRenderer::Workspace ws;
   EXPECT_THROW(r.render(meshes, std::span(&K, 1), outs, {}, ws, {}, false, two), Error);
+  // Another renderer's subset: of a mesh with fewer vertices, or without labels in a label
+  // render. Either would read or write past this renderer's buffers; both are refused.
+  Eigen::Matrix3Xi one(3, 1);
+  one << 0, 1, 2;
+  const TileRenderer small(one, {}, 128, 128);
+  const TileRenderer::TriangleSubset foreign = small.subset(std::vector<int>{0});
+  const TileRenderer::TriangleSubset* mine[1] = {&foreign};
+  EXPECT_THROW(r.render(meshes, std::span(&K, 1), outs, {}, ws, {}, false, mine), Error);
+  const TileRenderer unlabelled(hand.triangles(), {}, 128, 128);
+  const TileRenderer::TriangleSubset bare = unlabelled.subset(std::vector<int>{0, 1});
+  const TileRenderer::TriangleSubset* bare1[1] = {&bare};
+  std::vector<std::uint8_t> l(128 * 128);
+  std::uint8_t* labs[1] = {l.data()};
+  try {
+    r.render(meshes, std::span(&K, 1), outs, labs, ws, {}, false, bare1);
+    ADD_FAILURE() << "a subset without labels was drawn in a label render";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("without labels"), std::string::npos) << e.what();
+  }
+  const TileRenderer::TriangleSubset* own[1] = {&s};
+  EXPECT_NO_THROW(r.render(meshes, std::span(&K, 1), outs, labs, ws, {}, false, own));
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -470,5 +470,24 @@ TEST(LevenbergMarquardtSummary, AppendKeepsTheStartOfARunFromAMovedPoint) {
   EXPECT_EQ(a.history[4].iteration, 3);
 }
 
+// The next run's start is the same point summed in another order (linearize against evaluate):
+// equal to rounding is not moved, so no repeated record appears.
+TEST(LevenbergMarquardtSummary, AppendTakesAStartEqualToRoundingAsTheSamePoint) {
+  LevenbergMarquardtSummary a, b;
+  auto record = [](int it, double e) {
+    IterationRecord r;
+    r.iteration = it, r.energy = e;
+    return r;
+  };
+  a.iterations = 1;
+  a.history = {record(0, 2.0), record(1, 1e-3)};
+  b.iterations = 1;
+  b.history = {record(0, std::nextafter(1e-3, 1.0) * (1 + 1e-13)), record(1, 9e-4)};
+  a.append(b);
+  ASSERT_EQ(a.history.size(), 3u);
+  EXPECT_EQ(a.history[2].iteration, 2);
+  EXPECT_EQ(a.history[2].energy, 9e-4);
+}
+
 }  // namespace
 }  // namespace glove
