@@ -107,7 +107,7 @@ void run_eval_markers(const EvalMarkersArgs& a) {
     const PersonalizedModel& g = *given.model;
     const bool same = a.model.empty() ||
                       (pm ? pm->K == g.K && pm->beta == g.beta && pm->handedness == g.handedness
-                          : g.beta == HandModel::load_default(g.K, g.handedness).mean_shape());
+                          : g.beta == Eigen::VectorXd::Unit(g.K, 0));  // β_mean = [1, 0, ...]
     if (!same)
       throw Error(a.poses, "its poses were fitted with another shape (K = " + std::to_string(g.K) +
                                ", beta = " + format_beta(g.beta) + ") than --model " + a.model +
