@@ -4,7 +4,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
-#include <vector>
 
 #include "apps/commands.h"
 #include "apps/output.h"
@@ -46,21 +45,15 @@ void run_render(const RenderArgs& a) {
                     " (behind it, outside the image, or nearer than " +
                     std::to_string(static_cast<int>(std::lround(100 * renderer.near_plane()))) +
                     " cm): nothing written");
-  // Nor is a hand where no depth camera sees one: the loaders take it for a wrong depth_unit.
-  {
-    std::vector<float> z;
-    for (float d : depth.depth)
-      if (d < kBackgroundDepth) z.push_back(d);
-    const size_t k = z.size() / 100;  // as the loaders measure a frame without a mask
-    std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(k), z.end());
-    if (z[k] < kNearestHandM || z[k] > kFarthestHandM) {
-      char what[200];
-      std::snprintf(what, sizeof what,
-                    "the posed hand lies %.3g m from the camera, where no depth camera sees a hand "
-                    "(%.2g to %.0f m) and no command reads a frame; nothing written",
-                    z[k], kNearestHandM, kFarthestHandM);
-      throw Error(a.pose, what);
-    }
+  // Nor is a hand where no depth camera sees one: the loaders would take it for a wrong
+  // depth_unit. Measured as they measure a frame without a mask.
+  if (const double at = *hand_distance_m(depth); at < kNearestHandM || at > kFarthestHandM) {
+    char what[200];
+    std::snprintf(what, sizeof what,
+                  "the posed hand lies %.3g m from the camera, where no depth camera sees a hand "
+                  "(%.2g to %.0f m) and no command reads a frame; nothing written",
+                  at, kNearestHandM, kFarthestHandM);
+    throw Error(a.pose, what);
   }
   // Counts of depth_unit in 16 bits: the hand's depths must neither round to 0 (read back as no
   // measurement) nor pass 65535 units (clamped).
@@ -112,7 +105,7 @@ void add_render_command(CLI::App& app) {
   c->add_option("--intrinsics", a->intrinsics, "camera intrinsics JSON")
       ->required()
       ->check(kNonEmptyPath);
-  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->add_option("--out", a->out, "output directory")->check(kPathValue)->capture_default_str();
   c->callback([a] { run_render(*a); });
 }
 

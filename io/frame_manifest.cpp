@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -49,26 +50,17 @@ struct FrameSpec {
 };
 
 // A wrong depth_unit (1 for millimetre data: the hand at 400 m) would fail much later as "no hand
-// pixels", or fit a hand metres away. The hand's distance (the masked pixels' median depth, or
-// without a mask the nearest percent of all measured pixels, where segmentation looks) must be
-// one a depth camera sees a hand at (kNearestHandM..kFarthestHandM, frame_manifest.h).
+// pixels", or fit a hand metres away.
 void check_hand_distance(const LoadedFrame& f, const FrameSpec& s, const std::string& source) {
-  std::vector<float> z;
-  for (size_t i = 0; i < f.depth.depth.size(); ++i)
-    if (f.depth.depth[i] > 0 && (!f.mask || f.mask->label[i])) z.push_back(f.depth.depth[i]);
-  if (z.empty()) return;
-  const size_t k = f.mask ? z.size() / 2 : z.size() / 100;
-  std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(k), z.end());
-  const double at = z[k];
-  if (at >= kNearestHandM && at <= kFarthestHandM) return;
-  char msg[320];
-  std::snprintf(
-      msg, sizeof msg,
-      "the hand would lie %.4g m from the camera (%s, with depth_unit %g m per stored "
-      "unit), where no depth camera sees a hand (%.2g to %.0f m); check depth_unit in the "
-      "intrinsics (millimetres: 0.001)",
-      at, f.mask ? "median of the mask's depths" : "nearest percent of the depths",
-      s.camera.depth_unit, kNearestHandM, kFarthestHandM);
+  const std::optional<double> at = hand_distance_m(f.depth, f.mask ? &*f.mask : nullptr);
+  if (!at || (*at >= kNearestHandM && *at <= kFarthestHandM)) return;
+  char msg[400];
+  std::snprintf(msg, sizeof msg,
+                "the hand would lie %.4g m from the camera (%s, with depth_unit %g m per stored "
+                "unit), where no depth camera sees a hand (%.2g to %.0f m) and no command reads "
+                "one; check depth_unit in the intrinsics (millimetres: 0.001)",
+                *at, f.mask ? "median of the mask's depths" : "nearest percent of the depths",
+                s.camera.depth_unit, kNearestHandM, kFarthestHandM);
   throw Error(s.depth_path, std::string(msg) + " (" + s.where + " of " + source + ")");
 }
 
@@ -470,6 +462,19 @@ FrameSet load_frames(const std::string& path) {
   std::error_code ec;
   if (fs::is_directory(path, ec)) return load_frame_folder(path);
   return load_frame_manifest(path);
+}
+
+std::optional<double> hand_distance_m(const DepthImage& depth, const LabelImage* mask) {
+  std::vector<float> z;
+  for (size_t i = 0; i < depth.depth.size(); ++i) {
+    const float d = depth.depth[i];
+    if (d > 0 && d != kBackgroundDepth && std::isfinite(d) && (!mask || mask->label[i]))
+      z.push_back(d);
+  }
+  if (z.empty()) return std::nullopt;
+  const size_t k = mask ? z.size() / 2 : z.size() / 100;
+  std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(k), z.end());
+  return z[k];
 }
 
 Handedness frame_set_handedness(const FrameSet& set, const std::string& advice) {

@@ -53,10 +53,16 @@ FrameSet load_frame_folder(const std::string& dir);
 // A folder if `path` is a directory, else a manifest.
 FrameSet load_frames(const std::string& path);
 
-// The distances a depth camera sees a hand at: a frame whose hand (the mask's median depth, or
-// without a mask the nearest percent of its depths) lies outside them is refused by the loaders,
-// since a wrong depth_unit is the likelier cause (within the pose's ±10 m).
+// The distances a depth camera sees a hand at: a frame whose hand_distance_m lies outside them is
+// refused by the loaders, since a wrong depth_unit is the likelier cause (within the pose's
+// ±10 m), and `glove render` writes no such frame.
 inline constexpr double kNearestHandM = 0.05, kFarthestHandM = 8.0;
+
+// How far from the camera a frame shows its hand, in metres: the median of the measured depths
+// under the mask, or without a mask the nearest percent of all measured depths (where
+// segmentation looks). Neither a loaded frame's 0 (no measurement) nor a render's
+// kBackgroundDepth (nothing hit) counts; nullopt when no pixel does.
+std::optional<double> hand_distance_m(const DepthImage& depth, const LabelImage* mask = nullptr);
 
 // The hand every frame of `set` shows: one shape, or one track, is one hand's. Throws
 // glove::Error naming set.source and the first frame whose intrinsics name the other hand;

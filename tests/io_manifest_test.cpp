@@ -4,6 +4,7 @@
 #include <unistd.h>
 #include "tests/test_support.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -323,7 +324,25 @@ TEST_F(IoManifest, RefusesSizeMismatchesAndEmptyFrames) {
   EXPECT_NO_THROW(load_frame_manifest(write_manifest(j)));
   // Corrupt PNG bytes.
   write_text("2/depth.png", "\x89PNG\r\n\x1a\nnot really a png");
-  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("2/depth.png"), {"frames[1]"});
+  expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("2/depth.png"),
+               {"corrupt PNG", "frames[1]"});
+}
+
+// The one measure of the hand's distance that the loaders and `glove render` share.
+TEST(HandDistance, MedianUnderTheMaskElseTheNearestPercent) {
+  DepthImage d(100, 10, 0.0f);  // 1000 pixels, all "no measurement"
+  EXPECT_FALSE(hand_distance_m(d));
+  for (size_t i = 0; i < d.depth.size(); ++i) d.depth[i] = 1.0f + 0.001f * float(i);  // 1..1.999 m
+  d.depth[0] = 0.0f;                                              // not measured: skipped
+  for (size_t i = 1; i <= 5; ++i) d.depth[i] = kBackgroundDepth;  // a render's background
+  // 994 measured depths from 1.006 m; the nearest percent is the 10th of them (index 9).
+  EXPECT_NEAR(*hand_distance_m(d), 1.015, 1e-6);
+  LabelImage mask(100, 10);
+  for (size_t i = 500; i < 600; ++i) mask.label[i] = 1;  // 1.5..1.599 m
+  EXPECT_NEAR(*hand_distance_m(d, &mask), 1.55, 1e-6);
+  std::fill(mask.label.begin(), mask.label.end(), 0);
+  for (size_t i = 0; i <= 5; ++i) mask.label[i] = 1;  // only unmeasured pixels under the mask
+  EXPECT_FALSE(hand_distance_m(d, &mask));
 }
 
 TEST_F(IoManifest, LoadsAFolderInNumericOrder) {
