@@ -10,6 +10,8 @@ option(GLOVE_NATIVE "Optimize for the building machine's CPU (-march=native)" ON
 option(GLOVE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(GLOVE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(GLOVE_BUILD_BENCH "Build the Google Benchmark programs" ON)
+# Per test, in seconds; the sanitizer preset raises it (its tests run several times slower).
+set(GLOVE_TEST_TIMEOUT 300 CACHE STRING "CTest timeout of each test, seconds")
 # The npm package the hand template comes from (scripts/setup installs exactly this version).
 set(GLOVE_TEMPLATE_PACKAGE "@webxr-input-profiles/assets@1.0.20")
 set(GLOVE_HAND_GLB "${CMAKE_SOURCE_DIR}/.deps/webxr-generic-hand/right.glb"
@@ -31,8 +33,10 @@ if(GLOVE_NATIVE)
   add_compile_options(-march=native)
 endif()
 if(GLOVE_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
+  # GCC's "undefined" leaves out float-cast-overflow (a NaN or 1e30 cast to int).
+  add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined,float-cast-overflow)
+  add_link_options(-fsanitize=address,undefined,float-cast-overflow)
 endif()
 
 if(NOT EXISTS "${GLOVE_HAND_GLB}")

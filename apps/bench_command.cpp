@@ -90,16 +90,21 @@ void bench_calibration(const BenchArgs& a) {
   std::printf("seeds that lowered the energy  = %d of %d   (target: all)\n", lowered, a.seeds);
   std::printf("median calibration time        = %.2f s\n", median(secs));
   if (!a.out.empty()) {
-    nlohmann::json j = {{"frames", a.frames},
-                        {"K", a.K},
-                        {"tile", a.tile},
-                        {"noise", a.noise},
-                        {"max_iterations", a.max_iterations},
-                        {"median_beta1_abs_err", median(db1)},
-                        {"median_vertex_err_final_mean_mm", median(vmean)},
-                        {"median_vertex_err_final_max_mm", median(vmax)},
-                        {"seeds_lowering_energy", lowered},
-                        {"runs", runs}};
+    nlohmann::json j = {
+        {"frames", a.frames},
+        {"K", a.K},
+        {"tile", a.tile},
+        {"noise", a.noise},
+        {"max_iterations", a.max_iterations},
+        {"median_beta1_abs_err", median(db1)},
+        {"median_vertex_err_final_mean_mm", median(vmean)},
+        {"median_vertex_err_final_max_mm", median(vmax)},
+        {"worst_vertex_err_final_max_mm", *std::max_element(vmax.begin(), vmax.end())},
+        {"seeds_lowering_energy", lowered},
+        {"seeds", a.seeds},
+        {"first_seed", a.first_seed},
+        {"median_seconds", median(secs)},
+        {"runs", runs}};
     write_json(a.out, j);
     std::printf("wrote %s\n", a.out.c_str());
   }
@@ -143,12 +148,20 @@ void bench_speed(const BenchArgs& a) {
     std::fflush(stdout);
     rows.push_back({{"frames", F},
                     {"median_seconds", median(t)},
+                    {"min_seconds", *std::min_element(t.begin(), t.end())},
+                    {"max_seconds", *std::max_element(t.begin(), t.end())},
                     {"median_seconds_per_iteration", median(per_iter)},
                     {"median_tiles_per_second", median(rate)},
                     {"median_iterations", median(iters)}});
   }
   if (!a.out.empty()) {
-    write_json(a.out, {{"K", a.K}, {"tile", a.tile}, {"repeats", a.repeats}, {"rows", rows}});
+    write_json(a.out, {{"K", a.K},
+                       {"tile", a.tile},
+                       {"repeats", a.repeats},
+                       {"first_seed", a.first_seed},
+                       {"threads", omp_get_max_threads()},
+                       {"target_seconds_f5", kSpeedTargetSeconds},
+                       {"rows", rows}});
     std::printf("wrote %s\n", a.out.c_str());
   }
 }

@@ -49,6 +49,10 @@ const CLI::Validator kLambdaAtMostMax(
 
 void run_calibrate(const CalibrateArgs& a) {
   namespace fs = std::filesystem;
+  const auto run_t0 = std::chrono::steady_clock::now();
+  const auto since = [](std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  };
   // Everything that can be wrong with the inputs is found before DIR is touched, so a failed
   // run never leaves a half-written result behind.
   FrameSet set = load_frames_with_warnings(a.frames, "calibrate");
@@ -69,9 +73,7 @@ void run_calibrate(const CalibrateArgs& a) {
   const HandModel model = HandModel::load_default(a.K, hand);
   const Eigen::VectorXd beta0 = model.mean_shape();
   // What the frames alone show is said before the minute of fitting, and again at the end.
-  const std::vector<std::string> frame_warnings = check_frames(set.frames);
-  for (const std::string& w : frame_warnings)
-    std::fprintf(stderr, "calibrate: warning: %s\n", w.c_str());
+  const std::vector<std::string> frame_warnings = warn_about_frames(set, "calibrate");
   // A given pose that misses the hand would fit nothing; said before any frame is initialized.
   for (const LoadedFrame& f : set.frames)
     if (f.initial_pose)
@@ -82,6 +84,7 @@ void run_calibrate(const CalibrateArgs& a) {
   io.prior = &prior;
   io.prior_weight = a.lambda;
   int initialized = 0;
+  const auto init_t0 = std::chrono::steady_clock::now();
   std::vector<const LoadedFrame*> init_frames;  // those initialized, for the handedness check
   std::vector<double> init_energies;
   for (LoadedFrame& f : set.frames) {
@@ -94,6 +97,7 @@ void run_calibrate(const CalibrateArgs& a) {
     std::fprintf(stderr, "calibrate: %s: initialized pose, energy %.4g (%.2f s)\n", f.name.c_str(),
                  rep.energy, rep.seconds);
   }
+  const double init_seconds = since(init_t0);
   // Only the initializer's frames: a given pose was chosen for the hand the intrinsics name.
   const HandednessCheck hand_check =
       check_handedness(init_frames, init_energies, a.K, io, a.fit.handedness_check());
@@ -119,8 +123,7 @@ void run_calibrate(const CalibrateArgs& a) {
   const auto t0 = std::chrono::steady_clock::now();
   const PersonalizationResult pr = personalize(model, frames, prior, po, beta0, names);
   const CalibrationResult& r = pr.fit;
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double seconds = since(t0);  // the fit's
   finish_progress();
   if (r.summary.termination == TerminationReason::kNonFiniteEnergy) {
     char lambda[32];  // %g: a huge lambda in 300 digits would bury the message
@@ -150,14 +153,19 @@ void run_calibrate(const CalibrateArgs& a) {
   m["iterations"] = r.summary.iterations;
   m["accepted_steps"] = r.summary.accepted_steps;
   m["rejected_steps"] = r.summary.rejected_steps;
-  m["seconds"] = seconds;
+  // All of it (loading, initialization, the handedness check, the fit), the fit's, and the LM's.
+  m["seconds"] = since(run_t0);
+  m["fit_seconds"] = seconds;
   // The LM's own time and tiles (the runs kept), apart from the searches around it.
   m["lm_seconds"] = r.summary.seconds_total;
   m["seconds_per_iteration"] = r.summary.seconds_total / std::max(1, r.summary.iterations);
   m["tiles_rendered"] = r.tiles_rendered;
   m["energy_lm_final"] = pr.lm_energy;
   m["per_frame"] = nlohmann::json::parse(energies.dump());
-  m["init"] = {{"frames_initialized", initialized}, {"restarts", io.restarts}, {"seed", io.seed}};
+  m["init"] = {{"frames_initialized", initialized},
+               {"restarts", io.restarts},
+               {"seed", io.seed},
+               {"seconds", init_seconds}};
   m["handedness_check"] = handedness_check_json(hand_check);
   m["step_scales"] = po.calibration.step_scales;
   m["reinit"] = reinit_json(pr);
@@ -218,7 +226,7 @@ void add_calibrate_command(CLI::App& app) {
   c->add_option("--K", a->K, "shape basis size K")
       ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();
-  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->add_option("--out", a->out, "output directory")->check(kPathValue)->capture_default_str();
   add_fit_options(c, a->fit);
   c->footer(
       "The defaults run the whole pipeline (docs/calibrate.md, \"The fitting pipeline\"; about "

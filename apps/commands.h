@@ -53,9 +53,21 @@ inline const CLI::Validator kSeed(
       return {};
     },
     "SEED");
+// A path option whose value starts with '-' has taken the next option for its value, its own
+// value missing: `--out --noise` wrote into a folder named "--noise" and ran without noise.
+inline std::string option_as_path(const std::string& text) {
+  if (text.size() < 2 || text[0] != '-') return {};
+  return "a path, not the option \"" + text +
+         "\" (was the value left out? a path that starts with - is given as ./" + text + ")";
+}
+inline const CLI::Validator kPathValue(
+    [](std::string& text) -> std::string { return option_as_path(text); }, "");
 // Path options: an empty one ("") would otherwise fail as a nameless file, or mean a default.
 inline const CLI::Validator kNonEmptyPath(
-    [](std::string& text) -> std::string { return text.empty() ? "a path, not \"\"" : ""; }, "");
+    [](std::string& text) -> std::string {
+      return text.empty() ? "a path, not \"\"" : option_as_path(text);
+    },
+    "");
 // Seeds first .. first + n - 1 (a --first-seed and a count) must not wrap around 2^64.
 inline void check_seed_range(std::uint64_t first, int n) {
   if (n > 0 &&

@@ -10,6 +10,7 @@
 #include "apps/commands.h"
 #include "apps/fit_args.h"
 #include "apps/output.h"
+#include "calibrate/fit_checks.h"
 #include "calibrate/real_eval.h"
 #include "common/error.h"
 #include "io/file.h"
@@ -122,6 +123,7 @@ void run_eval_real(const EvalRealArgs& a) {
       outputs.push_back(std::move(n));
   const std::vector<std::string> inputs = frame_set_files(set);
   check_output_dir(a.out, inputs, outputs);
+  const std::vector<std::string> frame_warnings = warn_about_frames(set, "eval real");
 
   int with_pose = 0;
   for (const LoadedFrame& f : set.frames) with_pose += f.initial_pose ? 1 : 0;
@@ -252,7 +254,11 @@ void run_eval_real(const EvalRealArgs& a) {
   in.truncation = o.fit.calibration.energy.golden.truncation;
   in.overlay_labels = {"template", "personalized"};
   const std::string hand_warning = handedness_warning(r.handedness);
+  in.warnings = frame_warnings;
   if (!hand_warning.empty()) in.warnings.push_back(hand_warning);
+  // What calibrate says of its fit, said of the personalized one.
+  const std::vector<std::string> fit_warnings = check_fit(P.result, r.names);
+  in.warnings.insert(in.warnings.end(), fit_warnings.begin(), fit_warnings.end());
   {
     // The figures stdout prints, and the targets with what was measured against them.
     CalibrationReportInputs::Table per;
@@ -359,6 +365,8 @@ void run_eval_real(const EvalRealArgs& a) {
   std::printf("targets: IoU >= 0.90 every frame: %s; MAE <= 8 mm: %s; better than template: %s\n",
               iou_ok ? "yes" : "NO", mae_ok ? "yes" : "NO", better ? "yes" : "NO");
   if (!hand_warning.empty()) std::fprintf(stderr, "eval real: warning: %s\n", hand_warning.c_str());
+  for (const std::string& w : fit_warnings)
+    std::fprintf(stderr, "eval real: warning: personalized fit: %s\n", w.c_str());
   std::printf(
       "wrote %s/metrics.json, personalized.json (for glove track --model) and report.html\n",
       dir.c_str());
@@ -376,7 +384,7 @@ void add_eval_command(CLI::App& app) {
                 "frame manifest JSON, or a folder with intrinsics.json, N/depth.png, N/mask.png")
       ->required()
       ->check(kNonEmptyPath);
-  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->add_option("--out", a->out, "output directory")->check(kPathValue)->capture_default_str();
   c->add_option("--K", a->K, "shape basis size K")
       ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();

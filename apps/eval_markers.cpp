@@ -10,6 +10,7 @@
 
 #include "apps/commands.h"
 #include "apps/output.h"
+#include "apps/prior_json.h"
 #include "common/error.h"
 #include "energy/pose_prior.h"
 #include "io/file.h"
@@ -28,6 +29,7 @@ namespace {
 struct EvalMarkersArgs {
   // model: empty = the one the --poses file records, else the template.
   std::string frames, joints, format = "text", poses, model, out = "markers-out";
+  std::string prior;  // of the tracking when there is no --poses; empty: the built-in one
   double unit = 0.001;
   bool y_up = false, nan_invisible = false;
   int skip_columns = 0;
@@ -52,12 +54,16 @@ std::vector<int> joint_selection(const std::string& text) {
 void run_eval_markers(const EvalMarkersArgs& a) {
   namespace fs = std::filesystem;
   const bool model_file = !a.model.empty() && a.model != "template";
-  check_output_dir(a.out, {a.frames, a.joints, a.poses, model_file ? a.model : ""},
+  if (!a.prior.empty() && !a.poses.empty())
+    throw Error("--prior", "is the tracking's, and with --poses " + a.poses +
+                               " nothing is tracked; leave one out");
+  check_output_dir(a.out, {a.frames, a.joints, a.poses, model_file ? a.model : "", a.prior},
                    {"metrics.json", "marker_curve.png", "report.html"});
+  const PosePrior prior = a.prior.empty() ? PosePrior::default_prior() : read_prior_json(a.prior);
   const FrameSet set = load_frames_with_warnings(a.frames, "eval markers");
   {
     std::vector<std::string> inputs = frame_set_files(set);
-    for (const std::string* p : {&a.joints, &a.poses, &a.model})
+    for (const std::string* p : {&a.joints, &a.poses, &a.model, &a.prior})
       if (!p->empty() && *p != "template") inputs.push_back(*p);
     check_output_dir(a.out, inputs, {"metrics.json", "marker_curve.png", "report.html"});
   }
@@ -134,8 +140,8 @@ void run_eval_markers(const EvalMarkersArgs& a) {
     TrackerOptions to = a.tracker;
     to.keep_tiles = false;  // only the poses are scored
     check_tracking_inputs(model, beta, set.frames, to, set.source);
-    const TrackingResult r = track_sequence(
-        model, beta, set.frames, PosePrior::default_prior(), to, [](int i, const TrackedFrame& f) {
+    const TrackingResult r =
+        track_sequence(model, beta, set.frames, prior, to, [](int i, const TrackedFrame& f) {
           std::fprintf(stderr, "  track %d: golden %.3g%s\n", i + 1, f.golden,
                        f.lost ? " (re-initialized)" : "");
         });
@@ -244,7 +250,10 @@ void add_eval_markers_subcommand(CLI::App& eval) {
   c->add_option("--tile", a->tracker.tile, "tracker tile size")
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();
-  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->add_option("--prior", a->prior,
+                "pose prior JSON of the tracking, from `glove prior fit` (default: built in)")
+      ->check(kNonEmptyPath);
+  c->add_option("--out", a->out, "output directory")->check(kPathValue)->capture_default_str();
   c->callback([a] { run_eval_markers(*a); });
 }
 

@@ -124,7 +124,7 @@ void add_eval_robustness_subcommand(CLI::App& eval) {
   cmd->add_option("--tile", a->options.tile, "tile size")
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();
-  cmd->add_option("--out", a->out, "output folder")->capture_default_str();
+  cmd->add_option("--out", a->out, "output folder")->check(kPathValue)->capture_default_str();
   cmd->callback([a] { run_robustness(*a); });
 }
 

@@ -143,7 +143,8 @@ void add_eval_tracking_subcommand(CLI::App& eval) {
       ->check(CLI::Range(2, 2000))
       ->capture_default_str();
   c->add_option("--seed", o.seed, "random seed")->check(kSeed)->capture_default_str();
-  c->add_option("--calibration-frames", o.calibration_frames, "F of the personalization")
+  c->add_option("--calibration-frames", o.calibration_frames,
+                "F of the personalization (at most --frames, and 1000)")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
   c->add_option("--independent-stride", o.independent_stride,
@@ -167,7 +168,7 @@ void add_eval_tracking_subcommand(CLI::App& eval) {
   c->add_option("--tile", o.tracker.tile, "tracker tile size")
       ->check(CLI::Range(16, 1024))
       ->capture_default_str();
-  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->add_option("--out", a->out, "output directory")->check(kPathValue)->capture_default_str();
   c->callback([a] { run_eval_tracking(*a); });
 }
 

@@ -38,6 +38,7 @@ void run_init(const InitArgs& a) {
   check_output_file(a.out, {a.frames});
   const FrameSet set = load_frames_with_warnings(a.frames, "init");
   check_output_file(a.out, frame_set_files(set));
+  (void)warn_about_frames(set, "init");
   PoseInitOptions o = RealEvalOptions{}.init;
   o.seed = a.seed;
   o.tile = a.tile;
@@ -96,7 +97,9 @@ void add_init_command(CLI::App& app) {
                 "frame manifest JSON, or a folder with intrinsics.json and N/depth.png")
       ->required()
       ->check(kNonEmptyPath);
-  c->add_option("--out", a->out, "output: a frame manifest with the poses")->capture_default_str();
+  c->add_option("--out", a->out, "output: a frame manifest with the poses")
+      ->check(kPathValue)
+      ->capture_default_str();
   c->add_option("--K", a->K, "shape basis size K (beta = beta_mean)")
       ->check(CLI::Range(1, kMaxShapeDims))
       ->capture_default_str();

@@ -14,6 +14,7 @@
 #include <system_error>
 #include <utility>
 
+#include "calibrate/fit_checks.h"
 #include "common/error.h"
 #include "io/file.h"
 #include "io/json_util.h"
@@ -82,7 +83,8 @@ void require_utf8_inputs(const std::vector<std::string>& inputs) {
     if (!in.empty()) require_utf8_path(in, "an input's path");
 }
 
-// An output file may be absent, a regular file or a symbolic link (the rename replaces the link);
+// An output file may be absent, a regular file or (in an --out folder) a symbolic link (the
+// rename replaces the link);
 // the temporary it is written through ("<name>.tmp", io/file.h) absent or a regular file (the
 // writer creates it exclusively and never follows a link there). Anything else would only fail
 // the write after the work, so it is refused now.
@@ -176,6 +178,13 @@ FrameSet load_frames_with_warnings(const std::string& path, const char* command)
   return set;
 }
 
+std::vector<std::string> warn_about_frames(const FrameSet& set, const char* command) {
+  std::vector<std::string> warnings = check_frames(set.frames);
+  for (const std::string& w : warnings)
+    std::fprintf(stderr, "%s: warning: %s\n", command, w.c_str());
+  return warnings;
+}
+
 std::vector<std::string> numbered_names(const std::string& stem, int count,
                                         const std::string& ext) {
   std::vector<std::string> names;
@@ -193,7 +202,20 @@ void check_output_dir(const std::string& dir, const std::vector<std::string>& in
   for (const std::string& in : inputs)
     if (const auto id = file_id(in)) input_ids.emplace(*id, &in);
   const std::filesystem::path d(dir.empty() ? "." : dir);
+  std::set<std::string> folders_checked;
   for (const std::string& name : outputs) {
+    // An output in a subfolder ("truth/poses.json", "3/depth.png"): a file where that folder
+    // goes would fail its creation only after the work.
+    if (const std::string sub = std::filesystem::path(name).parent_path().string();
+        !sub.empty() && folders_checked.insert(sub).second) {
+      std::error_code ec;
+      const std::filesystem::path folder = d / sub;
+      if (std::filesystem::exists(std::filesystem::symlink_status(folder, ec)) &&
+          !std::filesystem::is_directory(folder, ec))
+        throw Error(folder.string(),
+                    "is in the way of an output folder (not a folder); remove it or choose "
+                    "another --out");
+    }
     // A folder (or a device, a pipe) where an output goes would fail its rename only after the
     // work. A symbolic link is fine: the rename replaces the link itself.
     require_regular_or_absent((d / name).string(), "remove it or choose another --out");
@@ -215,6 +237,18 @@ void check_output_file(const std::string& file, const std::vector<std::string>& 
   require_utf8_path(file, option.c_str());
   require_utf8_inputs(inputs);
   if (fs::is_directory(file, ec)) throw Error(file, option + " is a directory; give a file name");
+  // A file named on the command line that is a link: the rename would replace the link, not
+  // write where it points (as root, --out /dev/stdout would replace that link for every later
+  // process), and writing through it could reach a device. Inside an --out folder a link is
+  // only replaced (check_output_dir).
+  if (fs::is_symlink(fs::symlink_status(file, ec))) {
+    const fs::path target = fs::read_symlink(file, ec);
+    throw Error(file, option + " is a symbolic link" +
+                          (ec ? std::string() : " (to " + target.string() + ")") +
+                          ", which the output would replace rather than write through; give the "
+                          "file itself or another " +
+                          option);
+  }
   require_regular_or_absent(file, "give another " + option);
   // The file is written into an existing folder (nothing creates it).
   const fs::path parent =
@@ -238,9 +272,7 @@ void check_output_file(const std::string& file, const std::vector<std::string>& 
 void begin_output_dir(const std::string& dir, const std::string& marker) {
   namespace fs = std::filesystem;
   check_output_dir(dir);
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) throw Error(dir, "cannot create the output directory: " + ec.message());
+  create_output_directories(dir);  // removed again if the run fails (io/file.h)
   if (!marker.empty()) remove_output((fs::path(dir) / marker).string());
 }
 

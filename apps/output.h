@@ -37,10 +37,14 @@ std::vector<std::string> frame_set_files(const FrameSet& set);
 // load_frames (io/frame_manifest.h), printing the loader's notices to stderr as
 // "<command>: warning: ...".
 FrameSet load_frames_with_warnings(const std::string& path, const char* command);
+// What the frames alone show (check_frames, calibrate/fit_checks.h: a mask over pixels without
+// depth, an inverted one), printed as "<command>: warning: ..." before the work; returned for
+// the report and metrics.json.
+std::vector<std::string> warn_about_frames(const FrameSet& set, const char* command);
 // The per-frame output names `<stem><i><ext>` for i in [0, count).
 std::vector<std::string> numbered_names(const std::string& stem, int count, const std::string& ext);
-// --out FILE: its folder exists and is writable, FILE is no folder, and FILE is none of
-// `inputs`.
+// --out FILE: its folder exists and is writable, FILE is no folder, no symbolic link (the
+// rename would replace the link), no device or FIFO, and none of `inputs`.
 void check_output_file(const std::string& file, const std::vector<std::string>& inputs,
                        const std::string& option = "--out");
 // Just before the first file is written: checks and creates DIR and removes `marker` (the file

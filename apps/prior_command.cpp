@@ -206,7 +206,7 @@ void add_prior_command(CLI::App& app) {
   fit->add_option("--poses", a->poses, "CSV of poses: 28 values per line (metres, degrees)")
       ->required()
       ->check(kNonEmptyPath);
-  fit->add_option("--out", a->out, "output prior JSON")->capture_default_str();
+  fit->add_option("--out", a->out, "output prior JSON")->check(kPathValue)->capture_default_str();
   fit->add_option("--regularization", a->regularization, "added to diag(Sigma), rad^2")
       ->check(kFiniteNumber)
       ->check(kPositiveNumber)
@@ -235,7 +235,7 @@ void add_prior_command(CLI::App& app) {
   });
   auto* show = prior->add_subcommand(
       "default", "Write Glove's default prior (fitted to the generated corpus)");
-  show->add_option("--out", a->out, "output prior JSON")->capture_default_str();
+  show->add_option("--out", a->out, "output prior JSON")->check(kPathValue)->capture_default_str();
   show->callback([a] {
     check_output_file(a->out, {});
     write_json(a->out, prior_to_json(PosePrior::default_prior()));

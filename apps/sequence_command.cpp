@@ -59,8 +59,14 @@ void clear_old_frames(const std::string& dir, int frames, bool remove) {
 }
 
 void run_sequence(SequenceArgs a) {
-  check_output_dir(a.out, {},
-                   {"intrinsics.json", "truth/poses.json", "truth/joints.txt", kSubjectFile});
+  {
+    std::vector<std::string> outputs = {"intrinsics.json", "truth/poses.json", "truth/joints.txt",
+                                        kSubjectFile};
+    for (int f = 1; f <= a.options.frames; ++f)
+      for (const char* file : {"/depth.png", "/mask.png"})
+        outputs.push_back(std::to_string(f) + file);
+    check_output_dir(a.out, {}, outputs);
+  }
   clear_old_frames(a.out, a.options.frames, false);
   SyntheticSequenceOptions& o = a.options;
   o.noise.enabled = !a.no_noise;
@@ -72,17 +78,15 @@ void run_sequence(SequenceArgs a) {
   begin_output_dir(a.out, "intrinsics.json");
   clear_old_frames(a.out, o.frames, true);
   const fs::path dir(a.out);
-  std::error_code ec;
-  fs::create_directories(dir / "truth", ec);
-  if (ec) throw Error((dir / "truth").string(), "cannot create the folder: " + ec.message());
+  // Folders too are the run's outputs: a failed run removes those it made (io/file.h).
+  create_output_directories((dir / "truth").string());
   nlohmann::ordered_json poses = nlohmann::ordered_json::array();
   std::string joints;
   for (const std::string& n : s.marker_names) joints += n + ' ';
   joints.back() = '\n';
   for (int f = 0; f < o.frames; ++f) {
     const fs::path fd = dir / std::to_string(f + 1);
-    fs::create_directories(fd, ec);
-    if (ec) throw Error(fd.string(), "cannot create the folder: " + ec.message());
+    create_output_directories(fd.string());
     write_depth_png_mm((fd / "depth.png").string(), s.frames[f].depth);
     write_mask_png((fd / "mask.png").string(), *s.frames[f].mask);
     // As glove track's poses.json names and holds them.

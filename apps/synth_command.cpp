@@ -30,10 +30,22 @@ nlohmann::json vec(const Eigen::VectorXd& v) {
   return std::vector<double>(v.data(), v.data() + v.size());
 }
 
+// The report's overlays: of the frames the run has, as the report picks them.
+std::vector<std::string> overlay_names(int frames) {
+  std::vector<std::string> names;
+  for (const int f : evenly_spaced_frames(frames, CalibrationReportInputs{}.max_overlays))
+    names.push_back("overlay_" + std::to_string(f) + ".png");
+  return names;
+}
+
 int run_synth(const SynthArgs& a, bool is_demo) {
-  check_output_dir(a.out, {},
-                   {"metrics.json", "report.html", "convergence.png", "heatmap_initial.png",
-                    "heatmap_final.png", "heatmap_signed.png"});
+  {
+    std::vector<std::string> outputs = {"metrics.json",      "report.html",
+                                        "convergence.png",   "heatmap_initial.png",
+                                        "heatmap_final.png", "heatmap_signed.png"};
+    for (std::string& n : overlay_names(a.frames)) outputs.push_back(std::move(n));
+    check_output_dir(a.out, {}, outputs);
+  }
   const HandModel model = HandModel::load_default(a.K);
   const PosePrior& prior = PosePrior::default_prior();
   SyntheticOptions so;
@@ -116,13 +128,8 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   m["stop_reason"] = to_string(r.summary.termination);
   m["stop_message"] = r.summary.message;
   begin_output_dir(a.out, "report.html");
-  {
-    std::vector<std::string> overlays;
-    for (const int f : evenly_spaced_frames(static_cast<int>(r.energies_final.size()),
-                                            CalibrationReportInputs{}.max_overlays))
-      overlays.push_back("overlay_" + std::to_string(f) + ".png");
-    remove_stale_frame_outputs(a.out, {{"overlay_", ".png"}}, overlays, {});
-  }
+  remove_stale_frame_outputs(a.out, {{"overlay_", ".png"}},
+                             overlay_names(static_cast<int>(r.energies_final.size())), {});
   write_json(a.out + "/metrics.json", m);
   write_report(a.out, is_demo ? "Glove demo: synthetic calibration" : "Synthetic calibration",
                model, run.subject.frames, r, run.subject.beta_gt, m,
@@ -164,7 +171,7 @@ void add_synth_command(CLI::App& app) {
   c->add_option("--max-iterations", a->max_iterations, "LM iteration cap")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
-  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->add_option("--out", a->out, "output directory")->check(kPathValue)->capture_default_str();
   c->callback([a] { run_synth(*a, false); });
 }
 
@@ -177,7 +184,7 @@ void add_demo_command(CLI::App& app) {
       "demo",
       "Calibrate the embedded hand to 5 synthetic frames and write a report (no data needed)");
   c->add_option("--seed", a->seed, "random seed")->check(kSeed)->capture_default_str();
-  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->add_option("--out", a->out, "output directory")->check(kPathValue)->capture_default_str();
   c->callback([a] { run_synth(*a, true); });
 }
 

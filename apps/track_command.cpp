@@ -10,6 +10,7 @@
 
 #include "apps/commands.h"
 #include "apps/output.h"
+#include "apps/prior_json.h"
 #include "common/error.h"
 #include "energy/pose_prior.h"
 #include "io/file.h"
@@ -83,6 +84,7 @@ constexpr int kOverlays = 4;
 
 struct TrackArgs {
   std::string frames, model = "template", out = "track-out";
+  std::string prior;  // empty: the built-in one
   int K = 5;
   bool K_given = false;  // --K on the command line (a model file sets its own K)
   TrackerOptions tracker;
@@ -94,12 +96,15 @@ void run_track(const TrackArgs& a) {
   namespace fs = std::filesystem;
   if (a.K_given && a.model != "template")
     throw Error("--K", "the model file " + a.model + " sets K; --K is for the template only");
-  check_output_dir(a.out, {a.frames, a.model == "template" ? "" : a.model},
+  check_output_dir(a.out, {a.frames, a.model == "template" ? "" : a.model, a.prior},
                    {"poses.json", "summary.json", "energy.png", "report.html"});
+  const PosePrior prior = a.prior.empty() ? PosePrior::default_prior() : read_prior_json(a.prior);
   const FrameSet set = load_frames_with_warnings(a.frames, "track");
+  (void)warn_about_frames(set, "track");
   // Now that the frames are known: none of their files, nor the model, is an output.
   std::vector<std::string> inputs = frame_set_files(set);
   inputs.push_back(a.model == "template" ? "" : a.model);
+  inputs.push_back(a.prior);
   std::vector<std::string> outputs = {"poses.json", "summary.json", "energy.png", "report.html"};
   for (const int i : evenly_spaced_frames(static_cast<int>(set.frames.size()), kOverlays))
     outputs.push_back("overlay_" + std::to_string(i) + ".png");
@@ -148,8 +153,8 @@ void run_track(const TrackArgs& a) {
       evenly_spaced_frames(static_cast<int>(set.frames.size()), kOverlays);
   std::map<int, CalibrationFrame> overlay_tiles;
   o.keep_tiles = false;
-  const TrackingResult r = track_sequence(
-      model, beta, set.frames, PosePrior::default_prior(), o, [&](int i, const TrackedFrame& f) {
+  const TrackingResult r =
+      track_sequence(model, beta, set.frames, prior, o, [&](int i, const TrackedFrame& f) {
         std::fprintf(stderr, "  %s: golden %.3g, %d iterations%s%s%s, %.2f s\n", f.name.c_str(),
                      f.golden, f.iterations, f.initialized ? ", initialized" : "",
                      f.refined ? ", refined" : "", f.lost ? ", lost: re-initialized" : "",
@@ -276,7 +281,9 @@ void add_track_command(CLI::App& app) {
   c->add_option("--seed", a->seed, "random seed of the initializer")
       ->check(kSeed)
       ->capture_default_str();
-  c->add_option("--out", a->out, "output directory")->capture_default_str();
+  c->add_option("--prior", a->prior, "pose prior JSON from `glove prior fit` (default: built in)")
+      ->check(kNonEmptyPath);
+  c->add_option("--out", a->out, "output directory")->check(kPathValue)->capture_default_str();
   c->callback([a, K_opt] {
     a->K_given = K_opt->count() > 0;
     run_track(*a);

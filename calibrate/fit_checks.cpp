@@ -47,6 +47,14 @@ std::vector<std::string> check_fit(const CalibrationResult& result,
       out.emplace_back(buf);
     }
   }
+  // Not one step taken on the shape: the result is the starting shape, whatever the frames show.
+  // Seen at coarse tiles, where a step small enough to trust flips a few silhouette pixels the
+  // wrong way and every step the LM tries raises the energy.
+  if (result.summary.iterations > 0 && result.summary.accepted_steps == 0 &&
+      result.beta.size() > 0 && result.beta == result.beta_initial)
+    out.push_back(std::string("the solver accepted no step (") +
+                  to_string(result.summary.termination) + "): the shape is the one it started from; a larger --tile or other initial "
+                  "poses may let it move");
   // The LM stops there without a step in hand: the result is wherever it stood.
   if (result.summary.termination == TerminationReason::kLinearSolverFailure)
     out.push_back("the solver stopped on a linear solver failure (" + result.summary.message +
@@ -66,14 +74,31 @@ std::vector<std::string> check_frames(std::span<const LoadedFrame> frames,
       ++hand;
       missing += !(f.depth.depth[p] > 0);
     }
+    const char* mask_file = f.mask_path.empty() ? "its mask" : f.mask_path.c_str();
     const double fraction = hand > 0 ? static_cast<double>(missing) / static_cast<double>(hand) : 0;
-    if (!(fraction > options.max_mask_without_depth)) continue;
-    std::snprintf(buf, sizeof buf,
-                  "%s: %ld of its %ld mask pixels (%.0f %%) have no depth: the mask may be of "
-                  "another frame or registered to another camera (%s)",
-                  f.name.c_str(), missing, hand, 100.0 * fraction,
-                  f.mask_path.empty() ? "its mask" : f.mask_path.c_str());
-    out.emplace_back(buf);
+    if (fraction > options.max_mask_without_depth) {
+      std::snprintf(buf, sizeof buf,
+                    "%s: %ld of its %ld mask pixels (%.0f %%) have no depth: the mask may be of "
+                    "another frame or registered to another camera (%s)",
+                    f.name.c_str(), missing, hand, 100.0 * fraction, mask_file);
+      out.emplace_back(buf);
+    }
+    const int W = f.mask->width, H = f.mask->height;
+    if (W < 3 || H < 3) continue;
+    long border = 0, on_border = 0;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; x += (y == 0 || y == H - 1) ? 1 : W - 1) {
+        ++border;
+        on_border += f.mask->label[static_cast<size_t>(y) * W + x] != 0;
+      }
+    const double covered = static_cast<double>(on_border) / static_cast<double>(border);
+    if (covered > options.max_mask_border_fraction) {
+      std::snprintf(buf, sizeof buf,
+                    "%s: the mask covers %.0f %% of the image's border, where a hand leaves the "
+                    "image on one side at most: is it inverted (hand = 0), or not a mask (%s)?",
+                    f.name.c_str(), 100.0 * covered, mask_file);
+      out.emplace_back(buf);
+    }
   }
   return out;
 }

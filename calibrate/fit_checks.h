@@ -23,17 +23,23 @@ struct FitCheckOptions {
   // few hand pixels unmeasured (none in hadjust-user1's masks), a mask of another frame or one
   // registered to another camera leaves many.
   double max_mask_without_depth = 0.10;
+  // A mask over more than this fraction of the image's border pixels is named: a hand (its
+  // forearm) leaves the image on one side at most, an inverted mask or a depth image saved as
+  // the mask covers nearly all of the border.
+  double max_mask_border_fraction = 0.75;
 };
 
 // One sentence per finding, empty when the fit looks plausible; a fit that ended on a linear
-// solver failure is one. `frame_names[f]` names frame f (the result's order); `frame_names` may
-// be empty, then frames are numbered from 1.
+// solver failure is one, and so is one that accepted no step and left the shape where it began.
+// `frame_names[f]` names frame f (the result's order); `frame_names` may be empty, then frames are
+// numbered from 1.
 std::vector<std::string> check_fit(const CalibrationResult& result,
                                    const std::vector<std::string>& frame_names,
                                    const FitCheckOptions& options = {});
 
 // The same for the inputs, before any fit: one sentence per frame whose mask is mostly pixels
-// without depth (max_mask_without_depth).
+// without depth (max_mask_without_depth), or covers most of the image's border
+// (max_mask_border_fraction).
 std::vector<std::string> check_frames(std::span<const LoadedFrame> frames,
                                       const FitCheckOptions& options = {});
 

@@ -114,6 +114,27 @@ OutputBatch::~OutputBatch() {
   if (done_) return;
   std::error_code ec;
   for (const auto& [tmp, path] : staged_) std::filesystem::remove(tmp, ec);
+  // Deepest first; a folder that holds anything (a user's file) stays.
+  for (auto it = created_dirs_.rbegin(); it != created_dirs_.rend(); ++it)
+    std::filesystem::remove(*it, ec);
+}
+
+void create_output_directories(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  // The folders that are missing, outermost last.
+  std::vector<fs::path> missing;
+  for (fs::path p = fs::path(dir).lexically_normal(); !p.empty() && p != p.root_path();
+       p = p.parent_path()) {
+    if (p.filename().empty()) continue;  // "a/b/" normalizes with a trailing empty name
+    if (fs::exists(fs::symlink_status(p, ec))) break;
+    missing.push_back(p);
+  }
+  fs::create_directories(dir, ec);
+  if (ec) throw Error(dir, "cannot create the folder: " + ec.message());
+  if (OutputBatch* b = OutputBatch::current())
+    for (auto it = missing.rbegin(); it != missing.rend(); ++it)
+      b->created_dirs_.push_back(it->string());
 }
 
 OutputBatch* OutputBatch::current() { return open_batch; }

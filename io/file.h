@@ -23,6 +23,11 @@ void write_file_atomic(const std::string& path, std::string_view bytes);
 // file when it cannot be removed (and may_fail is false).
 void remove_output(const std::string& path, bool may_fail = false);
 
+// Creates folder `dir` and its missing parents. While an OutputBatch is open on this thread, the
+// folders it created are removed again (those left empty) when the batch ends without commit(),
+// so a failed run leaves no empty folder of its own behind. Throws glove::Error(dir, ...) when
+// it cannot create them.
+void create_output_directories(const std::string& dir);
 // A command's outputs as one change: files written while it is open on this thread are staged
 // (written completely as "<path>.tmp") and renamed into place only by commit(), after the removals
 // asked for with remove_at_commit. A run that fails before commit (a full disk, an error in a
@@ -47,10 +52,12 @@ class OutputBatch {
 
  private:
   friend void write_file_atomic(const std::string& path, std::string_view bytes);
+  friend void create_output_directories(const std::string& dir);
   void stage(const std::string& tmp, const std::string& path);
 
   std::vector<std::pair<std::string, std::string>> staged_;  // (temporary, destination)
   std::vector<std::pair<std::string, bool>> removals_;       // (path, may fail)
+  std::vector<std::string> created_dirs_;                    // in the order created
   OutputBatch* outer_ = nullptr;
   bool done_ = false;
 };

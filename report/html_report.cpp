@@ -156,9 +156,7 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
   if (int(res.poses.size()) != F || int(res.poses_initial.size()) != F)
     throw Error(dir, format("result has %d (initial %d) poses for %d frames", int(res.poses.size()),
                             int(res.poses_initial.size()), F));
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) throw Error(dir, "cannot create the report folder: " + ec.message());
+  create_output_directories(dir);
   const auto at = [&](const std::string& f) { return (std::filesystem::path(dir) / f).string(); };
   std::vector<std::string> written;
 

@@ -40,9 +40,7 @@ Series marker_curve_series(const std::string& label, const std::vector<double>& 
 std::vector<std::string> write_tracking_report(const std::string& dir,
                                                const TrackingExperimentResult& r,
                                                const nlohmann::json& metrics) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) throw Error(dir, "cannot create the folder: " + ec.message());
+  create_output_directories(dir);
   std::vector<std::string> written;
   LinePlot curves;
   curves.title = "Marker localization (paper Fig. 8)";

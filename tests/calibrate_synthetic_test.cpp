@@ -43,8 +43,20 @@ TEST(FitChecks, NameARareShapeAndAnUnexplainedFrame) {
   const std::vector<std::string> w2 = check_fit(r, {});
   ASSERT_EQ(w2.size(), 1u);
   EXPECT_NE(w2[0].find("beta_2"), std::string::npos) << w2[0];
-  // A solve that failed leaves the fit wherever it stood.
+  // Iterations without one accepted step: the shape is where it began.
   r.beta[1] = 0;
+  r.beta_initial = r.beta;
+  r.summary.iterations = 6;
+  r.summary.termination = TerminationReason::kTooManyRejections;
+  const std::vector<std::string> w_stuck = check_fit(r, {});
+  ASSERT_EQ(w_stuck.size(), 1u);
+  EXPECT_NE(w_stuck[0].find("the solver accepted no step (no progress: too many rejected steps)"),
+            std::string::npos)
+      << w_stuck[0];
+  r.summary.accepted_steps = 1;
+  EXPECT_TRUE(check_fit(r, {}).empty());
+  r.summary.iterations = r.summary.accepted_steps = 0;
+  // A solve that failed leaves the fit wherever it stood.
   r.summary.termination = TerminationReason::kLinearSolverFailure;
   r.summary.message = "damped system not positive definite";
   const std::vector<std::string> w3 = check_fit(r, {});
@@ -75,6 +87,37 @@ TEST(FitChecks, NameAMaskOverPixelsWithoutDepth) {
   EXPECT_NE(w[0].find("frame 1: 30 of its 50 mask pixels (60 %) have no depth"), std::string::npos)
       << w[0];
   EXPECT_NE(w[0].find("1/mask.png"), std::string::npos) << w[0];
+}
+
+// An inverted mask (or a depth image saved as the mask) covers the image's border, which a hand
+// leaves on one side at most: named. The top half (half of the border) is not.
+TEST(FitChecks, NameAMaskOverTheImagesBorder) {
+  std::vector<LoadedFrame> frames(2);
+  for (int f = 0; f < 2; ++f) {
+    frames[f].name = "frame " + std::to_string(f + 1);
+    frames[f].depth = DepthImage(10, 8, 0.5f);
+    frames[f].mask = LabelImage(10, 8);
+  }
+  frames[1].mask_path = "2/mask.png";
+  for (int p = 0; p < 40; ++p) frames[0].mask->label[p] = kMaskHand;  // the top half
+  std::fill(frames[1].mask->label.begin(), frames[1].mask->label.end(), kMaskHand);
+  frames[1].mask->label[3 * 10 + 4] = 0;  // the "hand", inverted, in the middle
+  std::vector<std::string> w = check_frames(frames);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("frame 2: the mask covers 100 % of the image's border"), std::string::npos)
+      << w[0];
+  EXPECT_NE(w[0].find("inverted"), std::string::npos) << w[0];
+  EXPECT_NE(w[0].find("2/mask.png"), std::string::npos) << w[0];
+  // All but the bottom row: 22 of the 32 border pixels (69 %), not named; with three pixels of
+  // the bottom row, 25 of 32 (78 %), named.
+  std::fill(frames[1].mask->label.begin(), frames[1].mask->label.end(), 0);
+  for (int p = 0; p < 70; ++p) frames[1].mask->label[p] = kMaskHand;
+  EXPECT_TRUE(check_frames(frames).empty());
+  for (int x = 0; x < 3; ++x) frames[1].mask->label[70 + x] = kMaskHand;
+  w = check_frames(frames);
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("frame 2: the mask covers 78 % of the image's border"), std::string::npos)
+      << w[0];
 }
 
 TEST(Calibration, SmallSyntheticSubjectRecoversShape) {
@@ -162,27 +205,28 @@ TEST(Calibration, FinerStepScalesContinueFromTheCoarseFit) {
   const CalibrationResult c = calibrate(model, s.frames, prior, abort);
   EXPECT_EQ(c.summary.termination, TerminationReason::kUserAbort);
   EXPECT_EQ(c.summary.iterations, 2);
-  // So does a time budget the first run spends: a later run gets what is left, never a fresh
-  // one. Once the budget is spent inside the first run's last iteration, it ends on its
-  // iteration limit, and the finer runs must not start.
-  CalibrationOptions budget = three;
-  budget.solver.max_iterations = 1;
-  budget.solver.time_budget_seconds = 0.5;
-  budget.solver.callback = [](const IterationRecord& r) {
-    if (r.iteration == 1) std::this_thread::sleep_for(std::chrono::milliseconds(600));
-    return true;
-  };
-  const CalibrationResult d = calibrate(model, s.frames, prior, budget);
-  if (d.summary.iterations == 0) GTEST_SKIP() << "the first linearization took the 0.5 s budget";
-  EXPECT_EQ(d.summary.termination, TerminationReason::kMaxIterations);
-  EXPECT_EQ(d.summary.iterations, 1);
-  EXPECT_GE(d.summary.seconds_total, 0.5);
-
+  // Step scales must be positive, and there must be one.
   CalibrationOptions bad = one;
   bad.step_scales = {};
   EXPECT_THROW(calibrate(model, s.frames, prior, bad), Error);
   bad.step_scales = {1.0, 0.0};
   EXPECT_THROW(calibrate(model, s.frames, prior, bad), Error);
+  // A time budget the first run spends stops them too: a later run gets what is left, never a fresh
+  // one. Once the budget is spent inside the first run's last iteration, it ends on its
+  // iteration limit, and the finer runs must not start. 3 s is many linearizations of this
+  // problem even under the sanitizers on a loaded machine (last, since it may skip).
+  CalibrationOptions budget = three;
+  budget.solver.max_iterations = 1;
+  budget.solver.time_budget_seconds = 3.0;
+  budget.solver.callback = [](const IterationRecord& r) {
+    if (r.iteration == 1) std::this_thread::sleep_for(std::chrono::milliseconds(3100));
+    return true;
+  };
+  const CalibrationResult d = calibrate(model, s.frames, prior, budget);
+  if (d.summary.iterations == 0) GTEST_SKIP() << "the first linearization took the 3 s budget";
+  EXPECT_EQ(d.summary.termination, TerminationReason::kMaxIterations);
+  EXPECT_EQ(d.summary.iterations, 1);
+  EXPECT_GE(d.summary.seconds_total, 3.0);
 }
 
 TEST(CentralDifference, PointsStayInsideTheBoxKeepingTheirWidth) {

@@ -99,7 +99,7 @@ class CliCalibrate : public testing_support::TempDirTest {
   void expect_refused(const std::string& subject, const std::string& problem) const {
     const std::string out = path("out");
     const RunResult r = run(calibrate_args(path("manifest.json"), out));
-    EXPECT_NE(r.exit_code, 0) << r.err;
+    EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_NE(r.err.find(subject), std::string::npos) << "stderr: " << r.err;
     EXPECT_NE(r.err.find(problem), std::string::npos) << "stderr: " << r.err;
     EXPECT_FALSE(fs::exists(out + "/personalized.json"));
@@ -229,16 +229,18 @@ TEST_F(CliCalibrate, SynthIsDeterministicForASeed) {
   const json a = metrics("--seed 5", "a");
   ASSERT_TRUE(a.contains("beta_est"));
   EXPECT_EQ(metrics("--seed 5", "b"), a);
+  // On one thread and on three, whatever the machine's cores or the environment say.
   const char* threads = std::getenv("OMP_NUM_THREADS");
   const std::string saved = threads ? threads : "";
-  setenv("OMP_NUM_THREADS", "1", 1);
-  const json one = metrics("--seed 5", "one");
+  for (const char* n : {"1", "3"}) {
+    setenv("OMP_NUM_THREADS", n, 1);
+    EXPECT_EQ(metrics("--seed 5", std::string("threads") + n), a) << n << " threads";
+  }
   if (threads) {
     setenv("OMP_NUM_THREADS", saved.c_str(), 1);
   } else {
     unsetenv("OMP_NUM_THREADS");
   }
-  EXPECT_EQ(one, a);
   const json other = metrics("--seed 6", "c");
   EXPECT_NE(other["beta_gt"], a["beta_gt"]);
 }
@@ -308,6 +310,11 @@ TEST_F(CliCalibrate, SynthMetricsAgreeWithBenchAndPerFrame) {
   EXPECT_DOUBLE_EQ(v["final_max"].get<double>(), run0["vertex_err_final_max_mm"].get<double>());
   EXPECT_DOUBLE_EQ(b["median_vertex_err_final_mean_mm"].get<double>(),
                    v["final_mean"].get<double>());
+  // --json holds what stdout prints: the worst max error, the time, the seeds.
+  EXPECT_DOUBLE_EQ(b["worst_vertex_err_final_max_mm"].get<double>(), v["final_max"].get<double>());
+  EXPECT_DOUBLE_EQ(b["median_seconds"].get<double>(), run0["seconds"].get<double>());
+  EXPECT_EQ(b["seeds"], 1);
+  EXPECT_EQ(b["first_seed"], 5);
   EXPECT_GT(v["initial_mean"].get<double>(), 0.1);  // millimetres: a template is that far off
   double worst = 0, initial_sum = 0;
   for (const json& f : m["per_frame"]) {
@@ -351,7 +358,7 @@ TEST_F(CliCalibrate, AcceptsStepScalesAtTheirBounds) {
 TEST_F(CliCalibrate, RefusesAMissingManifest) {
   const std::string out = path("out");
   const RunResult r = run(calibrate_args(path("absent.json"), out));
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(path("absent.json") + ": cannot open for reading"), std::string::npos)
       << r.err;
   EXPECT_FALSE(fs::exists(out));
@@ -395,12 +402,12 @@ TEST_F(CliCalibrate, RefusesMeaninglessStepScalesAndSeeds) {
            {"--step-scales 1,x", "entry 2 \"x\" is not a number"},
            {"--seed 99999999999999999999", "a seed is at most"}}) {
     const RunResult r = run(base + " " + flag);
-    EXPECT_NE(r.exit_code, 0) << flag;
+    EXPECT_EQ(r.exit_code, testing_cli::kExitOptionValue) << flag;
     EXPECT_NE(r.err.find(problem), std::string::npos) << flag << ": " << r.err;
     EXPECT_FALSE(fs::exists(path("out"))) << flag;
   }
   const RunResult r = run("calibrate --frames '' --out '" + path("out") + "'");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, testing_cli::kExitOptionValue);
   EXPECT_NE(r.err.find("--frames"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("a path, not \"\""), std::string::npos) << r.err;
 }
@@ -409,7 +416,7 @@ TEST_F(CliCalibrate, RefusesMeaninglessStepScalesAndSeeds) {
 TEST_F(CliCalibrate, RefusesAnOutputFolderWithAFolderInTheWay) {
   fs::create_directories(dir_ / "out" / "report.html");
   const RunResult r = run(calibrate_args(path("manifest.json"), path("out")));
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(path("out/report.html") + ": is in the way of an output file"),
             std::string::npos)
       << r.err;
@@ -477,7 +484,7 @@ TEST_F(CliCalibrate, RefusesMissingIntrinsics) {
 
 TEST_F(CliCalibrate, RefusesACorruptPng) {
   write_text("2/depth.png", std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDRgarbage", 24));
-  expect_refused(path("2/depth.png"), "PNG");
+  expect_refused(path("2/depth.png"), "corrupt PNG");
 }
 
 TEST_F(CliCalibrate, InitializesFramesWithoutPoses) {
@@ -491,6 +498,13 @@ TEST_F(CliCalibrate, InitializesFramesWithoutPoses) {
   const json m = json::parse(slurp(path("out") + "/metrics.json"));
   EXPECT_EQ(m.at("init").at("frames_initialized"), 1);
   EXPECT_EQ(m.at("init").at("restarts"), 1);  // --init-restarts 1 of calibrate_args
+  // The run's seconds are all of it: the initialization, the handedness check and the fit.
+  const double init_s = m.at("init").at("seconds").get<double>();
+  EXPECT_GT(init_s, 0);
+  EXPECT_GE(m.at("seconds").get<double>(),
+            init_s + m.at("handedness_check").at("seconds").get<double>() +
+                m.at("fit_seconds").get<double>());
+  EXPECT_GE(m.at("fit_seconds").get<double>(), m.at("lm_seconds").get<double>());
   // The initialized frame alone is checked against the other hand (a given pose is the user's).
   const json& hc = m.at("handedness_check");
   EXPECT_TRUE(hc.at("ran").get<bool>());
@@ -515,7 +529,7 @@ TEST_F(CliCalibrate, InitializesFramesWithoutPoses) {
 // CLI11's number checks let "nan" through; every floating-point option refuses it.
 TEST_F(CliCalibrate, RefusesANaNLambda) {
   const RunResult r = run(calibrate_args(path("manifest.json"), path("out")) + " --lambda nan");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, testing_cli::kExitOptionValue);
   EXPECT_NE(r.err.find("--lambda"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("finite"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("out")));
@@ -524,7 +538,7 @@ TEST_F(CliCalibrate, RefusesANaNLambda) {
 // A negative weight is refused in one short line (CLI11's own check printed DBL_MAX in full).
 TEST_F(CliCalibrate, RefusesANegativeLambdaInOneLine) {
   const RunResult r = run(calibrate_args(path("manifest.json"), path("out")) + " --lambda -1");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, testing_cli::kExitOptionValue);
   EXPECT_NE(r.err.find("--lambda: must be at least 0, got -1"), std::string::npos) << r.err;
   EXPECT_LT(r.err.size(), 200u) << r.err;
   EXPECT_FALSE(fs::exists(path("out")));
@@ -534,7 +548,7 @@ TEST_F(CliCalibrate, RefusesANegativeLambdaInOneLine) {
 // non-finite Jacobian, then write the template as the result) is refused up front.
 TEST_F(CliCalibrate, RefusesALambdaThatDrownsTheFrames) {
   const RunResult r = run(calibrate_args(path("manifest.json"), path("out")) + " --lambda 1e308");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, testing_cli::kExitOptionValue);
   EXPECT_NE(r.err.find("--lambda: must be at most 1e6"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("out")));
 }
@@ -548,7 +562,7 @@ TEST_F(CliCalibrate, RefusesANonsensePrior) {
   write_text("prior.json", p.dump());
   const RunResult r = run(calibrate_args(path("manifest.json"), path("out")) + " --prior '" +
                           path("prior.json") + "'");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(path("prior.json")), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("outside the joint's limits"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("out")));
@@ -572,7 +586,7 @@ TEST_F(CliCalibrate, RefusesANonsensePrior) {
 TEST_F(CliCalibrate, RefusesAnOutputBelowAFile) {
   write_text("afile", "not a folder");
   const RunResult r = run(calibrate_args(path("manifest.json"), path("afile/sub")));
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("cannot create --out"), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find("calibrate: 2 frames"), std::string::npos) << "it calibrated first";
 }
@@ -650,7 +664,7 @@ TEST_F(CliCalibrate, ARerunRemovesTheEarlierRunsFrameFiles) {
 TEST_F(CliCalibrate, RefusesAnOutputThatIsAFile) {
   write_text("out", "not a folder");
   const RunResult r = run(calibrate_args(path("manifest.json"), path("out")));
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("not a directory"), std::string::npos) << r.err;
 }
 

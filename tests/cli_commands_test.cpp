@@ -58,8 +58,8 @@ class CliCommands : public testing_support::TempDirTest {
     return "render --pose '" + pose + "' --intrinsics '" + intrinsics + "' --out '" + path("out") +
            "' " + extra;
   }
-  void expect_failure(const RunResult& r, const std::string& names) const {
-    EXPECT_NE(r.exit_code, 0) << r.err;
+  void expect_failure(const RunResult& r, const std::string& names, int exit_code = 2) const {
+    EXPECT_EQ(r.exit_code, exit_code) << r.err;
     EXPECT_NE(r.err.find(names), std::string::npos) << "stderr: " << r.err;
   }
 };
@@ -129,7 +129,7 @@ TEST_F(CliCommands, RenderRefusesAnUnwritableOrOverwritingOutput) {
 
 TEST_F(CliCommands, RenderRefusesMissingIntrinsics) {
   const RunResult r = run(render_args(path("pose.json"), path("nocam.json")));
-  expect_failure(r, path("nocam.json"));
+  expect_failure(r, path("nocam.json") + ": cannot open for reading");
   EXPECT_FALSE(fs::exists(path("out/depth.png")));
 }
 
@@ -490,7 +490,8 @@ TEST_F(CliCommands, OutputsThatWouldFailLaterAreRefusedFirst) {
                     path("absent/x.json") + "'");
   expect_failure(r, "not an existing folder");
   EXPECT_EQ(r.out.find("median"), std::string::npos) << "refused only after the runs: " << r.out;
-  expect_failure(run("synth --seed -1 --out '" + path("s") + "'"), "a seed is a whole number");
+  expect_failure(run("synth --seed -1 --out '" + path("s") + "'"), "a seed is a whole number",
+                 testing_cli::kExitOptionValue);
   EXPECT_FALSE(fs::exists(path("s")));
   // Messages name the option given, and seeds do not wrap around 2^64.
   fs::create_directories(path("adir"));
@@ -500,10 +501,10 @@ TEST_F(CliCommands, OutputsThatWouldFailLaterAreRefusedFirst) {
   expect_failure(r, "--first-seed: 2 seeds from 18446744073709551615 would pass");
   EXPECT_EQ(r.out.find("median"), std::string::npos) << r.out;
   expect_failure(run("synth --seed 18446744073709551616 --out '" + path("s") + "'"),
-                 "a seed is at most");
+                 "a seed is at most", testing_cli::kExitOptionValue);
   // An empty path names its option, not a nameless file.
   expect_failure(run("render --pose '' --intrinsics '" + path("cam.json") + "'"),
-                 "--pose: a path, not \"\"");
+                 "--pose: a path, not \"\"", testing_cli::kExitOptionValue);
   // A binary file given as JSON is said to be one; no raw byte reaches the terminal.
   {
     std::ofstream png(path("img.png"), std::ios::binary);
@@ -518,23 +519,51 @@ TEST_F(CliCommands, OutputsThatWouldFailLaterAreRefusedFirst) {
 // required"); an empty --beta or --json is refused rather than read as "not given".
 TEST_F(CliCommands, AMisspeltCommandOrAnEmptyValueIsNamed) {
   RunResult r = run("calibrat --frames x");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, testing_cli::kExitExtras);
   EXPECT_NE(r.err.find("'calibrat' is not a command of glove (demo, render, synth, synth-sequence, "
                        "calibrate,"),
             std::string::npos)
       << r.err;
   r = run("prior bogus");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, testing_cli::kExitExtras);
   EXPECT_NE(r.err.find("'bogus' is not a command of glove prior (fit, default)"), std::string::npos)
       << r.err;
   EXPECT_EQ(run("prior default --out '" + path("p.json") + "'").exit_code, 0);
   r = run(render_args(path("pose.json"), path("cam.json"), "--beta ''"));
-  expect_failure(r, "--beta");
+  expect_failure(r, "--beta", testing_cli::kExitOptionValue);
   EXPECT_NE(r.err.find("not \"\""), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("out")));
   r = run("bench speed --frames 1 --repeats 1 --tile 16 --K 1 --json ''");
-  expect_failure(r, "--json");
+  expect_failure(r, "--json", testing_cli::kExitOptionValue);
   EXPECT_EQ(r.out.find("median"), std::string::npos) << r.out;
+  // A path whose value was left out takes the next option for it: `--out --noise` wrote into a
+  // folder "--noise" and ran without noise.
+  r = testing_cli::run_glove("synth --frames 1 --K 1 --tile 16 --out --noise", path("stdout"),
+                             path("stderr"), dir_.string());
+  expect_failure(r, "--out: a path, not the option \"--noise\"", testing_cli::kExitOptionValue);
+  EXPECT_FALSE(fs::exists(dir_ / "--noise"));
+  EXPECT_NE(r.err.find("./--noise"), std::string::npos) << r.err;
+}
+
+// bench speed --json holds the figures its table prints, per frame count.
+TEST_F(CliCommands, BenchSpeedJsonHoldsTheTable) {
+  const RunResult r =
+      run("bench speed --frames 1 2 --repeats 2 --tile 16 --K 1 --first-seed 7 "
+          "--json '" +
+          path("speed.json") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json j = json::parse(slurp(path("speed.json")));
+  EXPECT_EQ(j.at("first_seed"), 7);
+  EXPECT_EQ(j.at("repeats"), 2);
+  EXPECT_GE(j.at("threads").get<int>(), 1);
+  ASSERT_EQ(j.at("rows").size(), 2u);
+  for (int i = 0; i < 2; ++i) {
+    const json& row = j.at("rows").at(i);
+    EXPECT_EQ(row.at("frames"), i + 1);
+    EXPECT_GT(row.at("min_seconds").get<double>(), 0);
+    EXPECT_LE(row.at("min_seconds").get<double>(), row.at("median_seconds").get<double>());
+    EXPECT_LE(row.at("median_seconds").get<double>(), row.at("max_seconds").get<double>());
+  }
 }
 
 // A FIFO (or a device: as root a rename would replace /dev/null itself) where an output file
@@ -559,6 +588,35 @@ TEST_F(CliCommands, NoOutputReplacesAFifoOrFollowsABrokenLink) {
   expect_failure(run("synth-sequence --frames 1 --out '" + path("q") + "'"),
                  path("q/intrinsics.json") + ": is in the way of an output file");
   EXPECT_FALSE(fs::exists(path("q/1")));
+  // A folder where a report's overlay goes, a file where a sequence's folder goes, a folder where
+  // a frame's depth goes: each said before the work, not after it.
+  fs::create_directories(path("o/overlay_0.png"));
+  r = run("synth --frames 1 --K 1 --tile 16 --out '" + path("o") + "'");
+  expect_failure(r, path("o/overlay_0.png") + ": is in the way of an output file");
+  EXPECT_TRUE(r.out.empty()) << "refused only after the work: " << r.out;
+  fs::create_directories(path("t"));
+  write_text("t/truth", "a file");
+  expect_failure(run("synth-sequence --frames 1 --out '" + path("t") + "'"),
+                 path("t/truth") + ": is in the way of an output folder");
+  fs::create_directories(path("u/2/depth.png"));
+  expect_failure(run("synth-sequence --frames 2 --out '" + path("u") + "'"),
+                 path("u/2/depth.png") + ": is in the way of an output file");
+  EXPECT_FALSE(fs::exists(path("u/1")));
+  // An output file named as a link: the rename would replace the link (as root, --out
+  // /dev/stdout replaced that system link), so it is refused, and link and target stay.
+  write_text("target.json", "keep");
+  fs::create_symlink(path("target.json"), path("link.json"));
+  for (const std::string& args :
+       {"prior default --out '" + path("link.json") + "'",
+        "bench speed --frames 1 --repeats 1 --tile 16 --K 1 --json '" + path("link.json") + "'"}) {
+    r = run(args);
+    expect_failure(r, path("link.json") + ": --");
+    EXPECT_NE(r.err.find("is a symbolic link (to " + path("target.json") + ")"), std::string::npos)
+        << r.err;
+    EXPECT_EQ(r.out.find("median"), std::string::npos) << "refused only after the runs: " << r.out;
+    EXPECT_TRUE(fs::is_symlink(path("link.json")));
+    EXPECT_EQ(slurp(path("target.json")), "keep");
+  }
   // Above --out: a link to nothing, a loop.
   fs::create_symlink(path("nowhere/deeper"), path("dangling"));
   fs::create_symlink(path("loop"), path("loop"));

@@ -154,8 +154,8 @@ TEST_F(CliEval, InitKeepsTheDepthFormat) {
 TEST_F(CliEval, InitRefusesAMissingFolder) {
   const RunResult r =
       run("init --frames '" + path("absent") + "' --out '" + path("poses.json") + "'");
-  EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find(path("absent")), std::string::npos) << r.err;
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(path("absent") + ": cannot open for reading"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("poses.json")));
 }
 
@@ -173,7 +173,7 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
   EXPECT_EQ(hc.at("frames"), json::array({"frame 1"}));
   EXPECT_GT(hc.at("energy_ratio").get<double>(), 1.0);
   EXPECT_FALSE(hc.at("other_fits_better").get<bool>());
-  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("model fits"), std::string::npos) << r.err;  // no handedness warning
   EXPECT_NE(r.err.find("eval real: handedness check: the left hand's initializer energy is "),
             std::string::npos)
       << r.err;
@@ -226,6 +226,35 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
   EXPECT_TRUE(tre.at("run").get<bool>());
   EXPECT_GT(tre.at("first_iterations").get<int>(), 0);
   EXPECT_EQ(m.at("template").at("beta"), json::array({1.0, 0.0}));
+}
+
+// The project's claim on real sensor data: the personalized shape explains three of
+// hadjust-user1's frames (1, 5 and 8, read from ../shared) better than the template does, in
+// silhouette and in energy, with every step of the pipeline but the costly re-search. Measured
+// with these options: IoU 0.895 -> 0.911, E' 7.76e-4 -> 6.61e-4, MAE 4.8 -> 4.5 mm.
+TEST_F(CliEval, PersonalizedFitsRealFramesBetterThanTheTemplate) {
+  if (const std::string why = testing_support::hadjust_absent(); !why.empty()) GTEST_SKIP() << why;
+  const std::string H = testing_support::kHadjustDir;
+  json frames = json::array();
+  for (const char* f : {"1", "5", "8"})
+    frames.push_back({{"depth", H + "/" + f + "/depth.png"}, {"mask", H + "/" + f + "/mask.png"}});
+  std::ofstream(path("real.json"))
+      << json{{"intrinsics", H + "/intrinsics.json"}, {"frames", frames}}.dump(2);
+  const RunResult r = run("eval real --frames '" + path("real.json") +
+                          "' --init-restarts 1 --handedness-check 0 --tile 160 --max-iterations 20 "
+                          "--polish-rounds 0 --no-reinit --out '" +
+                          path("real") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const json m = json::parse(slurp(path("real/metrics.json")));
+  const json &T = m.at("template").at("total"), &P = m.at("personalized").at("total");
+  EXPECT_GT(P.at("iou").get<double>(), T.at("iou").get<double>() + 0.005);
+  EXPECT_LT(P.at("energy").get<double>(), 0.95 * T.at("energy").get<double>());
+  EXPECT_LE(P.at("depth_mae_mm").get<double>(), 8.0);
+  for (const json& f : m.at("personalized").at("frames"))
+    EXPECT_GT(f.at("iou").get<double>(), 0.88);
+  // The shape moved, and stayed a plausible hand (no fit warning).
+  EXPECT_NE(m.at("personalized").at("beta"), json::array({1.0, 0.0, 0.0, 0.0, 0.0}));
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
 }
 
 // A right hand whose intrinsics say "left": init, and eval real in its report too, say that the
@@ -342,7 +371,7 @@ TEST_F(CliEval, EvalRealRefusesFramesWithoutMasks) {
       << json{{"intrinsics", "cam.json"}, {"frames", {{{"depth", "1/depth.png"}}}}}.dump(2);
   const RunResult r =
       run("eval real --frames '" + path("manifest.json") + "' --out '" + path("eval") + "'");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("has no mask"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("eval")));
 }
@@ -354,7 +383,7 @@ TEST_F(CliEval, EvalRealWarnsOfAMaskNamedInAnotherCase) {
   fs::remove(path("manifest.json"));
   const RunResult r =
       run("eval real --frames '" + dir_.string() + "' --out '" + path("eval") + "'");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("eval real: warning: " + path("1/Mask.png") + " is not read"),
             std::string::npos)
       << r.err;

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -116,6 +117,41 @@ TEST_F(CliTrack, TrackThenEvalMarkers) {
   EXPECT_TRUE(fs::exists(path("mk/marker_curve.png")));
 }
 
+// --prior is the one the tracker fits with: the built-in prior written out tracks as the default
+// does; another prior gives other prior energies. eval markers takes it for its own tracking
+// and refuses it beside --poses, which tracks nothing.
+TEST_F(CliTrack, TracksWithTheGivenPrior) {
+  const std::string base = "track --frames '" + path("seq") + "' --tile 48 --max-iterations 3 ";
+  ASSERT_EQ(run("prior default --out '" + path("builtin.json") + "'").exit_code, 0);
+  std::ofstream csv(path("poses.csv"));
+  for (int i = 0; i < 12; ++i) {
+    for (int j = 0; j < 28; ++j) csv << (j ? "," : "") << (j < 6 ? 0.0 : 1.0 * ((i * 7 + j) % 11));
+    csv << '\n';
+  }
+  csv.close();
+  ASSERT_EQ(run("prior fit --poses '" + path("poses.csv") + "' --out '" + path("other.json") + "'")
+                .exit_code,
+            0);
+  auto priors = [&](const std::string& extra, const std::string& out) {
+    const RunResult r = run(base + extra + " --out '" + path(out) + "'");
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    std::vector<double> p;
+    const nlohmann::json file = nlohmann::json::parse(slurp(path(out + "/poses.json")));
+    for (const auto& f : file.at("frames")) p.push_back(f.at("prior").get<double>());
+    return p;
+  };
+  const std::vector<double> def = priors("", "t_default");
+  ASSERT_EQ(def.size(), size_t(kFrames));
+  EXPECT_EQ(priors("--prior '" + path("builtin.json") + "'", "t_builtin"), def);
+  EXPECT_NE(priors("--prior '" + path("other.json") + "'", "t_other"), def);
+  const RunResult e = run("eval markers --frames '" + path("seq") + "' --joints '" +
+                          path("joints.txt") + "' --poses '" + path("t_default/poses.json") +
+                          "' --prior '" + path("other.json") + "' --out '" + path("mk") + "'");
+  EXPECT_EQ(e.exit_code, 2);
+  EXPECT_NE(e.err.find("--prior: is the tracking's"), std::string::npos) << e.err;
+  EXPECT_FALSE(fs::exists(path("mk")));
+}
+
 // With the subject's own shape from a model file (what `glove calibrate` writes), the track
 // follows the true joints, and its markers come closer than a frame-0 pose held still.
 TEST_F(CliTrack, TracksWithAPersonalizedModel) {
@@ -202,14 +238,16 @@ TEST_F(CliTrack, SynthSequenceWritesASequenceAndItsTruth) {
   EXPECT_FALSE(fs::exists(path("gen/3")));
   // A folder of frames this command did not write.
   r = run("synth-sequence --frames 2 --out '" + path("seq") + "'");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("synth-sequence did not write"), std::string::npos) << r.err;
   EXPECT_TRUE(fs::exists(path("seq/5/depth.png")));
   EXPECT_TRUE(fs::exists(path("seq/intrinsics.json")));
   EXPECT_FALSE(fs::exists(path("seq/truth")));
-  // More frames than it will hold in memory.
+  // More frames than it makes in memory: refused as an option value, before any work.
   r = run("synth-sequence --frames 2001 --out '" + path("big") + "'");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, testing_cli::kExitOptionValue);
+  EXPECT_NE(r.err.find("--frames"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("2000"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("big")));
 }
 
@@ -278,7 +316,7 @@ TEST_F(CliTrack, RefusesASequenceOfBothHands) {
   std::ofstream(path("both.json")) << manifest.dump(2);
   const RunResult t = run("track --frames '" + path("both.json") +
                           "' --tile 32 --max-iterations 1 --out '" + path("trk") + "'");
-  EXPECT_NE(t.exit_code, 0);
+  EXPECT_EQ(t.exit_code, 2);
   EXPECT_NE(t.err.find("frame 2's intrinsics say a different hand (left) than frame 1's (right); "
                        "track one hand at a time"),
             std::string::npos)
@@ -351,7 +389,7 @@ TEST_F(CliTrack, RefusesAModelOfTheOtherHand) {
   std::ofstream(path("left.json")) << R"({"K": 2, "beta": [1.0, 0.0], "handedness": "left"})";
   const RunResult t = run("track --frames '" + path("seq") + "' --model '" + path("left.json") +
                           "' --tile 64 --out '" + path("trk") + "'");
-  EXPECT_NE(t.exit_code, 0);
+  EXPECT_EQ(t.exit_code, 2);
   for (const char* part : {"left.json", "is a left hand but", "shows a right hand"})
     EXPECT_NE(t.err.find(part), std::string::npos) << t.err;
   EXPECT_FALSE(fs::exists(path("trk/poses.json")));
@@ -362,7 +400,7 @@ TEST_F(CliTrack, RefusesKWithAModelFile) {
   std::ofstream(path("m.json")) << R"({"K": 2, "beta": [1.0, 0.0], "handedness": "right"})";
   const RunResult t = run("track --frames '" + path("seq") + "' --model '" + path("m.json") +
                           "' --K 3 --out '" + path("trk") + "'");
-  EXPECT_NE(t.exit_code, 0);
+  EXPECT_EQ(t.exit_code, 2);
   EXPECT_NE(t.err.find("--K: the model file " + path("m.json") + " sets K"), std::string::npos)
       << t.err;
   EXPECT_FALSE(fs::exists(path("trk")));
@@ -455,7 +493,7 @@ TEST_F(CliTrack, BadInputsAreClearErrors) {
   }
   RunResult r = run("eval markers --frames '" + path("seq") + "' --joints '" + path("short.txt") +
                     "' --out '" + path("mk") + "'");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("short.txt"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("mk/metrics.json")));
   // A personalized model with a NaN in beta.
@@ -465,7 +503,7 @@ TEST_F(CliTrack, BadInputsAreClearErrors) {
   }
   r = run("track --frames '" + path("seq") + "' --model '" + path("bad.json") + "' --out '" +
           path("trk") + "'");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("bad.json"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("trk/poses.json")));
   // A pose file with the wrong number of entries: two valid poses for five frames.
@@ -476,7 +514,7 @@ TEST_F(CliTrack, BadInputsAreClearErrors) {
   }
   r = run("eval markers --frames '" + path("seq") + "' --joints '" + path("joints.txt") +
           "' --poses '" + path("poses.json") + "' --out '" + path("mk") + "'");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("poses.json: 2 poses but 5 frames"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("mk/metrics.json")));
   // A manifest pose behind the camera: refused before the first frame is tracked.
@@ -484,7 +522,7 @@ TEST_F(CliTrack, BadInputsAreClearErrors) {
   behind[kTransZ] = -0.5;
   write_pose_json(path("seq/1/pose.json"), behind);
   r = run("track --frames '" + path("seq") + "' --out '" + path("trk") + "'");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(path("seq/1/pose.json")), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("covers none of the frame's hand pixels"), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find("tracking 5 frames"), std::string::npos) << r.err;
@@ -499,7 +537,7 @@ TEST_F(CliTrack, BadInputsAreClearErrors) {
   write_depth_png_mm(path("seq/4/depth.png"), speck);
   fs::remove(path("seq/4/mask.png"));
   r = run("track --frames '" + path("seq") + "' --out '" + path("trk") + "'");
-  EXPECT_NE(r.exit_code, 0);
+  EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find(path("seq/4/depth.png")), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find("tracking 5 frames"), std::string::npos) << r.err;
 }

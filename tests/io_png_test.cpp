@@ -225,6 +225,37 @@ TEST_F(IoPng, AnOutputBatchChangesNothingUntilItCommits) {
   EXPECT_EQ(text("c.json"), "now");
 }
 
+// Folders a batch created are outputs too: given up, it removes them (those it made and that
+// hold nothing else), so a failed run leaves no empty folder; committed, they stay.
+TEST_F(IoPng, AnOutputBatchGivenUpRemovesTheFoldersItMade) {
+  fs::create_directories(path("have"));
+  for (const bool commit : {false, true}) {
+    {
+      OutputBatch batch;
+      create_output_directories(path("have/new/deeper/"));
+      create_output_directories(path("have/new/other"));
+      create_output_directories(path("have"));  // was there: never removed
+      write_file_atomic(path("have/new/deeper/f.json"), "x");
+      create_output_directories(path("kept/sub"));
+      std::ofstream(path("kept/user.txt")) << "a user's file";  // not the batch's
+      EXPECT_TRUE(fs::is_directory(path("have/new/deeper")));
+      if (commit) batch.commit();
+    }
+    EXPECT_TRUE(fs::is_directory(path("have")));
+    EXPECT_EQ(fs::exists(path("have/new")), commit);
+    EXPECT_EQ(fs::exists(path("have/new/deeper/f.json")), commit);
+    EXPECT_EQ(fs::exists(path("have/new/other")), commit);
+    EXPECT_EQ(fs::exists(path("kept/sub")), commit);
+    EXPECT_TRUE(fs::exists(path("kept/user.txt")));  // and so its folder
+    fs::remove_all(path("have/new"));
+    fs::remove_all(path("kept"));
+  }
+  // A folder that cannot be made: below a plain file.
+  std::ofstream(path("plain")) << "x";
+  expect_error([&] { create_output_directories(path("plain/sub")); }, path("plain/sub"),
+               {"cannot create the folder"});
+}
+
 TEST_F(IoPng, DepthPngToMetres) {
   const Intrinsics K = small_intrinsics(4, 3);
   std::vector<std::uint16_t> mm(12);
