@@ -31,6 +31,7 @@ TEST(GoldenEnergy, ZeroForIdenticalImages) {
   EXPECT_EQ(golden_energy(a, a), 0.0);
   std::vector<float> r;
   golden_residuals(a, a, {}, r);
+  ASSERT_EQ(r.size(), a.depth.size());
   for (float v : r) EXPECT_EQ(v, 0.0f);
 }
 
@@ -65,6 +66,7 @@ TEST(GoldenEnergy, NeverExceedsTruncation) {
   for (size_t i = 0; i < c.depth.size(); i += 3) c.depth[i] = kBackgroundDepth;
   std::vector<float> r;
   golden_residuals(a, c, {.truncation = 0.05}, r);
+  ASSERT_EQ(r.size(), a.depth.size());
   for (float v : r) {
     EXPECT_GE(v, 0.0f);
     EXPECT_LE(v, 0.05f);

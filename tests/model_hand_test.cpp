@@ -1,4 +1,6 @@
 // Hand template loading, skeleton, pose table, skinning and shape basis.
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -448,7 +450,10 @@ TEST(ManifoldCheck, RejectsHolesFinsAndFlips) {
 // --- bad input ---------------------------------------------------------------------------
 
 std::string temp_path(const std::string& name) {
-  return (std::filesystem::temp_directory_path() / ("glove_model_test_" + name)).string();
+  // The process id keeps two runs of the suite at once (two build trees) apart.
+  return (std::filesystem::temp_directory_path() /
+          ("glove_model_test_" + std::to_string(::getpid()) + "_" + name))
+      .string();
 }
 
 void write_bytes(const std::string& path, const std::vector<unsigned char>& bytes) {

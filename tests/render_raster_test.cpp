@@ -755,7 +755,9 @@ TEST(RenderCamera, TileRenderMatchesFullRenderThroughTheWindow) {
   const TileRenderer rf(m.T, {}, 640, 480), rt(m.T, {}, 128, 128);
   const DepthImage f = rf.render(m.V, full), t = rt.render(m.V, tk);
   const DepthImage via = resample_to_tile(f, full, w, 128, 128);
-  int differ = 0;
+  int hit = 0, differ = 0;
+  for (float z : t.depth) hit += z < kBackgroundDepth;
+  ASSERT_GT(hit, int(t.depth.size()) / 10) << "the window must see the scene";
   for (size_t i = 0; i < t.depth.size(); ++i) differ += std::abs(t.depth[i] - via.depth[i]) > 1e-5;
   // Float rounding of the shifted principal point may move a snapped vertex by 1/256 pixel and
   // flip a sample that lies that close to a silhouette.

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 #include <Eigen/Cholesky>
 
+#include "common/error.h"
 #include "solve/normal_equations.h"
 
 namespace glove {
@@ -259,12 +260,19 @@ TEST(BlockArrow, SetZeroAndErrors) {
   s.neq.set_zero();
   EXPECT_EQ(s.neq.dense().norm(), 0.0);
   EXPECT_EQ(s.neq.energy(), 0.0);
-  EXPECT_THROW(s.neq.add_rows(2, Eigen::MatrixXd::Zero(3, 4), Eigen::MatrixXd::Zero(3, 2),
-                              Eigen::VectorXd::Zero(3)),
-               std::exception);
-  EXPECT_THROW(s.neq.add_rows(0, Eigen::MatrixXd::Zero(3, 5), Eigen::MatrixXd::Zero(3, 2),
-                              Eigen::VectorXd::Zero(3)),
-               std::exception);
+  const auto expect_refused = [&](int f, int pose_cols, const std::string& what) {
+    try {
+      s.neq.add_rows(f, Eigen::MatrixXd::Zero(3, pose_cols), Eigen::MatrixXd::Zero(3, 2),
+                     Eigen::VectorXd::Zero(3));
+      ADD_FAILURE() << "no glove::Error: " << what;
+    } catch (const Error& e) {
+      EXPECT_EQ(e.subject(), "BlockArrowNormalEquations");
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  expect_refused(2, 4, "frame index out of range");
+  expect_refused(0, 5, "Jacobian column count != P or K");
+  EXPECT_EQ(s.neq.energy(), 0.0);  // nothing was added
 }
 
 }  // namespace
