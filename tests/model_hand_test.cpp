@@ -449,11 +449,19 @@ TEST(ManifoldCheck, RejectsHolesFinsAndFlips) {
 
 // --- bad input ---------------------------------------------------------------------------
 
+// In a folder of this process's own (two runs of the suite at once, from two build trees, stay
+// apart), removed when the tests end.
 std::string temp_path(const std::string& name) {
-  // The process id keeps two runs of the suite at once (two build trees) apart.
-  return (std::filesystem::temp_directory_path() /
-          ("glove_model_test_" + std::to_string(::getpid()) + "_" + name))
-      .string();
+  static const struct Dir {
+    std::filesystem::path path = std::filesystem::temp_directory_path() /
+                                 ("glove_model_test_" + std::to_string(::getpid()));
+    Dir() { std::filesystem::create_directories(path); }
+    ~Dir() {
+      std::error_code ec;
+      std::filesystem::remove_all(path, ec);
+    }
+  } dir;
+  return (dir.path / name).string();
 }
 
 void write_bytes(const std::string& path, const std::vector<unsigned char>& bytes) {
