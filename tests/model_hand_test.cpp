@@ -92,6 +92,40 @@ TEST(HandTemplate, MirroredLeftHandIsOutwardOriented) {
   EXPECT_LT((mirrored - jl).cwiseAbs().maxCoeff(), 1e-9);
 }
 
+// At any shape and pose, not only the mean shape and one flexion: the left hand is the right
+// hand mirrored in x (x ↦ −x flips the sign of a translation in x and of rotations about y and
+// z; the fingers' and the wrist's angles are anatomical, the same in both). Joints and coarse
+// vertices match one to one; the subdivided mesh, numbered differently, as a set of points.
+TEST(HandTemplate, LeftHandIsTheMirrorAtEveryShapeAndPose) {
+  const HandModel left = HandModel::load_default(5, Handedness::kLeft);
+  Eigen::VectorXd beta(5);
+  beta << 1.07, 1.5, -1.2, 0.8, -0.6;
+  Pose right_pose = rest_pose(0.03, -0.02, 0.5);
+  right_pose[3] = 0.3;   // rotation about x
+  right_pose[4] = -0.4;  // about y
+  right_pose[5] = 0.25;  // about z
+  for (int p = 6; p < kPoseDims; ++p) right_pose[p] = 0.6 * pose_params()[p].max;
+  ASSERT_TRUE(pose_within_limits(right_pose));
+  Pose left_pose = right_pose;
+  for (const int p : {0, 4, 5}) left_pose[p] = -right_pose[p];
+  Eigen::Matrix3Xd jr = model5().posed_joints(right_pose, beta);
+  jr.row(0) *= -1;
+  EXPECT_LT((jr - left.posed_joints(left_pose, beta)).cwiseAbs().maxCoeff(), 1e-9);
+  Eigen::Matrix3Xd cr = model5().posed_coarse(right_pose, beta);
+  cr.row(0) *= -1;
+  EXPECT_LT((cr - left.posed_coarse(left_pose, beta)).cwiseAbs().maxCoeff(), 1e-9);
+  // Each fine vertex of one has its mirror image among the other's (nearest, brute force).
+  Eigen::Matrix3Xf fr = model5().upsilon(right_pose, beta);
+  fr.row(0) *= -1;
+  const Eigen::Matrix3Xf fl = left.upsilon(left_pose, beta);
+  ASSERT_EQ(fr.cols(), fl.cols());
+  float worst = 0;
+  for (int i = 0; i < fl.cols(); ++i)
+    worst = std::max(worst, (fr.colwise() - fl.col(i)).colwise().squaredNorm().minCoeff());
+  worst = std::sqrt(worst);
+  EXPECT_LT(worst, 1e-5f);
+}
+
 TEST(PoseTable, NamesLimitsAndPaperSteps) {
   const auto& table = pose_params();
   std::set<std::string_view> names;
@@ -453,8 +487,8 @@ TEST(ManifoldCheck, RejectsHolesFinsAndFlips) {
 // apart), removed when the tests end.
 std::string temp_path(const std::string& name) {
   static const struct Dir {
-    std::filesystem::path path = std::filesystem::temp_directory_path() /
-                                 ("glove_model_test_" + std::to_string(::getpid()));
+    std::filesystem::path path =
+        std::filesystem::temp_directory_path() / ("glove_model_test_" + std::to_string(::getpid()));
     Dir() { std::filesystem::create_directories(path); }
     ~Dir() {
       std::error_code ec;
