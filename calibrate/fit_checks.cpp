@@ -53,7 +53,8 @@ std::vector<std::string> check_fit(const CalibrationResult& result,
   if (result.summary.iterations > 0 && result.summary.accepted_steps == 0 &&
       result.beta.size() > 0 && result.beta == result.beta_initial)
     out.push_back(std::string("the solver accepted no step (") +
-                  to_string(result.summary.termination) + "): the shape is the one it started from; a larger --tile or other initial "
+                  to_string(result.summary.termination) +
+                  "): the shape is the one it started from; a larger --tile or other initial "
                   "poses may let it move");
   // The LM stops there without a step in hand: the result is wherever it stood.
   if (result.summary.termination == TerminationReason::kLinearSolverFailure)
