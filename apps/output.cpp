@@ -84,10 +84,9 @@ void require_utf8_inputs(const std::vector<std::string>& inputs) {
 }
 
 // An output file may be absent, a regular file or (in an --out folder) a symbolic link (the
-// rename replaces the link);
-// the temporary it is written through ("<name>.tmp", io/file.h) absent or a regular file (the
-// writer creates it exclusively and never follows a link there). Anything else would only fail
-// the write after the work, so it is refused now.
+// rename replaces the link); the temporary it is written through ("<name>.tmp", io/file.h)
+// absent or a regular file (the writer creates it exclusively and never follows a link there).
+// Anything else would only fail the write after the work, so it is refused now.
 void require_regular_or_absent(const std::string& path, const std::string& advice) {
   namespace fs = std::filesystem;
   for (const std::string& p : {path, path + ".tmp"}) {
