@@ -66,8 +66,7 @@ void run_calibrate(const CalibrateArgs& a) {
   const int F = static_cast<int>(set.frames.size());
   for (const char* ext : {".ply", ".obj"})
     for (std::string& n : numbered_names("frame_", F, ext)) outputs.push_back(std::move(n));
-  for (const int f : evenly_spaced_frames(F, CalibrationReportInputs{}.max_overlays))
-    outputs.push_back("overlay_" + std::to_string(f) + ".png");
+  for (std::string& n : report_overlay_names(F)) outputs.push_back(std::move(n));
   check_output_dir(a.out, inputs, outputs);
 
   const HandModel model = HandModel::load_default(a.K, hand);

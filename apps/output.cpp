@@ -19,6 +19,7 @@
 #include "io/file.h"
 #include "io/json_util.h"
 #include "io/pose_io.h"
+#include "report/html_report.h"
 
 namespace glove::cli {
 namespace {
@@ -182,6 +183,13 @@ std::vector<std::string> warn_about_frames(const FrameSet& set, const char* comm
   for (const std::string& w : warnings)
     std::fprintf(stderr, "%s: warning: %s\n", command, w.c_str());
   return warnings;
+}
+
+std::vector<std::string> report_overlay_names(int frames) {
+  std::vector<std::string> names;
+  for (const int f : evenly_spaced_frames(frames, CalibrationReportInputs{}.max_overlays))
+    names.push_back("overlay_" + std::to_string(f) + ".png");
+  return names;
 }
 
 std::vector<std::string> numbered_names(const std::string& stem, int count,

@@ -41,6 +41,9 @@ FrameSet load_frames_with_warnings(const std::string& path, const char* command)
 // depth, an inverted one), printed as "<command>: warning: ..." before the work; returned for
 // the report and metrics.json.
 std::vector<std::string> warn_about_frames(const FrameSet& set, const char* command);
+// The overlay files (`overlay_<f>.png`) write_report draws for a fit of `frames` frames: those of
+// the frames it picks (evenly_spaced_frames, CalibrationReportInputs::max_overlays).
+std::vector<std::string> report_overlay_names(int frames);
 // The per-frame output names `<stem><i><ext>` for i in [0, count).
 std::vector<std::string> numbered_names(const std::string& stem, int count, const std::string& ext);
 // --out FILE: its folder exists and is writable, FILE is no folder, no symbolic link (the

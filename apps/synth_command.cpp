@@ -30,20 +30,12 @@ nlohmann::json vec(const Eigen::VectorXd& v) {
   return std::vector<double>(v.data(), v.data() + v.size());
 }
 
-// The report's overlays: of the frames the run has, as the report picks them.
-std::vector<std::string> overlay_names(int frames) {
-  std::vector<std::string> names;
-  for (const int f : evenly_spaced_frames(frames, CalibrationReportInputs{}.max_overlays))
-    names.push_back("overlay_" + std::to_string(f) + ".png");
-  return names;
-}
-
 int run_synth(const SynthArgs& a, bool is_demo) {
   {
     std::vector<std::string> outputs = {"metrics.json",      "report.html",
                                         "convergence.png",   "heatmap_initial.png",
                                         "heatmap_final.png", "heatmap_signed.png"};
-    for (std::string& n : overlay_names(a.frames)) outputs.push_back(std::move(n));
+    for (std::string& n : report_overlay_names(a.frames)) outputs.push_back(std::move(n));
     check_output_dir(a.out, {}, outputs);
   }
   const HandModel model = HandModel::load_default(a.K);
@@ -129,7 +121,7 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   m["stop_message"] = r.summary.message;
   begin_output_dir(a.out, "report.html");
   remove_stale_frame_outputs(a.out, {{"overlay_", ".png"}},
-                             overlay_names(static_cast<int>(r.energies_final.size())), {});
+                             report_overlay_names(static_cast<int>(r.energies_final.size())), {});
   write_json(a.out + "/metrics.json", m);
   write_report(a.out, is_demo ? "Glove demo: synthetic calibration" : "Synthetic calibration",
                model, run.subject.frames, r, run.subject.beta_gt, m,
