@@ -87,6 +87,8 @@ void BM_RenderTile(benchmark::State& state) {
   }
   int hits = 0;
   for (float x : depth) hits += x < kBackgroundDepth;
+  // A tile without the hand would time the empty-tile path: report it rather than a figure.
+  if (hits == 0) state.SkipWithError("the rendered tile shows no hand");
   state.counters["hit_fraction"] = double(hits) / depth.size();
   state.SetItemsProcessed(state.iterations());
 }
