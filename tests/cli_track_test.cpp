@@ -2,6 +2,7 @@
 // in the folder layout (depth PNGs in mm, masks, intrinsics, a first pose, ground-truth joints),
 // and their bad inputs: a non-zero exit, a message naming the file, no output file.
 #include <unistd.h>
+#include <chrono>
 
 #include <cstdio>
 #include <filesystem>
@@ -71,8 +72,10 @@ double mean_joint_error(const HandModel& m, const Pose& a, const Pose& b,
 }
 
 TEST_F(CliTrack, TrackThenEvalMarkers) {
+  const auto t0 = std::chrono::steady_clock::now();
   const RunResult t =
       run("track --frames '" + path("seq") + "' --tile 64 --out '" + path("trk") + "'");
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(t.exit_code, 0) << t.err;
   const nlohmann::json file = nlohmann::json::parse(slurp(path("trk/poses.json")));
   const nlohmann::json& poses = file["frames"];
@@ -84,7 +87,12 @@ TEST_F(CliTrack, TrackThenEvalMarkers) {
   EXPECT_EQ(file["model"]["beta"], nlohmann::json::parse("[1.0, 0.0, 0.0, 0.0, 0.0]"));
   EXPECT_TRUE(fs::exists(path("trk/report.html")));
   const nlohmann::json sum = nlohmann::json::parse(slurp(path("trk/summary.json")));
-  EXPECT_GT(sum["frames_per_second"].get<double>(), 0);
+  // The rate is the frames over the tracking's time, which the run's wall time bounds.
+  const double seconds = sum["seconds"].get<double>();
+  EXPECT_GT(seconds, 0);
+  EXPECT_LE(seconds, wall);
+  EXPECT_EQ(sum["frames"], kFrames);
+  EXPECT_NEAR(sum["frames_per_second"].get<double>(), kFrames / seconds, 1e-9 * kFrames / seconds);
   EXPECT_EQ(sum["mode"], "temporal coherence");
   EXPECT_EQ(sum["later_frames_from_manifest_pose"], 0);
   EXPECT_TRUE(poses[0]["from_manifest_pose"].get<bool>());

@@ -1,5 +1,6 @@
 // The tracker on a short synthetic sequence, the sequence generator itself, and the model file.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <utility>
 #include <vector>
@@ -65,8 +66,10 @@ TEST(Tracker, FollowsASmoothSequenceWithTheTrueShape) {
   TrackerOptions o;
   o.tile = 64;
   o.max_iterations = 10;
+  const auto t0 = std::chrono::steady_clock::now();
   const TrackingResult r =
       track_sequence(model, seq.beta_gt, seq.frames, PosePrior::default_prior(), o);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_EQ(r.frames.size(), 6u);
   for (size_t f = 0; f < 6; ++f) {
     EXPECT_FALSE(r.frames[f].initialized) << f;
@@ -80,7 +83,11 @@ TEST(Tracker, FollowsASmoothSequenceWithTheTrueShape) {
     }
     EXPECT_GT(r.frames[f].iterations, 0);
   }
-  EXPECT_GT(r.frames_per_second(), 0);
+  // The time is the tracking's own: positive, within the call's wall time, and the rate is
+  // frames over it (not, say, over the iterations).
+  EXPECT_GT(r.seconds, 0);
+  EXPECT_LE(r.seconds, wall);
+  EXPECT_DOUBLE_EQ(r.frames_per_second(), 6 / r.seconds);
   // Without the tiles kept: the same track, the tiles seen by the callback and dropped after.
   o.keep_tiles = false;
   int seen = 0;
