@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <map>
 #include <random>
+#include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -504,6 +505,35 @@ TEST(RenderRaster, BatchMatchesSingleRendersAndChecksArguments) {
   wrong.width = 64;
   EXPECT_THROW(r.render(meshes[0], wrong), Error);
   EXPECT_THROW(r.render_labels(meshes[0], K), Error);  // no triangle labels
+}
+
+// The header's promise: one renderer serves concurrent callers of the overloads without a
+// workspace (one takes the shared workspace, the others a temporary one), and each gets what a
+// serial render gives. Four threads, 40 renders each, meshes interleaved so that callers meet.
+// Under a thread sanitizer build this is the test that shows the mutex guards the workspace.
+TEST(RenderRaster, ConcurrentCallersGetTheSerialRenders) {
+  std::mt19937 rng(11);
+  Mesh first = random_scene(rng, 2, 0.5);
+  std::vector<Eigen::Matrix3Xf> meshes;
+  for (int i = 0; i < 8; ++i) meshes.push_back(random_scene(rng, 2, 0.5).V);
+  const Intrinsics K = tile_around({0, 0, 0.5}, 0.12, 96);
+  const TileRenderer r(first.T, {}, 96, 96);
+  std::vector<std::vector<float>> serial;
+  for (const auto& m : meshes) serial.push_back(r.render(m, K).depth);
+  constexpr int kThreads = 4, kRounds = 40;
+  std::vector<int> mismatches(kThreads, 0);
+  std::vector<std::thread> threads;
+  for (int t = 0; t < kThreads; ++t)
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < kRounds; ++i) {
+        const size_t m = (t + i) % meshes.size();
+        if (r.render(meshes[m], K).depth != serial[m]) ++mismatches[t];
+      }
+    });
+  for (auto& th : threads) th.join();
+  for (int t = 0; t < kThreads; ++t) EXPECT_EQ(mismatches[t], 0) << "thread " << t;
+  // The renders differ from one another, so a caller handed another's result would be seen.
+  EXPECT_NE(serial[0], serial[1]);
 }
 
 // ---------------------------------------------------------------------------------------------
