@@ -8,6 +8,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(GLOVE_NATIVE "Optimize for the building machine's CPU (-march=native)" ON)
 option(GLOVE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(GLOVE_SANITIZE_THREAD "Build with ThreadSanitizer (not with GLOVE_SANITIZE)" OFF)
 option(GLOVE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(GLOVE_BUILD_BENCH "Build the Google Benchmark programs" ON)
 # Per test, in seconds; the sanitizer preset raises it (its tests run several times slower).
@@ -37,6 +38,13 @@ if(GLOVE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined,float-cast-overflow)
   add_link_options(-fsanitize=address,undefined,float-cast-overflow)
+endif()
+if(GLOVE_SANITIZE_THREAD)
+  if(GLOVE_SANITIZE)
+    message(FATAL_ERROR "GLOVE_SANITIZE_THREAD and GLOVE_SANITIZE cannot be combined")
+  endif()
+  add_compile_options(-fsanitize=thread)
+  add_link_options(-fsanitize=thread)
 endif()
 
 if(NOT EXISTS "${GLOVE_HAND_GLB}")
