@@ -26,32 +26,91 @@ std::string printable(std::string_view s) {
   return out;
 }
 
-nlohmann::json parse(const std::string& text, const std::string& what) {
-  // nlohmann keeps the last of repeated keys; a file that names a field twice is ambiguous, so
-  // the parser callback records the first repeat (one key set per open object).
-  std::vector<std::set<std::string>> keys;
-  std::optional<std::string> repeated;  // "" is a key like any other
-  const auto note_keys = [&](int depth, nlohmann::json::parse_event_t event,
-                             nlohmann::json& parsed) {
-    using E = nlohmann::json::parse_event_t;
+namespace {
+
+// A first, linear pass over the text that builds nothing: nesting depth, repeated keys and the
+// number of values. nlohmann's own parser callback would do the first two, but its callback
+// parser rescans the enclosing container each time an object closes, which makes an array of
+// 400 000 small objects take 30 s; and a DOM of a file of 100 million numbers takes 17 times the
+// file's size in memory, while running out of it there aborts (the DOM's destructor allocates).
+class StructureCheck : public nlohmann::json_sax<nlohmann::json> {
+ public:
+  explicit StructureCheck(const std::string& what) : what_(what) {}
+
+  bool null() override { return value(); }
+  bool boolean(bool) override { return value(); }
+  bool number_integer(number_integer_t) override { return value(); }
+  bool number_unsigned(number_unsigned_t) override { return value(); }
+  bool number_float(number_float_t, const string_t&) override { return value(); }
+  bool string(string_t&) override { return value(); }
+  bool binary(binary_t&) override { return value(); }
+  bool start_object(std::size_t) override {
+    open();
+    keys_.emplace_back();
+    return true;
+  }
+  bool key(string_t& k) override {
+    if (!keys_.back().insert(k).second && !repeated_) repeated_ = k;
+    return true;
+  }
+  bool end_object() override {
+    keys_.pop_back();
+    return true;
+  }
+  bool start_array(std::size_t) override {
+    open();
+    ++arrays_;
+    return true;
+  }
+  bool end_array() override {
+    --arrays_;
+    return true;
+  }
+  // The DOM parse that follows reports the error, with nlohmann's position and reason.
+  bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception&) override {
+    syntax_error_ = true;
+    return false;
+  }
+
+  bool syntax_error() const { return syntax_error_; }
+  const std::optional<std::string>& repeated() const { return repeated_; }
+
+ private:
+  bool value() {
+    if (++values_ > kMaxJsonValues)
+      throw Error(what_, "holds more than " + std::to_string(kMaxJsonValues) +
+                             " JSON values; no Glove format needs that many");
+    return true;
+  }
+  void open() {
+    value();
     // nlohmann parses iteratively but serializes recursively: a file nested 100 000 deep would
     // overflow the stack when a message quotes it. No Glove format nests more than a few levels.
-    if ((event == E::object_start || event == E::array_start) && depth >= kMaxJsonDepth)
-      throw Error(
-          what, "invalid JSON: nested more than " + std::to_string(kMaxJsonDepth) + " levels deep");
-    if (event == E::object_start) {
-      keys.emplace_back();
-    } else if (event == E::object_end) {
-      keys.pop_back();
-    } else if (event == E::key && !keys.empty() &&
-               !keys.back().insert(parsed.get<std::string>()).second && !repeated) {
-      repeated = parsed.get<std::string>();
-    }
-    return true;
-  };
-  nlohmann::json j;
+    if (static_cast<long long>(keys_.size()) + arrays_ >= kMaxJsonDepth)
+      throw Error(what_, "invalid JSON: nested more than " + std::to_string(kMaxJsonDepth) +
+                             " levels deep");
+  }
+
+  const std::string& what_;
+  std::vector<std::set<std::string>> keys_;  // one key set per open object
+  long long arrays_ = 0;                     // open arrays
+  long long values_ = 0;
+  std::optional<std::string> repeated_;  // the first key repeated within one object ("" is a key)
+  bool syntax_error_ = false;
+};
+
+}  // namespace
+
+nlohmann::json parse(const std::string& text, const std::string& what) {
+  StructureCheck check(what);
+  (void)nlohmann::json::sax_parse(text, &check);
+  // nlohmann keeps the last of repeated keys; a file that names a field twice is ambiguous. A
+  // syntax error is reported first, as the parse below finds it.
+  if (check.repeated() && !check.syntax_error())
+    throw Error(what, "invalid JSON: the key '" + printable(*check.repeated()) +
+                          "' appears twice in one object");
   try {
-    j = nlohmann::json::parse(text, note_keys);
+    return nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
     // Drop nlohmann's "[json.exception.parse_error.101] " tag; keep the position and reason.
     std::string msg = e.what();
@@ -64,9 +123,6 @@ nlohmann::json parse(const std::string& text, const std::string& what) {
       throw Error(what, "is not a JSON file (it holds binary data, not text)");
     throw Error(what, "invalid JSON: " + printable(msg));
   }
-  if (repeated)
-    throw Error(what, "invalid JSON: the key '" + *repeated + "' appears twice in one object");
-  return j;
 }
 
 double finite_number(const nlohmann::json& v, const std::string& what, const std::string& field) {

@@ -219,6 +219,38 @@ TEST(IoJson, KeysRepeatOnlyWithinOneObject) {
                {"'' appears twice"});
 }
 
+// The limits of common/limits.h: nesting (arrays and objects alike) and the number of values,
+// both found before a DOM is built; and a syntax error is reported before a repeated key.
+TEST(IoJson, StructureLimits) {
+  auto nested = [](int depth) {
+    std::string open, close;
+    for (int i = 0; i < depth; ++i) {
+      open += i % 2 ? "[" : R"({"k":)";
+      close = (i % 2 ? "]" : "}") + close;
+    }
+    return open + "1" + close;
+  };
+  EXPECT_NO_THROW(json_util::parse(nested(kMaxJsonDepth), "deep.json"));
+  expect_error([&] { json_util::parse(nested(kMaxJsonDepth + 1), "deeper.json"); }, "deeper.json",
+               {"nested more than 64 levels deep"});
+  // One value more than the limit is refused by the first pass, which builds nothing.
+  std::string many = "[0";
+  many.reserve(2 * kMaxJsonValues + 2);
+  for (long long i = 1; i < kMaxJsonValues; ++i) many += ",0";
+  expect_error([&] { json_util::parse(many + "]", "many.json"); }, "many.json",
+               {"holds more than 16777216 JSON values"});
+  expect_error([] { json_util::parse(R"({"a": 1, "a": 2, ])", "both.json"); }, "both.json",
+               {"invalid JSON", "syntax error"});
+  // An array of many small objects, which nlohmann's callback parser took quadratic time over,
+  // is parsed whole.
+  std::string objects = R"({"frames": [)";
+  for (int i = 0; i < 100000; ++i) {
+    if (i > 0) objects += ',';
+    objects += R"({"depth": "d"})";
+  }
+  EXPECT_EQ(json_util::parse(objects + "]}", "objects.json")["frames"].size(), 100000u);
+}
+
 TEST_F(IoFormats, PoseBadFiles) {
   std::vector<std::string> v(kPoseDims, "0");
   auto with = [&](int i, const std::string& x) {
