@@ -16,6 +16,7 @@
 #include "io/file.h"
 #include "io/frame_manifest.h"
 #include "io/joints_io.h"
+#include "io/json_util.h"
 #include "io/model_file.h"
 #include "io/pose_io.h"
 #include "report/html_report.h"
@@ -96,6 +97,13 @@ void run_eval_markers(const EvalMarkersArgs& a) {
     if (given.poses.size() != set.frames.size())
       throw Error(a.poses, std::to_string(given.poses.size()) + " poses but " +
                                std::to_string(set.frames.size()) + " frames in " + set.source);
+    // Poses in another order than the frames score each against another frame's joints.
+    for (size_t f = 0; f < set.frames.size(); ++f)
+      if (!given.names[f].empty() && given.names[f] != set.frames[f].name)
+        throw Error(a.poses, "frame " + std::to_string(f + 1) + " is named '" +
+                                 json_util::printable(given.names[f]) + "', but " + set.source +
+                                 "'s frame " + std::to_string(f + 1) + " is '" +
+                                 set.frames[f].name + "': the poses must be in the frames' order");
   }
   // Which shape the poses are posed with. Poses that record theirs are scored with it: the
   // template's joints at poses tracked with a personalized model are not the track's.

@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <numbers>
+#include <set>
+#include <string>
 #include <vector>
 
 #include "common/error.h"
@@ -132,7 +134,29 @@ PoseSequence read_pose_sequence(const std::string& path) {
   nlohmann::json j = json_util::parse(read_file(path), path);
   const nlohmann::json* entries = &j;
   PoseSequence s;
-  if (j.is_object() && j.contains("frames")) {
+  // The fields of the files this reads: glove track's poses.json, synth-sequence's truth and a
+  // frame manifest (io/frame_manifest.h). Any other is a typo ("modle") whose meaning would be
+  // lost: a misspelt "model" would score the poses with the template's joints.
+  static const std::set<std::string> known_top = {"frames", "model", "model_file", "intrinsics",
+                                                  "depth_format"};
+  static const std::set<std::string> known_frame = {
+      "name",    "pose", "golden",  "prior", "iterations", "from_manifest_pose", "initialized",
+      "refined", "lost", "seconds", "depth", "mask",       "intrinsics"};
+  const auto known_list = [](const std::set<std::string>& k) {
+    std::string list;
+    for (const std::string& n : k) {
+      if (!list.empty()) list += ", ";
+      list += n;
+    }
+    return list;
+  };
+  if (j.is_object()) {
+    for (const auto& [key, value] : j.items())
+      if (!known_top.count(key))
+        throw Error(path, "unknown field '" + json_util::printable(key) +
+                              "' (known: " + known_list(known_top) + ")");
+    if (!j.contains("frames"))
+      throw Error(path, "expected an array of frames, or an object with a \"frames\" array");
     entries = &j["frames"];
     if (j.contains("model"))
       s.model = parse_personalized_model(j["model"].dump(), path + ", \"model\"");
@@ -143,9 +167,25 @@ PoseSequence read_pose_sequence(const std::string& path) {
   for (size_t i = 0; i < entries->size(); ++i) {
     const nlohmann::json& e = (*entries)[i];
     const std::string where = path + ", frame " + std::to_string(i + 1);
-    if (e.is_object() && e.contains("pose") && e["pose"].is_string()) {
+    if (!e.is_object() || !e.contains("pose"))
+      throw Error(where, "has no \"pose\" (a pose object, or a pose file's path)");
+    for (const auto& [key, value] : e.items())
+      if (!known_frame.count(key))
+        throw Error(where, "unknown field '" + json_util::printable(key) +
+                               "' (known: " + known_list(known_frame) + ")");
+    if (e.contains("name")) {
+      if (!e["name"].is_string()) throw Error(where, "field 'name' must be a string");
+      s.names.push_back(e["name"].get<std::string>());
+    } else {
+      s.names.emplace_back();
+    }
+    if (e["pose"].is_string()) {
+      const std::string given = e["pose"].get<std::string>();
+      // A C path stops at a NUL: "p1.json\0junk" would read p1.json.
+      if (given.find('\0') != std::string::npos)
+        throw Error(where, "field 'pose' contains a NUL character");
       // A manifest's pose file, relative to the manifest's folder as the manifest reader takes it.
-      const std::filesystem::path f(e["pose"].get<std::string>());
+      const std::filesystem::path f(given);
       const std::string file =
           (f.is_absolute() ? f : std::filesystem::path(path).parent_path() / f).string();
       try {
@@ -156,7 +196,7 @@ PoseSequence read_pose_sequence(const std::string& path) {
       }
       continue;
     }
-    if (!e.is_object() || !e.contains("pose") || !e["pose"].is_object())
+    if (!e["pose"].is_object())
       throw Error(where, "has no \"pose\" (a pose object, or a pose file's path)");
     s.poses.push_back(parse_pose_json(e["pose"].dump(), where));
   }

@@ -33,6 +33,9 @@ struct PoseSequence {
   // A pose means joints only with its shape: `glove track` and `glove synth-sequence` record
   // the model (K, β, handedness) their poses belong to; a manifest or a hand-written file may not.
   std::optional<PersonalizedModel> model;
+  // Each frame's "name" as the file gives it ("" where it gives none), so a caller can check the
+  // poses against the frames they are for.
+  std::vector<std::string> names;
 };
 
 // A pose per frame from an object {"model": {"K", "beta", "handedness"} (optional), "frames":
@@ -40,7 +43,8 @@ struct PoseSequence {
 // a frame manifest such as glove init's output), or from a bare JSON array of such frames.
 // Every frame needs a "pose": an object in the form above, or a pose file's path (relative to
 // the file's folder, as in a manifest). "model" is read as a model file (io/model_file.h).
-// Errors name the file and the entry.
+// Fields other than those of these writers are refused, as is a NUL in a pose path. Errors name
+// the file and the entry.
 PoseSequence read_pose_sequence(const std::string& path);
 // read_pose_sequence(path).poses.
 std::vector<Pose> read_pose_sequence_json(const std::string& path);

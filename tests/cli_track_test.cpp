@@ -2,6 +2,7 @@
 // in the folder layout (depth PNGs in mm, masks, intrinsics, a first pose, ground-truth joints),
 // and their bad inputs: a non-zero exit, a message naming the file, no output file.
 #include <unistd.h>
+#include <algorithm>
 #include <chrono>
 
 #include <cstdio>
@@ -123,6 +124,19 @@ TEST_F(CliTrack, TrackThenEvalMarkers) {
   EXPECT_LT(held, 10.0);
   EXPECT_NE(held, m["mean_marker_error_mm"].get<double>());
   EXPECT_TRUE(fs::exists(path("mk/marker_curve.png")));
+  // The same poses in reverse order would score each frame against another's joints: refused,
+  // naming the frame whose name disagrees, with nothing written.
+  nlohmann::json reversed = nlohmann::json::parse(slurp(path("trk/poses.json")));
+  std::reverse(reversed["frames"].begin(), reversed["frames"].end());
+  { std::ofstream(path("reversed.json")) << reversed.dump(); }
+  const RunResult rev = run("eval markers --frames '" + path("seq") + "' --joints '" +
+                            path("joints.txt") + "' --poses '" + path("reversed.json") +
+                            "' --fraction 0.4 --out '" + path("mk_rev") + "'");
+  EXPECT_EQ(rev.exit_code, 2) << rev.err;
+  EXPECT_NE(rev.err.find("frame 1 is named 'frame " + std::to_string(kFrames) + "'"),
+            std::string::npos)
+      << rev.err;
+  EXPECT_FALSE(fs::exists(path("mk_rev")));
 }
 
 // --prior is the one the tracker fits with: the built-in prior written out tracks as the default

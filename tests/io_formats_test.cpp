@@ -508,6 +508,23 @@ TEST_F(IoFormats, PoseSequenceKeepsItsModelAndReadsPoseFiles) {
   expect_error([&] { read_pose_sequence(bad); }, bad + ", \"model\"", {"\"beta\" has 1 entries"});
   const std::string none = write_text("none.json", R"({"frames": [{"name": "frame 1"}]})");
   expect_error([&] { read_pose_sequence(none); }, none + ", frame 1", {"has no \"pose\""});
+  // The names, for the caller to check against its frames; "" where a frame has none.
+  EXPECT_EQ(s.names, std::vector<std::string>{"frame 1"});
+  EXPECT_EQ(fromfile.names, std::vector<std::string>{""});
+  // A misspelt "model" would score the poses with the template's joints; an unknown field in a
+  // frame is refused too; a NUL in a pose path would read the path before it.
+  const std::string typo = write_text(
+      "typo.json", R"({"modle": {"K": 2, "beta": [0.9, 0.5]}, "frames": [{"pose": "p1.json"}]})");
+  expect_error([&] { read_pose_sequence(typo); }, typo, {"unknown field 'modle'", "model"});
+  const std::string extra =
+      write_text("extra.json", R"({"frames": [{"pose": "p1.json", "poze": "p1.json"}]})");
+  expect_error([&] { read_pose_sequence(extra); }, extra + ", frame 1", {"unknown field 'poze'"});
+  const std::string nul = write_text("nul.json", R"({"frames": [{"pose": "p1.json\u0000junk"}]})");
+  expect_error([&] { read_pose_sequence(nul); }, nul + ", frame 1", {"'pose' contains a NUL"});
+  const std::string unnamed =
+      write_text("unnamed.json", R"({"frames": [{"name": 3, "pose": "p1.json"}]})");
+  expect_error([&] { read_pose_sequence(unnamed); }, unnamed + ", frame 1",
+               {"'name' must be a string"});
 }
 
 // A negative vertex index is out of range as much as one past the end.
