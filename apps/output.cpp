@@ -4,9 +4,12 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <climits>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <optional>
@@ -102,6 +105,19 @@ void require_regular_or_absent(const std::string& path, const std::string& advic
   }
 }
 
+// Why a file cannot be created in `folder`, or "" when it can. access() answers by the permission
+// bits, which root passes everywhere, /proc and /sys included, where every write then fails
+// after the work: so try it, with a file created and removed at once.
+std::string creation_problem(const std::filesystem::path& folder) {
+  if (::access(folder.c_str(), W_OK | X_OK) != 0) return "is not writable";
+  std::string probe = (folder / ".glove-probe-XXXXXX").string();
+  const int fd = ::mkstemp(probe.data());
+  if (fd < 0) return std::string("is not writable (") + std::strerror(errno) + ")";
+  ::close(fd);
+  ::unlink(probe.c_str());
+  return "";
+}
+
 }  // namespace
 
 void check_output_dir(const std::string& dir) {
@@ -121,7 +137,7 @@ void check_output_dir(const std::string& dir) {
       throw Error(dir, "--out has a name longer than " + std::to_string(NAME_MAX) + " bytes");
   if (fs::exists(p, ec)) {
     if (!fs::is_directory(p, ec)) throw Error(dir, "--out exists and is not a directory");
-    if (::access(p.c_str(), W_OK | X_OK) != 0) throw Error(dir, "--out is not writable");
+    if (const std::string why = creation_problem(p); !why.empty()) throw Error(dir, "--out " + why);
     return;
   }
   // The nearest ancestor that exists, as a name (a link counts): one that cannot be looked up
@@ -145,8 +161,8 @@ void check_output_dir(const std::string& dir) {
   if (q.empty()) q = ".";
   if (!fs::is_directory(q, ec))
     throw Error(dir, "cannot create --out: " + q.string() + " is not a directory");
-  if (::access(q.c_str(), W_OK | X_OK) != 0)
-    throw Error(dir, "cannot create --out: " + q.string() + " is not writable");
+  if (const std::string why = creation_problem(q); !why.empty())
+    throw Error(dir, "cannot create --out: " + q.string() + " " + why);
 }
 
 namespace {
@@ -263,8 +279,8 @@ void check_output_file(const std::string& file, const std::vector<std::string>& 
   if (!fs::is_directory(parent, ec))
     throw Error(file,
                 "cannot write " + option + ": " + parent.string() + " is not an existing folder");
-  if (::access(parent.c_str(), W_OK | X_OK) != 0)
-    throw Error(file, "cannot write " + option + ": " + parent.string() + " is not writable");
+  if (const std::string why = creation_problem(parent); !why.empty())
+    throw Error(file, "cannot write " + option + ": " + parent.string() + " " + why);
   // The atomic write goes through "<name>.tmp".
   if (fs::path(file).filename().native().size() + 4 > NAME_MAX)
     throw Error(file, option + " has a name longer than " + std::to_string(NAME_MAX - 4) +

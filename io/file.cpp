@@ -122,19 +122,20 @@ OutputBatch::~OutputBatch() {
 void create_output_directories(const std::string& dir) {
   namespace fs = std::filesystem;
   std::error_code ec;
-  // The folders that are missing, outermost last.
-  std::vector<fs::path> missing;
-  for (fs::path p = fs::path(dir).lexically_normal(); !p.empty() && p != p.root_path();
-       p = p.parent_path()) {
-    if (p.filename().empty()) continue;  // "a/b/" normalizes with a trailing empty name
-    if (fs::exists(fs::symlink_status(p, ec))) break;
-    missing.push_back(p);
+  // One folder at a time, along the path as given ("a/b/../c" makes a, a/b and a/c, as mkdir -p
+  // does; a link among them is followed), each registered as soon as it exists, so a failure
+  // halfway (a full disk) leaves none of them behind.
+  OutputBatch* batch = OutputBatch::current();
+  fs::path p;
+  for (const fs::path& part : fs::path(dir)) {
+    p /= part;
+    if (part.empty() || part == "." || part == ".." || p == p.root_path()) continue;
+    if (fs::exists(fs::symlink_status(p, ec))) continue;
+    if (!fs::create_directory(p, ec) && ec)
+      throw WriteError(dir, "cannot create the folder " + p.string() + ": " + ec.message());
+    if (batch) batch->created_dirs_.push_back(p.string());
   }
-  fs::create_directories(dir, ec);
-  if (ec) throw Error(dir, "cannot create the folder: " + ec.message());
-  if (OutputBatch* b = OutputBatch::current())
-    for (auto it = missing.rbegin(); it != missing.rend(); ++it)
-      b->created_dirs_.push_back(it->string());
+  if (!fs::is_directory(dir, ec)) throw WriteError(dir, "cannot create the folder: not a folder");
 }
 
 OutputBatch* OutputBatch::current() { return open_batch; }

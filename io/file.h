@@ -25,8 +25,8 @@ void remove_output(const std::string& path, bool may_fail = false);
 
 // Creates folder `dir` and its missing parents. While an OutputBatch is open on this thread, the
 // folders it created are removed again (those left empty) when the batch ends without commit(),
-// so a failed run leaves no empty folder of its own behind. Throws glove::Error(dir, ...) when
-// it cannot create them.
+// so a failed run leaves no empty folder of its own behind. Throws glove::WriteError(dir, ...)
+// when it cannot create one (exit code 3, as for any write that fails).
 void create_output_directories(const std::string& dir);
 // A command's outputs as one change: files written while it is open on this thread are staged
 // (written completely as "<path>.tmp") and renamed into place only by commit(), after the removals

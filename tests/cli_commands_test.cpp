@@ -490,6 +490,13 @@ TEST_F(CliCommands, OutputsThatWouldFailLaterAreRefusedFirst) {
                     path("absent/x.json") + "'");
   expect_failure(r, "not an existing folder");
   EXPECT_EQ(r.out.find("median"), std::string::npos) << "refused only after the runs: " << r.out;
+  // /proc takes no new file, though its permission bits let root write (the check tries a file).
+  r = run("bench speed --frames 1 --repeats 1 --tile 16 --K 1 --json /proc/glove-bench.json");
+  expect_failure(r, "cannot write --json: /proc is not writable");
+  EXPECT_EQ(r.out.find("median"), std::string::npos) << "refused only after the runs: " << r.out;
+  expect_failure(run(render + "--out /proc/glove-render"),
+                 "cannot create --out: /proc is not writable");
+  expect_failure(run("prior default --out /proc/glove-prior.json"), "/proc is not writable");
   expect_failure(run("synth --seed -1 --out '" + path("s") + "'"), "a seed is a whole number",
                  testing_cli::kExitOptionValue);
   EXPECT_FALSE(fs::exists(path("s")));

@@ -254,6 +254,24 @@ TEST_F(IoPng, AnOutputBatchGivenUpRemovesTheFoldersItMade) {
   std::ofstream(path("plain")) << "x";
   expect_error([&] { create_output_directories(path("plain/sub")); }, path("plain/sub"),
                {"cannot create the folder"});
+  // One that fails halfway (as a full disk does): the folders made before the failure are the
+  // batch's and go with it; the failure is a write error (exit code 3).
+  fs::create_directories(path("half"));
+  std::ofstream(path("half/file")) << "x";
+  {
+    OutputBatch batch;
+    EXPECT_THROW(create_output_directories(path("half/a/b/../../file/c")), WriteError);
+    EXPECT_TRUE(fs::is_directory(path("half/a/b")));
+  }
+  EXPECT_FALSE(fs::exists(path("half/a")));
+  EXPECT_TRUE(fs::exists(path("half/file")));
+  // ".." is followed as mkdir -p follows it: a and a/c are made, and a stays (it holds c).
+  {
+    OutputBatch batch;
+    create_output_directories(path("half/a/../a/c"));
+    batch.commit();
+  }
+  EXPECT_TRUE(fs::is_directory(path("half/a/c")));
 }
 
 TEST_F(IoPng, DepthPngToMetres) {
