@@ -1,8 +1,10 @@
 #include "calibrate/fit_checks.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 
 #include "model/shape_basis.h"
 
@@ -67,7 +69,31 @@ std::vector<std::string> check_frames(std::span<const LoadedFrame> frames,
                                       const FitCheckOptions& options) {
   std::vector<std::string> out;
   char buf[400];
+  const auto add_once = [&](const char* text) {
+    if (std::find(out.begin(), out.end(), text) == out.end()) out.emplace_back(text);
+  };
   for (const LoadedFrame& f : frames) {
+    const Intrinsics& K = f.camera;
+    const char* cam_file = f.intrinsics_path.empty() ? "its intrinsics" : f.intrinsics_path.c_str();
+    // The loaders refuse a non-positive focal length; a frame built without a camera has none.
+    const bool has_camera = K.fx > 0 && K.fy > 0 && K.width > 0;
+    const double ratio = has_camera ? std::max(K.fx, K.fy) / std::min(K.fx, K.fy) : 1;
+    if (!(ratio <= options.max_focal_ratio)) {
+      std::snprintf(buf, sizeof buf,
+                    "fx = %g and fy = %g differ by a factor of %.2f, where depth cameras have "
+                    "square pixels: check the intrinsics (%s)",
+                    K.fx, K.fy, ratio, cam_file);
+      add_once(buf);
+    }
+    const double fov = 2 * std::atan(K.width / (2 * K.fx)) * 180 / std::numbers::pi;
+    if (has_camera &&
+        !(fov >= options.min_field_of_view_deg && fov <= options.max_field_of_view_deg)) {
+      std::snprintf(buf, sizeof buf,
+                    "fx = %g gives a %d-pixel-wide image a field of view of %.0f°, where depth "
+                    "cameras see 30-120°: check the intrinsics (%s; fx is in pixels)",
+                    K.fx, K.width, fov, cam_file);
+      add_once(buf);
+    }
     if (!f.mask) continue;
     long hand = 0, missing = 0;
     for (size_t p = 0; p < f.mask->label.size(); ++p) {
@@ -85,6 +111,42 @@ std::vector<std::string> check_frames(std::span<const LoadedFrame> frames,
       out.emplace_back(buf);
     }
     const int W = f.mask->width, H = f.mask->height;
+    const long measured = hand - missing;
+    if (measured > 0 && measured < options.min_hand_pixels) {
+      std::snprintf(buf, sizeof buf,
+                    "%s: only %ld mask pixels have depth, too little of a hand's outline to fit "
+                    "a shape to (a hand nearer the camera, or a larger image; %s)",
+                    f.name.c_str(), measured, mask_file);
+      out.emplace_back(buf);
+    }
+    if (has_camera && measured >= 20) {
+      // The masked points' extent along each camera axis, robust to a few stray pixels.
+      std::array<std::vector<double>, 3> coords;
+      for (int y = 0; y < H; ++y)
+        for (int x = 0; x < W; ++x) {
+          const size_t p = static_cast<size_t>(y) * W + x;
+          if (!f.mask->label[p] || !(f.depth.depth[p] > 0)) continue;
+          const Eigen::Vector3d X = K.unproject(x, y, f.depth.depth[p]);
+          for (int a = 0; a < 3; ++a) coords[a].push_back(X[a]);
+        }
+      double span = 0;
+      for (auto& c : coords) {
+        const auto at = [&](double q) {
+          auto it = c.begin() + static_cast<long>(q * static_cast<double>(c.size() - 1));
+          std::nth_element(c.begin(), it, c.end());
+          return *it;
+        };
+        const double lo = at(0.02), hi = at(0.98);
+        span = std::max(span, hi - lo);
+      }
+      if (!(span >= options.min_hand_span_m && span <= options.max_hand_span_m)) {
+        std::snprintf(buf, sizeof buf,
+                      "%s: the masked points span %.2f m, where a hand with a piece of its wrist "
+                      "spans 0.1-0.3 m: check depth_unit (%g m per unit) and fx, fy (%s)",
+                      f.name.c_str(), span, K.depth_unit, cam_file);
+        out.emplace_back(buf);
+      }
+    }
     if (W < 3 || H < 3) continue;
     long border = 0, on_border = 0;
     for (int y = 0; y < H; ++y)

@@ -27,6 +27,20 @@ struct FitCheckOptions {
   // forearm) leaves the image on one side at most, an inverted mask or a depth image saved as
   // the mask covers nearly all of the border.
   double max_mask_border_fraction = 0.75;
+  // A mask with fewer pixels with depth than this is named: at a few hundred pixels the
+  // silhouette holds too little of the hand's contour to fit a shape (hadjust-user1's smallest
+  // frame has 3203).
+  int min_hand_pixels = 300;
+  // A masked point cloud (its 2nd to 98th percentile along the camera's x, y and z) longer than
+  // this, or shorter than the minimum, in metres, is named: an adult hand with a piece of the
+  // wrist spans 0.1-0.3 m, so a span outside [0.05, 0.6] m is a wrong depth_unit or focal length
+  // more likely than a hand.
+  double min_hand_span_m = 0.05, max_hand_span_m = 0.6;
+  // Intrinsics with fx and fy this far apart (ratio), or a horizontal field of view outside
+  // [min, max] degrees, are named: depth cameras have square pixels and fields of view of
+  // 30-120°.
+  double max_focal_ratio = 1.25;
+  double min_field_of_view_deg = 10, max_field_of_view_deg = 150;
 };
 
 // One sentence per finding, empty when the fit looks plausible; a fit that ended on a linear
@@ -38,8 +52,10 @@ std::vector<std::string> check_fit(const CalibrationResult& result,
                                    const FitCheckOptions& options = {});
 
 // The same for the inputs, before any fit: one sentence per frame whose mask is mostly pixels
-// without depth (max_mask_without_depth), or covers most of the image's border
-// (max_mask_border_fraction).
+// without depth (max_mask_without_depth), covers most of the image's border
+// (max_mask_border_fraction), holds too few pixels with depth (min_hand_pixels) or a point cloud
+// no hand spans (min/max_hand_span_m); and one per intrinsics (shared ones once) with
+// non-square pixels or an implausible field of view.
 std::vector<std::string> check_frames(std::span<const LoadedFrame> frames,
                                       const FitCheckOptions& options = {});
 

@@ -66,6 +66,18 @@ TEST(FitChecks, NameARareShapeAndAnUnexplainedFrame) {
       << w3[0];
 }
 
+// The two mask tests below use 10 x 10 images without a camera: only their own check is on.
+FitCheckOptions mask_checks_only() {
+  FitCheckOptions o;
+  o.min_hand_pixels = 0;
+  o.min_hand_span_m = 0;
+  o.max_hand_span_m = std::numeric_limits<double>::infinity();
+  o.max_focal_ratio = std::numeric_limits<double>::infinity();
+  o.min_field_of_view_deg = -1;
+  o.max_field_of_view_deg = std::numeric_limits<double>::infinity();
+  return o;
+}
+
 // A mask mostly over pixels without depth (another frame's mask) is named before the fit; one
 // with a few such pixels, or no mask at all, is not.
 TEST(FitChecks, NameAMaskOverPixelsWithoutDepth) {
@@ -82,7 +94,7 @@ TEST(FitChecks, NameAMaskOverPixelsWithoutDepth) {
   for (int p = 0; p < 30; ++p) frames[0].depth.depth[p] = 0;  // 30 of 50 without depth
   for (int p = 0; p < 4; ++p) frames[1].depth.depth[p] = 0;   // 4 of 50: a sensor's edge
   frames[2].mask.reset();
-  const std::vector<std::string> w = check_frames(frames);
+  const std::vector<std::string> w = check_frames(frames, mask_checks_only());
   ASSERT_EQ(w.size(), 1u);
   EXPECT_NE(w[0].find("frame 1: 30 of its 50 mask pixels (60 %) have no depth"), std::string::npos)
       << w[0];
@@ -102,7 +114,7 @@ TEST(FitChecks, NameAMaskOverTheImagesBorder) {
   for (int p = 0; p < 40; ++p) frames[0].mask->label[p] = kMaskHand;  // the top half
   std::fill(frames[1].mask->label.begin(), frames[1].mask->label.end(), kMaskHand);
   frames[1].mask->label[3 * 10 + 4] = 0;  // the "hand", inverted, in the middle
-  std::vector<std::string> w = check_frames(frames);
+  std::vector<std::string> w = check_frames(frames, mask_checks_only());
   ASSERT_EQ(w.size(), 1u);
   EXPECT_NE(w[0].find("frame 2: the mask covers 100 % of the image's border"), std::string::npos)
       << w[0];
@@ -112,12 +124,66 @@ TEST(FitChecks, NameAMaskOverTheImagesBorder) {
   // the bottom row, 25 of 32 (78 %), named.
   std::fill(frames[1].mask->label.begin(), frames[1].mask->label.end(), 0);
   for (int p = 0; p < 70; ++p) frames[1].mask->label[p] = kMaskHand;
-  EXPECT_TRUE(check_frames(frames).empty());
+  EXPECT_TRUE(check_frames(frames, mask_checks_only()).empty());
   for (int x = 0; x < 3; ++x) frames[1].mask->label[70 + x] = kMaskHand;
-  w = check_frames(frames);
+  w = check_frames(frames, mask_checks_only());
   ASSERT_EQ(w.size(), 1u);
   EXPECT_NE(w[0].find("frame 2: the mask covers 78 % of the image's border"), std::string::npos)
       << w[0];
+}
+
+// A camera whose pixels are not square or whose field of view no depth camera has is named once
+// for the frames that share it; a mask of a few pixels, and a point cloud too long or too short
+// for a hand (a depth_unit off by 8), are named per frame. A plausible frame is not.
+TEST(FitChecks, NameImplausibleIntrinsicsAndHandSizes) {
+  Intrinsics K;
+  K.width = 320;
+  K.height = 240;
+  K.fx = K.fy = 287.26;
+  K.cx = 159;
+  K.cy = 119;
+  // A disc 15 cm across at 0.5 m: 43 px in radius, 5800 pixels.
+  const auto frame = [&](const std::string& name, double depth_m, double radius_px) {
+    LoadedFrame f;
+    f.name = name;
+    f.camera = K;
+    f.intrinsics_path = "intrinsics.json";
+    f.depth = DepthImage(320, 240);
+    f.mask = LabelImage(320, 240);
+    for (int y = 0; y < 240; ++y)
+      for (int x = 0; x < 320; ++x)
+        if (std::hypot(x - 160.0, y - 120.0) <= radius_px) {
+          f.depth.depth[y * 320 + x] = static_cast<float>(depth_m);
+          f.mask->label[y * 320 + x] = kMaskHand;
+        }
+    return f;
+  };
+  std::vector<LoadedFrame> frames = {frame("frame 1", 0.5, 43)};
+  EXPECT_TRUE(check_frames(frames).empty());
+  frames.push_back(frame("frame 2", 4.0, 43));   // depth_unit 8 mm read as 1 mm: 1.2 m across, 1.06
+                                                 // m between its 2nd and 98th percentiles
+  frames.push_back(frame("frame 3", 0.5, 2.8));  // 21 pixels
+  std::vector<std::string> w = check_frames(frames);
+  ASSERT_EQ(w.size(), 3u) << testing::PrintToString(w);
+  EXPECT_NE(w[0].find("frame 2: the masked points span 1.06 m"), std::string::npos)
+      << testing::PrintToString(w);
+  EXPECT_NE(w[0].find("check depth_unit (0.001 m per unit)"), std::string::npos) << w[0];
+  EXPECT_NE(w[1].find("frame 3: only 21 mask pixels have depth"), std::string::npos) << w[1];
+  EXPECT_NE(w[2].find("frame 3: the masked points span 0.0"), std::string::npos) << w[2];
+  // fx = 1: a 179° view, and fy 287 times fx; said once for the two frames that share them.
+  frames = {frame("frame 1", 0.5, 43), frame("frame 2", 0.5, 43)};
+  for (LoadedFrame& f : frames) f.camera.fx = 1;
+  w = check_frames(frames);
+  ASSERT_GE(w.size(), 2u) << testing::PrintToString(w);
+  EXPECT_NE(w[0].find("fx = 1 and fy = 287.26 differ by a factor of 287.26"), std::string::npos)
+      << w[0];
+  EXPECT_NE(w[0].find("(intrinsics.json)"), std::string::npos) << w[0];
+  EXPECT_NE(w[1].find("field of view of 179°"), std::string::npos) << w[1];
+  EXPECT_EQ(std::count(w.begin(), w.end(), w[0]), 1);
+  EXPECT_EQ(std::count(w.begin(), w.end(), w[1]), 1);
+  // Within the ranges: fy 10 % off fx, a 60° view.
+  for (LoadedFrame& f : frames) f.camera.fx = 1.1 * K.fy;
+  EXPECT_TRUE(check_frames(frames).empty()) << testing::PrintToString(check_frames(frames));
 }
 
 TEST(Calibration, SmallSyntheticSubjectRecoversShape) {
