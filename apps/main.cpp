@@ -1,5 +1,7 @@
 // glove: hand shape personalization from depth images (Tan et al., CVPR 2016).
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <exception>
 #include <new>
 #include <string>
@@ -65,6 +67,15 @@ int main(int argc, char** argv) {
     glove::OutputBatch outputs;
     app.parse(argc, argv);
     outputs.commit();
+    // Results printed to a full disk (> /dev/full) are lost without a word unless checked: the
+    // files are in place by now, but a script must not take the run's figures as printed.
+    if (std::fflush(stdout) != 0 || std::ferror(stdout)) {
+      std::fprintf(stderr,
+                   "glove: error: standard output: cannot write the results (%s); the output "
+                   "files were written\n",
+                   std::strerror(errno));
+      return 3;
+    }
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   } catch (const glove::WriteError& e) {

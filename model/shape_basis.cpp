@@ -1,6 +1,7 @@
 #include "model/shape_basis.h"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -8,6 +9,16 @@
 #include "common/error.h"
 
 namespace glove {
+
+namespace {
+// The shortest text that reads back as `x`: a value just past a bound (5.0000001) must not print
+// as the bound itself, as %g would.
+std::string shortest(double x) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof buf, x);
+  return std::string(buf, r.ptr);
+}
+}  // namespace
 
 std::string shape_vector_problem(const Eigen::VectorXd& beta) {
   char text[160];
@@ -17,11 +28,11 @@ std::string shape_vector_problem(const Eigen::VectorXd& beta) {
                            : std::isfinite(b) && std::abs(b) <= kShapeSdMax;
     if (ok) continue;
     if (k == 0)
-      std::snprintf(text, sizeof text, "beta_1 (the scale) = %g is not in [%g, %g]", b,
-                    kShapeScaleMin, kShapeScaleMax);
+      std::snprintf(text, sizeof text, "beta_1 (the scale) = %s is not in [%g, %g]",
+                    shortest(b).c_str(), kShapeScaleMin, kShapeScaleMax);
     else
-      std::snprintf(text, sizeof text, "beta_%d = %g is not within +-%g population SD",
-                    static_cast<int>(k + 1), b, kShapeSdMax);
+      std::snprintf(text, sizeof text, "beta_%d = %s is not within +-%g population SD",
+                    static_cast<int>(k + 1), shortest(b).c_str(), kShapeSdMax);
     return text;
   }
   return {};

@@ -156,6 +156,9 @@ TEST_F(CliCommands, RenderRefusesANonsenseBeta) {
   expect_failure(r, "--beta");
   EXPECT_NE(r.err.find("beta_1"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("out")));
+  // Just past a bound, the value is printed as given, not rounded onto the bound.
+  const RunResult near = run(render_args(path("pose.json"), path("cam.json"), "--beta=5.0000001"));
+  expect_failure(near, "beta_1 (the scale) = 5.0000001 is not in [0.2, 5]");
 }
 
 // A --beta that is no list of numbers is an option value error (CLI11's 105), as a bad
@@ -520,6 +523,21 @@ TEST_F(CliCommands, OutputsThatWouldFailLaterAreRefusedFirst) {
   r = run("render --pose '" + path("img.png") + "' --intrinsics '" + path("cam.json") + "'");
   expect_failure(r, path("img.png") + ": is a PNG image, not a JSON file");
   EXPECT_EQ(r.err.find('\xff'), std::string::npos) << r.err;
+}
+
+// Results printed to a full disk are not lost silently: exit 3 and a message, while the files,
+// complete by then, are in place.
+TEST_F(CliCommands, AFullStandardOutputIsAnError) {
+  if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full on this system";
+  // Not through run_glove, which reads the stdout file back (/dev/full reads as endless zeros).
+  const int status = std::system(("'" + std::string(GLOVE_CLI) + "' prior default --out '" +
+                                  path("p.json") + "' >/dev/full 2>'" + path("stderr") + "'")
+                                     .c_str());
+  const std::string err = slurp(path("stderr"));
+  ASSERT_TRUE(WIFEXITED(status)) << status;
+  EXPECT_EQ(WEXITSTATUS(status), 3) << err;
+  EXPECT_NE(err.find("standard output: cannot write the results"), std::string::npos) << err;
+  EXPECT_TRUE(fs::exists(path("p.json")));
 }
 
 // A misspelt command is named with the commands there (CLI11 alone says "A subcommand is
