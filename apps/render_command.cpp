@@ -19,6 +19,8 @@
 namespace glove::cli {
 namespace {
 
+constexpr double kCoarsestRenderUnitM = 0.01;
+
 struct RenderArgs {
   std::string pose, beta, intrinsics, out = "render-out";
   int K = 5;
@@ -63,6 +65,18 @@ void run_render(const RenderArgs& a) {
                   "depth_unit %g m cannot hold the hand's depths, %.3f to %.3f m, in a 16-bit PNG "
                   "(1 to 65535 units); nothing written",
                   K.depth_unit, z_near, z_far);
+    throw Error(a.intrinsics, what);
+  }
+  // Nor a unit so coarse that the hand's relief is gone: at 0.5 m per unit every hand pixel is
+  // one value. A centimetre is the coarsest that keeps a hand's few centimetres of depth.
+  if (K.depth_unit > kCoarsestRenderUnitM) {
+    const long levels = std::lround(z_far / K.depth_unit) - std::lround(z_near / K.depth_unit) + 1;
+    char what[240];
+    std::snprintf(what, sizeof what,
+                  "depth_unit %g m would store the hand's depths, %.3f to %.3f m, as %ld value%s: "
+                  "its shape would be lost (at most %g m per unit); nothing written",
+                  K.depth_unit, z_near, z_far, levels, levels == 1 ? "" : "s",
+                  kCoarsestRenderUnitM);
     throw Error(a.intrinsics, what);
   }
   begin_output_dir(a.out);

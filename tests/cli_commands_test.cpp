@@ -213,9 +213,21 @@ TEST_F(CliCommands, RenderRefusesADepthUnitThatCannotHoldTheHand) {
     EXPECT_NE(r.err.find("cannot hold the hand's depths"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(path("out"))) << unit;
   }
-  K.depth_unit = 1e-4;  // a tenth of a millimetre holds up to 6.5 m
+  // Half a metre per unit holds the hand in one value: its shape is gone, so refused too; a
+  // centimetre is the coarsest unit taken.
+  K.depth_unit = 0.5;
   write_intrinsics_json(path("unit.json"), K);
-  EXPECT_EQ(run(render_args(path("pose.json"), path("unit.json"))).exit_code, 0);
+  RunResult r = run(render_args(path("pose.json"), path("unit.json")));
+  expect_failure(r, path("unit.json") + ": depth_unit 0.5 m would store the hand's depths");
+  EXPECT_NE(r.err.find("as 1 value:"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+  for (const double unit : {0.01, 1e-4}) {  // 1e-4: a tenth of a millimetre holds up to 6.5 m
+    K.depth_unit = unit;
+    write_intrinsics_json(path("unit.json"), K);
+    r = run(render_args(path("pose.json"), path("unit.json")));
+    EXPECT_EQ(r.exit_code, 0) << unit << ": " << r.err;
+    fs::remove_all(path("out"));
+  }
 }
 
 // A depth unit that holds the nearest of the hand's depths but not the farthest would clamp the
