@@ -39,6 +39,15 @@ void run_init(const InitArgs& a) {
   const FrameSet set = load_frames_with_warnings(a.frames, "init");
   check_output_file(a.out, frame_set_files(set));
   (void)warn_about_frames(set, "init");
+  // init estimates every pose from the depth alone; a pose the manifest gives is neither a start
+  // nor kept (calibrate takes given poses as they are), which the user should hear.
+  long given = 0;
+  for (const LoadedFrame& f : set.frames) given += f.initial_pose.has_value();
+  if (given > 0)
+    std::fprintf(stderr,
+                 "init: note: %ld of the %zu frames give a pose in %s; init replaces them with "
+                 "its own estimates (glove calibrate --frames %s uses them as they are)\n",
+                 given, set.frames.size(), set.source.c_str(), set.source.c_str());
   PoseInitOptions o = RealEvalOptions{}.init;
   o.seed = a.seed;
   o.tile = a.tile;

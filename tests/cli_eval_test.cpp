@@ -102,6 +102,15 @@ TEST_F(CliEval, InitWritesAManifestThatCalibrateTakes) {
                           "' --K 2 --tile 64 --max-iterations 2 --out '" + path("cal") + "'");
   ASSERT_EQ(c.exit_code, 0) << c.err;
   EXPECT_TRUE(fs::exists(path("cal/personalized.json")));
+  // init on frames that give poses estimates its own, and says so (the first run gave none).
+  EXPECT_EQ(r.err.find("init: note"), std::string::npos) << r.err;
+  const RunResult again = run("init --frames '" + path("poses.json") + "' --out '" +
+                              path("again.json") + "' --restarts 1 --tile 64");
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_NE(again.err.find("init: note: 1 of the 1 frames give a pose in " + path("poses.json") +
+                           "; init replaces them"),
+            std::string::npos)
+      << again.err;
 }
 
 // A manifest of NYU-format depth (8-bit RGB, G << 8 | B mm): init's manifest keeps the format,
