@@ -289,6 +289,18 @@ MarkerTrack parse_joints_text(const std::string& text, const std::string& what,
   const int T = n0 / 3;
   std::vector<std::string> all_names;
   if (table.header) {
+    // A header that fits the second frame but not the first: the first frame is the odd one
+    // (a joint missing from its line), not the header.
+    const int names_given = static_cast<int>(table.header->tokens.size()) - skip;
+    if (names_given != T && names_given != 3 * T && table.data.size() > 1) {
+      const int n1 = static_cast<int>(table.data[1].tokens.size()) - skip;
+      if (n1 == 3 * names_given || n1 == names_given)
+        throw Error(what, where(first.line, 1) + ": has " + std::to_string(n0) + " numbers (" +
+                              std::to_string(T) + " joints) but the header (" +
+                              where(table.header->line) + ") and frame 2 (" +
+                              where(table.data[1].line) + ") have " + std::to_string(n1 / 3) +
+                              " joints; every frame must have the same joints");
+    }
     all_names = header_names(*table.header, skip, T, what);
   } else {
     for (int t = 0; t < T; ++t) all_names.push_back("joint_" + std::to_string(t));

@@ -156,6 +156,11 @@ TEST_F(IoJoints, TextErrors) {
                {"line 1", "header has 3 names", "2 joints"});
   expect_error([&] { parse_joints_text("a b c d\n1 2 3 4 5 6\n", "mem"); }, "mem",
                {"line 1", "header has 4 names", "give 2 names or 6 column names"});
+  // The first frame short of a joint that the header and the second frame have: it is named.
+  expect_error(
+      [&] { parse_joints_text("a b c\n1 2 3 4 5 6\n1 2 3 4 5 6 7 8 9\n", "mem"); }, "mem",
+      {"line 2 (frame 1): has 6 numbers (2 joints) but the header (line 1) and frame 2 (line 3) "
+       "have 3 joints"});
   expect_error([&] { parse_joints_text("a_x a_y b_z q_x q_y q_z\n1 2 3 4 5 6\n", "mem"); }, "mem",
                {"header columns 1-3", "<name>_x"});
 
