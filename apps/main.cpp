@@ -86,8 +86,9 @@ int main(int argc, char** argv) {
     return 2;
   } catch (const std::bad_alloc&) {
     std::fprintf(stderr,
-                 "glove: error: out of memory (frames larger or more numerous than this machine "
-                 "holds, or a --tile too large for them?)\n");
+                 "glove: error: out of memory: the inputs need more than this machine holds "
+                 "(frames too large or too many, a --tile too large for them, or a large joints, "
+                 "pose or corpus file)\n");
     return 3;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "glove: error: %s\n", e.what());
