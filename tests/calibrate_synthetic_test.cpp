@@ -136,12 +136,7 @@ TEST(FitChecks, NameAMaskOverTheImagesBorder) {
 // for the frames that share it; a mask of a few pixels, and a point cloud too long or too short
 // for a hand (a depth_unit off by 8), are named per frame. A plausible frame is not.
 TEST(FitChecks, NameImplausibleIntrinsicsAndHandSizes) {
-  Intrinsics K;
-  K.width = 320;
-  K.height = 240;
-  K.fx = K.fy = 287.26;
-  K.cx = 159;
-  K.cy = 119;
+  const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
   // A disc 15 cm across at 0.5 m: 43 px in radius, 5800 pixels.
   const auto frame = [&](const std::string& name, double depth_m, double radius_px) {
     LoadedFrame f;
