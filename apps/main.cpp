@@ -24,14 +24,23 @@ std::string unknown_command(CLI::App& app, int argc, char** argv) {
   std::string path = "glove";
   for (int i = 1; i < argc; ++i) {
     const std::string word = argv[i];
-    if (word.empty() || word[0] == '-') return "";
+    if (word.empty() || word == "--") return "";
     const std::vector<CLI::App*> commands = level->get_subcommands([](CLI::App*) { return true; });
     if (commands.empty()) return "";
     CLI::App* next = nullptr;
     std::string names;
     for (CLI::App* c : commands) {
       if (c->get_name() == word) next = c;
-      names += (names.empty() ? "" : ", ") + c->get_name();
+      if (!names.empty()) names += ", ";
+      names += c->get_name();
+    }
+    // An option where a command is due ("glove --bogus"): CLI11 says only that a command is
+    // required. The level's own options (--help, --version) are CLI11's to answer.
+    if (word[0] == '-') {
+      const std::string name = word.substr(0, word.find('='));
+      if (level->get_option_no_throw(name) != nullptr) return "";
+      return "'" + name + "' is not an option of " + path + "; give a command first (" + names +
+             ")";
     }
     if (!next) return "'" + word + "' is not a command of " + path + " (" + names + ")";
     level = next;

@@ -555,7 +555,21 @@ TEST_F(CliCommands, AFullStandardOutputIsAnError) {
 // A misspelt command is named with the commands there (CLI11 alone says "A subcommand is
 // required"); an empty --beta or --json is refused rather than read as "not given".
 TEST_F(CliCommands, AMisspeltCommandOrAnEmptyValueIsNamed) {
-  RunResult r = run("calibrat --frames x");
+  // An option where a command is due is named too; the level's own options still work.
+  RunResult r = run("--bogus");
+  EXPECT_EQ(r.exit_code, testing_cli::kExitExtras) << r.err;
+  EXPECT_NE(r.err.find("'--bogus' is not an option of glove; give a command first (demo, "),
+            std::string::npos)
+      << r.err;
+  r = run("prior --bogus=1 fit");
+  EXPECT_EQ(r.exit_code, testing_cli::kExitExtras) << r.err;
+  EXPECT_NE(r.err.find("'--bogus' is not an option of glove prior; give a command first (fit, "
+                       "default)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(run("--version").exit_code, 0);
+  EXPECT_EQ(run("prior -h").exit_code, 0);
+  r = run("calibrat --frames x");
   EXPECT_EQ(r.exit_code, testing_cli::kExitExtras);
   EXPECT_NE(r.err.find("'calibrat' is not a command of glove (demo, render, synth, synth-sequence, "
                        "calibrate,"),
