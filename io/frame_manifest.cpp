@@ -243,10 +243,11 @@ FrameSet load_frame_manifest(const std::string& path) {
     throw Error(path,
                 "is an intrinsics file, not a frame manifest: give the folder it is in (with "
                 "N/depth.png beside it) or a manifest JSON (docs/io.md)");
-  static const std::set<std::string> known_top = {"intrinsics", "frames", "depth_format"};
+  const std::set<std::string> known_top(kManifestFields.begin(), kManifestFields.end());
   for (const auto& [key, value] : j.items())
     if (!known_top.count(key))
-      throw Error(path, "unknown field '" + key + "' (known: intrinsics, frames, depth_format)");
+      throw Error(path, "unknown field '" + key +
+                            "' (known: " + json_util::field_list(kManifestFields) + ")");
   const fs::path base = fs::path(path).parent_path();
 
   DepthFormat format = DepthFormat::kPng16;
@@ -276,7 +277,7 @@ FrameSet load_frame_manifest(const std::string& path) {
   FrameSet set;
   set.source = path;
   set.depth_format = format;
-  static const std::set<std::string> known_frame = {"depth", "mask", "pose", "intrinsics", "name"};
+  const std::set<std::string> known_frame(kManifestFrameFields.begin(), kManifestFrameFields.end());
   DepthFiles depth_files;
   std::set<std::string> names;
   for (size_t i = 0; i < frames.size(); ++i) {
@@ -289,7 +290,7 @@ FrameSet load_frame_manifest(const std::string& path) {
     for (const auto& [key, value] : e.items())
       if (!known_frame.count(key))
         throw Error(path, s.where + ": unknown field '" + key +
-                              "' (known: depth, mask, pose, intrinsics, name)");
+                              "' (known: " + json_util::field_list(kManifestFrameFields) + ")");
     if (e.contains("name")) {
       if (!e.at("name").is_string()) throw Error(path, s.where + ": field 'name' must be a string");
       s.name = e.at("name").get<std::string>();

@@ -15,8 +15,10 @@
 //
 // Everything is validated on load; every failure is a glove::Error naming the offending file
 // (the manifest itself for a bad entry, with the entry's index).
+#include <array>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "model/pose.h"
@@ -45,6 +47,13 @@ struct FrameSet {
   // numbers, a "Mask.png" that is not read as the mask. The CLI prints them as warnings.
   std::vector<std::string> notices;
 };
+
+// The fields a manifest may hold at its top level and in each frame; any other is refused. A
+// manifest with a pose for every frame is a pose sequence too (io/pose_io.h), which takes these.
+inline constexpr std::array<std::string_view, 3> kManifestFields = {"intrinsics", "frames",
+                                                                    "depth_format"};
+inline constexpr std::array<std::string_view, 5> kManifestFrameFields = {"depth", "mask", "pose",
+                                                                         "intrinsics", "name"};
 
 // A manifest JSON file.
 FrameSet load_frame_manifest(const std::string& path);

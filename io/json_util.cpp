@@ -134,6 +134,15 @@ double finite_number(const nlohmann::json& v, const std::string& what, const std
   return x;
 }
 
+std::string field_list(std::span<const std::string_view> fields) {
+  std::string list;
+  for (const std::string_view f : fields) {
+    if (!list.empty()) list += ", ";
+    list += f;
+  }
+  return list;
+}
+
 void require_object(const nlohmann::json& j, const std::string& what, const std::string& field) {
   if (!j.is_object())
     throw Error(what, (field.empty() ? std::string("top level") : "field '" + field + "'") +

@@ -2,6 +2,7 @@
 // Helpers shared by the JSON readers in io/: parsing and checked field access that throw
 // glove::Error naming the file and the field; and the UTF-8 test the CLI applies to what its
 // JSON outputs will name.
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -23,6 +24,9 @@ double finite_number(const nlohmann::json& v, const std::string& what, const std
 // True when `s` is valid UTF-8, the only text a JSON file can hold (nlohmann's serializer is the
 // judge: it refuses anything else). A Linux path or a text file's token need not be.
 bool valid_utf8(const std::string& s);
+
+// "a, b, c": the known fields an unknown-field message lists.
+std::string field_list(std::span<const std::string_view> fields);
 
 // Throws unless `j` is an object.
 void require_object(const nlohmann::json& j, const std::string& what, const std::string& field);

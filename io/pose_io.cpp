@@ -6,12 +6,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <numbers>
-#include <set>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "common/error.h"
 #include "io/file.h"
+#include "io/frame_manifest.h"
 #include "io/json_util.h"
 #include "model/shape_basis.h"
 
@@ -134,27 +135,23 @@ PoseSequence read_pose_sequence(const std::string& path) {
   nlohmann::json j = json_util::parse(read_file(path), path);
   const nlohmann::json* entries = &j;
   PoseSequence s;
-  // The fields of the files this reads: glove track's poses.json, synth-sequence's truth and a
-  // frame manifest (io/frame_manifest.h). Any other is a typo ("modle") whose meaning would be
-  // lost: a misspelt "model" would score the poses with the template's joints.
-  static const std::set<std::string> known_top = {"frames", "model", "model_file", "intrinsics",
-                                                  "depth_format"};
-  static const std::set<std::string> known_frame = {
-      "name",    "pose", "golden",  "prior", "iterations", "from_manifest_pose", "initialized",
-      "refined", "lost", "seconds", "depth", "mask",       "intrinsics"};
-  const auto known_list = [](const std::set<std::string>& k) {
-    std::string list;
-    for (const std::string& n : k) {
-      if (!list.empty()) list += ", ";
-      list += n;
-    }
-    return list;
+  // The fields of the files this reads: a frame manifest's (io/frame_manifest.h), and those
+  // glove track's poses.json and synth-sequence's truth add. Any other is a typo ("modle") whose
+  // meaning would be lost: a misspelt "model" would score the poses with the template's joints.
+  std::vector<std::string_view> known_top(kManifestFields.begin(), kManifestFields.end());
+  known_top.insert(known_top.end(), {"model", "model_file"});
+  std::vector<std::string_view> known_frame(kManifestFrameFields.begin(),
+                                            kManifestFrameFields.end());
+  known_frame.insert(known_frame.end(), {"golden", "prior", "iterations", "from_manifest_pose",
+                                         "initialized", "refined", "lost", "seconds"});
+  const auto known = [](const std::vector<std::string_view>& fields, const std::string& key) {
+    return std::find(fields.begin(), fields.end(), key) != fields.end();
   };
   if (j.is_object()) {
     for (const auto& [key, value] : j.items())
-      if (!known_top.count(key))
+      if (!known(known_top, key))
         throw Error(path, "unknown field '" + json_util::printable(key) +
-                              "' (known: " + known_list(known_top) + ")");
+                              "' (known: " + json_util::field_list(known_top) + ")");
     if (!j.contains("frames"))
       throw Error(path, "expected an array of frames, or an object with a \"frames\" array");
     entries = &j["frames"];
@@ -170,9 +167,9 @@ PoseSequence read_pose_sequence(const std::string& path) {
     if (!e.is_object() || !e.contains("pose"))
       throw Error(where, "has no \"pose\" (a pose object, or a pose file's path)");
     for (const auto& [key, value] : e.items())
-      if (!known_frame.count(key))
+      if (!known(known_frame, key))
         throw Error(where, "unknown field '" + json_util::printable(key) +
-                               "' (known: " + known_list(known_frame) + ")");
+                               "' (known: " + json_util::field_list(known_frame) + ")");
     if (e.contains("name")) {
       if (!e["name"].is_string()) throw Error(where, "field 'name' must be a string");
       s.names.push_back(e["name"].get<std::string>());

@@ -2,9 +2,9 @@
 // in the folder layout (depth PNGs in mm, masks, intrinsics, a first pose, ground-truth joints),
 // and their bad inputs: a non-zero exit, a message naming the file, no output file.
 #include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
-
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
