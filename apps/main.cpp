@@ -1,4 +1,5 @@
 // glove: hand shape personalization from depth images (Tan et al., CVPR 2016).
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -49,6 +50,35 @@ std::string unknown_command(CLI::App& app, int argc, char** argv) {
   return "";
 }
 
+// CLI11 checks required options before unknown ones, so "glove render --bogus" is answered
+// "--pose is required". Called on such an error: the first word after the commands that looks
+// like an option (not a negative number) and that the command does not know, named with its
+// command; empty if there is none.
+std::string unknown_option(CLI::App& app, int argc, char** argv) {
+  CLI::App* level = &app;
+  std::string path = "glove";
+  int i = 1;
+  for (; i < argc; ++i) {
+    CLI::App* next = nullptr;
+    for (CLI::App* c : level->get_subcommands([](CLI::App*) { return true; }))
+      if (c->get_name() == argv[i]) next = c;
+    if (!next) break;
+    level = next;
+    path += std::string(" ") + argv[i];
+  }
+  for (; i < argc; ++i) {
+    const std::string word = argv[i];
+    if (word == "--") break;
+    if (word.size() < 2 || word[0] != '-' || std::isdigit(static_cast<unsigned char>(word[1])) ||
+        word[1] == '.')
+      continue;
+    const std::string name = word.substr(0, word.find('='));
+    if (level->get_option_no_throw(name) == nullptr)
+      return "'" + name + "' is not an option of " + path + " (see " + path + " --help)";
+  }
+  return "";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -85,6 +115,12 @@ int main(int argc, char** argv) {
                    std::strerror(errno));
       return 3;
     }
+  } catch (const CLI::RequiredError& e) {
+    if (const std::string unknown = unknown_option(app, argc, argv); !unknown.empty()) {
+      std::fprintf(stderr, "glove: error: %s\n", unknown.c_str());
+      return static_cast<int>(CLI::ExitCodes::ExtrasError);
+    }
+    return app.exit(e);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   } catch (const glove::WriteError& e) {

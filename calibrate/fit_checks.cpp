@@ -6,9 +6,88 @@
 #include <cstdio>
 #include <numbers>
 
+#include <Eigen/Eigenvalues>
+
+#include "calibrate/segmentation.h"
+#include "common/error.h"
 #include "model/shape_basis.h"
 
 namespace glove {
+namespace {
+
+// The checks of a hand region (a mask, or the segmentation's region when there is none) that
+// look at its pixels with depth: enough of them, a plausible extent, surface relief. `pixels`
+// and `points_name` name them in the messages ("mask pixels", "the masked points"), `source` says
+// where the region came from.
+void check_hand_region(const LoadedFrame& f, const LabelImage& region, const char* pixels,
+                       const char* points_name, const char* source, const FitCheckOptions& options,
+                       std::vector<std::string>& out) {
+  char buf[400];
+  const Intrinsics& K = f.camera;
+  const char* cam_file = f.intrinsics_path.empty() ? "its intrinsics" : f.intrinsics_path.c_str();
+  std::vector<Eigen::Vector3d> points;  // camera frame
+  const int W = region.width, H = region.height;
+  const bool has_camera = K.fx > 0 && K.fy > 0 && K.width > 0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const size_t p = static_cast<size_t>(y) * W + x;
+      if (!region.label[p] || !(f.depth.depth[p] > 0)) continue;
+      points.push_back(has_camera ? K.unproject(x, y, f.depth.depth[p]) : Eigen::Vector3d::Zero());
+    }
+  const long measured = static_cast<long>(points.size());
+  if (measured > 0 && measured < options.min_hand_pixels) {
+    std::snprintf(buf, sizeof buf,
+                  "%s: only %ld %s have depth, too little of a hand's outline to fit a shape "
+                  "to (a hand nearer the camera, or a larger image; %s)",
+                  f.name.c_str(), measured, pixels, source);
+    out.emplace_back(buf);
+  }
+  if (!has_camera || measured < 20) return;
+  // The points' extent along each camera axis, robust to a few stray pixels.
+  double span = 0;
+  for (int a = 0; a < 3; ++a) {
+    std::vector<double> c;
+    c.reserve(points.size());
+    for (const Eigen::Vector3d& X : points) c.push_back(X[a]);
+    const auto at = [&](double q) {
+      auto it = c.begin() + static_cast<long>(q * static_cast<double>(c.size() - 1));
+      std::nth_element(c.begin(), it, c.end());
+      return *it;
+    };
+    const double lo = at(0.02), hi = at(0.98);
+    span = std::max(span, hi - lo);
+  }
+  const bool span_ok = span >= options.min_hand_span_m && span <= options.max_hand_span_m;
+  if (!span_ok) {
+    std::snprintf(buf, sizeof buf,
+                  "%s: %s span %.2f m, where a hand with a piece of its wrist spans 0.1-0.3 m: "
+                  "check depth_unit (%g m per unit) and fx, fy (%s)",
+                  f.name.c_str(), points_name, span, K.depth_unit, cam_file);
+    out.emplace_back(buf);
+  }
+  // Relief: the SD of the points along their least principal axis. A wall or a table is a plane
+  // to the sensor's noise; a hand is not, even held flat. Said only of a region not named above:
+  // a few pixels or a wrong scale make it meaningless.
+  if (!span_ok || measured < options.min_hand_pixels) return;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& X : points) mean += X;
+  mean /= static_cast<double>(measured);
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& X : points) C += (X - mean) * (X - mean).transpose();
+  C /= static_cast<double>(measured);
+  const double relief = std::sqrt(std::max(
+      0.0,
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(C, Eigen::EigenvaluesOnly).eigenvalues()[0]));
+  if (!(relief >= options.min_hand_relief_m)) {
+    std::snprintf(buf, sizeof buf,
+                  "%s: %s lie within %.1f mm (SD) of a plane, where a hand's surface, even "
+                  "held flat, has 5 mm of relief or more: is it a wall or a table (%s)?",
+                  f.name.c_str(), points_name, 1000 * relief, source);
+    out.emplace_back(buf);
+  }
+}
+
+}  // namespace
 
 std::vector<std::string> check_fit(const CalibrationResult& result,
                                    const std::vector<std::string>& frame_names,
@@ -94,7 +173,20 @@ std::vector<std::string> check_frames(std::span<const LoadedFrame> frames,
                     K.fx, K.width, fov, cam_file);
       add_once(buf);
     }
-    if (!f.mask) continue;
+    if (!f.mask) {
+      if (!has_camera) continue;
+      // No mask: the fit uses the segmentation's region (calibrate/segmentation.h, with the
+      // defaults every command uses), so that is what must look like a hand. A frame it finds
+      // no blob in is refused with a reason when it is prepared.
+      try {
+        const LabelImage region = segment_hand(f.depth, f.camera, {}, nullptr, f.name);
+        check_hand_region(f, region, "pixels of the segmented hand",
+                          "the points of the segmented hand (no mask given)",
+                          "no mask: give one to say where the hand is", options, out);
+      } catch (const Error&) {
+      }
+      continue;
+    }
     long hand = 0, missing = 0;
     for (size_t p = 0; p < f.mask->label.size(); ++p) {
       if (!f.mask->label[p]) continue;
@@ -110,43 +202,8 @@ std::vector<std::string> check_frames(std::span<const LoadedFrame> frames,
                     f.name.c_str(), missing, hand, 100.0 * fraction, mask_file);
       out.emplace_back(buf);
     }
+    check_hand_region(f, *f.mask, "mask pixels", "the masked points", mask_file, options, out);
     const int W = f.mask->width, H = f.mask->height;
-    const long measured = hand - missing;
-    if (measured > 0 && measured < options.min_hand_pixels) {
-      std::snprintf(buf, sizeof buf,
-                    "%s: only %ld mask pixels have depth, too little of a hand's outline to fit "
-                    "a shape to (a hand nearer the camera, or a larger image; %s)",
-                    f.name.c_str(), measured, mask_file);
-      out.emplace_back(buf);
-    }
-    if (has_camera && measured >= 20) {
-      // The masked points' extent along each camera axis, robust to a few stray pixels.
-      std::array<std::vector<double>, 3> coords;
-      for (int y = 0; y < H; ++y)
-        for (int x = 0; x < W; ++x) {
-          const size_t p = static_cast<size_t>(y) * W + x;
-          if (!f.mask->label[p] || !(f.depth.depth[p] > 0)) continue;
-          const Eigen::Vector3d X = K.unproject(x, y, f.depth.depth[p]);
-          for (int a = 0; a < 3; ++a) coords[a].push_back(X[a]);
-        }
-      double span = 0;
-      for (auto& c : coords) {
-        const auto at = [&](double q) {
-          auto it = c.begin() + static_cast<long>(q * static_cast<double>(c.size() - 1));
-          std::nth_element(c.begin(), it, c.end());
-          return *it;
-        };
-        const double lo = at(0.02), hi = at(0.98);
-        span = std::max(span, hi - lo);
-      }
-      if (!(span >= options.min_hand_span_m && span <= options.max_hand_span_m)) {
-        std::snprintf(buf, sizeof buf,
-                      "%s: the masked points span %.2f m, where a hand with a piece of its wrist "
-                      "spans 0.1-0.3 m: check depth_unit (%g m per unit) and fx, fy (%s)",
-                      f.name.c_str(), span, K.depth_unit, cam_file);
-        out.emplace_back(buf);
-      }
-    }
     if (W < 3 || H < 3) continue;
     long border = 0, on_border = 0;
     for (int y = 0; y < H; ++y)

@@ -36,6 +36,11 @@ struct FitCheckOptions {
   // wrist spans 0.1-0.3 m, so a span outside [0.05, 0.6] m is a wrong depth_unit or focal length
   // more likely than a hand.
   double min_hand_span_m = 0.05, max_hand_span_m = 0.6;
+  // Points whose SD along their least principal axis is below this, in metres, are named: a
+  // wall or a table. A hand has more relief even held flat (hadjust-user1: 5.4-20 mm; the
+  // template's rest pose facing the camera: 8.6 mm); a plane has the sensor's noise (≈ 2 mm at
+  // 1 m for a structured-light camera; a rendered plane 0.2 mm).
+  double min_hand_relief_m = 0.0025;
   // Intrinsics with fx and fy this far apart (ratio), or a horizontal field of view outside
   // [min, max] degrees, are named: depth cameras have square pixels and fields of view of
   // 30-120°.
@@ -53,9 +58,11 @@ std::vector<std::string> check_fit(const CalibrationResult& result,
 
 // The same for the inputs, before any fit: one sentence per frame whose mask is mostly pixels
 // without depth (max_mask_without_depth), covers most of the image's border
-// (max_mask_border_fraction), holds too few pixels with depth (min_hand_pixels) or a point cloud
-// no hand spans (min/max_hand_span_m); and one per intrinsics (shared ones once) with
-// non-square pixels or an implausible field of view.
+// (max_mask_border_fraction), holds too few pixels with depth (min_hand_pixels), a point cloud
+// no hand spans (min/max_hand_span_m) or one as flat as a wall (min_hand_relief_m); the last
+// three are checked on the segmentation's region (segment_hand, default options) of a frame
+// without a mask. And one per intrinsics (shared ones once) with non-square pixels or an
+// implausible field of view.
 std::vector<std::string> check_frames(std::span<const LoadedFrame> frames,
                                       const FitCheckOptions& options = {});
 

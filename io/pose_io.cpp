@@ -1,6 +1,7 @@
 #include "io/pose_io.h"
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -142,8 +143,14 @@ PoseSequence read_pose_sequence(const std::string& path) {
   known_top.insert(known_top.end(), {"model", "model_file"});
   std::vector<std::string_view> known_frame(kManifestFrameFields.begin(),
                                             kManifestFrameFields.end());
-  known_frame.insert(known_frame.end(), {"golden", "prior", "iterations", "from_manifest_pose",
-                                         "initialized", "refined", "lost", "seconds"});
+  // glove track's per-frame figures: not used here, but held to what track writes, so that a
+  // file edited by hand is not half read.
+  constexpr std::array<std::string_view, 4> kTrackNumbers = {"golden", "prior", "iterations",
+                                                             "seconds"};
+  constexpr std::array<std::string_view, 4> kTrackFlags = {"from_manifest_pose", "initialized",
+                                                           "refined", "lost"};
+  known_frame.insert(known_frame.end(), kTrackNumbers.begin(), kTrackNumbers.end());
+  known_frame.insert(known_frame.end(), kTrackFlags.begin(), kTrackFlags.end());
   const auto known = [](const std::vector<std::string_view>& fields, const std::string& key) {
     return std::find(fields.begin(), fields.end(), key) != fields.end();
   };
@@ -170,6 +177,20 @@ PoseSequence read_pose_sequence(const std::string& path) {
       if (!known(known_frame, key))
         throw Error(where, "unknown field '" + json_util::printable(key) +
                                "' (known: " + json_util::field_list(known_frame) + ")");
+    for (std::string_view field : kTrackNumbers) {
+      const std::string key(field);
+      if (!e.contains(key)) continue;
+      const double v = json_util::finite_number(e[key], where, key);
+      if (v < 0 || (key == "iterations" && v != std::floor(v)))
+        throw Error(where, "field '" + key + "' must be a non-negative " +
+                               (key == "iterations" ? "whole number" : "number") + ", not " +
+                               e[key].dump());
+    }
+    for (std::string_view field : kTrackFlags) {
+      const std::string key(field);
+      if (e.contains(key) && !e[key].is_boolean())
+        throw Error(where, "field '" + key + "' must be true or false, not " + e[key].dump());
+    }
     if (e.contains("name")) {
       if (!e["name"].is_string()) throw Error(where, "field 'name' must be a string");
       s.names.push_back(e["name"].get<std::string>());

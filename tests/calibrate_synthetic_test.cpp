@@ -72,6 +72,7 @@ FitCheckOptions mask_checks_only() {
   o.min_hand_pixels = 0;
   o.min_hand_span_m = 0;
   o.max_hand_span_m = std::numeric_limits<double>::infinity();
+  o.min_hand_relief_m = 0;
   o.max_focal_ratio = std::numeric_limits<double>::infinity();
   o.min_field_of_view_deg = -1;
   o.max_field_of_view_deg = std::numeric_limits<double>::infinity();
@@ -137,7 +138,8 @@ TEST(FitChecks, NameAMaskOverTheImagesBorder) {
 // for a hand (a depth_unit off by 8), are named per frame. A plausible frame is not.
 TEST(FitChecks, NameImplausibleIntrinsicsAndHandSizes) {
   const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
-  // A disc 15 cm across at 0.5 m: 43 px in radius, 5800 pixels.
+  // A dome 15 cm across at 0.5 m: 43 px in radius, 5800 pixels, its middle 2 cm nearer than its
+  // rim (a relief of 5.8 mm SD, as a hand held flat has).
   const auto frame = [&](const std::string& name, double depth_m, double radius_px) {
     LoadedFrame f;
     f.name = name;
@@ -147,8 +149,8 @@ TEST(FitChecks, NameImplausibleIntrinsicsAndHandSizes) {
     f.mask = LabelImage(320, 240);
     for (int y = 0; y < 240; ++y)
       for (int x = 0; x < 320; ++x)
-        if (std::hypot(x - 160.0, y - 120.0) <= radius_px) {
-          f.depth.depth[y * 320 + x] = static_cast<float>(depth_m);
+        if (const double r = std::hypot(x - 160.0, y - 120.0) / radius_px; r <= 1) {
+          f.depth.depth[y * 320 + x] = static_cast<float>(depth_m * (1 - 0.04 * (1 - r * r)));
           f.mask->label[y * 320 + x] = kMaskHand;
         }
     return f;
@@ -179,6 +181,42 @@ TEST(FitChecks, NameImplausibleIntrinsicsAndHandSizes) {
   // Within the ranges: fy 10 % off fx, a 60° view.
   for (LoadedFrame& f : frames) f.camera.fx = 1.1 * K.fy;
   EXPECT_TRUE(check_frames(frames).empty()) << testing::PrintToString(check_frames(frames));
+}
+
+// A region as flat as a wall is no hand: named for a mask, and, without a mask, for what the
+// segmentation would fit (a tilted plane 100 x 100 px, 17 cm across at 0.5 m, which it takes for a
+// hand). A dome (the relief of a hand held flat) is named in neither case.
+TEST(FitChecks, NameAFlatRegionMaskedOrSegmented) {
+  const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
+  const auto frame = [&](const std::string& name, bool dome, bool masked) {
+    LoadedFrame f;
+    f.name = name;
+    f.camera = K;
+    f.intrinsics_path = "intrinsics.json";
+    f.depth = DepthImage(320, 240);
+    if (masked) f.mask = LabelImage(320, 240);
+    for (int y = 70; y < 170; ++y)
+      for (int x = 110; x < 210; ++x) {
+        const double u = (x - 160.0) / 50, v = (y - 120.0) / 50;
+        // The plane z = 0.5 + 0.5 X (a 27° tilt), or a dome 2 cm high over the same square.
+        const double X = (x - K.cx) / K.fx;
+        const double z = dome ? 0.5 - 0.02 * std::max(0.0, 1 - u * u - v * v) : 0.5 / (1 - 0.5 * X);
+        f.depth.depth[y * 320 + x] = static_cast<float>(z);
+        if (masked) f.mask->label[y * 320 + x] = kMaskHand;
+      }
+    return f;
+  };
+  std::vector<LoadedFrame> frames = {frame("frame 1", false, true), frame("frame 2", false, false),
+                                     frame("frame 3", true, true), frame("frame 4", true, false)};
+  const std::vector<std::string> w = check_frames(frames);
+  ASSERT_EQ(w.size(), 2u) << testing::PrintToString(w);
+  EXPECT_NE(w[0].find("frame 1: the masked points lie within 0."), std::string::npos) << w[0];
+  EXPECT_NE(w[0].find("mm (SD) of a plane"), std::string::npos) << w[0];
+  EXPECT_NE(w[0].find("is it a wall or a table"), std::string::npos) << w[0];
+  EXPECT_NE(w[1].find("frame 2: the points of the segmented hand (no mask given) lie within 0."),
+            std::string::npos)
+      << w[1];
+  EXPECT_NE(w[1].find("no mask: give one"), std::string::npos) << w[1];
 }
 
 TEST(Calibration, SmallSyntheticSubjectRecoversShape) {

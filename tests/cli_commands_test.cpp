@@ -580,6 +580,16 @@ TEST_F(CliCommands, AMisspeltCommandOrAnEmptyValueIsNamed) {
   EXPECT_NE(r.err.find("'bogus' is not a command of glove prior (fit, default)"), std::string::npos)
       << r.err;
   EXPECT_EQ(run("prior default --out '" + path("p.json") + "'").exit_code, 0);
+  // An unknown option of a command with required ones: CLI11 alone says "--pose is required".
+  r = run("render --bogus --intrinsics x.json");
+  EXPECT_EQ(r.exit_code, testing_cli::kExitExtras) << r.err;
+  EXPECT_NE(r.err.find("'--bogus' is not an option of glove render (see glove render --help)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_EQ(r.err.find("required"), std::string::npos) << r.err;
+  // Without an unknown option the missing one is named; a negative value is not an option.
+  r = run("render --beta -0.5 --intrinsics x.json");
+  EXPECT_NE(r.err.find("--pose is required"), std::string::npos) << r.err;
   r = run(render_args(path("pose.json"), path("cam.json"), "--beta ''"));
   expect_failure(r, "--beta", testing_cli::kExitOptionValue);
   EXPECT_NE(r.err.find("not \"\""), std::string::npos) << r.err;
