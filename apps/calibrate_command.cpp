@@ -175,6 +175,8 @@ void run_calibrate(const CalibrateArgs& a) {
   std::vector<std::string> warnings = frame_warnings;
   if (!hand_warning.empty()) warnings.push_back(hand_warning);
   for (std::string& w : check_fit(r, names)) warnings.push_back(std::move(w));
+  for (std::string& w : check_fit_silhouettes(model, frames, r, names))
+    warnings.push_back(std::move(w));
   m["warnings"] = warnings;
 
   begin_output_dir(a.out, "personalized.json");
@@ -202,8 +204,8 @@ void run_calibrate(const CalibrateArgs& a) {
     std::printf("  of which the pose polish: E' %.6e -> %.6e (%d of %zu poses)\n", pr.lm_energy,
                 r.summary.final_energy, pr.polished_frames, frames.size());
   for (const std::string& w : warnings) std::fprintf(stderr, "calibrate: warning: %s\n", w.c_str());
-  std::printf("beta  %s  (%zu frames, %.3f s)\n", format_vector(r.beta).c_str(), frames.size(),
-              seconds);
+  std::printf("beta  %s  (%s, %.3f s)\n", format_vector(r.beta).c_str(),
+              count_of(static_cast<long long>(frames.size()), "frame").c_str(), seconds);
   const std::string meshes =
       frames.size() == 1
           ? "frame_0.ply/.obj"

@@ -257,7 +257,9 @@ void run_eval_real(const EvalRealArgs& a) {
   in.warnings = frame_warnings;
   if (!hand_warning.empty()) in.warnings.push_back(hand_warning);
   // What calibrate says of its fit, said of the personalized one.
-  const std::vector<std::string> fit_warnings = check_fit(P.result, r.names);
+  std::vector<std::string> fit_warnings = check_fit(P.result, r.names);
+  for (std::string& w : check_fit_silhouettes(model, r.frames, P.result, r.names))
+    fit_warnings.push_back(std::move(w));
   in.warnings.insert(in.warnings.end(), fit_warnings.begin(), fit_warnings.end());
   {
     // The figures stdout prints, and the targets with what was measured against them.

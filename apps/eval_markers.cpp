@@ -202,10 +202,11 @@ void run_eval_markers(const EvalMarkersArgs& a) {
   if (std::isfinite(e.held_out_mean_m))
     std::snprintf(others, sizeof others, "%.2f mm on the others", 1000 * e.held_out_mean_m);
   std::printf(
-      "mean marker error %.2f mm over %zu frames, %d markers (fitted on %zu frames; %s); wrote "
+      "mean marker error %.2f mm over %s, %d markers (fitted on %s; %s); wrote "
       "%s/metrics.json, marker_curve.png, report.html\n",
-      1000 * e.mean_m, set.frames.size(), gt.num_markers(), ev.fitted_frames.size(), others,
-      a.out.c_str());
+      1000 * e.mean_m, count_of(static_cast<long long>(set.frames.size()), "frame").c_str(),
+      gt.num_markers(), count_of(static_cast<long long>(ev.fitted_frames.size()), "frame").c_str(),
+      others, a.out.c_str());
 }
 
 }  // namespace
@@ -251,7 +252,8 @@ void add_eval_markers_subcommand(CLI::App& eval) {
                 "personalized.json, or 'template' (default: the shape the --poses file records, "
                 "else the template)")
       ->check(kNonEmptyPath);
-  c->add_option("--fraction", a->fraction, "fraction of frames the markers are fitted on")
+  c->add_option("--fraction", a->fraction,
+                "fraction of frames the markers are fitted on (one frame at least)")
       ->check(kFiniteNumber)
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();

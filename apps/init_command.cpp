@@ -92,8 +92,8 @@ void run_init(const InitArgs& a) {
       std::fprintf(stderr, "init: warning: %s\n", w.c_str());
   }
   write_file_atomic(a.out, manifest.dump(2) + "\n");
-  std::printf("wrote %s (%zu poses; usable as --frames for glove calibrate)\n", a.out.c_str(),
-              set.frames.size());
+  std::printf("wrote %s (%s; usable as --frames for glove calibrate)\n", a.out.c_str(),
+              count_of(static_cast<long long>(set.frames.size()), "pose").c_str());
 }
 
 }  // namespace

@@ -57,6 +57,10 @@ void finish_progress() {
   g_bar_open = false;
 }
 
+std::string count_of(long long n, const std::string& noun) {
+  return std::to_string(n) + " " + noun + (n == 1 ? "" : "s");
+}
+
 std::string format_vector(const Eigen::VectorXd& v) {
   std::string s = "[";
   char buf[32];

@@ -20,6 +20,8 @@ std::function<bool(const IterationRecord&)> progress_printer(const std::string& 
 void finish_progress();
 
 std::string format_vector(const Eigen::VectorXd& v);
+// "1 frame", "3 frames": a count with its noun (the plural by an s).
+std::string count_of(long long n, const std::string& noun);
 
 // --out DIR, checked before any work (a bad --out must not surface after minutes of fitting):
 // DIR is a writable directory, or its nearest existing ancestor is one, so it can be created.

@@ -109,10 +109,10 @@ void run_sequence(SequenceArgs a) {
   // Last: without it the folder is not a frame set, so a run cut short leaves nothing trackable.
   write_intrinsics_json((dir / "intrinsics.json").string(), o.sensor);
   std::printf(
-      "wrote %d frames (N/depth.png in mm, N/mask.png) and intrinsics.json to %s, and the ground "
+      "wrote %s (N/depth.png in mm, N/mask.png) and intrinsics.json to %s, and the ground "
       "truth to %s/truth: poses.json, joints.txt (%zu markers, mm), subject.json (the true shape, "
       "for glove track --model)\n",
-      o.frames, a.out.c_str(), a.out.c_str(), s.marker_names.size());
+      count_of(o.frames, "frame").c_str(), a.out.c_str(), a.out.c_str(), s.marker_names.size());
 }
 
 }  // namespace

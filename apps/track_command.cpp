@@ -116,8 +116,8 @@ void run_track(const TrackArgs& a) {
     const PersonalizedModel pm = read_personalized_model(a.model);
     if (pm.handedness != hand)
       throw Error(a.model, std::string("the model is a ") + handedness_name(pm.handedness) +
-                               " hand but " + set.source + " shows a " + handedness_name(hand) +
-                               " hand");
+                               " hand but the intrinsics of " + set.source + " name a " +
+                               handedness_name(hand) + " hand");
     K = pm.K;
     beta = pm.beta;
   }
@@ -183,19 +183,23 @@ void run_track(const TrackArgs& a) {
     golden.x.push_back(double(i + 1));  // frames are named from 1 ("frame 1")
     golden.y.push_back(f.golden);
   }
-  nlohmann::ordered_json summary = {{"source", set.source},
-                                    {"model", a.model},
-                                    {"K", K},
-                                    {"beta", std::vector<double>(beta.data(), beta.data() + K)},
-                                    {"temporal_coherence", o.temporal_coherence},
-                                    {"mode", mode},
-                                    {"later_frames_from_manifest_pose", from_manifest},
-                                    {"tile", o.tile},
-                                    {"frames", r.frames.size()},
-                                    {"reinitializations", r.reinitializations},
-                                    {"refinements", r.refinements},
-                                    {"seconds", r.seconds},
-                                    {"frames_per_second", r.frames_per_second()}};
+  nlohmann::ordered_json summary = {
+      {"source", set.source},
+      {"model", a.model},
+      {"K", K},
+      {"beta", std::vector<double>(beta.data(), beta.data() + K)},
+      // Whether some frame started from its predecessor's fit.
+      {"temporal_coherence",
+       o.temporal_coherence && from_manifest + 1 < static_cast<int>(set.frames.size())},
+      {"prior", a.prior.empty() ? std::string("built-in") : a.prior},
+      {"mode", mode},
+      {"later_frames_from_manifest_pose", from_manifest},
+      {"tile", o.tile},
+      {"frames", r.frames.size()},
+      {"reinitializations", r.reinitializations},
+      {"refinements", r.refinements},
+      {"seconds", r.seconds},
+      {"frames_per_second", r.frames_per_second()}};
   // Figures: golden energy per frame and overlays of a few frames (start pose -> fit).
   LinePlot plot;
   plot.title = "Golden energy per frame";
@@ -234,7 +238,7 @@ void run_track(const TrackArgs& a) {
   write_file_atomic(a.out + "/poses.json", poses.dump(2) + "\n");
   std::printf(
       "%zu frames in %.2f s (%.1f frames/s), %d refinements, %d re-initializations; wrote "
-      "%s/poses.json, summary.json, report.html\n",
+      "%s/poses.json, summary.json, report.html, energy.png and the overlays\n",
       r.frames.size(), r.seconds, r.frames_per_second(), r.refinements, r.reinitializations,
       a.out.c_str());
 }

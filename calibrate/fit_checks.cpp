@@ -11,17 +11,19 @@
 #include "calibrate/segmentation.h"
 #include "common/error.h"
 #include "model/shape_basis.h"
+#include "render/tile_renderer.h"
 
 namespace glove {
 namespace {
 
 // The checks of a hand region (a mask, or the segmentation's region when there is none) that
-// look at its pixels with depth: enough of them, a plausible extent, surface relief. `pixels`
+// look at its pixels with depth: enough of them, a plausible extent, surface relief; `segmented`
+// when it is the segmentation's. `pixels`
 // and `points_name` name them in the messages ("mask pixels", "the masked points"), `source` says
 // where the region came from.
-void check_hand_region(const LoadedFrame& f, const LabelImage& region, const char* pixels,
-                       const char* points_name, const char* source, const FitCheckOptions& options,
-                       std::vector<std::string>& out) {
+void check_hand_region(const LoadedFrame& f, const LabelImage& region, bool segmented,
+                       const char* pixels, const char* points_name, const char* source,
+                       const FitCheckOptions& options, std::vector<std::string>& out) {
   char buf[400];
   const Intrinsics& K = f.camera;
   const char* cam_file = f.intrinsics_path.empty() ? "its intrinsics" : f.intrinsics_path.c_str();
@@ -38,9 +40,52 @@ void check_hand_region(const LoadedFrame& f, const LabelImage& region, const cha
   if (measured > 0 && measured < options.min_hand_pixels) {
     std::snprintf(buf, sizeof buf,
                   "%s: only %ld %s have depth, too little of a hand's outline to fit a shape "
-                  "to (a hand nearer the camera, or a larger image; %s)",
-                  f.name.c_str(), measured, pixels, source);
+                  "to (a hand nearer the camera, or a larger image%s; %s)",
+                  f.name.c_str(), measured, pixels,
+                  segmented ? "; or a depth_unit too large, which breaks the hand's surface "
+                              "into pieces: check it"
+                            : "",
+                  source);
     out.emplace_back(buf);
+  }
+  if (segmented && measured >= 20) {
+    // The share of the region's outline whose outside neighbours carry on the surface.
+    long outline = 0, continuing = 0;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        const size_t p = static_cast<size_t>(y) * W + x;
+        const float z = f.depth.depth[p];
+        if (!region.label[p] || !(z > 0)) continue;
+        bool edge = false, carries_on = false;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const int u = x + dx, v = y + dy;
+            if (u < 0 || v < 0 || u >= W || v >= H) {
+              edge = true;
+              continue;
+            }
+            const size_t q = static_cast<size_t>(v) * W + u;
+            if (region.label[q]) continue;
+            edge = true;
+            const float zq = f.depth.depth[q];
+            carries_on |= zq > 0 && std::abs(zq - z) < options.continuation_step * z;
+          }
+        outline += edge;
+        continuing += carries_on;
+      }
+    const double share =
+        outline > 0 ? static_cast<double>(continuing) / static_cast<double>(outline) : 0;
+    if (share > options.max_outline_continuing) {
+      std::snprintf(buf, sizeof buf,
+                    "%s: %.0f %% of the segmented hand's outline (no mask given) continues into "
+                    "the depth around it, where a hand's meets the background or the forearm "
+                    "(5-9 %% on hadjust-user1): the segmentation may have cut a piece out of a "
+                    "larger surface, a hand touching something or a depth_unit too large "
+                    "(%g m per unit), whose depth steps break the hand apart; check it, or give "
+                    "a mask",
+                    f.name.c_str(), 100 * share, K.depth_unit);
+      out.emplace_back(buf);
+    }
   }
   if (!has_camera || measured < 20) return;
   // The points' extent along each camera axis, robust to a few stray pixels.
@@ -128,19 +173,77 @@ std::vector<std::string> check_fit(const CalibrationResult& result,
       out.emplace_back(buf);
     }
   }
-  // Not one step taken on the shape: the result is the starting shape, whatever the frames show.
-  // Seen at coarse tiles, where a step small enough to trust flips a few silhouette pixels the
-  // wrong way and every step the LM tries raises the energy.
-  if (result.summary.iterations > 0 && result.summary.accepted_steps == 0 &&
-      result.beta.size() > 0 && result.beta == result.beta_initial)
-    out.push_back(std::string("the solver accepted no step (") +
-                  to_string(result.summary.termination) +
-                  "): the shape is the one it started from; a larger --tile or other initial "
-                  "poses may let it move");
+  // The shape (nearly) where it began: the result is the starting shape, whatever the frames
+  // show. Seen at coarse tiles, where a step small enough to trust flips a few silhouette pixels
+  // the wrong way and every step the LM tries raises the energy; a step or two of a millionth of
+  // an SD before that defeats a test for "no step" but leaves the same shape.
+  if (result.summary.iterations > 0 && result.beta.size() > 0 &&
+      result.beta_initial.size() == result.beta.size()) {
+    double moved = 0;  // the largest change of a component, in population SDs
+    for (int k = 0; k < result.beta.size() && k < static_cast<int>(components.size()); ++k)
+      moved = std::max(
+          moved, std::abs(result.beta[k] - result.beta_initial[k]) / components[k].population_sd);
+    if (!(moved >= options.min_shape_change_sd)) {
+      if (result.summary.accepted_steps == 0)
+        std::snprintf(buf, sizeof buf, "the solver accepted no step (%s)",
+                      to_string(result.summary.termination));
+      else
+        std::snprintf(buf, sizeof buf,
+                      "the shape moved by %.2g population SDs at most (%d steps accepted, %s)",
+                      moved, result.summary.accepted_steps, to_string(result.summary.termination));
+      out.push_back(std::string(buf) +
+                    ": the shape is in effect the one it started from; a larger --tile or other "
+                    "initial poses may let it move");
+    }
+  }
   // The LM stops there without a step in hand: the result is wherever it stood.
   if (result.summary.termination == TerminationReason::kLinearSolverFailure)
     out.push_back("the solver stopped on a linear solver failure (" + result.summary.message +
                   "): the fit may be far from a minimum; check --step-scales and the frames");
+  return out;
+}
+
+std::vector<double> tile_silhouette_ious(const HandModel& model,
+                                         std::span<const CalibrationFrame> frames,
+                                         const CalibrationResult& result) {
+  std::vector<double> ious;
+  for (size_t f = 0; f < frames.size() && f < result.poses.size(); ++f) {
+    const DepthImage& o = frames[f].observed;
+    const TileRenderer renderer(model.triangles(), {}, o.width, o.height);
+    const DepthImage d =
+        renderer.render(model.upsilon(result.poses[f], result.beta), frames[f].camera);
+    long inter = 0, uni = 0;
+    for (size_t i = 0; i < d.depth.size(); ++i) {
+      const bool hand = o.depth[i] > 0 && o.depth[i] < kBackgroundDepth;
+      const bool drawn = d.depth[i] > 0 && d.depth[i] < kBackgroundDepth;
+      inter += hand && drawn;
+      uni += hand || (drawn && o.depth[i] != 0);
+    }
+    ious.push_back(uni > 0 ? static_cast<double>(inter) / static_cast<double>(uni) : 0);
+  }
+  return ious;
+}
+
+std::vector<std::string> check_fit_silhouettes(const HandModel& model,
+                                               std::span<const CalibrationFrame> frames,
+                                               const CalibrationResult& result,
+                                               const std::vector<std::string>& frame_names,
+                                               const FitCheckOptions& options) {
+  std::vector<std::string> out;
+  const std::vector<double> ious = tile_silhouette_ious(model, frames, result);
+  for (size_t f = 0; f < ious.size(); ++f) {
+    if (ious[f] >= options.min_silhouette_iou) continue;
+    const std::string name =
+        f < frame_names.size() ? frame_names[f] : "frame " + std::to_string(f + 1);
+    char buf[400];
+    std::snprintf(buf, sizeof buf,
+                  "%s: the fitted model overlaps the hand's pixels by an IoU of only %.2f (fits "
+                  "of real frames: 0.88 or more): its pose is likely wrong, the hand perhaps "
+                  "seen from the other side or its fingers where the wrist is; see its overlay, "
+                  "and give it an initial pose or a mask",
+                  name.c_str(), ious[f]);
+    out.emplace_back(buf);
+  }
   return out;
 }
 
@@ -180,7 +283,7 @@ std::vector<std::string> check_frames(std::span<const LoadedFrame> frames,
       // no blob in is refused with a reason when it is prepared.
       try {
         const LabelImage region = segment_hand(f.depth, f.camera, {}, nullptr, f.name);
-        check_hand_region(f, region, "pixels of the segmented hand",
+        check_hand_region(f, region, true, "pixels of the segmented hand",
                           "the points of the segmented hand (no mask given)",
                           "no mask: give one to say where the hand is", options, out);
       } catch (const Error&) {
@@ -202,7 +305,8 @@ std::vector<std::string> check_frames(std::span<const LoadedFrame> frames,
                     f.name.c_str(), missing, hand, 100.0 * fraction, mask_file);
       out.emplace_back(buf);
     }
-    check_hand_region(f, *f.mask, "mask pixels", "the masked points", mask_file, options, out);
+    check_hand_region(f, *f.mask, false, "mask pixels", "the masked points", mask_file, options,
+                      out);
     const int W = f.mask->width, H = f.mask->height;
     if (W < 3 || H < 3) continue;
     long border = 0, on_border = 0;

@@ -27,7 +27,17 @@ void check_depth_unit(const std::string& path, const Intrinsics& K) {
 
 DepthImage read_depth_png(const std::string& path, const Intrinsics& K) {
   check_depth_unit(path, K);
-  const Png16 png = read_png_grey16(path);
+  Png16 png;
+  try {
+    png = read_png_grey16(path);
+  } catch (const Error& e) {
+    // 8-bit RGB is what the NYU hand dataset stores depth as: say how to read it.
+    if (e.problem().ends_with("got 8-bit RGB"))
+      throw Error(path, e.problem() +
+                            "; if it is NYU depth (G << 8 | B), set \"depth_format\": \"nyu\" "
+                            "in the frame manifest (docs/cli.md)");
+    throw;
+  }
   check_size(path, png.width, png.height, K.width, K.height, "the intrinsics say");
   DepthImage depth(png.width, png.height);
   const float unit = static_cast<float>(K.depth_unit);

@@ -53,8 +53,18 @@ TEST(FitChecks, NameARareShapeAndAnUnexplainedFrame) {
   EXPECT_NE(w_stuck[0].find("the solver accepted no step (no progress: too many rejected steps)"),
             std::string::npos)
       << w_stuck[0];
-  r.summary.accepted_steps = 1;
+  // Steps accepted that move no component by a hundredth of an SD leave the same shape; one of
+  // 0.02 SD is a move.
+  r.summary.accepted_steps = 2;
+  r.beta[2] += 0.004;
+  const std::vector<std::string> w_crawl = check_fit(r, {});
+  ASSERT_EQ(w_crawl.size(), 1u);
+  EXPECT_NE(w_crawl[0].find("the shape moved by 0.004 population SDs at most (2 steps accepted"),
+            std::string::npos)
+      << w_crawl[0];
+  r.beta[2] += 0.016;
   EXPECT_TRUE(check_fit(r, {}).empty());
+  r.beta_initial = r.beta;
   r.summary.iterations = r.summary.accepted_steps = 0;
   // A solve that failed leaves the fit wherever it stood.
   r.summary.termination = TerminationReason::kLinearSolverFailure;
@@ -183,9 +193,38 @@ TEST(FitChecks, NameImplausibleIntrinsicsAndHandSizes) {
   EXPECT_TRUE(check_frames(frames).empty()) << testing::PrintToString(check_frames(frames));
 }
 
+// A fit whose model misses much of its frame's hand (a pose in a wrong basin) is named by its
+// silhouette overlap in the tile; the true poses are not.
+TEST(FitChecks, NameAFrameTheModelOverlapsLittle) {
+  const HandModel model = HandModel::load_default(2);
+  SyntheticOptions so;
+  so.frames = 2;
+  so.shape_dims = 2;
+  so.tile_size = 64;
+  so.seed = 4;
+  const SyntheticSubject s = make_synthetic_subject(model, PosePrior::default_prior(), so);
+  CalibrationResult r;
+  r.beta = s.beta_gt;
+  r.poses = s.poses_gt;
+  std::vector<double> ious = tile_silhouette_ious(model, s.frames, r);
+  ASSERT_EQ(ious.size(), 2u);
+  EXPECT_GT(ious[0], 0.97);
+  EXPECT_GT(ious[1], 0.97);
+  EXPECT_TRUE(check_fit_silhouettes(model, s.frames, r, {"a", "b"}).empty());
+  r.poses[1][kTransX] += 0.03;  // 3 cm across: about half the hand's breadth
+  ious = tile_silhouette_ious(model, s.frames, r);
+  EXPECT_LT(ious[1], 0.8);
+  const std::vector<std::string> w = check_fit_silhouettes(model, s.frames, r, {"a", "b"});
+  ASSERT_EQ(w.size(), 1u);
+  EXPECT_NE(w[0].find("b: the fitted model overlaps the hand's pixels by an IoU of only 0."),
+            std::string::npos)
+      << w[0];
+  EXPECT_NE(w[0].find("give it an initial pose"), std::string::npos) << w[0];
+}
+
 // A region as flat as a wall is no hand: named for a mask, and, without a mask, for what the
-// segmentation would fit (a tilted plane 100 x 100 px, 17 cm across at 0.5 m, which it takes for a
-// hand). A dome (the relief of a hand held flat) is named in neither case.
+// segmentation would fit (a tilted plane 100 x 100 px, 17 cm across at 0.5 m, which it takes
+// for a hand). A dome (the relief of a hand held flat) is named flat in neither case.
 TEST(FitChecks, NameAFlatRegionMaskedOrSegmented) {
   const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
   const auto frame = [&](const std::string& name, bool dome, bool masked) {
@@ -209,14 +248,50 @@ TEST(FitChecks, NameAFlatRegionMaskedOrSegmented) {
   std::vector<LoadedFrame> frames = {frame("frame 1", false, true), frame("frame 2", false, false),
                                      frame("frame 3", true, true), frame("frame 4", true, false)};
   const std::vector<std::string> w = check_frames(frames);
-  ASSERT_EQ(w.size(), 2u) << testing::PrintToString(w);
-  EXPECT_NE(w[0].find("frame 1: the masked points lie within 0."), std::string::npos) << w[0];
-  EXPECT_NE(w[0].find("mm (SD) of a plane"), std::string::npos) << w[0];
-  EXPECT_NE(w[0].find("is it a wall or a table"), std::string::npos) << w[0];
-  EXPECT_NE(w[1].find("frame 2: the points of the segmented hand (no mask given) lie within 0."),
+  const auto said = [&](const std::string& text) {
+    return std::any_of(w.begin(), w.end(),
+                       [&](const std::string& s) { return s.find(text) != std::string::npos; });
+  };
+  EXPECT_TRUE(said("frame 1: the masked points lie within 0.")) << testing::PrintToString(w);
+  EXPECT_TRUE(
+      said("mm (SD) of a plane, where a hand's surface, even held flat, has 5 mm of "
+           "relief or more: is it a wall or a table"))
+      << testing::PrintToString(w);
+  EXPECT_TRUE(said("frame 2: the points of the segmented hand (no mask given) lie within 0."))
+      << testing::PrintToString(w);
+  EXPECT_TRUE(said("no mask: give one")) << testing::PrintToString(w);
+  // The domes have relief (the segmentation cuts frame 4's square at a "wrist", which another
+  // check names).
+  EXPECT_FALSE(said("frame 3")) << testing::PrintToString(w);
+  EXPECT_FALSE(said("frame 4: the points of the segmented hand (no mask given) lie within"))
+      << testing::PrintToString(w);
+}
+
+// A hand read with a depth_unit ten times too large lies ten times as far, with depth steps ten
+// times as deep: the segmentation breaks it apart and keeps a piece, whose outline continues
+// into the rest. Named for a frame without a mask; the hand read right is not.
+TEST(FitChecks, NameASegmentedPieceOfALargerSurface) {
+  const HandModel model = HandModel::load_default(2);
+  const Intrinsics K{640, 480, 575.0, 575.0, 319.5, 239.5, 0.001, Handedness::kRight};
+  const TileRenderer renderer(model.triangles(), {}, K.width, K.height);
+  DepthImage d = renderer.render(model.upsilon(rest_pose(0, 0, 0.3), model.mean_shape()), K);
+  for (float& z : d.depth)
+    if (z >= kBackgroundDepth) z = 0;
+  LoadedFrame f;
+  f.name = "hand";
+  f.camera = K;
+  f.depth = d;
+  std::vector<LoadedFrame> frames = {f};
+  EXPECT_TRUE(check_frames(frames).empty()) << testing::PrintToString(check_frames(frames));
+  for (float& z : frames[0].depth.depth) z *= 10;
+  const std::vector<std::string> w = check_frames(frames);
+  ASSERT_FALSE(w.empty());
+  EXPECT_NE(w[0].find("hand: "), std::string::npos) << w[0];
+  EXPECT_NE(w[0].find("of the segmented hand's outline (no mask given) continues into the depth "
+                      "around it"),
             std::string::npos)
-      << w[1];
-  EXPECT_NE(w[1].find("no mask: give one"), std::string::npos) << w[1];
+      << testing::PrintToString(w);
+  EXPECT_NE(w[0].find("a depth_unit too large (0.001 m per unit)"), std::string::npos) << w[0];
 }
 
 TEST(Calibration, SmallSyntheticSubjectRecoversShape) {

@@ -95,6 +95,8 @@ TEST_F(CliTrack, TrackThenEvalMarkers) {
   EXPECT_EQ(sum["frames"], kFrames);
   EXPECT_NEAR(sum["frames_per_second"].get<double>(), kFrames / seconds, 1e-9 * kFrames / seconds);
   EXPECT_EQ(sum["mode"], "temporal coherence");
+  EXPECT_TRUE(sum["temporal_coherence"].get<bool>());
+  EXPECT_EQ(sum["prior"], "built-in");
   EXPECT_EQ(sum["later_frames_from_manifest_pose"], 0);
   EXPECT_TRUE(poses[0]["from_manifest_pose"].get<bool>());
   EXPECT_FALSE(poses[1]["from_manifest_pose"].get<bool>());
@@ -412,7 +414,8 @@ TEST_F(CliTrack, RefusesAModelOfTheOtherHand) {
   const RunResult t = run("track --frames '" + path("seq") + "' --model '" + path("left.json") +
                           "' --tile 64 --out '" + path("trk") + "'");
   EXPECT_EQ(t.exit_code, 2);
-  for (const char* part : {"left.json", "is a left hand but", "shows a right hand"})
+  for (const char* part :
+       {"left.json", "is a left hand but", "the intrinsics of", "name a right hand"})
     EXPECT_NE(t.err.find(part), std::string::npos) << t.err;
   EXPECT_FALSE(fs::exists(path("trk/poses.json")));
 }
@@ -459,6 +462,13 @@ TEST_F(CliTrack, SaysWhichFramesStartFromTheManifest) {
   ASSERT_EQ(i.exit_code, 0) << i.err;
   EXPECT_EQ(nlohmann::json::parse(slurp(path("ind/summary.json")))["mode"],
             "every frame on its own, but 1 later frame from its manifest pose");
+  // Every frame from its manifest pose: no frame follows another, whatever the mode asked for.
+  const RunResult m = run("track --frames '" + path("two.json") +
+                          "' --tile 32 --max-iterations 1 --out '" + path("man") + "'");
+  ASSERT_EQ(m.exit_code, 0) << m.err;
+  const nlohmann::json man = nlohmann::json::parse(slurp(path("man/summary.json")));
+  EXPECT_EQ(man["mode"], "every frame from its manifest pose (no temporal coherence)");
+  EXPECT_FALSE(man["temporal_coherence"].get<bool>());
 }
 
 // `glove eval tracking` at its smallest: the personalization may use every frame of the track

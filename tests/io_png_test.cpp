@@ -329,6 +329,9 @@ TEST_F(IoPng, NyuDepth) {
   for (int i = 0; i < w * h; ++i) EXPECT_FLOAT_EQ(d.depth[i], depth_mm[i] * 0.001f) << i;
   expect_error([&] { read_depth_nyu_png(path("nyu.png"), small_intrinsics(4, 2)); },
                path("nyu.png"), {"3x2", "4x2"});
+  // Read as 16-bit depth, the refusal says how to read it as NYU depth.
+  expect_error([&] { read_depth_png(path("nyu.png"), small_intrinsics(w, h)); }, path("nyu.png"),
+               {"got 8-bit RGB", "set \"depth_format\": \"nyu\""});
 }
 
 TEST_F(IoPng, MaskRoundTripAndChecks) {
