@@ -143,27 +143,38 @@ TEST(FitChecks, NameAMaskOverTheImagesBorder) {
       << w[0];
 }
 
+// A 320 x 240 frame at hadjust-user1's camera with depth_at(x, y) metres where that is > 0 (and
+// nothing elsewhere), masked there when `masked`.
+const Intrinsics kHadjustCamera{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
+template <class DepthAt>
+LoadedFrame camera_frame(const std::string& name, bool masked, DepthAt depth_at) {
+  LoadedFrame f;
+  f.name = name;
+  f.camera = kHadjustCamera;
+  f.intrinsics_path = "intrinsics.json";
+  f.depth = DepthImage(320, 240);
+  if (masked) f.mask = LabelImage(320, 240);
+  for (int y = 0; y < 240; ++y)
+    for (int x = 0; x < 320; ++x)
+      if (const double z = depth_at(x, y); z > 0) {
+        f.depth.depth[y * 320 + x] = static_cast<float>(z);
+        if (masked) f.mask->label[y * 320 + x] = kMaskHand;
+      }
+  return f;
+}
+
 // A camera whose pixels are not square or whose field of view no depth camera has is named once
 // for the frames that share it; a mask of a few pixels, and a point cloud too long or too short
 // for a hand (a depth_unit off by 8), are named per frame. A plausible frame is not.
 TEST(FitChecks, NameImplausibleIntrinsicsAndHandSizes) {
-  const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
+  const Intrinsics& K = kHadjustCamera;
   // A dome 15 cm across at 0.5 m: 43 px in radius, 5800 pixels, its middle 2 cm nearer than its
   // rim (a relief of 5.8 mm SD, as a hand held flat has).
   const auto frame = [&](const std::string& name, double depth_m, double radius_px) {
-    LoadedFrame f;
-    f.name = name;
-    f.camera = K;
-    f.intrinsics_path = "intrinsics.json";
-    f.depth = DepthImage(320, 240);
-    f.mask = LabelImage(320, 240);
-    for (int y = 0; y < 240; ++y)
-      for (int x = 0; x < 320; ++x)
-        if (const double r = std::hypot(x - 160.0, y - 120.0) / radius_px; r <= 1) {
-          f.depth.depth[y * 320 + x] = static_cast<float>(depth_m * (1 - 0.04 * (1 - r * r)));
-          f.mask->label[y * 320 + x] = kMaskHand;
-        }
-    return f;
+    return camera_frame(name, true, [&](int x, int y) {
+      const double r = std::hypot(x - 160.0, y - 120.0) / radius_px;
+      return r <= 1 ? depth_m * (1 - 0.04 * (1 - r * r)) : 0.0;
+    });
   };
   std::vector<LoadedFrame> frames = {frame("frame 1", 0.5, 43)};
   EXPECT_TRUE(check_frames(frames).empty());
@@ -226,24 +237,15 @@ TEST(FitChecks, NameAFrameTheModelOverlapsLittle) {
 // segmentation would fit (a tilted plane 100 x 100 px, 17 cm across at 0.5 m, which it takes
 // for a hand). A dome (the relief of a hand held flat) is named flat in neither case.
 TEST(FitChecks, NameAFlatRegionMaskedOrSegmented) {
-  const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
+  const Intrinsics& K = kHadjustCamera;
   const auto frame = [&](const std::string& name, bool dome, bool masked) {
-    LoadedFrame f;
-    f.name = name;
-    f.camera = K;
-    f.intrinsics_path = "intrinsics.json";
-    f.depth = DepthImage(320, 240);
-    if (masked) f.mask = LabelImage(320, 240);
-    for (int y = 70; y < 170; ++y)
-      for (int x = 110; x < 210; ++x) {
-        const double u = (x - 160.0) / 50, v = (y - 120.0) / 50;
-        // The plane z = 0.5 + 0.5 X (a 27° tilt), or a dome 2 cm high over the same square.
-        const double X = (x - K.cx) / K.fx;
-        const double z = dome ? 0.5 - 0.02 * std::max(0.0, 1 - u * u - v * v) : 0.5 / (1 - 0.5 * X);
-        f.depth.depth[y * 320 + x] = static_cast<float>(z);
-        if (masked) f.mask->label[y * 320 + x] = kMaskHand;
-      }
-    return f;
+    return camera_frame(name, masked, [&](int x, int y) {
+      if (x < 110 || x >= 210 || y < 70 || y >= 170) return 0.0;
+      const double u = (x - 160.0) / 50, v = (y - 120.0) / 50;
+      // The plane z = 0.5 + 0.5 X (a 27° tilt), or a dome 2 cm high over the same square.
+      const double X = (x - K.cx) / K.fx;
+      return dome ? 0.5 - 0.02 * std::max(0.0, 1 - u * u - v * v) : 0.5 / (1 - 0.5 * X);
+    });
   };
   std::vector<LoadedFrame> frames = {frame("frame 1", false, true), frame("frame 2", false, false),
                                      frame("frame 3", true, true), frame("frame 4", true, false)};
