@@ -204,15 +204,21 @@ TEST(FitChecks, NameImplausibleIntrinsicsAndHandSizes) {
   EXPECT_TRUE(check_frames(frames).empty()) << testing::PrintToString(check_frames(frames));
 }
 
+// F frames of a K = 2 subject in 64² tiles, seed 4: small enough for a unit test.
+SyntheticOptions small_subject_options(int frames) {
+  SyntheticOptions so;
+  so.frames = frames;
+  so.shape_dims = 2;
+  so.tile_size = 64;
+  so.seed = 4;
+  return so;
+}
+
 // A fit whose model misses much of its frame's hand (a pose in a wrong basin) is named by its
 // silhouette overlap in the tile; the true poses are not.
 TEST(FitChecks, NameAFrameTheModelOverlapsLittle) {
   const HandModel model = HandModel::load_default(2);
-  SyntheticOptions so;
-  so.frames = 2;
-  so.shape_dims = 2;
-  so.tile_size = 64;
-  so.seed = 4;
+  const SyntheticOptions so = small_subject_options(2);
   const SyntheticSubject s = make_synthetic_subject(model, PosePrior::default_prior(), so);
   CalibrationResult r;
   r.beta = s.beta_gt;
@@ -298,11 +304,7 @@ TEST(FitChecks, NameASegmentedPieceOfALargerSurface) {
 
 TEST(Calibration, SmallSyntheticSubjectRecoversShape) {
   const HandModel model = HandModel::load_default(2);
-  SyntheticOptions so;
-  so.frames = 3;
-  so.shape_dims = 2;
-  so.tile_size = 64;
-  so.seed = 4;
+  SyntheticOptions so = small_subject_options(3);
   const PosePrior& prior = PosePrior::default_prior();
   SyntheticSubject s = make_synthetic_subject(model, prior, so);
   s.beta_gt << 1.08, 0.8;  // a clearly non-template subject
