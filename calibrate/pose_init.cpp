@@ -460,6 +460,7 @@ Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eig
   // is not in the mask). Mask-border pixels whose outside neighbour has a depth within 3 cm vote
   // by the side of the centroid they lie on along the length axis.
   int wrist_votes[2] = {0, 0};
+  std::vector<int> beyond_seeds[2];  // the outside neighbours of each side's voting pixels
   for (int v = 1; v + 1 < K.height; ++v)
     for (int u = 1; u + 1 < K.width; ++u) {
       const size_t i = size_t(v) * K.width + u;
@@ -471,9 +472,35 @@ Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eig
         if (mask.label[j] || zj <= 0 || std::abs(zj - z) > 0.03f) continue;
         const double s = (K.unproject(u, v, z) - c).dot(e_len);
         ++wrist_votes[s > 0 ? 1 : 0];
+        beyond_seeds[s > 0 ? 1 : 0].push_back(static_cast<int>(j));
         break;
       }
     }
+  // What lies beyond each side's cut: the non-mask depth reached from it in smooth steps. A
+  // forearm is tens of cm² of it; a sliver cut off a finger is not a wrist.
+  for (int side = 0; side < 2; ++side) {
+    std::vector<char> seen(mask.label.size(), 0);
+    std::vector<int> stack = beyond_seeds[side];
+    for (int j : stack) seen[j] = 1;
+    double area = 0;
+    while (!stack.empty() && area < o.min_forearm_area_m2) {
+      const int i = stack.back();
+      stack.pop_back();
+      const float z = frame.depth.depth[i];
+      area += double(z) * z / (K.fx * K.fy);
+      const int u = i % K.width, v = i / K.width;
+      for (auto [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+        const int uu = u + du, vv = v + dv;
+        if (uu < 0 || vv < 0 || uu >= K.width || vv >= K.height) continue;
+        const int j = vv * K.width + uu;
+        const float zj = frame.depth.depth[j];
+        if (seen[j] || mask.label[j] || zj <= 0 || std::abs(zj - z) > 0.03f) continue;
+        seen[j] = 1;
+        stack.push_back(j);
+      }
+    }
+    if (area < o.min_forearm_area_m2) wrist_votes[side] = 0;
+  }
   // Group bit 0 flips the length axis; with a clear cue only the side pointing away from the
   // wrist is searched.
   Eigen::Vector3d e_len_oriented = e_len;

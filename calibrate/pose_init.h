@@ -42,6 +42,12 @@ struct PoseInitOptions {
   // Orient the length axis away from where the mask is cut but the depth continues (the
   // forearm); off, or without a clear cue, both directions are searched.
   bool use_forearm_cue = true;
+  // A side's votes count only where the depth beyond the cut goes on over at least this much
+  // surface (m², flood-filled from the voting pixels through non-mask depth in steps under 3 cm):
+  // a forearm does (hadjust-user1: 45-82 cm² beyond its masks), a sliver the segmentation cut off
+  // a fingertip does not (a 640 x 480 render: 0.35 cm², whose 65 pixels had turned the search
+  // round, fingers to the wrist).
+  double min_forearm_area_m2 = 5e-4;
   int refine = 4;  // best hypotheses refined by the LM (one per sign combination)
   // Per-digit search (search_digits) before each LM: passes over the five digits (0: off) and
   // prior samples per digit and pass.

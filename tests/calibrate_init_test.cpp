@@ -77,6 +77,43 @@ LoadedFrame rendered_frame(const HandModel& model, const Pose& gt) {
   return f;
 }
 
+// The forearm cue takes a mask cut across depth that goes on for the wrist. A sliver of depth
+// cut off the fingertips (what a segmentation that mistook the ends leaves) has the votes but no
+// forearm's surface beyond it: both length directions are searched. A band of the fingers' length
+// beyond the cut is read as a forearm.
+TEST(PoseInit, ForearmCueNeedsAForearmBeyondTheCut) {
+  const HandModel model = HandModel::load_default(5);
+  const LoadedFrame full = rendered_frame(model, facing_pose(model, 0));  // fingers up
+  const int W = full.camera.width;
+  int top = full.camera.height;
+  for (size_t i = 0; i < full.mask->label.size(); ++i)
+    if (full.mask->label[i]) top = std::min(top, static_cast<int>(i) / W);
+  const auto cut_top = [&](int rows) {
+    LoadedFrame f = full;
+    for (int i = 0; i < (top + rows) * W; ++i) f.mask->label[i] = 0;  // depth stays
+    return f;
+  };
+  PoseInitOptions o;  // the cue is decided before the search: search as little as possible
+  o.tile = 64;
+  o.rounds = 0;
+  o.digit_rounds = 0;
+  o.global_rounds = 0;
+  o.refine = 1;
+  o.lm_iterations = 1;
+  const auto cue = [&](const LoadedFrame& f, const PoseInitOptions& opts) {
+    PoseInitReport rep;
+    initialize_pose(f, model, model.mean_shape(), opts, &rep);
+    return rep.length_from_forearm;
+  };
+  EXPECT_FALSE(cue(full, o));
+  const LoadedFrame sliver = cut_top(8);
+  EXPECT_FALSE(cue(sliver, o));
+  PoseInitOptions any_area = o;
+  any_area.min_forearm_area_m2 = 0;
+  EXPECT_TRUE(cue(sliver, any_area)) << "the sliver has the votes of a cut";
+  EXPECT_TRUE(cue(cut_top(45), o));
+}
+
 TEST(PoseInit, RecoversGlobalPoseOfRenderedHand) {
   const HandModel model = HandModel::load_default(5);
   // A lighter global search than the default (one branch, four rounds) keeps this test at a few
