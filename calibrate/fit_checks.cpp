@@ -16,11 +16,11 @@
 namespace glove {
 namespace {
 
-// The checks of a hand region (a mask, or the segmentation's region when there is none) that
-// look at its pixels with depth: enough of them, a plausible extent, surface relief; `segmented`
-// when it is the segmentation's. `pixels`
-// and `points_name` name them in the messages ("mask pixels", "the masked points"), `source` says
-// where the region came from.
+// The checks of a hand region that look at its pixels with depth: enough of them, a plausible
+// extent, surface relief, and for the segmentation's region (`segmented`, a frame without a mask)
+// an outline that does not carry on into the depth around it. `pixels` and `points_name` name
+// them in the messages ("mask pixels", "the masked points"); `source` says where the region came
+// from.
 void check_hand_region(const LoadedFrame& f, const LabelImage& region, bool segmented,
                        const char* pixels, const char* points_name, const char* source,
                        const FitCheckOptions& options, std::vector<std::string>& out) {
@@ -236,12 +236,13 @@ std::vector<std::string> check_fit_silhouettes(const HandModel& model,
     const std::string name =
         f < frame_names.size() ? frame_names[f] : "frame " + std::to_string(f + 1);
     char buf[400];
-    std::snprintf(buf, sizeof buf,
-                  "%s: the fitted model overlaps the hand's pixels by an IoU of only %.2f (fits "
-                  "of real frames: 0.88 or more): its pose is likely wrong, the hand perhaps "
-                  "seen from the other side or its fingers where the wrist is; see its overlay, "
-                  "and give it an initial pose or a mask",
-                  name.c_str(), ious[f]);
+    std::snprintf(
+        buf, sizeof buf,
+        "%s: the fitted model overlaps the hand's pixels by an IoU of only %.2f "
+        "(hadjust-user1's fits: 0.886 or more): its pose is likely wrong, the hand perhaps "
+        "seen from the other side or its fingers where the wrist is; see its overlay, "
+        "and give it an initial pose or a mask",
+        name.c_str(), ious[f]);
     out.emplace_back(buf);
   }
   return out;
