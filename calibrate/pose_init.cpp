@@ -459,6 +459,7 @@ Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eig
   // Which end is the wrist: where the mask is cut while the depth goes on smoothly (the forearm
   // is not in the mask). Mask-border pixels whose outside neighbour has a depth within 3 cm vote
   // by the side of the centroid they lie on along the length axis.
+  constexpr float kSmoothStepM = 0.03f;  // depth steps within one surface, here the forearm
   int wrist_votes[2] = {0, 0};
   std::vector<int> beyond_seeds[2];  // the outside neighbours of each side's voting pixels
   for (int v = 1; v + 1 < K.height; ++v)
@@ -469,7 +470,7 @@ Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eig
       for (auto [du, dv] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
         const size_t j = size_t(v + dv) * K.width + (u + du);
         const float zj = frame.depth.depth[j];
-        if (mask.label[j] || zj <= 0 || std::abs(zj - z) > 0.03f) continue;
+        if (mask.label[j] || zj <= 0 || std::abs(zj - z) > kSmoothStepM) continue;
         const double s = (K.unproject(u, v, z) - c).dot(e_len);
         ++wrist_votes[s > 0 ? 1 : 0];
         beyond_seeds[s > 0 ? 1 : 0].push_back(static_cast<int>(j));
@@ -480,8 +481,12 @@ Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eig
   // forearm is tens of cm² of it; a sliver cut off a finger is not a wrist.
   for (int side = 0; side < 2; ++side) {
     std::vector<char> seen(mask.label.size(), 0);
-    std::vector<int> stack = beyond_seeds[side];
-    for (int j : stack) seen[j] = 1;
+    std::vector<int> stack;  // each pixel once: one may neighbour several voting pixels
+    for (int j : beyond_seeds[side])
+      if (!seen[j]) {
+        seen[j] = 1;
+        stack.push_back(j);
+      }
     double area = 0;
     while (!stack.empty() && area < o.min_forearm_area_m2) {
       const int i = stack.back();
@@ -494,7 +499,7 @@ Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eig
         if (uu < 0 || vv < 0 || uu >= K.width || vv >= K.height) continue;
         const int j = vv * K.width + uu;
         const float zj = frame.depth.depth[j];
-        if (seen[j] || mask.label[j] || zj <= 0 || std::abs(zj - z) > 0.03f) continue;
+        if (seen[j] || mask.label[j] || zj <= 0 || std::abs(zj - z) > kSmoothStepM) continue;
         seen[j] = 1;
         stack.push_back(j);
       }
