@@ -30,9 +30,6 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   add_compile_options(-Wno-maybe-uninitialized)
 endif()
-if(GLOVE_NATIVE)
-  add_compile_options(-march=native)
-endif()
 if(GLOVE_SANITIZE)
   # GCC's "undefined" leaves out float-cast-overflow (a NaN or 1e30 cast to int).
   add_compile_options(-fsanitize=address,undefined,float-cast-overflow -fno-omit-frame-pointer
@@ -55,6 +52,7 @@ endif()
 # One library per layer; each layer links only the layers below it:
 #   common <- model <- render <- {io, energy} <- calibrate <- track <- report <- apps, with solve (generic,
 #   Eigen only) below calibrate. See docs/architecture.md.
+include(GNUInstallDirs)
 include(cmake/GloveLayer.cmake)
 include_directories(${CMAKE_SOURCE_DIR})
 add_subdirectory(common)
@@ -67,6 +65,8 @@ add_subdirectory(calibrate)
 add_subdirectory(track)
 add_subdirectory(report)
 add_subdirectory(apps)
+# `cmake --install` and find_package(Glove): docs/architecture.md, "Using Glove as a library".
+include(cmake/GlovePackage.cmake)
 
 if(GLOVE_BUILD_TESTS)
   enable_testing()

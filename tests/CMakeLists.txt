@@ -30,3 +30,16 @@ foreach(src ${srcs})
   endif()
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${GLOVE_TEST_TIMEOUT})
 endforeach()
+
+# The installed package, used by a project outside the tree. Not under the sanitizers: their
+# runtimes would have to be linked into the consumer as well.
+if(NOT GLOVE_SANITIZE AND NOT GLOVE_SANITIZE_THREAD)
+  add_test(NAME Install.ConsumerProjectUsesTheInstalledPackage
+           COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR}
+                   -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/install/consumer
+                   -DGLOVE_SOURCE_ROOT=${CMAKE_SOURCE_DIR}
+                   -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_check -DGENERATOR=${CMAKE_GENERATOR}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.cmake)
+  set_tests_properties(Install.ConsumerProjectUsesTheInstalledPackage
+                       PROPERTIES TIMEOUT ${GLOVE_TEST_TIMEOUT})
+endif()
