@@ -5,6 +5,8 @@
 #include <cstdio>
 #include <limits>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <Eigen/Eigenvalues>
 
@@ -43,6 +45,22 @@ int depth_components(const DepthImage& d, const std::vector<char>& in, float ste
     ++n;
   }
   return n;
+}
+
+// The median of t over the blob's surface: each pixel weighted by the area it covers, z² / (fx fy)
+// (the constant dropped), so that the nearer end's denser pixels do not pull it.
+double surface_median(const Eigen::VectorXd& t, const Eigen::VectorXd& z) {
+  std::vector<std::pair<double, double>> tw(t.size());
+  double total = 0;
+  for (Eigen::Index j = 0; j < t.size(); ++j) {
+    tw[j] = {t[j], z[j] * z[j]};
+    total += z[j] * z[j];
+  }
+  std::sort(tw.begin(), tw.end());
+  double below = 0;
+  for (const auto& [tj, wj] : tw)
+    if ((below += wj) >= 0.5 * total) return tj;
+  return tw.back().first;
 }
 
 }  // namespace
@@ -158,28 +176,30 @@ LabelImage segment_hand(const DepthImage& depth, const Intrinsics& K, const Segm
     for (int b = 0; b < bins && b * o.bin_m < upto_m; ++b) m = std::max(m, w[b]);
     return m;
   };
-  // Which end holds the fingertips: the end with the palm, clearly wider than a forearm; when
-  // the two ends are alike (no forearm in view, a fist), the end away from the image border
-  // (the arm leaves the image), else the nearer end.
+  // Which end holds the fingertips: the end with the palm, clearly wider than a forearm in view;
+  // when the two ends are alike or there is no forearm, the end away from the image border
+  // (the arm leaves the image); else the end farther from the median of the blob's surface
+  // along the axis (the palm's flesh lies towards the wrist, the thin fingers reach out).
   const std::vector<double> w_lo = profile(t_lo, 1), w_hi = profile(t_hi, -1);
   const double palm_lo = max_width(w_lo, o.palm_zone_m), palm_hi = max_width(w_hi, o.palm_zone_m);
   const double end_zone = 0.03;
   int border_lo = 0, border_hi = 0;
-  double z_lo = 0, z_hi = 0;
-  int n_lo = 0, n_hi = 0;
   for (size_t j = 0; j < idx.size(); ++j) {
     const int u = idx[j] % W, v = idx[j] / W;
     const bool border = u <= 1 || v <= 1 || u >= W - 2 || v >= H - 2;
-    if (t[j] < t_lo + end_zone) border_lo += border, z_lo += P(2, j), ++n_lo;
-    if (t[j] > t_hi - end_zone) border_hi += border, z_hi += P(2, j), ++n_hi;
+    if (t[j] < t_lo + end_zone) border_lo += border;
+    if (t[j] > t_hi - end_zone) border_hi += border;
   }
   bool flip;  // true: the fingertips are at t_hi
-  if (palm_hi > 1.2 * palm_lo || palm_lo > 1.2 * palm_hi)
+  const bool forearm_in_view = t_hi - t_lo > o.hand_length_m + o.min_forearm_m;
+  if (forearm_in_view && (palm_hi > 1.2 * palm_lo || palm_lo > 1.2 * palm_hi))
     flip = palm_hi > palm_lo;
   else if ((border_lo > 0) != (border_hi > 0))
     flip = border_lo > 0;
-  else
-    flip = z_lo / std::max(1, n_lo) > z_hi / std::max(1, n_hi);
+  else {
+    const double t_mid = surface_median(t, P.row(2).transpose());
+    flip = t_mid - t_lo < t_hi - t_mid;
+  }
   if (flip) axis = -axis, t = -t;
   rep.centroid = mean;
   rep.axis = axis;

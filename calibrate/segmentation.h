@@ -7,11 +7,13 @@
 //   2. Blob: 8-connected components of the valid pixels nearer than z0 + depth_band_m whose
 //      neighbour depth steps are below step_m; the one holding most pixels nearer than z0 wins.
 //   3. Wrist cut: the blob's 3D points and their principal axis; the fingertip end is the end
-//      with the palm (clearly wider than a forearm), else the end away from the image border,
-//      else the nearer end. Along the axis, past the palm's widest cross-section, the first one
-//      narrowed to the forearm's width, plus wrist_offset_m, is the wrist (at most
-//      hand_length_m from the fingertips); everything beyond it is cut. The region kept is the
-//      hand without the wrist, as in the hadjust masks (IoU 0.91-1.00 against them).
+//      with the palm (clearly wider than a forearm, when one is in view), else the end away from
+//      the image border, else the end farther from the median of the blob's surface along the
+//      axis. Along the axis,
+//      past the palm's widest cross-section, the first one narrowed to the forearm's width, plus
+//      wrist_offset_m, is the wrist (at most hand_length_m from the fingertips); everything beyond
+//      it is cut. The region kept is the hand without the wrist, as in the hadjust masks (IoU
+//      0.91-1.00 against them).
 // Measured figures and tuning: docs/segmentation.md.
 #include <string>
 #include <vector>
@@ -42,9 +44,12 @@ struct SegmentationOptions {
   int max_attempts = 8;
   // Wrist cut (all distances along the principal axis, from the fingertip end).
   bool cut_wrist = true;
-  double bin_m = 0.005;           // width-profile bin
-  double palm_zone_m = 0.15;      // the palm's widest bin lies this near the fingertips
-  double hand_length_m = 0.20;    // fingertips to wrist, at most (adult hands: 0.17-0.21 m)
+  double bin_m = 0.005;         // width-profile bin
+  double palm_zone_m = 0.15;    // the palm's widest bin lies this near the fingertips
+  double hand_length_m = 0.20;  // fingertips to wrist, at most (adult hands: 0.17-0.21 m)
+  // A blob longer than hand_length_m + this has a forearm in view, and only then is the palm's
+  // width what tells its ends apart (a hand alone is about as wide near either end).
+  double min_forearm_m = 0.05;
   double narrow_ratio = 1.1;      // "narrowed to the forearm": width ≤ this × forearm width
   double wrist_offset_m = 0.045;  // the wrist lies this far beyond that narrowing
 };

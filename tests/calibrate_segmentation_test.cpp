@@ -1,5 +1,6 @@
 // Hand segmentation (calibrate/segmentation.h): a synthetic hand with a forearm and a far
-// background, the real hadjust frames against their masks, and the empty-frame error; the
+// background, hands alone, the real hadjust frames against their masks, and the empty-frame
+// error; the
 // classification of frame pixels before tiling (calibrate/frame_preparation.h).
 #include <algorithm>
 #include <cmath>
@@ -45,11 +46,11 @@ double ray_cylinder_depth(const Intrinsics& K, int u, int v, const Eigen::Vector
   return INFINITY;
 }
 
-TEST(Segmentation, SyntheticHandWithForearmAndBackground) {
-  const HandModel model = HandModel::load_default(5);
-  const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
-  const TileRenderer renderer(model.triangles(), model.triangle_parts(), K.width, K.height);
-  // Open hand, fingers up in the image, palm to the camera, 0.45 m away, tilted 15° back.
+// The open hand at rest, wrist at `wrist` (camera frame): fingers up in the image and the palm
+// to the camera, then turned about the hand's length axis by `turn` (180°: the back to the
+// camera), tilted back about the camera's x axis by `tilt` and rotated in the image by `roll`.
+Pose open_hand_pose(const HandModel& model, const Eigen::Vector3d& wrist, double turn_deg,
+                    double tilt_deg, double roll_deg) {
   const HandTemplate& t = model.hand_template();
   const Eigen::Vector3d length = t.joints.col(digit_joint(kMiddle, 1)).normalized();
   Eigen::Vector3d volar = -t.dorsal.col(kWristJoint);
@@ -58,12 +59,23 @@ TEST(Segmentation, SyntheticHandWithForearmAndBackground) {
   hand_axes << length, volar, length.cross(volar);
   cam_axes << Eigen::Vector3d(0, -1, 0), Eigen::Vector3d(0, 0, -1),
       Eigen::Vector3d(0, -1, 0).cross(Eigen::Vector3d(0, 0, -1));
-  const Eigen::Matrix3d R =
-      Eigen::AngleAxisd(15 * kDeg, Eigen::Vector3d::UnitX()) * cam_axes * hand_axes.transpose();
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(roll_deg * kDeg, Eigen::Vector3d::UnitZ()) *
+                            Eigen::AngleAxisd(tilt_deg * kDeg, Eigen::Vector3d::UnitX()) *
+                            cam_axes * hand_axes.transpose() *
+                            Eigen::AngleAxisd(turn_deg * kDeg, length);
   Pose theta = Pose::Zero();
-  theta.head<3>() = Eigen::Vector3d(0.0, -0.02, 0.45);
+  theta.head<3>() = wrist;
   const Eigen::Vector3d e = R.eulerAngles(2, 1, 0);
   theta.segment<3>(kRotX) = Eigen::Vector3d(e[2], e[1], e[0]);
+  return theta;
+}
+
+TEST(Segmentation, SyntheticHandWithForearmAndBackground) {
+  const HandModel model = HandModel::load_default(5);
+  const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
+  const TileRenderer renderer(model.triangles(), model.triangle_parts(), K.width, K.height);
+  // Open hand, fingers up in the image, palm to the camera, 0.45 m away, tilted 15° back.
+  const Pose theta = open_hand_pose(model, {0.0, -0.02, 0.45}, 0, 15, 0);
   const DepthImage hand = renderer.render(model.upsilon(theta, model.mean_shape()), K);
 
   // Forearm: a 3 cm radius cylinder from the wrist joint 0.3 m back along the hand axis (down
@@ -187,6 +199,72 @@ TEST(Segmentation, HadjustAgainstMasks) {
     EXPECT_GE(iou, 0.90) << f.name;  // measured: 0.914 (frame 2) to 0.996
   }
   std::printf("mean IoU %.3f\n", sum / set.frames.size());
+}
+
+// docs/segmentation.md, step 3: a hand alone in view (no forearm: a render, or a hand the mask
+// or the depth band has cut at the wrist) has ends alike in width and off the border; the
+// fingertips are the end farther from the median of its surface along the axis. The nearer
+// end, the rule before, was the wrist in 72 of 132 views of the template, and the cut at
+// hand_length_m then took a fingertip sliver.
+TEST(Segmentation, AHandAloneHasItsFingertipsAwayFromThePalm) {
+  const HandModel model = HandModel::load_default(5);
+  const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
+  const TileRenderer renderer(model.triangles(), model.triangle_parts(), K.width, K.height);
+  int views = 0;
+  for (const double turn : {0.0, 180.0})  // palm, then back, to the camera
+    for (const double tilt : {-30.0, 0.0, 30.0})
+      for (const double roll : {0.0, 90.0, 180.0}) {
+        Pose theta = open_hand_pose(model, {0, 0, 0.45}, turn, tilt, roll);
+        // The middle knuckle at the image centre, so that no end touches the border.
+        const Eigen::Vector3d c =
+            model.posed_joints(theta, model.mean_shape()).col(digit_joint(kMiddle, 1));
+        theta[kTransX] -= c.x();
+        theta[kTransY] -= c.y();
+        DepthImage depth = renderer.render(model.upsilon(theta, model.mean_shape()), K);
+        for (float& z : depth.depth)
+          if (z >= kBackgroundDepth) z = 1.5f;  // a far wall
+        SegmentationReport rep;
+        const LabelImage mask = segment_hand(depth, K, {}, &rep);
+        const Eigen::Matrix3Xd J = model.posed_joints(theta, model.mean_shape());
+        const Eigen::Vector3d tip = J.col(digit_joint(kMiddle, 4));
+        const std::string view = "turn " + std::to_string(int(turn)) + "°, tilt " +
+                                 std::to_string(int(tilt)) + "°, roll " +
+                                 std::to_string(int(roll)) + "°";
+        EXPECT_LT(rep.blob_length_m, SegmentationOptions{}.hand_length_m + 0.05) << view;
+        EXPECT_GT(rep.axis.dot(J.col(kWristJoint) - tip), 0) << view;
+        // The middle fingertip's pixel is kept.
+        const Eigen::Vector2d px = K.project(tip);
+        long kept = 0, near_tip = 0;
+        for (int dv = -3; dv <= 3; ++dv)
+          for (int du = -3; du <= 3; ++du) {
+            const int u = int(std::lround(px.x())) + du, v = int(std::lround(px.y())) + dv;
+            if (u < 0 || v < 0 || u >= K.width || v >= K.height || depth.at(u, v) > 1.4f) continue;
+            ++near_tip;
+            kept += mask.label[size_t(v) * K.width + u] == kMaskHand;
+          }
+        EXPECT_GT(near_tip, 0) << view;
+        EXPECT_EQ(kept, near_tip) << view;
+        ++views;
+      }
+  EXPECT_EQ(views, 18);
+}
+
+// The same on the real hands of hadjust-user1 alone (their masks applied to the depth, the rest
+// a far wall): the fingertips, up in every frame, are found up; before, frames 5, 7 and 8 were
+// read the wrong way round, and frames 5 and 8 lost their fingertips to the cut.
+TEST(Segmentation, HadjustHandsAloneHaveTheirFingertipsUp) {
+  if (const std::string why = testing_support::hadjust_absent(); !why.empty()) GTEST_SKIP() << why;
+  const FrameSet set = load_frame_folder(kHadjust);
+  ASSERT_EQ(set.frames.size(), 8u);
+  for (const LoadedFrame& f : set.frames) {
+    ASSERT_TRUE(f.mask);
+    DepthImage depth = f.depth;
+    for (size_t i = 0; i < depth.depth.size(); ++i)
+      if (f.mask->label[i] != kMaskHand) depth.depth[i] = 1.5f;
+    SegmentationReport rep;
+    segment_hand(depth, f.camera, {}, &rep, f.name);
+    EXPECT_GT(rep.axis.y(), 0.5) << f.name;  // y down in the image: fingertips → wrist is down
+  }
 }
 
 TEST(Segmentation, EmptyFrameIsAnErrorNamingTheFrame) {
