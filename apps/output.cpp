@@ -21,6 +21,7 @@
 #include "common/error.h"
 #include "io/file.h"
 #include "io/json_util.h"
+#include "io/model_file.h"
 #include "io/pose_io.h"
 #include "report/html_report.h"
 
@@ -349,9 +350,11 @@ void write_ordered_json(const std::string& path, const nlohmann::ordered_json& j
 }
 
 nlohmann::ordered_json model_file_json(const Eigen::VectorXd& beta, Handedness hand) {
-  return {{"K", beta.size()},
-          {"beta", std::vector<double>(beta.data(), beta.data() + beta.size())},
-          {"handedness", handedness_name(hand)}};
+  PersonalizedModel m;
+  m.K = static_cast<int>(beta.size());
+  m.beta = beta;
+  m.handedness = hand;
+  return nlohmann::ordered_json::parse(personalized_model_to_json(m));
 }
 
 nlohmann::ordered_json personalized_model_json(const CalibrationResult& r, int K, Handedness hand,

@@ -29,9 +29,16 @@ CalibrationResult calibrate(const HandModel& model, std::span<const CalibrationF
                             const Eigen::VectorXd& beta_init) {
   if (frames.empty()) throw Error("calibration", "no frames to calibrate on");
   const int w = frames[0].observed.width, h = frames[0].observed.height;
-  for (const auto& f : frames)
+  for (const auto& f : frames) {
     if (f.observed.width != w || f.observed.height != h)
       throw Error(f.name, "all frames must have the same tile size");
+    // A NaN start would draw nothing and leave that frame out of the fit without a word; an
+    // infinite one would be clamped to its limit.
+    check_pose_finite(f.initial_pose, f.name + " (initial pose)");
+    check_model_hand(model, f.camera.handedness, f.name);
+  }
+  if (!beta_init.allFinite())
+    throw Error("calibration", "the initial beta has a NaN or infinite entry");
   if (options.step_scales.empty())
     throw Error("calibration", "step_scales is empty; {1} is the paper's single scale");
   for (double s : options.step_scales)

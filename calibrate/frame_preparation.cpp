@@ -93,6 +93,7 @@ DepthImage classify_observation(const DepthImage& depth, const LabelImage& hand_
 }
 
 PreparedImage prepare_image(const LoadedFrame& frame, const FramePreparationOptions& o) {
+  check_loaded_frame(frame);
   PreparedImage out;
   out.camera = frame.camera;
   // Without a mask: the segmentation's (nearest depth blob, forearm cut at the wrist), used
@@ -153,6 +154,7 @@ void check_pose_sees_hand(const LoadedFrame& frame, const CalibrationFrame& tile
 CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const PreparedImage& image,
                                            const Pose& theta, int tile) {
   if (tile < 1) throw Error(frame.name, "tile size must be positive");
+  check_pose_finite(theta, frame.name + " (start pose)");
   CalibrationFrame out;
   out.name = frame.name;
   out.camera = tile_intrinsics(image.camera, image.window, tile, tile);

@@ -53,6 +53,8 @@ LiftedEnergy::LiftedEnergy(const HandModel& model, const TileRenderer& renderer,
                                std::to_string(renderer.tile_height()));
     if (fr.camera.width != fr.observed.width || fr.camera.height != fr.observed.height)
       throw Error(fr.name, "tile camera size differs from the observed tile");
+    check_intrinsics(fr.camera, fr.name + " (tile camera)");
+    check_depth_image(fr.observed, fr.camera.width, fr.camera.height, fr.name + " (observed tile)");
     // Box of the observed hand pixels: only there can an uncovered hand cost anything.
     TileRenderer::Workspace::HitBounds box;
     box.u0 = fr.observed.width, box.v0 = fr.observed.height;

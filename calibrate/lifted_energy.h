@@ -73,7 +73,9 @@ std::pair<double, double> central_difference_points(double value, double step, d
 class LiftedEnergy : public LeastSquaresProblem {
  public:
   // model, renderer, frames and prior must outlive this object. The renderer's tiles must be
-  // the frames' size.
+  // the frames' size. Throws glove::Error naming the frame when its tile camera is unusable
+  // (check_intrinsics) or its observed tile is not W x H finite depths >= 0
+  // (check_depth_image).
   LiftedEnergy(const HandModel& model, const TileRenderer& renderer,
                std::span<const CalibrationFrame> frames, const PosePrior& prior,
                const LiftedEnergyOptions& options = {});

@@ -62,6 +62,14 @@ struct PersonalizationResult {
 // when empty). `names` name the frames in the log lines (frame numbers from 1 when empty). When
 // step 1 ends on a non-finite start energy, a user abort or the time budget, that fit is the
 // result. Throws glove::Error as calibrate() does.
+//
+// `glove calibrate`'s result from a program (apps/fit_args.cpp does this; the calibrate and
+// eval real settings are RealEvalOptions{}'s): for each loaded frame, pose = initialize_pose(
+// frame, model, model.mean_shape(), RealEvalOptions{}.init) and tile = prepare_calibration_frame(
+// frame, pose, model, model.mean_shape(), RealEvalOptions{}.tile); then personalize() with
+// PersonalizationOptions{} whose `search` is RealEvalOptions{}.init. λ is read from
+// calibration.energy.prior_weight here and from PoseInitOptions::prior_weight by the
+// initializer: change both, or the initializer scores another energy than the fit.
 PersonalizationResult personalize(const HandModel& model, std::span<const CalibrationFrame> frames,
                                   const PosePrior& prior, const PersonalizationOptions& options,
                                   const Eigen::VectorXd& beta_init = {},

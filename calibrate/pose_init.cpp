@@ -385,6 +385,7 @@ Pose lm_refine(const CalibrationFrame& tile, const TileRenderer& renderer, const
 }  // namespace
 
 LabelImage initialization_mask(const LoadedFrame& frame, const PoseInitOptions& o) {
+  check_loaded_frame(frame);
   const DepthImage& D = frame.depth;
   if (frame.mask) {
     LabelImage m = *frame.mask;
@@ -703,6 +704,7 @@ Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eig
 Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eigen::VectorXd& beta,
                      const PoseInitOptions& o, PoseInitReport* report) {
   if (o.restarts < 1) throw Error(frame.name, "the initializer needs at least one restart");
+  check_loaded_frame(frame);
   const auto t0 = std::chrono::steady_clock::now();
   Pose best = Pose::Zero();
   PoseInitReport best_report;

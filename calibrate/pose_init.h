@@ -28,6 +28,8 @@
 
 namespace glove {
 
+// The initializer's own defaults. `glove init`, `glove calibrate` and `glove eval real` run it
+// with RealEvalOptions{}.init (calibrate/real_eval.h): tile 256 and three restarts.
 struct PoseInitOptions {
   int tile = 128;       // tile size of the scoring (≈ the hand's pixel size at 320 x 240)
   int hypotheses = 64;  // per round, rendered in one call

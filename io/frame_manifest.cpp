@@ -478,6 +478,16 @@ std::optional<double> hand_distance_m(const DepthImage& depth, const LabelImage*
   return z[k];
 }
 
+void check_loaded_frame(const LoadedFrame& frame) {
+  check_intrinsics(frame.camera, frame.name + " (intrinsics)");
+  check_depth_image(frame.depth, frame.camera.width, frame.camera.height,
+                    frame.name + " (depth image, against its intrinsics)");
+  if (frame.mask)
+    check_label_image(*frame.mask, frame.camera.width, frame.camera.height,
+                      frame.name + " (mask, against its intrinsics)");
+  if (frame.initial_pose) check_pose_finite(*frame.initial_pose, frame.name + " (initial pose)");
+}
+
 Handedness frame_set_handedness(const FrameSet& set, const std::string& advice) {
   if (set.frames.empty()) throw Error(set.source, "no frames");
   const LoadedFrame& first = set.frames.front();

@@ -55,6 +55,12 @@ inline constexpr std::array<std::string_view, 3> kManifestFields = {"intrinsics"
 inline constexpr std::array<std::string_view, 5> kManifestFrameFields = {"depth", "mask", "pose",
                                                                          "intrinsics", "name"};
 
+// Throws glove::Error naming frame.name unless the frame is what the loaders make: usable
+// intrinsics (check_intrinsics), a depth image of the camera's size with finite depths >= 0, a
+// mask (if any) of that size, a finite initial pose (if any). Every function that takes a
+// LoadedFrame built by a program rather than a loader calls it first.
+void check_loaded_frame(const LoadedFrame& frame);
+
 // A manifest JSON file.
 FrameSet load_frame_manifest(const std::string& path);
 // A folder in the layout above.

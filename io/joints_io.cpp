@@ -259,7 +259,9 @@ Table split_table(std::vector<Row> rows, int skip, const std::string& what) {
   return t;
 }
 
-void check_intrinsics(const Intrinsics& K, const std::string& what) {
+// The camera u, v, d are converted with: its size does not enter (render/camera.h's
+// check_intrinsics asks for one).
+void check_uvd_camera(const Intrinsics& K, const std::string& what) {
   const auto ok = [](double x) { return std::isfinite(x) && x > 0; };
   if (!ok(K.fx) || !ok(K.fy) || !std::isfinite(K.cx) || !std::isfinite(K.cy) || !ok(K.depth_unit))
     throw Error(what,
@@ -392,7 +394,7 @@ namespace {
 MarkerTrack parse_uvd(const std::string& text, const std::string& what,
                       std::span<const Intrinsics> cameras, bool shared,
                       const NyuUvdOptions& options) {
-  for (const Intrinsics& K : cameras) check_intrinsics(K, what);
+  for (const Intrinsics& K : cameras) check_uvd_camera(K, what);
   check_skip(options.skip_columns, what);
   const int skip = options.skip_columns;
   const std::vector<int> keep = selection(options.joints, kNyuJointCount, what);

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <set>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -62,6 +63,25 @@ PersonalizedModel parse_personalized_model(const std::string& text, const std::s
 
 PersonalizedModel read_personalized_model(const std::string& path) {
   return parse_personalized_model(read_file(path), path);
+}
+
+std::string personalized_model_to_json(const PersonalizedModel& m) {
+  nlohmann::ordered_json j = {
+      {"K", m.beta.size()},
+      {"beta", std::vector<double>(m.beta.data(), m.beta.data() + m.beta.size())},
+      {"handedness", handedness_name(m.handedness)}};
+  return j.dump(2) + "\n";
+}
+
+void write_personalized_model(const std::string& path, const PersonalizedModel& m) {
+  if (m.K != m.beta.size())
+    throw Error(path, "the model has K = " + std::to_string(m.K) + " but " +
+                          std::to_string(m.beta.size()) + " beta entries");
+  // NaN would be written as null: refused here rather than by the reader later.
+  if (!m.beta.allFinite()) throw Error(path, "beta has a NaN or infinite entry");
+  const std::string text = personalized_model_to_json(m);
+  parse_personalized_model(text, path);  // what the reader would refuse is not written
+  write_file_atomic(path, text);
 }
 
 }  // namespace glove

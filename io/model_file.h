@@ -22,4 +22,12 @@ struct PersonalizedModel {
 PersonalizedModel read_personalized_model(const std::string& path);
 PersonalizedModel parse_personalized_model(const std::string& text, const std::string& what);
 
+// The model as a file's JSON text: {"K": .., "beta": [..], "handedness": ..}; K is beta's size.
+// `glove calibrate` adds the fit's record to it.
+std::string personalized_model_to_json(const PersonalizedModel& m);
+// Writes personalized_model_to_json(m) atomically (io/file.h). Throws glove::Error naming `path`
+// when m is a model read_personalized_model would refuse (the same checks; m.K is beta's size),
+// or when the file cannot be written.
+void write_personalized_model(const std::string& path, const PersonalizedModel& m);
+
 }  // namespace glove

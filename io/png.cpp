@@ -1,6 +1,7 @@
 #include "io/png.h"
 
 #include <png.h>
+#include <zlib.h>
 
 #include <bit>
 #include <csetjmp>
@@ -158,6 +159,21 @@ PngImage<T> read_png(const std::string& path, Want want, int channels) {
   const std::string file = read_file(path);
   if (file.size() < 8 || png_sig_cmp(reinterpret_cast<png_const_bytep>(file.data()), 0, 8) != 0)
     throw Error(path, "not a PNG file (no PNG signature)");
+  // A size in an intact header (the first chunk, IHDR: 13 bytes and a matching CRC) beyond what
+  // Glove reads is said as such, not as libpng's "Invalid IHDR data" after png_set_user_limits.
+  const auto be32 = [&](size_t at) {
+    const auto* b = reinterpret_cast<const unsigned char*>(file.data()) + at;
+    return (std::uint32_t(b[0]) << 24) | (std::uint32_t(b[1]) << 16) | (std::uint32_t(b[2]) << 8) |
+           std::uint32_t(b[3]);
+  };
+  if (file.size() >= 33 && be32(8) == 13 && file.compare(12, 4, "IHDR") == 0 &&
+      be32(29) == crc32(0L, reinterpret_cast<const Bytef*>(file.data()) + 12, 17)) {
+    const std::uint32_t w = be32(16), h = be32(20);
+    if (w > std::uint32_t(kMaxImageSide) || h > std::uint32_t(kMaxImageSide))
+      throw Error(path, "is " + std::to_string(w) + "x" + std::to_string(h) +
+                            " pixels; Glove reads images of at most " +
+                            std::to_string(kMaxImageSide) + " pixels a side");
+  }
   DecodeInfo info;
   std::vector<unsigned char> raw;
   PngErrorSink sink;

@@ -124,4 +124,13 @@ Eigen::Matrix3Xd HandModel::posed_joints(const Pose& theta, const Eigen::VectorX
   return J;
 }
 
+void check_model_hand(const HandModel& model, Handedness frames, const std::string& what) {
+  if (model.handedness() == frames) return;
+  throw Error(what, std::string("the frame shows the ") + handedness_name(frames) +
+                        " hand (its intrinsics' handedness), the model is the " +
+                        handedness_name(model.handedness()) + " hand's: load the model with " +
+                        "HandModel::load_default(K, Handedness::" +
+                        (frames == Handedness::kLeft ? "kLeft" : "kRight") + ")");
+}
+
 }  // namespace glove

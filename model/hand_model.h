@@ -26,6 +26,9 @@ struct UpsilonWorkspace {
   JointTransforms transforms;
 };
 
+// Immutable once loaded: its const methods may be called from any number of threads at once
+// (each with its own UpsilonWorkspace or Batch; one workspace or Batch serves one call at a
+// time). Several calibrations or trackers can share one model.
 class HandModel {
  public:
   // The right hand compiled into the library (from @webxr-input-profiles/assets), K in 1..25
@@ -61,7 +64,8 @@ class HandModel {
                float* out) const;
   Eigen::Matrix3Xf upsilon(const Pose& theta, const Eigen::VectorXd& beta) const;
   // Υ for many (θ_i, β_i) at once, in parallel; out[i] points at 3 x M' floats each.
-  // Workspaces are kept per thread inside `batch`, so repeated calls do not allocate.
+  // Workspaces are kept per OpenMP thread inside `batch`, so repeated calls do not allocate; a
+  // Batch must not be shared by two concurrent calls.
   struct Batch {
     std::vector<UpsilonWorkspace> workspaces;
   };
@@ -82,5 +86,10 @@ class HandModel {
   std::array<std::vector<int>, kDigits> moved_by_digit_;
   std::vector<int> find_triangles_moved_by_digit(int digit) const;
 };
+
+// Throws glove::Error naming `what` unless `model` is the hand the frames show (their
+// intrinsics' handedness): fitted to the other hand, the mirror image finds a plausible, wrong
+// fit and nothing fails later.
+void check_model_hand(const HandModel& model, Handedness frames, const std::string& what);
 
 }  // namespace glove

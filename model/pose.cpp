@@ -5,6 +5,8 @@
 
 #include <Eigen/Geometry>
 
+#include "common/error.h"
+
 namespace glove {
 namespace {
 
@@ -86,6 +88,13 @@ bool pose_within_limits(const Pose& theta) {
     if (!std::isfinite(theta[i]) || theta[i] < kTable[i].min || theta[i] > kTable[i].max)
       return false;
   return true;
+}
+
+void check_pose_finite(const Pose& theta, const std::string& what) {
+  for (int i = 0; i < kPoseDims; ++i)
+    if (!std::isfinite(theta[i]))
+      throw Error(what, "pose parameter " + std::string(kTable[i].name) + " is " +
+                            (std::isnan(theta[i]) ? "NaN" : "infinite"));
 }
 
 Eigen::Vector3d global_rotation_angles(const Eigen::Matrix3d& R) {

@@ -68,6 +68,8 @@ Pose pose_upper_bounds();
 Pose project_pose(const Pose& theta);
 // True if every entry is finite and inside its limits.
 bool pose_within_limits(const Pose& theta);
+// Throws glove::Error naming `what` and the first parameter that is NaN or infinite.
+void check_pose_finite(const Pose& theta, const std::string& what);
 
 // θ's global rotation R = Rz(rz) Ry(ry) Rx(rx).
 Eigen::Matrix3d global_rotation(const Pose& theta);

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "common/error.h"
+#include "common/limits.h"
 
 namespace glove {
 namespace {
@@ -88,6 +89,21 @@ Image resample(const Image& full, Pixels Image::*pixels, const Intrinsics& full_
 }
 
 }  // namespace
+
+void check_intrinsics(const Intrinsics& K, const std::string& what) {
+  if (K.width < 1 || K.height < 1 || K.width > kMaxImageSide || K.height > kMaxImageSide)
+    throw Error(what, "camera size " + std::to_string(K.width) + "x" + std::to_string(K.height) +
+                          " is not 1.." + std::to_string(kMaxImageSide) + " pixels a side");
+  if (!(std::isfinite(K.fx) && std::isfinite(K.fy) && K.fx > 0 && K.fy > 0))
+    throw Error(what, "focal lengths fx = " + std::to_string(K.fx) +
+                          ", fy = " + std::to_string(K.fy) + " must be finite and positive");
+  if (!(std::isfinite(K.cx) && std::isfinite(K.cy)))
+    throw Error(what, "principal point (" + std::to_string(K.cx) + ", " + std::to_string(K.cy) +
+                          ") must be finite");
+  if (!(std::isfinite(K.depth_unit) && K.depth_unit > 0))
+    throw Error(what,
+                "depth_unit " + std::to_string(K.depth_unit) + " must be finite and positive");
+}
 
 Intrinsics tile_intrinsics(const Intrinsics& full, const CropWindow& window, int tile_w,
                            int tile_h) {

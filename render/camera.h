@@ -34,6 +34,11 @@ struct CropWindow {
   double u0 = 0, v0 = 0, w = 0, h = 0;
 };
 
+// Throws glove::Error naming `what` unless K is a usable camera: a size of 1..kMaxImageSide
+// (common/limits.h) pixels a side, finite positive focal lengths, a finite principal point and a
+// finite positive depth unit.
+void check_intrinsics(const Intrinsics& K, const std::string& what);
+
 // Intrinsics of the tile that shows `window` of `full` at tile_w x tile_h pixels.
 // Window coordinates are pixel-edge coordinates: pixel u covers [u, u + 1), so the window
 // [0, width) x [0, height) is the whole image. With s = tile_w / w:

@@ -6,6 +6,7 @@
 //   rendered depth: > 0 the model surface; kBackgroundDepth where no triangle is hit.
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 namespace glove {
@@ -31,5 +32,10 @@ struct LabelImage {
   LabelImage() = default;
   LabelImage(int w, int h) : width(w), height(h), label(size_t(w) * h, 0) {}
 };
+
+// Throw glove::Error naming `what` unless the image is width x height and holds that many
+// values; for depth, also unless every value is finite and >= 0 (the conventions above).
+void check_depth_image(const DepthImage& d, int width, int height, const std::string& what);
+void check_label_image(const LabelImage& m, int width, int height, const std::string& what);
 
 }  // namespace glove

@@ -10,6 +10,7 @@
 
 #include <Eigen/Geometry>
 
+#include "calibrate/frame_preparation.h"
 #include "calibrate/handedness_check.h"
 #include "calibrate/pose_init.h"
 #include "calibrate/real_eval.h"
@@ -562,6 +563,44 @@ TEST(PoseInit, HadjustFrameOneSilhouette) {
 // Four pixels: one hit in the mask (2 mm deep), one mask pixel missed, the model over an unknown
 // pixel and a free pixel nobody covers. The IoU counts the unknown pixel against the model,
 // IoU* leaves it out, and the depth MAE is in millimetres.
+// A LoadedFrame a program built by hand is checked before anything indexes it
+// (check_loaded_frame): a camera of another size than the depth image, a short buffer, a NaN
+// depth, a mask of another size, a NaN start pose, a NaN focal length. Each is a glove::Error
+// naming the frame; the size mismatch had corrupted the heap in initialize_pose.
+TEST(PoseInit, AHandBuiltFrameIsCheckedBeforeItIsRead) {
+  const HandModel model = HandModel::load_default(5);
+  const LoadedFrame good = rendered_frame(model, facing_pose(model, 0.0));
+  const auto refused = [&](const LoadedFrame& f, const std::vector<std::string>& parts) {
+    SCOPED_TRACE(parts.front());
+    PoseInitOptions o;
+    o.tile = 32;
+    testing_support::expect_error([&] { initialize_pose(f, model, model.mean_shape(), o); },
+                                  f.name + parts.front(), {parts.begin() + 1, parts.end()});
+    testing_support::expect_error([&] { initialization_mask(f); }, f.name + parts.front(), {});
+    testing_support::expect_error([&] { prepare_image(f); }, f.name + parts.front(), {});
+  };
+  LoadedFrame f = good;
+  f.camera.width = 640, f.camera.height = 480;
+  refused(f, {" (depth image, against its intrinsics)", "is 320x240, expected 640x480"});
+  f = good;
+  f.depth.depth.resize(100);
+  refused(f, {" (depth image, against its intrinsics)", "holds 100 values, not the 76800"});
+  f = good;
+  f.depth.at(7, 5) = std::numeric_limits<float>::quiet_NaN();
+  refused(f, {" (depth image, against its intrinsics)", "pixel (7, 5) is nan"});
+  f = good;
+  f.mask = LabelImage(160, 120);
+  refused(f, {" (mask, against its intrinsics)", "is 160x120, expected 320x240"});
+  f = good;
+  f.initial_pose = facing_pose(model, 0.0);
+  (*f.initial_pose)[kRotY] = std::numeric_limits<double>::infinity();
+  refused(f, {" (initial pose)", "global_ry is infinite"});
+  f = good;
+  f.camera.fx = std::numeric_limits<double>::quiet_NaN();
+  refused(f, {" (intrinsics)", "fx = nan", "finite and positive"});
+  EXPECT_NO_THROW(check_loaded_frame(good));
+}
+
 TEST(RealEval, FitMetricsOfFourPixels) {
   DepthImage obs(4, 1), rendered(4, 1);
   LabelImage mask(4, 1);

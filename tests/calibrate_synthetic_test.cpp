@@ -214,6 +214,40 @@ SyntheticOptions small_subject_options(int frames) {
   return so;
 }
 
+// What calibrate() is given by a program, not a loader, is checked before the fit: a NaN or
+// infinite start (a NaN mesh draws nothing, so that frame had silently dropped out of the fit),
+// a NaN β, an observed buffer shorter than its tile, a frame of the other hand.
+TEST(Calibration, RefusesInputsThatWouldFitSilentlyWrong) {
+  const HandModel model = HandModel::load_default(2);
+  const PosePrior& prior = PosePrior::default_prior();
+  const SyntheticSubject s = make_synthetic_subject(model, prior, small_subject_options(2));
+  const std::string frame = s.frames[0].name;
+  const auto refused = [&](std::vector<CalibrationFrame> frames, const Eigen::VectorXd& beta,
+                           const std::string& subject, const std::vector<std::string>& parts) {
+    testing_support::expect_error([&] { calibrate(model, frames, prior, {}, beta); }, subject,
+                                  parts);
+  };
+  std::vector<CalibrationFrame> f = s.frames;
+  f[0].initial_pose[kRotX] = std::numeric_limits<double>::quiet_NaN();
+  refused(f, {}, frame + " (initial pose)", {"global_rx is NaN"});
+  f = s.frames;
+  f[1].initial_pose[kTransZ] = -std::numeric_limits<double>::infinity();
+  refused(f, {}, s.frames[1].name + " (initial pose)", {"global_tz is infinite"});
+  Eigen::VectorXd beta = model.mean_shape();
+  beta[1] = std::numeric_limits<double>::quiet_NaN();
+  refused(s.frames, beta, "calibration", {"initial beta", "NaN or infinite"});
+  f = s.frames;
+  f[0].observed.depth.resize(10);
+  refused(f, {}, frame + " (observed tile)", {"holds 10 values, not the 4096 of 64x64"});
+  f = s.frames;
+  f[0].observed.depth[100] = -0.5f;
+  refused(f, {}, frame + " (observed tile)", {"is -0.5", "finite and >= 0"});
+  f = s.frames;
+  f[1].camera.handedness = Handedness::kLeft;
+  refused(f, {}, s.frames[1].name, {"shows the left hand", "the model is the right hand's"});
+  EXPECT_NO_THROW(check_model_hand(model, Handedness::kRight, "a right hand"));
+}
+
 // A fit whose model misses much of its frame's hand (a pose in a wrong basin) is named by its
 // silhouette overlap in the tile; the true poses are not.
 TEST(FitChecks, NameAFrameTheModelOverlapsLittle) {

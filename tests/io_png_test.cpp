@@ -126,9 +126,14 @@ TEST_F(IoPng, HeaderClaimingAHugeImage) {
   write_bytes(path("claims.png"), with_size(8000, 8000));
   expect_error([&] { read_png_grey16(path("claims.png")); }, path("claims.png"),
                {"corrupt PNG", "claims 8000x8000 pixels"});
-  write_bytes(path("beyond.png"), with_size(30000, 30000));
+  // Beyond the largest side Glove reads, the message says that limit (libpng's own words were
+  // "corrupt PNG: Invalid IHDR data").
+  write_bytes(path("beyond.png"), with_size(30000, 100));
   expect_error([&] { read_png_grey16(path("beyond.png")); }, path("beyond.png"),
-               {"corrupt PNG", "limit"});
+               {"is 30000x100 pixels", "at most 8192 pixels a side"});
+  write_bytes(path("beyond.png"), with_size(100000, 100000));
+  expect_error([&] { read_png_grey16(path("beyond.png")); }, path("beyond.png"),
+               {"is 100000x100000 pixels"});
 }
 
 TEST_F(IoPng, WrongFormat) {

@@ -2,6 +2,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <limits>
 #include <utility>
 #include <vector>
 
@@ -104,6 +106,28 @@ TEST(Tracker, FollowsASmoothSequenceWithTheTrueShape) {
 
 // A frame far from the previous pose (the hand jumped): the lost test fires and the
 // initializer's fit is kept when it is better.
+// The tracker refuses a frame of the other hand (the mirror image would track it plausibly and
+// wrongly) and a frame check_loaded_frame refuses, naming the frame; track_sequence refuses no
+// frames.
+TEST(Tracker, RefusesAFrameOfTheOtherHandOrABrokenFrame) {
+  const HandModel left = HandModel::load_default(5, Handedness::kLeft);
+  const HandModel right = HandModel::load_default(5);
+  const SyntheticSequence seq = short_sequence(right, 1, 5);
+  Tracker t(left, left.mean_shape(), PosePrior::default_prior());
+  const std::string name = seq.frames[0].name;
+  testing_support::expect_error([&] { t.step(seq.frames[0]); }, name,
+                                {"shows the right hand", "Handedness::kRight"});
+  Tracker r(right, right.mean_shape(), PosePrior::default_prior());
+  LoadedFrame broken = seq.frames[0];
+  broken.camera.width = 640;
+  testing_support::expect_error([&] { r.step(broken); },
+                                name + " (depth image, against its intrinsics)",
+                                {"is 320x240, expected 640x240"});
+  testing_support::expect_error(
+      [&] { track_sequence(right, right.mean_shape(), {}, PosePrior::default_prior()); },
+      "tracking", {"no frames to track"});
+}
+
 TEST(Tracker, ReinitializesWhenTheTrackIsLost) {
   const HandModel model = HandModel::load_default(5);
   SyntheticSequence seq = short_sequence(model, 2, 8);
@@ -370,6 +394,43 @@ TEST(ModelFile, ParsesWhatCalibrateWritesAndRefusesBadFiles) {
   EXPECT_EQ(parse_personalized_model(k25 + "]}", "k25.json").K, 25);
   testing_support::expect_error([] { read_personalized_model("/nonexistent/personalized.json"); },
                                 "/nonexistent/personalized.json", {"cannot open"});
+}
+
+class ModelFileWrite : public testing_support::TempDirTest {
+ protected:
+  ModelFileWrite() : TempDirTest("glove_model_file_") {}
+};
+
+// A program saves a model with io's writer and reads it back; what the reader would refuse is
+// not written (and leaves no file).
+TEST_F(ModelFileWrite, WritesWhatItReadsAndNothingItWouldRefuse) {
+  PersonalizedModel m;
+  m.K = 3;
+  m.beta = Eigen::Vector3d(0.97, 1.25, -0.125);
+  m.handedness = Handedness::kLeft;
+  write_personalized_model(path("p.json"), m);
+  const PersonalizedModel back = read_personalized_model(path("p.json"));
+  EXPECT_EQ(back.K, 3);
+  EXPECT_EQ(back.beta, m.beta);  // exactly: nlohmann writes doubles round-trip
+  EXPECT_EQ(back.handedness, Handedness::kLeft);
+  const auto refused = [&](const PersonalizedModel& bad, const std::string& words) {
+    SCOPED_TRACE(words);
+    testing_support::expect_error([&] { write_personalized_model(path("bad.json"), bad); },
+                                  path("bad.json"), {words});
+    EXPECT_FALSE(std::filesystem::exists(path("bad.json")));
+  };
+  PersonalizedModel bad = m;
+  bad.K = 5;
+  refused(bad, "K = 5 but 3 beta entries");
+  bad = m;
+  bad.beta[2] = std::numeric_limits<double>::quiet_NaN();
+  refused(bad, "NaN or infinite");
+  bad = m;
+  bad.beta[1] = 50;  // 50 SD: no hand
+  refused(bad, "\"beta\": ");
+  bad = m;
+  bad.beta[0] = -1;
+  refused(bad, "(the scale) must be positive");
 }
 
 }  // namespace

@@ -79,6 +79,8 @@ TrackedFrame Tracker::fit(const LoadedFrame& frame, const Pose& start) const {
 
 TrackedFrame Tracker::step(const LoadedFrame& frame) {
   const Clock::time_point t0 = Clock::now();
+  check_loaded_frame(frame);
+  check_model_hand(model_, frame.camera.handedness, frame.name);
   auto initialized_fit = [&] {
     // The initializer scores with the tracker's own prior and weight, as the refinement does.
     PoseInitOptions io = options_.init;
@@ -150,6 +152,7 @@ TrackingResult track_sequence(const HandModel& model, const Eigen::VectorXd& bet
                               std::span<const LoadedFrame> frames, const PosePrior& prior,
                               const TrackerOptions& options,
                               const std::function<void(int, const TrackedFrame&)>& progress) {
+  if (frames.empty()) throw Error("tracking", "no frames to track");
   const Clock::time_point t0 = Clock::now();
   Tracker tracker(model, beta, prior, options);
   TrackingResult r;

@@ -84,7 +84,9 @@ struct TrackingResult {
   std::vector<TrackedFrame> frames;
   int reinitializations = 0;
   int refinements = 0;
-  double seconds = 0;
+  double seconds = 0;  // the whole sequence, the first frame's initializer (5-10 s) included
+  // Over `seconds`: on a short sequence the first frame's initialization dominates; each
+  // TrackedFrame's own `seconds` gives the per-frame rate.
   double frames_per_second() const { return seconds > 0 ? frames.size() / seconds : 0; }
 };
 
@@ -96,7 +98,8 @@ class Tracker {
 
   // Tracks one frame. The start pose is, in this order: frame.initial_pose when given, the
   // previous frame's pose (temporal coherence), or the initializer's. Throws glove::Error
-  // naming the frame when it has no hand pixels.
+  // naming the frame when it has no hand pixels, fails check_loaded_frame, or shows the other
+  // hand than the model's (check_model_hand).
   TrackedFrame step(const LoadedFrame& frame);
   // Forgets the previous frame (the next step starts afresh).
   void reset();
@@ -127,7 +130,8 @@ void check_tracking_inputs(const HandModel& model, const Eigen::VectorXd& beta,
                            const std::string& source);
 
 // Tracks a sequence with one Tracker. progress (optional) is called after every frame, with its
-// tile whatever options.keep_tiles says.
+// tile whatever options.keep_tiles says. Throws glove::Error for no frames, and as
+// Tracker::step does.
 TrackingResult track_sequence(const HandModel& model, const Eigen::VectorXd& beta,
                               std::span<const LoadedFrame> frames, const PosePrior& prior,
                               const TrackerOptions& options = {},
