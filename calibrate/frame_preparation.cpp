@@ -18,6 +18,7 @@ CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const HandM
 }
 
 std::vector<char> enclosed_by_mask(const LabelImage& mask) {
+  check_image_buffer(mask, "enclosed_by_mask: the mask");
   const int W = mask.width, H = mask.height;
   // Flood the non-mask pixels from the border; what the flood does not reach is enclosed.
   std::vector<char> reached(mask.label.size(), 0);
@@ -41,6 +42,8 @@ std::vector<char> enclosed_by_mask(const LabelImage& mask) {
 }
 
 float farthest_hand_depth(const DepthImage& depth, const LabelImage& hand_mask) {
+  check_image_buffer(depth, "farthest_hand_depth: the depth image");
+  check_image_buffer(hand_mask, "farthest_hand_depth: the mask");
   if (depth.width != hand_mask.width || depth.height != hand_mask.height ||
       depth.depth.size() != hand_mask.label.size())
     throw Error("farthest_hand_depth",
@@ -64,6 +67,8 @@ float farthest_hand_depth(const DepthImage& depth, const LabelImage& hand_mask) 
 
 DepthImage classify_observation(const DepthImage& depth, const LabelImage& hand_mask,
                                 const FramePreparationOptions& o) {
+  check_image_buffer(depth, "classify_observation: the depth image");
+  check_image_buffer(hand_mask, "classify_observation: the mask");
   if (depth.width != hand_mask.width || depth.height != hand_mask.height)
     throw Error("classify_observation",
                 "the mask is " + std::to_string(hand_mask.width) + "x" +

@@ -32,6 +32,25 @@ LiftedEnergy::LiftedEnergy(const HandModel& model, const TileRenderer& renderer,
                                    std::to_string(options.prior_weight));
   if (renderer.num_triangles() != model.triangles().cols())
     throw Error("calibration", "the renderer does not draw the model's triangles");
+  // Steps of 0, negative or NaN would leave the shape unfitted without a word.
+  const auto positive = [](double v) { return std::isfinite(v) && v > 0; };
+  if (!positive(options.golden.truncation))
+    throw Error("calibration", "the truncation √τ must be a positive number of metres, got " +
+                                   std::to_string(options.golden.truncation));
+  if (!positive(options.step_scale))
+    throw Error("calibration",
+                "step_scale must be a positive number, got " + std::to_string(options.step_scale));
+  for (int k = 0; k < model.num_shape_params(); ++k)
+    if (!positive(options.shape_steps[k]))
+      throw Error("calibration", "shape_steps[" + std::to_string(k) +
+                                     "] must be a positive number, got " +
+                                     std::to_string(options.shape_steps[k]));
+  // beta1_min = beta1_max pins the scale (a zero column), which is allowed.
+  if (!(options.beta1_min > 0 && options.beta1_min <= options.beta1_max &&
+        std::isfinite(options.beta1_max) && positive(options.beta_sd_limit) &&
+        positive(options.local_sd_limit)))
+    throw Error("calibration",
+                "the shape box needs 0 < beta1_min <= beta1_max (finite) and positive SD limits");
   for (int d = 0; d < kDigits; ++d) {
     const std::vector<int>& moving = model.triangles_moved_by_digit(d);
     std::vector<int> still;
@@ -66,7 +85,10 @@ LiftedEnergy::LiftedEnergy(const HandModel& model, const TileRenderer& renderer,
           box.v0 = std::min(box.v0, v), box.v1 = std::max(box.v1, v);
         }
       }
-    if (box.empty()) box = {};
+    if (box.empty())
+      throw Error(fr.name,
+                  "the observed tile has no hand pixel (a depth > 0 in front of the "
+                  "background): nothing to fit");
     observed_bounds_.push_back(box);
   }
 }
@@ -95,7 +117,20 @@ Eigen::VectorXd LiftedEnergy::upper_bounds() const {
   return hi;
 }
 
+void LiftedEnergy::check_x(const Eigen::VectorXd& x) const {
+  if (x.size() != num_parameters())
+    throw Error("calibration", "the parameter vector has " + std::to_string(x.size()) +
+                                   " entries, the problem " + std::to_string(num_parameters()) +
+                                   " (28 per frame and K)");
+}
+
 Eigen::VectorXd LiftedEnergy::pack(std::span<const Pose> poses, const Eigen::VectorXd& beta) const {
+  if (static_cast<int>(poses.size()) != num_frames())
+    throw Error("calibration", std::to_string(poses.size()) + " poses for " +
+                                   std::to_string(num_frames()) + " frames");
+  if (shape_dims() > 0 && beta.size() != shape_dims())
+    throw Error("calibration", "beta has " + std::to_string(beta.size()) +
+                                   " entries, K = " + std::to_string(shape_dims()));
   Eigen::VectorXd x(num_parameters());
   for (int f = 0; f < num_frames(); ++f) x.segment<kPoseDims>(f * kPoseDims) = poses[f];
   if (shape_dims() > 0) x.tail(shape_dims()) = beta;
@@ -103,10 +138,15 @@ Eigen::VectorXd LiftedEnergy::pack(std::span<const Pose> poses, const Eigen::Vec
 }
 
 Pose LiftedEnergy::pose(const Eigen::VectorXd& x, int f) const {
+  check_x(x);
+  if (f < 0 || f >= num_frames())
+    throw Error("calibration", "frame index " + std::to_string(f) + " is not in 0.." +
+                                   std::to_string(num_frames() - 1));
   return x.segment<kPoseDims>(f * kPoseDims);
 }
 
 Eigen::VectorXd LiftedEnergy::beta(const Eigen::VectorXd& x) const {
+  check_x(x);
   return shape_dims() > 0 ? Eigen::VectorXd(x.tail(shape_dims())) : fixed_shape_;
 }
 
@@ -134,6 +174,7 @@ double LiftedEnergy::evaluate(const Eigen::VectorXd& x) {
 }
 
 std::vector<LiftedEnergy::FrameEnergy> LiftedEnergy::frame_energies(const Eigen::VectorXd& x) {
+  check_x(x);
   const int F = num_frames();
   const int m = model_.num_vertices();
   thetas_.resize(F);
@@ -232,6 +273,7 @@ void overlay_row(const float* tile, const TileRenderer::Workspace::HitBounds& h,
 }  // namespace
 
 double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquations& neq) {
+  check_x(x);
   const int K = shape_dims();
   const int cols = kPoseDims + K;
   const int n_stencil = 2 * cols + 1;

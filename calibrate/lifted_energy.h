@@ -76,6 +76,9 @@ class LiftedEnergy : public LeastSquaresProblem {
   // the frames' size. Throws glove::Error naming the frame when its tile camera is unusable
   // (check_intrinsics) or its observed tile is not W x H finite depths >= 0
   // (check_depth_image).
+  // Also throws for options that would fit nothing (a truncation, step_scale or shape step that
+  // is not a positive number, an empty shape box) and for a tile without a hand pixel. The
+  // methods taking x throw unless it has num_parameters() entries.
   LiftedEnergy(const HandModel& model, const TileRenderer& renderer,
                std::span<const CalibrationFrame> frames, const PosePrior& prior,
                const LiftedEnergyOptions& options = {});
@@ -112,6 +115,7 @@ class LiftedEnergy : public LeastSquaresProblem {
   long long tiles_rendered() const { return tiles_rendered_; }
 
  private:
+  void check_x(const Eigen::VectorXd& x) const;  // throws unless x has num_parameters() entries
   // The 2(P + K) + 1 parameter vectors of one frame's central differences, box-respecting.
   void stencil(const Pose& theta, const Eigen::VectorXd& beta);
 

@@ -15,6 +15,7 @@
 #include "calibrate/lifted_energy.h"
 #include "calibrate/segmentation.h"
 #include "common/error.h"
+#include "common/limits.h"
 #include "energy/golden_energy.h"
 #include "energy/pose_corpus.h"
 
@@ -382,10 +383,59 @@ Pose lm_refine(const CalibrationFrame& tile, const TileRenderer& renderer, const
   return energy.pose(x, 0);
 }
 
+// What every search takes: a β of the model's K, finite, a finite start pose (when there is
+// one) and options it can run with.
+void check_search_inputs(const std::string& what, const HandModel& model,
+                         const Eigen::VectorXd& beta, const Pose* pose, const PoseInitOptions& o) {
+  if (beta.size() != model.num_shape_params())
+    throw Error(what, "beta has " + std::to_string(beta.size()) + " entries, the model's K is " +
+                          std::to_string(model.num_shape_params()));
+  if (!beta.allFinite()) throw Error(what, "beta has a NaN or infinite entry");
+  if (pose) check_pose_finite(*pose, what + " (start pose)");
+  check_options(o, what);
+}
+
 }  // namespace
+
+void check_options(const PoseInitOptions& o, const std::string& what) {
+  const auto count = [&](int v, int lo, int hi, const char* name) {
+    if (v < lo || v > hi)
+      throw Error(what, std::string("PoseInitOptions::") + name + " is " + std::to_string(v) +
+                            ", not in " + std::to_string(lo) + ".." + std::to_string(hi));
+  };
+  const auto finite = [&](double v, double lo, double hi, const char* name) {
+    if (!(std::isfinite(v) && v >= lo && v <= hi))
+      throw Error(what, std::string("PoseInitOptions::") + name + " is " + std::to_string(v) +
+                            ", not a number in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                            "]");
+  };
+  constexpr int kMany = 1 << 16;  // beyond this a count is a mistake, not a search
+  count(o.tile, 8, kMaxImageSide, "tile");
+  count(o.hypotheses, 1, kMany, "hypotheses");
+  count(o.rounds, 0, kMany, "rounds");
+  count(o.elites, 1, kMany, "elites");
+  count(o.refine, 0, kMany, "refine");
+  count(o.digit_rounds, 0, kMany, "digit_rounds");
+  count(o.digit_prior_samples, 0, kMany, "digit_prior_samples");
+  count(o.global_rounds, 0, kMany, "global_rounds");
+  count(o.global_samples, 1, kMany, "global_samples");
+  count(o.global_branches, 0, kMany, "global_branches");
+  count(o.polish_iterations, 0, kMany, "polish_iterations");
+  count(o.lm_iterations, 0, kMany, "lm_iterations");
+  count(o.restarts, 1, kMany, "restarts");
+  finite(o.rotation_sd_deg, 0, 360, "rotation_sd_deg");
+  finite(o.translation_sd_m, 0, 1, "translation_sd_m");
+  finite(o.joint_sd_deg, 0, 360, "joint_sd_deg");
+  finite(o.depth_offset_m, -1, 1, "depth_offset_m");
+  finite(o.min_forearm_area_m2, 0, 1, "min_forearm_area_m2");
+  finite(o.prior_weight, 0, 1e30, "prior_weight");
+  finite(o.golden.truncation, 1e-6, 1e3, "golden.truncation");
+  check_options(o.preparation.segmentation, what);
+}
 
 LabelImage initialization_mask(const LoadedFrame& frame, const PoseInitOptions& o) {
   check_loaded_frame(frame);
+  check_options(o, frame.name);
   const DepthImage& D = frame.depth;
   if (frame.mask) {
     LabelImage m = *frame.mask;
@@ -705,6 +755,7 @@ Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eig
                      const PoseInitOptions& o, PoseInitReport* report) {
   if (o.restarts < 1) throw Error(frame.name, "the initializer needs at least one restart");
   check_loaded_frame(frame);
+  check_search_inputs(frame.name, model, beta, nullptr, o);
   const auto t0 = std::chrono::steady_clock::now();
   Pose best = Pose::Zero();
   PoseInitReport best_report;
@@ -727,8 +778,7 @@ Pose initialize_pose(const LoadedFrame& frame, const HandModel& model, const Eig
 Pose search_digits(const CalibrationFrame& tile, const HandModel& model,
                    const Eigen::VectorXd& beta, const Pose& pose, const PoseInitOptions& o,
                    double* score, int* rendered) {
-  if (beta.size() != model.num_shape_params())
-    throw Error(tile.name, "beta size differs from the model's K");
+  check_search_inputs(tile.name, model, beta, &pose, o);
   const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
   TileScorer scorer(tile, model, beta, prior, o.prior_weight, o.golden);
   const Pose p = digit_search(scorer, pose, o, prior, score);
@@ -739,8 +789,7 @@ Pose search_digits(const CalibrationFrame& tile, const HandModel& model,
 Pose search_global(const CalibrationFrame& tile, const HandModel& model,
                    const Eigen::VectorXd& beta, const Pose& pose, const PoseInitOptions& o,
                    double* score, int* rendered) {
-  if (beta.size() != model.num_shape_params())
-    throw Error(tile.name, "beta size differs from the model's K");
+  check_search_inputs(tile.name, model, beta, &pose, o);
   const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
   TileScorer scorer(tile, model, beta, prior, o.prior_weight, o.golden);
   const Pose p = global_search(scorer, model, beta, pose, o, prior, score);
@@ -750,8 +799,7 @@ Pose search_global(const CalibrationFrame& tile, const HandModel& model,
 
 Pose polish_pose(const CalibrationFrame& tile, const HandModel& model, const Eigen::VectorXd& beta,
                  const Pose& pose, int rounds, const PoseInitOptions& o, double* score) {
-  if (beta.size() != model.num_shape_params())
-    throw Error(tile.name, "beta size differs from the model's K");
+  check_search_inputs(tile.name, model, beta, &pose, o);
   const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
   TileScorer scorer(tile, model, beta, prior, o.prior_weight, o.golden);
   return pattern_polish(scorer, pose, rounds, score);
@@ -760,8 +808,7 @@ Pose polish_pose(const CalibrationFrame& tile, const HandModel& model, const Eig
 Pose refine_pose(const CalibrationFrame& tile, const HandModel& model, const Eigen::VectorXd& beta,
                  const Pose& pose, const PoseInitOptions& o, PoseInitReport* report) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (beta.size() != model.num_shape_params())
-    throw Error(tile.name, "beta size differs from the model's K");
+  check_search_inputs(tile.name, model, beta, &pose, o);
   const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
   TileScorer scorer(tile, model, beta, prior, o.prior_weight, o.golden);
   double digit_score = 0;

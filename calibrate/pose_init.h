@@ -80,6 +80,14 @@ struct PoseInitOptions {
   FramePreparationOptions preparation;
 };
 
+// Throws glove::Error naming `what` and the field for options no search can run with: a tile
+// outside 8..kMaxImageSide, counts below their least (hypotheses, elites, restarts,
+// global_samples: 1; the others 0) or above 65536, spreads, offsets, λ or the truncation NaN or
+// out of range, and what check_options refuses of preparation.segmentation. initialize_pose,
+// initialization_mask and the searches below call it. They do not check the model's hand against
+// the frame's: check_handedness runs the initializer with the other hand's model on purpose.
+void check_options(const PoseInitOptions& o, const std::string& what);
+
 struct PoseInitReport {
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  // of the hand cloud, camera coordinates
   Eigen::Vector3d length_axis = Eigen::Vector3d::Zero(), normal_axis = Eigen::Vector3d::Zero();

@@ -65,9 +65,45 @@ double surface_median(const Eigen::VectorXd& t, const Eigen::VectorXd& z) {
 
 }  // namespace
 
+void check_options(const SegmentationOptions& o, const std::string& what) {
+  const auto refuse = [&](const char* name, double v, const char* wanted) {
+    throw Error(what, std::string("SegmentationOptions::") + name + " is " + std::to_string(v) +
+                          ": " + wanted);
+  };
+  const auto positive = [&](const char* name, double v, double least = 0) {
+    if (!(std::isfinite(v) && v > least)) refuse(name, v, "a finite positive length is needed");
+  };
+  positive("min_depth_m", o.min_depth_m);
+  positive("max_depth_m", o.max_depth_m);
+  if (!(o.min_depth_m < o.max_depth_m))
+    refuse("min_depth_m", o.min_depth_m, "not below max_depth_m");
+  if (!(o.seed_fraction > 0 && o.seed_fraction < 1))
+    refuse("seed_fraction", o.seed_fraction, "a fraction in (0, 1) is needed");
+  positive("depth_band_m", o.depth_band_m);
+  positive("step_m", o.step_m);
+  if (o.min_blob_pixels < 1) refuse("min_blob_pixels", o.min_blob_pixels, "at least 1");
+  if (!(std::isfinite(o.min_blob_area_m2) && o.min_blob_area_m2 >= 0))
+    refuse("min_blob_area_m2", o.min_blob_area_m2, "a finite area >= 0 is needed");
+  positive("max_hand_area_m2", o.max_hand_area_m2);
+  positive("max_hand_width_m", o.max_hand_width_m);
+  if (o.max_attempts < 1) refuse("max_attempts", o.max_attempts, "at least 1");
+  // Finer bins than 0.1 mm only cost memory: a hand is 0.2 m long.
+  if (!(std::isfinite(o.bin_m) && o.bin_m >= 1e-4 && o.bin_m <= 0.1))
+    refuse("bin_m", o.bin_m, "a bin of 0.1 mm to 10 cm is needed");
+  positive("palm_zone_m", o.palm_zone_m);
+  positive("hand_length_m", o.hand_length_m);
+  if (!(std::isfinite(o.min_forearm_m) && o.min_forearm_m >= 0))
+    refuse("min_forearm_m", o.min_forearm_m, "a finite length >= 0 is needed");
+  positive("narrow_ratio", o.narrow_ratio);
+  if (!(std::isfinite(o.wrist_offset_m) && o.wrist_offset_m >= 0))
+    refuse("wrist_offset_m", o.wrist_offset_m, "a finite length >= 0 is needed");
+}
+
 LabelImage segment_hand(const DepthImage& depth, const Intrinsics& K, const SegmentationOptions& o,
                         SegmentationReport* report, const std::string& frame_name) {
   const int W = depth.width, H = depth.height;
+  check_image_buffer(depth, frame_name + " (depth image)");
+  check_options(o, frame_name);
   if (W != K.width || H != K.height)
     throw Error(frame_name, "depth image is " + std::to_string(W) + "x" + std::to_string(H) +
                                 ", the intrinsics say " + std::to_string(K.width) + "x" +
@@ -262,6 +298,8 @@ LabelImage segment_hand(const DepthImage& depth, const Intrinsics& K, const Segm
 }
 
 double mask_iou(const LabelImage& a, const LabelImage& b) {
+  check_image_buffer(a, "mask_iou: the first mask");
+  check_image_buffer(b, "mask_iou: the second mask");
   if (a.width != b.width || a.height != b.height) throw Error("mask_iou", "masks differ in size");
   long inter = 0, uni = 0;
   for (size_t i = 0; i < a.label.size(); ++i) {

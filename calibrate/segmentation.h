@@ -9,11 +9,10 @@
 //   3. Wrist cut: the blob's 3D points and their principal axis; the fingertip end is the end
 //      with the palm (clearly wider than a forearm, when one is in view), else the end away from
 //      the image border, else the end farther from the median of the blob's surface along the
-//      axis. Along the axis,
-//      past the palm's widest cross-section, the first one narrowed to the forearm's width, plus
-//      wrist_offset_m, is the wrist (at most hand_length_m from the fingertips); everything beyond
-//      it is cut. The region kept is the hand without the wrist, as in the hadjust masks (IoU
-//      0.91-1.00 against them).
+//      axis. Along the axis, past the palm's widest cross-section, the first one narrowed to the
+//      forearm's width, plus wrist_offset_m, is the wrist (at most hand_length_m from the
+//      fingertips); everything beyond it is cut. The region kept is the hand without the wrist,
+//      as in the hadjust masks (IoU 0.91-1.00 against them).
 // Measured figures and tuning: docs/segmentation.md.
 #include <string>
 #include <vector>
@@ -53,6 +52,11 @@ struct SegmentationOptions {
   double narrow_ratio = 1.1;      // "narrowed to the forearm": width ≤ this × forearm width
   double wrist_offset_m = 0.045;  // the wrist lies this far beyond that narrowing
 };
+
+// Throws glove::Error naming `what` and the field unless every length is a finite positive
+// number (bin_m at least 0.1 mm), seed_fraction lies in (0, 1), min_depth_m < max_depth_m, and
+// the counts are at least 1. segment_hand calls it.
+void check_options(const SegmentationOptions& o, const std::string& what);
 
 struct SegmentationReport {
   double seed_depth_m = 0;                             // z0

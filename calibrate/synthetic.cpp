@@ -41,6 +41,13 @@ Eigen::Matrix3d camera_facing_rotation(const HandModel& model) {
 }
 
 void apply_sensor_noise(DepthImage& depth, const SensorNoiseOptions& noise, std::mt19937_64& rng) {
+  if (!(std::isfinite(noise.depth_sd_at_1m) && noise.depth_sd_at_1m >= 0))
+    throw Error("sensor noise", "depth_sd_at_1m must be a finite number >= 0, got " +
+                                    std::to_string(noise.depth_sd_at_1m));
+  if (!(noise.silhouette_dropout >= 0 && noise.silhouette_dropout <= 1))
+    throw Error("sensor noise", "silhouette_dropout must be a probability in [0, 1], got " +
+                                    std::to_string(noise.silhouette_dropout));
+  check_image_buffer(depth, "sensor noise: the depth image");
   const DepthImage clean = depth;
   std::uniform_real_distribution<double> u01(0, 1);
   std::normal_distribution<double> n01;
@@ -68,6 +75,15 @@ SyntheticSubject make_synthetic_subject(const HandModel& model, const PosePrior&
   if (o.frames < 1) throw Error("synthetic experiment", "need at least one frame");
   if (o.shape_dims != model.num_shape_params())
     throw Error("synthetic experiment", "model K differs from the requested K");
+  const PosePerturbation& p = o.perturbation;
+  for (const double v : {p.translation_m, p.global_rotation_deg, p.joint_deg})
+    if (!(std::isfinite(v) && v >= 0))
+      throw Error(
+          "synthetic experiment",
+          "the pose perturbation's SDs must be finite numbers >= 0, got " + std::to_string(v));
+  if (!(std::isfinite(o.window_radius_m) && o.window_radius_m > 0))
+    throw Error("synthetic experiment", "window_radius_m must be a positive number");
+  check_intrinsics(o.sensor, "synthetic experiment: the sensor");
   std::mt19937_64 rng(o.seed);
   std::normal_distribution<double> n01;
   std::uniform_real_distribution<double> uni(-1.0, 1.0);

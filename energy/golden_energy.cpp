@@ -17,14 +17,20 @@ inline float residual(float observed, float rendered, float t) {
 }
 
 void check_same_size(const DepthImage& observed, const DepthImage& rendered) {
-  const auto text = [](const DepthImage& d) {
-    return std::to_string(d.width) + "x" + std::to_string(d.height);
-  };
-  if (observed.width != rendered.width || observed.height != rendered.height ||
-      observed.depth.size() != rendered.depth.size() ||
-      observed.depth.size() != size_t(observed.width) * observed.height)
-    throw Error("golden energy",
-                "observed tile is " + text(observed) + " but rendered tile is " + text(rendered));
+  check_image_buffer(observed, "golden energy: the observed tile");
+  check_image_buffer(rendered, "golden energy: the rendered tile");
+  if (observed.width != rendered.width || observed.height != rendered.height)
+    throw Error("golden energy", "observed tile is " + std::to_string(observed.width) + "x" +
+                                     std::to_string(observed.height) + " but rendered tile is " +
+                                     std::to_string(rendered.width) + "x" +
+                                     std::to_string(rendered.height));
+}
+
+// A NaN truncation would make every energy NaN; 0 or less, every energy 0 or nonsense.
+void check_truncation(const GoldenEnergyOptions& options) {
+  if (!(options.truncation > 0) || !std::isfinite(options.truncation))
+    throw Error("golden energy", "truncation √τ must be a positive number of metres, got " +
+                                     std::to_string(options.truncation));
 }
 
 }  // namespace
@@ -49,6 +55,7 @@ void golden_residuals_signed(const float* __restrict observed, const float* __re
 
 double golden_energy(const float* __restrict observed, const float* __restrict rendered, int n,
                      const GoldenEnergyOptions& options) {
+  check_truncation(options);
   if (n <= 0) return 0.0;
   const float t = static_cast<float>(options.truncation);
   double sum = 0.0;
@@ -80,9 +87,7 @@ void golden_residuals(const DepthImage& observed, const DepthImage& rendered,
 }
 
 GoldenEnergy::GoldenEnergy(const GoldenEnergyOptions& options) : options_(options) {
-  if (!(options.truncation > 0) || !std::isfinite(options.truncation))
-    throw Error("golden energy", "truncation √τ must be a positive number of metres, got " +
-                                     std::to_string(options.truncation));
+  check_truncation(options);
 }
 
 }  // namespace glove

@@ -12,9 +12,9 @@ namespace glove {
 namespace {
 
 void check_tile_size(int tile_w, int tile_h) {
-  if (tile_w <= 0 || tile_h <= 0)
+  if (tile_w <= 0 || tile_h <= 0 || tile_w > kMaxImageSide || tile_h > kMaxImageSide)
     throw Error("tile", "size " + std::to_string(tile_w) + "x" + std::to_string(tile_h) +
-                            " is not positive");
+                            " is not 1.." + std::to_string(kMaxImageSide) + " pixels a side");
 }
 
 void check_window(const CropWindow& w) {
@@ -66,6 +66,7 @@ Image resample(const Image& full, Pixels Image::*pixels, const Intrinsics& full_
                const CropWindow& window, int tile_w, int tile_h) {
   check_tile_size(tile_w, tile_h);
   check_window(window);
+  check_image_buffer(full, "resample_to_tile: the image");
   if (full.width != full_K.width || full.height != full_K.height)
     throw Error("resample_to_tile", "image is " + std::to_string(full.width) + "x" +
                                         std::to_string(full.height) + " but the camera is " +
@@ -123,6 +124,7 @@ Intrinsics tile_intrinsics(const Intrinsics& full, const CropWindow& window, int
 
 CropWindow crop_window_around(const Intrinsics& full, const Eigen::Vector3d& centre_m,
                               double radius_m, double aspect) {
+  check_intrinsics(full, "crop window");
   if (!(radius_m > 0) || !centre_m.allFinite())
     throw Error("crop window", "needs a finite centre and a positive radius");
   double u_lo, u_hi, v_lo, v_hi;
@@ -134,6 +136,9 @@ CropWindow crop_window_around(const Intrinsics& full, const Eigen::Vector3d& cen
 
 CropWindow crop_window_from_mask_bbox(const std::uint8_t* mask, int width, int height,
                                       double pad_fraction, double aspect) {
+  if (!(std::isfinite(pad_fraction) && pad_fraction >= 0))
+    throw Error("crop window", "the mask's padding fraction must be a finite number >= 0, got " +
+                                   std::to_string(pad_fraction));
   int u_lo = width, u_hi = -1, v_lo = height, v_hi = -1;
   for (int v = 0; v < height; ++v) {
     const std::uint8_t* row = mask + size_t(v) * width;

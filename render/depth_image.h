@@ -37,5 +37,8 @@ struct LabelImage {
 // values; for depth, also unless every value is finite and >= 0 (the conventions above).
 void check_depth_image(const DepthImage& d, int width, int height, const std::string& what);
 void check_label_image(const LabelImage& m, int width, int height, const std::string& what);
+// Only that the buffer holds width x height values (what indexing the image needs).
+void check_image_buffer(const DepthImage& d, const std::string& what);
+void check_image_buffer(const LabelImage& m, const std::string& what);
 
 }  // namespace glove

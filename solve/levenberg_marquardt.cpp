@@ -159,6 +159,9 @@ LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen
   const Eigen::VectorXd lo = problem.lower_bounds(), hi = problem.upper_bounds();
   if (lo.size() != n || hi.size() != n) throw Error("solve_projected_lm", "bounds size != x size");
   if ((lo.array() > hi.array()).any()) throw Error("solve_projected_lm", "lower bound > upper");
+  // Π clamps ±inf to the bounds but leaves a NaN entry NaN (and the energy of a NaN start can be
+  // finite: a frame that draws nothing), so the solver would "converge" without moving it.
+  if (x.array().isNaN().any()) throw Error("solve_projected_lm", "the start point has a NaN entry");
   auto project = [&](const Eigen::VectorXd& v) -> Eigen::VectorXd {
     return v.cwiseMax(lo).cwiseMin(hi);
   };

@@ -132,8 +132,9 @@ struct LevenbergMarquardtSummary {
   std::string full_report() const;  // multi-line table
 };
 
-// Minimizes E over the box starting from x (projected onto the box first); x is overwritten with
-// the best point found (the last accepted one).
+// Minimizes E over the box starting from x (projected onto the box first; ±inf entries clamp to
+// the bounds); x is overwritten with the best point found (the last accepted one). Throws
+// glove::Error for an x of the wrong size, a NaN in x, or bounds that cross.
 LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen::VectorXd& x,
                                              const LevenbergMarquardtOptions& options = {});
 

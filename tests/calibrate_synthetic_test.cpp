@@ -11,6 +11,9 @@
 
 #include "calibrate/calibrator.h"
 #include "calibrate/fit_checks.h"
+#include "calibrate/frame_preparation.h"
+#include "calibrate/pose_init.h"
+#include "calibrate/segmentation.h"
 #include "calibrate/synthetic.h"
 #include "common/error.h"
 #include "io/depth_io.h"
@@ -246,6 +249,90 @@ TEST(Calibration, RefusesInputsThatWouldFitSilentlyWrong) {
   f[1].camera.handedness = Handedness::kLeft;
   refused(f, {}, s.frames[1].name, {"shows the left hand", "the model is the right hand's"});
   EXPECT_NO_THROW(check_model_hand(model, Handedness::kRight, "a right hand"));
+}
+
+// What an options fuzz of the API found (stop 27): short buffers read past their end, and
+// nonsense options returned NaN or fitted nothing without a word. Each is now a glove::Error
+// that names the option or the image.
+TEST(InputChecks, NonsenseOptionsAndShortBuffersAreErrors) {
+  const HandModel model = HandModel::load_default(2);
+  const PosePrior& prior = PosePrior::default_prior();
+  const SyntheticSubject s = make_synthetic_subject(model, prior, small_subject_options(2));
+  const Intrinsics K{320, 240, 287.26, 287.26, 159.0, 119.0, 0.001, Handedness::kRight};
+  const auto has = [](auto&& f, const std::string& words) {
+    SCOPED_TRACE(words);
+    try {
+      f();
+      ADD_FAILURE() << "no glove::Error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  };
+  // Buffers shorter than their size.
+  DepthImage short_depth(320, 240, 0.5f);
+  short_depth.depth.resize(100);
+  LabelImage short_mask(100, 100);
+  short_mask.label.resize(3);
+  const LabelImage mask(100, 100);
+  has([&] { resample_to_tile(short_depth, K, {0, 0, 320, 240}, 64, 64); }, "holds 100 values");
+  has([&] { enclosed_by_mask(short_mask); }, "holds 3 values, not the 10000");
+  has([&] { mask_iou(mask, short_mask); }, "the second mask: holds 3 values");
+  has([&] { segment_hand(short_depth, K); }, "holds 100 values");
+  // Sizes beyond any image.
+  has(
+      [&] {
+        resample_to_tile(DepthImage(320, 240), K, {0, 0, 320, 240}, 100000, 100000);
+      },
+      "is not 1..8192 pixels a side");
+  // The problem's parameter vector and poses.
+  const TileRenderer r(model.triangles(), {}, 64, 64);
+  LiftedEnergy energy(model, r, s.frames, prior);
+  has([&] { energy.evaluate(Eigen::VectorXd::Zero(5)); }, "has 5 entries, the problem 58");
+  const std::vector<Pose> one_pose = {s.frames[0].initial_pose};
+  has([&] { energy.pack(one_pose, model.mean_shape()); }, "1 poses for 2");
+  // Options that fitted nothing or gave NaN.
+  const auto lifted = [&](const LiftedEnergyOptions& eo) {
+    LiftedEnergy(model, r, s.frames, prior, eo);
+  };
+  LiftedEnergyOptions eo;
+  eo.golden.truncation = std::numeric_limits<double>::quiet_NaN();
+  has([&] { lifted(eo); }, "truncation");
+  eo = {};
+  eo.step_scale = 0;
+  has([&] { lifted(eo); }, "step_scale must be a positive number");
+  eo = {};
+  eo.shape_steps[0] = -1;
+  has([&] { lifted(eo); }, "shape_steps[0] must be a positive number");
+  has([&] { golden_energy(s.frames[0].observed, s.frames[0].observed, {-1.0}); }, "truncation");
+  std::vector<CalibrationFrame> empty = s.frames;
+  std::fill(empty[1].observed.depth.begin(), empty[1].observed.depth.end(), 0.0f);
+  has([&] { calibrate(model, empty, prior); }, "has no hand pixel");
+  PoseInitOptions po;
+  po.depth_offset_m = std::numeric_limits<double>::quiet_NaN();
+  has([&] { check_options(po, "f"); }, "PoseInitOptions::depth_offset_m is nan");
+  po = {};
+  po.tile = 100000;
+  has([&] { check_options(po, "f"); }, "PoseInitOptions::tile is 100000, not in 8..8192");
+  po = {};
+  po.preparation.segmentation.bin_m = 0;
+  has([&] { check_options(po, "f"); }, "SegmentationOptions::bin_m is 0");
+  SegmentationOptions so;
+  so.hand_length_m = -1;
+  has([&] { segment_hand(DepthImage(320, 240, 0.5f), K, so); }, "hand_length_m is -1");
+  Eigen::VectorXd nan_beta = model.mean_shape();
+  nan_beta[0] = std::numeric_limits<double>::quiet_NaN();
+  has([&] { search_digits(s.frames[0], model, nan_beta, s.frames[0].initial_pose, {}); },
+      "beta has a NaN or infinite entry");
+  Pose nan_pose = s.frames[0].initial_pose;
+  nan_pose[4] = std::numeric_limits<double>::quiet_NaN();
+  has([&] { refine_pose(s.frames[0], model, model.mean_shape(), nan_pose, {}); },
+      "global_ry is NaN");
+  has([&] { crop_window_from_mask_bbox(mask, std::numeric_limits<double>::quiet_NaN()); },
+      "padding fraction");
+  SyntheticOptions noisy = small_subject_options(2);
+  noisy.noise.enabled = true;
+  noisy.noise.depth_sd_at_1m = std::numeric_limits<double>::quiet_NaN();
+  has([&] { make_synthetic_subject(model, prior, noisy); }, "depth_sd_at_1m");
 }
 
 // A fit whose model misses much of its frame's hand (a pose in a wrong basin) is named by its

@@ -55,6 +55,13 @@ SyntheticSequence make_synthetic_sequence(const HandModel& model, const PosePrio
                                           const SyntheticSequenceOptions& o) {
   if (o.frames < 1) throw Error("synthetic sequence", "need at least one frame");
   if (o.key_frames < 1) throw Error("synthetic sequence", "key_frames must be at least 1");
+  for (const double v : {o.background_m, o.rotation_amplitude_deg, o.translation_amplitude_m})
+    if (!(std::isfinite(v) && v >= 0))
+      throw Error("synthetic sequence",
+                  "background_m and the motion amplitudes must be finite "
+                  "numbers >= 0, got " +
+                      std::to_string(v));
+  check_intrinsics(o.sensor, "synthetic sequence: the sensor");
   std::mt19937_64 rng(o.seed);
   std::normal_distribution<double> n01;
   std::uniform_real_distribution<double> u01(0, 1);
