@@ -126,6 +126,10 @@ TEST(Tracker, RefusesAFrameOfTheOtherHandOrABrokenFrame) {
   testing_support::expect_error(
       [&] { track_sequence(right, right.mean_shape(), {}, PosePrior::default_prior()); },
       "tracking", {"no frames to track"});
+  Eigen::VectorXd nan_beta = right.mean_shape();
+  nan_beta[0] = std::numeric_limits<double>::quiet_NaN();
+  testing_support::expect_error([&] { Tracker(right, nan_beta, PosePrior::default_prior()); },
+                                "tracker", {"beta has a NaN or infinite entry"});
 }
 
 TEST(Tracker, ReinitializesWhenTheTrackIsLost) {

@@ -43,6 +43,7 @@ Tracker::Tracker(const HandModel& model, const Eigen::VectorXd& beta, const Pose
   if (beta.size() != model.num_shape_params())
     throw Error("tracker", "beta has " + std::to_string(beta.size()) + " entries, the model K = " +
                                std::to_string(model.num_shape_params()));
+  if (!beta.allFinite()) throw Error("tracker", "beta has a NaN or infinite entry");
   if (options.max_iterations < 1) throw Error("tracker", "max_iterations must be at least 1");
 }
 
