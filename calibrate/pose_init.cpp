@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -404,10 +405,10 @@ void check_options(const PoseInitOptions& o, const std::string& what) {
                             ", not in " + std::to_string(lo) + ".." + std::to_string(hi));
   };
   const auto finite = [&](double v, double lo, double hi, const char* name) {
-    if (!(std::isfinite(v) && v >= lo && v <= hi))
-      throw Error(what, std::string("PoseInitOptions::") + name + " is " + std::to_string(v) +
-                            ", not a number in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                            "]");
+    if (std::isfinite(v) && v >= lo && v <= hi) return;
+    char range[64];
+    std::snprintf(range, sizeof range, ", not a number in [%g, %g]", lo, hi);
+    throw Error(what, std::string("PoseInitOptions::") + name + " is " + std::to_string(v) + range);
   };
   constexpr int kMany = 1 << 16;  // beyond this a count is a mistake, not a search
   count(o.tile, 8, kMaxImageSide, "tile");

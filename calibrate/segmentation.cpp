@@ -70,8 +70,8 @@ void check_options(const SegmentationOptions& o, const std::string& what) {
     throw Error(what, std::string("SegmentationOptions::") + name + " is " + std::to_string(v) +
                           ": " + wanted);
   };
-  const auto positive = [&](const char* name, double v, double least = 0) {
-    if (!(std::isfinite(v) && v > least)) refuse(name, v, "a finite positive length is needed");
+  const auto positive = [&](const char* name, double v) {
+    if (!(std::isfinite(v) && v > 0)) refuse(name, v, "a finite positive number is needed");
   };
   positive("min_depth_m", o.min_depth_m);
   positive("max_depth_m", o.max_depth_m);
