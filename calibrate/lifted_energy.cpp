@@ -192,14 +192,16 @@ std::vector<LiftedEnergy::FrameEnergy> LiftedEnergy::frame_energies(const Eigen:
     cams[f] = frames_[f].camera;
   }
   std::vector<const float*> in(mesh_ptrs_.begin(), mesh_ptrs_.end());
-  renderer_.render(in, cams, depth_ptrs_, {}, render_ws_[0]);
-  tiles_rendered_ += F;
   std::vector<FrameEnergy> out(F);
-  for (int f = 0; f < F; ++f) {
-    out[f].golden = golden_energy(frames_[f].observed.depth.data(), depth_ptrs_[f], tile_pixels_,
-                                  options_.golden);
+  // Each frame is scored by the thread that drew it, while its tile is in cache; each energy is
+  // its own sum, so the results are the serial ones to the last bit.
+  const GoldenEnergy golden(options_.golden);
+  const auto score_frame = [&](int f) {
+    out[f].golden = golden(frames_[f].observed.depth.data(), depth_ptrs_[f], tile_pixels_);
     out[f].prior = options_.prior_weight * prior_.energy(thetas_[f]);
-  }
+  };
+  renderer_.render(in, cams, depth_ptrs_, {}, render_ws_[0], {}, false, {}, score_frame);
+  tiles_rendered_ += F;
   return out;
 }
 

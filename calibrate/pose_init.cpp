@@ -90,12 +90,18 @@ class TileScorer {
     std::vector<float*> depth_out(n);
     for (size_t i = 0; i < n; ++i) depth_out[i] = depth_.data() + i * n_pix;
     const Intrinsics cam = tile_.camera;
-    renderer_.render(mesh_in, std::span<const Intrinsics>(&cam, 1), depth_out, {}, render_ws_);
-    rendered_ += int(n);
     out.resize(n);
-    for (size_t i = 0; i < n; ++i)
-      out[i] = golden_energy(tile_.observed.depth.data(), depth_out[i], n_pix, golden_) +
+    // Each tile is scored by the thread that drew it, while it is in cache (each energy is its
+    // own sum, so the results are the serial ones to the last bit). Scored after the batch, the
+    // energies were a fifth of the initializer's time, one core reading the tiles back.
+    const GoldenEnergy golden(golden_);
+    const auto score_tile = [&](int i) {
+      out[i] = golden(tile_.observed.depth.data(), depth_out[i], n_pix) +
                lambda_ * prior_.energy(thetas[i]);
+    };
+    renderer_.render(mesh_in, std::span<const Intrinsics>(&cam, 1), depth_out, {}, render_ws_, {},
+                     false, {}, score_tile);
+    rendered_ += int(n);
   }
 
  private:

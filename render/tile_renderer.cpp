@@ -418,7 +418,8 @@ void TileRenderer::render(std::span<const float* const> vertices, std::span<cons
                           std::span<float* const> depth_out,
                           std::span<std::uint8_t* const> labels_out, Workspace& ws,
                           std::span<Workspace::HitBounds> bounds_out, bool hit_bounds_only,
-                          std::span<const TriangleSubset* const> subsets) const {
+                          std::span<const TriangleSubset* const> subsets,
+                          const std::function<void(int)>& after_tile) const {
   check(vertices, cams, depth_out, labels_out);
   if (!bounds_out.empty() && bounds_out.size() != vertices.size())
     throw Error("TileRenderer", "need one bounds entry per tile");
@@ -438,6 +439,7 @@ void TileRenderer::render(std::span<const float* const> vertices, std::span<cons
   const bool labels = !labels_out.empty();
   const int threads = std::max(1, std::min(omp_get_max_threads(), n));
   if (int(ws.threads_.size()) < threads) ws.threads_.resize(threads);
+  std::exception_ptr failure;  // after_tile's first exception: none may leave the parallel loop
 #pragma omp parallel for schedule(dynamic) num_threads(threads)
   for (int i = 0; i < n; ++i) {
     auto& slot = ws.threads_[omp_get_thread_num()];
@@ -456,7 +458,16 @@ void TileRenderer::render(std::span<const float* const> vertices, std::span<cons
       render_tile<false>(tris, nullptr, num_tris, num_vertices_, used, near_, vertices[i], cam,
                          *slot, depth_out[i], nullptr, hit_bounds_only);
     if (!bounds_out.empty()) bounds_out[i] = {slot->u0, slot->u1, slot->v0, slot->v1};
+    if (after_tile) {
+      try {
+        after_tile(i);
+      } catch (...) {
+#pragma omp critical(glove_tile_renderer_failure)
+        if (!failure) failure = std::current_exception();
+      }
+    }
   }
+  if (failure) std::rethrow_exception(failure);
 }
 
 void TileRenderer::render(std::span<const float* const> vertices, std::span<const Intrinsics> cams,

@@ -5,6 +5,8 @@
 // correct depth (1/z interpolated in screen space), back faces and triangles with a vertex nearer
 // than `near_m` dropped, kBackgroundDepth where nothing is hit.
 #include <cstdint>
+#include <exception>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <span>
@@ -91,11 +93,15 @@ class TileRenderer {
   // rectangle; outside it the buffers keep whatever they held and mean kBackgroundDepth.
   // subsets: empty, or one entry per tile: the triangles that tile draws (nullptr: all). Meshes
   // still have num_vertices() vertices; only those a subset uses are read.
+  // after_tile: empty, or called with i on the thread that drew tile i, right after it (and its
+  // bounds) are written: work on the tile there finds it in cache, where after the whole batch
+  // it would be read back from memory. Calls for different tiles run concurrently. An exception
+  // it throws stops no other tile; the first one is rethrown once all tiles are drawn.
   void render(std::span<const float* const> vertices, std::span<const Intrinsics> cams,
               std::span<float* const> depth_out, std::span<std::uint8_t* const> labels_out,
               Workspace& ws, std::span<Workspace::HitBounds> bounds_out = {},
-              bool hit_bounds_only = false,
-              std::span<const TriangleSubset* const> subsets = {}) const;
+              bool hit_bounds_only = false, std::span<const TriangleSubset* const> subsets = {},
+              const std::function<void(int)>& after_tile = {}) const;
 
   // Convenience: one mesh, freshly allocated results.
   DepthImage render(const Eigen::Matrix3Xf& vertices, const Intrinsics& cam) const;

@@ -507,6 +507,49 @@ TEST(RenderRaster, BatchMatchesSingleRendersAndChecksArguments) {
   EXPECT_THROW(r.render_labels(meshes[0], K), Error);  // no triangle labels
 }
 
+// after_tile sees each tile once, already drawn (its depth and bounds are final when the call
+// comes), and an exception it throws for one tile leaves the others drawn and reaches the caller.
+TEST(RenderRaster, AfterTileSeesEachDrawnTileOnceAndPassesOnItsException) {
+  std::mt19937 rng(5);
+  Mesh first = random_scene(rng, 2, 0.5);
+  std::vector<Eigen::Matrix3Xf> meshes;
+  for (int i = 0; i < 12; ++i) meshes.push_back(random_scene(rng, 2, 0.5).V);
+  const Intrinsics K = tile_around({0, 0, 0.5}, 0.12, 64);
+  const TileRenderer r(first.T, {}, 64, 64);
+  const int n = int(meshes.size()), pixels = 64 * 64;
+  std::vector<const float*> in(n);
+  std::vector<float> depth(size_t(n) * pixels, -1.0f);
+  std::vector<float*> out(n);
+  for (int i = 0; i < n; ++i) in[i] = meshes[i].data(), out[i] = depth.data() + size_t(i) * pixels;
+  std::vector<TileRenderer::Workspace::HitBounds> bounds(n);
+  std::vector<int> calls(n, 0);
+  std::vector<std::vector<float>> seen(n);
+  std::vector<TileRenderer::Workspace::HitBounds> seen_bounds(n);
+  TileRenderer::Workspace ws;
+  r.render(in, std::span<const Intrinsics>(&K, 1), out, {}, ws, bounds, false, {}, [&](int i) {
+    ++calls[i];  // each i comes from one thread only
+    seen[i].assign(out[i], out[i] + pixels);
+    seen_bounds[i] = bounds[i];
+  });
+  for (int i = 0; i < n; ++i) {
+    EXPECT_EQ(calls[i], 1) << i;
+    EXPECT_EQ(seen[i], r.render(meshes[i], K).depth) << i;
+    EXPECT_EQ(seen_bounds[i].u0, bounds[i].u0) << i;
+    EXPECT_EQ(seen_bounds[i].v1, bounds[i].v1) << i;
+  }
+  std::fill(depth.begin(), depth.end(), -1.0f);
+  try {
+    r.render(in, std::span<const Intrinsics>(&K, 1), out, {}, ws, {}, false, {}, [&](int i) {
+      if (i == 3) throw Error("scorer", "tile 3 refused");
+    });
+    ADD_FAILURE() << "the callback's exception was swallowed";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("tile 3 refused"), std::string::npos) << e.what();
+  }
+  for (int i = 0; i < n; ++i)
+    EXPECT_EQ(std::vector<float>(out[i], out[i] + pixels), r.render(meshes[i], K).depth) << i;
+}
+
 // The header's promise: one renderer serves concurrent callers of the overloads without a
 // workspace (one takes the shared workspace, the others a temporary one), and each gets what a
 // serial render gives. Four threads, 40 renders each, meshes interleaved so that callers meet.
