@@ -3,6 +3,8 @@
 #include <cmath>
 #include <string>
 
+#include <Eigen/Core>
+
 #include "common/error.h"
 
 namespace glove {
@@ -58,18 +60,37 @@ double golden_energy(const float* __restrict observed, const float* __restrict r
   check_truncation(options);
   if (n <= 0) return 0.0;
   const float t = static_cast<float>(options.truncation);
-  double sum = 0.0;
   // Squared and summed in double: W H = 65536 float terms would lose digits that the
   // finite differences of the solver need, and the result equals the mean of the squared
   // residuals golden_residuals returns (a full residual costs exactly double(√τ)² = τ).
-#pragma omp simd reduction(+ : sum)
-  for (int i = 0; i < n; ++i) {
-    const double r = residual(observed[i], rendered[i], t);
-    sum += r * r;
+  // Term i goes into partial sum i mod kLanes, the partial sums are added in lane order at the
+  // end: a fixed order, so the result does not depend on the compiler, and independent sums
+  // that vectorize. A single running sum was one dependent add per pixel, a quarter of the
+  // initializer's time. (r² of a float r is exact in double, so fused or not, each add rounds
+  // once.)
+  constexpr int kLanes = 16;
+  using Floats = Eigen::Array<float, kLanes, 1>;
+  using Doubles = Eigen::Array<double, kLanes, 1>;
+  Doubles acc = Doubles::Zero();
+  const Floats tt = Floats::Constant(t), zero = Floats::Zero();
+  int i = 0;
+  for (; i + kLanes <= n; i += kLanes) {
+    // residual() on kLanes pixels at once, the same selects.
+    const Eigen::Map<const Floats> o(observed + i), r(rendered + i);
+    const Floats d = (o - r).abs();
+    const Doubles rr = (o > 0.0f).select((d < tt).select(d, tt), zero).template cast<double>();
+    acc += rr * rr;
   }
+  double lane[kLanes];
+  for (int j = 0; j < kLanes; ++j) lane[j] = acc[j];
+  for (int j = 0; i < n; ++i, ++j) {
+    const double r = residual(observed[i], rendered[i], t);
+    lane[j] += r * r;
+  }
+  double sum = 0.0;
+  for (int j = 0; j < kLanes; ++j) sum += lane[j];
   return sum / n;
 }
-
 double golden_energy(const DepthImage& observed, const DepthImage& rendered,
                      const GoldenEnergyOptions& options) {
   check_same_size(observed, rendered);

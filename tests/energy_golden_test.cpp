@@ -130,6 +130,47 @@ TEST(GoldenEnergy, IsMeanOfSquaredResiduals) {
   EXPECT_EQ(r2, r);
 }
 
+// golden_energy sums whole blocks of pixels at once and the rest one by one: every length, with
+// the special values (NaN and negative observed, NaN and background rendered, over-truncation
+// differences) anywhere in a block or in the rest, gives the mean of golden_residuals' squares.
+TEST(GoldenEnergy, EveryLengthAndPositionFollowsTheConventions) {
+  const float nan = std::numeric_limits<float>::quiet_NaN();
+  for (int n = 1; n <= 50; ++n) {
+    DepthImage a = random_tile(n, 1, 10 + n), b = random_tile(n, 1, 100 + n);
+    for (int i = 0; i < n; ++i) {
+      switch ((i * 7 + n) % 9) {
+        case 0:
+          a.depth[i] = nan;
+          break;
+        case 1:
+          a.depth[i] = -0.5f;
+          break;
+        case 2:
+          b.depth[i] = nan;
+          break;
+        case 3:
+          b.depth[i] = kBackgroundDepth;
+          break;
+        case 4:
+          a.depth[i] = 0.0f;
+          break;
+        case 5:
+          b.depth[i] = a.depth[i] + 0.3f;
+          break;  // beyond √τ
+        default:
+          break;
+      }
+    }
+    std::vector<float> r(n);
+    golden_residuals(a.depth.data(), b.depth.data(), n, kT, r.data());
+    double sum = 0;
+    for (float v : r) sum += double(v) * v;
+    const double e = golden_energy(a.depth.data(), b.depth.data(), n);
+    ASSERT_TRUE(std::isfinite(e)) << n;
+    EXPECT_NEAR(e, sum / n, 1e-15 * (sum / n) + 1e-300) << n;
+  }
+}
+
 TEST(GoldenEnergy, Errors) {
   EXPECT_THROW(golden_energy(DepthImage(4, 4), DepthImage(4, 5)), Error);
   EXPECT_THROW(GoldenEnergy({.truncation = 0.0}), Error);
