@@ -76,7 +76,7 @@ void run_calibrate(const CalibrateArgs& a) {
   // A given pose that misses the hand would fit nothing; said before any frame is initialized.
   for (const LoadedFrame& f : set.frames)
     if (f.initial_pose)
-      check_pose_sees_hand(f, prepare_calibration_frame(f, model, beta0, a.fit.tile), model, beta0,
+      check_pose_sees_hand(f, prepare_calibration_frame(f, a.fit.tile), model, beta0,
                            *f.initial_pose, set.source);
   // Frames without an initial pose get one from the automatic initializer (docs/init.md).
   PoseInitOptions io = a.fit.init();
@@ -106,7 +106,7 @@ void run_calibrate(const CalibrateArgs& a) {
   if (!hand_warning.empty()) std::fprintf(stderr, "calibrate: warning: %s\n", hand_warning.c_str());
   std::vector<CalibrationFrame> frames;
   for (const LoadedFrame& f : set.frames)
-    frames.push_back(prepare_calibration_frame(f, model, beta0, a.fit.tile));
+    frames.push_back(prepare_calibration_frame(f, a.fit.tile));
   std::vector<std::string> names, depth_paths;
   for (const LoadedFrame& f : set.frames) {
     names.push_back(f.name);

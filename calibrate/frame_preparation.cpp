@@ -10,11 +10,16 @@
 
 namespace glove {
 
-CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const HandModel& model,
-                                           const Eigen::VectorXd& beta, int tile,
+CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, int tile,
                                            const FramePreparationOptions& o) {
   if (!frame.initial_pose) throw Error(frame.depth_path, frame.name + " has no initial pose");
-  return prepare_calibration_frame(frame, *frame.initial_pose, model, beta, tile, o);
+  return prepare_calibration_frame(frame, *frame.initial_pose, tile, o);
+}
+
+CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const HandModel&,
+                                           const Eigen::VectorXd&, int tile,
+                                           const FramePreparationOptions& o) {
+  return prepare_calibration_frame(frame, tile, o);
 }
 
 std::vector<char> enclosed_by_mask(const LabelImage& mask) {
@@ -122,12 +127,16 @@ PreparedImage prepare_image(const LoadedFrame& frame, const FramePreparationOpti
   return out;
 }
 
-CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const Pose& theta,
-                                           const HandModel& model, const Eigen::VectorXd& beta,
-                                           int tile, const FramePreparationOptions& o) {
+CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const Pose& theta, int tile,
+                                           const FramePreparationOptions& o) {
   if (tile < 1) throw Error(frame.name, "tile size must be positive");
-  (void)model, (void)beta;  // the window and classes come from the (segmented) mask now
   return prepare_calibration_frame(frame, prepare_image(frame, o), theta, tile);
+}
+
+CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const Pose& theta,
+                                           const HandModel&, const Eigen::VectorXd&, int tile,
+                                           const FramePreparationOptions& o) {
+  return prepare_calibration_frame(frame, theta, tile, o);
 }
 
 void check_pose_sees_hand(const LoadedFrame& frame, const CalibrationFrame& tile,

@@ -28,12 +28,18 @@ struct FramePreparationOptions {
   SegmentationOptions segmentation;
 };
 
-// The frame as the calibration sees it. Needs frame.initial_pose (throws glove::Error naming the
-// frame otherwise). Throws glove::Error if the tile has no hand pixel. The crop is the mask's
-// bounding box, so it depends on neither the pose nor `model` and `beta` (kept for the callers).
-CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const HandModel& model,
-                                           const Eigen::VectorXd& beta, int tile,
+// The frame as the calibration sees it: a tile x tile crop of the mask's bounding box (so it
+// depends on no pose or shape), with frame.initial_pose as its start pose. Throws glove::Error
+// naming the frame if it has no initial pose or the tile has no hand pixel.
+CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, int tile,
                                            const FramePreparationOptions& options = {});
+// Until stop 28 the crop took the model and β, which it no longer reads.
+[[deprecated(
+    "model and beta are not read: call prepare_calibration_frame(frame, tile, "
+    "options)")]] CalibrationFrame
+prepare_calibration_frame(const LoadedFrame& frame, const HandModel& model,
+                          const Eigen::VectorXd& beta, int tile,
+                          const FramePreparationOptions& options = {});
 // The frame at its own resolution, classified like the tiles: `observed` holds hand depth
 // (mask pixels; 0 where the sensor has none), 0 for unknown (outside the mask but not behind
 // the hand: wrist, forearm, objects in front) and kBackgroundDepth for known free space.
@@ -66,9 +72,14 @@ DepthImage classify_observation(const DepthImage& depth, const LabelImage& hand_
 
 // The same with the start pose given (frame.initial_pose is ignored), so a caller with a pose
 // of its own (the tracker) need not copy the full-resolution frame to set it.
-CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const Pose& pose,
-                                           const HandModel& model, const Eigen::VectorXd& beta,
-                                           int tile, const FramePreparationOptions& options = {});
+CalibrationFrame prepare_calibration_frame(const LoadedFrame& frame, const Pose& pose, int tile,
+                                           const FramePreparationOptions& options = {});
+[[deprecated(
+    "model and beta are not read: call prepare_calibration_frame(frame, pose, tile, "
+    "options)")]] CalibrationFrame
+prepare_calibration_frame(const LoadedFrame& frame, const Pose& pose, const HandModel& model,
+                          const Eigen::VectorXd& beta, int tile,
+                          const FramePreparationOptions& options = {});
 // Throws glove::Error naming where `pose` came from (frame.pose_path, else `source`, the
 // manifest that holds it inline) when the model at `pose` covers none of `tile`'s hand pixels:
 // a pose behind the camera, of another frame or in another camera's coordinates converges to a

@@ -66,7 +66,7 @@ struct PersonalizationResult {
 // `glove calibrate`'s result from a program (apps/fit_args.cpp does this; the calibrate and
 // eval real settings are RealEvalOptions{}'s): for each loaded frame, pose = initialize_pose(
 // frame, model, model.mean_shape(), RealEvalOptions{}.init) and tile = prepare_calibration_frame(
-// frame, pose, model, model.mean_shape(), RealEvalOptions{}.tile); then personalize() with
+// frame, pose, RealEvalOptions{}.tile); then personalize() with
 // PersonalizationOptions{} whose `search` is RealEvalOptions{}.init. λ is read from
 // calibration.energy.prior_weight here and from PoseInitOptions::prior_weight by the
 // initializer: change both, or the initializer scores another energy than the fit.

@@ -582,8 +582,7 @@ Pose initialize_once(const LoadedFrame& frame, const HandModel& model, const Eig
   LoadedFrame masked = frame;
   masked.mask = frame.mask ? *frame.mask : mask;
   masked.initial_pose = rest_pose(c.x(), c.y(), c.z());
-  const CalibrationFrame tile =
-      prepare_calibration_frame(masked, model, beta, o.tile, o.preparation);
+  const CalibrationFrame tile = prepare_calibration_frame(masked, o.tile, o.preparation);
   const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
 
   // The hand's own axes (as in calibrate/synthetic.cpp): fingers along `length`, palm `volar`.

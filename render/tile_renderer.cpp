@@ -409,9 +409,16 @@ void TileRenderer::check(std::span<const float* const> vertices, std::span<const
     if (!(c.fx > 0 && c.fy > 0 && std::isfinite(c.cx) && std::isfinite(c.cy)))
       throw Error("TileRenderer", "camera needs positive focal lengths");
   }
-  for (size_t i = 0; i < n; ++i)
-    if (!vertices[i] || !depth_out[i] || (!labels_out.empty() && !labels_out[i]))
-      throw Error("TileRenderer", "null buffer for tile " + std::to_string(i));
+  // A renderer without triangles reads no vertex: its meshes may be empty (null data()).
+  for (size_t i = 0; i < n; ++i) {
+    const char* null = !vertices[i] && num_vertices_ > 0       ? "vertex buffer"
+                       : !depth_out[i]                         ? "depth output"
+                       : !labels_out.empty() && !labels_out[i] ? "label output"
+                                                               : nullptr;
+    if (null)
+      throw Error("TileRenderer", "the " + std::string(null) + " of tile " + std::to_string(i) +
+                                      " of " + std::to_string(n) + " is a null pointer");
+  }
 }
 
 void TileRenderer::render(std::span<const float* const> vertices, std::span<const Intrinsics> cams,

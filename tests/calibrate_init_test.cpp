@@ -135,7 +135,7 @@ TEST(PoseInit, RecoversGlobalPoseOfRenderedHand) {
     // the 320 x 240 frame moves silhouette pixels, each costing the full truncated residual).
     LoadedFrame g = f;
     g.initial_pose = gt;
-    const CalibrationFrame tile = prepare_calibration_frame(g, model, model.mean_shape(), 128);
+    const CalibrationFrame tile = prepare_calibration_frame(g, 128);
     const TileRenderer tr(model.triangles(), {}, 128, 128);
     const double floor =
         golden_energy(tile.observed, tr.render(model.upsilon(gt, model.mean_shape()), tile.camera));
@@ -164,7 +164,7 @@ Pose index_flexed(const HandModel& model, double mcp_deg, double pip_deg, double
 CalibrationFrame rendered_tile(const HandModel& model, const Pose& gt) {
   LoadedFrame f = rendered_frame(model, gt);
   f.initial_pose = gt;
-  return prepare_calibration_frame(f, model, model.mean_shape(), 128);
+  return prepare_calibration_frame(f, 128);
 }
 
 // A frame rendered with the index finger flexed, searched from the same pose with the index
@@ -468,7 +468,7 @@ TEST(PoseInit, ScoresInTheTileCalibrationSees) {
   const Pose p = initialize_pose(f, model, model.mean_shape(), o, &rep);
   LoadedFrame g = f;
   g.initial_pose = p;
-  const CalibrationFrame tile = prepare_calibration_frame(g, model, model.mean_shape(), o.tile);
+  const CalibrationFrame tile = prepare_calibration_frame(g, o.tile);
   const TileRenderer tr(model.triangles(), {}, o.tile, o.tile);
   const double golden =
       golden_energy(tile.observed, tr.render(model.upsilon(p, model.mean_shape()), tile.camera));
@@ -477,7 +477,7 @@ TEST(PoseInit, ScoresInTheTileCalibrationSees) {
   o.refine = 0;
   const Pose q = initialize_pose(f, model, model.mean_shape(), o, &rep);
   g.initial_pose = q;
-  const CalibrationFrame tile_q = prepare_calibration_frame(g, model, model.mean_shape(), o.tile);
+  const CalibrationFrame tile_q = prepare_calibration_frame(g, o.tile);
   const double golden_q = golden_energy(
       tile_q.observed, tr.render(model.upsilon(q, model.mean_shape()), tile_q.camera));
   EXPECT_NEAR(rep.golden, golden_q, 1e-9 * golden_q);
@@ -486,7 +486,7 @@ TEST(PoseInit, ScoresInTheTileCalibrationSees) {
   o.golden.truncation = 0.02;
   const Pose t = initialize_pose(f, model, model.mean_shape(), o, &rep);
   g.initial_pose = t;
-  const CalibrationFrame tile_t = prepare_calibration_frame(g, model, model.mean_shape(), o.tile);
+  const CalibrationFrame tile_t = prepare_calibration_frame(g, o.tile);
   const double golden_t = golden_energy(
       tile_t.observed, tr.render(model.upsilon(t, model.mean_shape()), tile_t.camera), o.golden);
   EXPECT_NEAR(rep.golden, golden_t, 1e-9 * golden_t);

@@ -405,11 +405,20 @@ TEST(FramePreparation, ClassifiesAtTheFramesResolutionAndTilesSampleIt) {
   EXPECT_GT(im.window.w, 14.0);
 
   const CalibrationFrame tile = prepare_calibration_frame(f, im, rest_pose(), 32);
-  const HandModel model = HandModel::load_default(1);
-  const CalibrationFrame same =
-      prepare_calibration_frame(f, rest_pose(), model, model.mean_shape(), 32);
+  const CalibrationFrame same = prepare_calibration_frame(f, rest_pose(), 32);
   EXPECT_EQ(same.observed.depth, tile.observed.depth);
   EXPECT_EQ(same.camera.fx, tile.camera.fx);
+  // The overloads that took a model and β (deprecated: neither is read) still give this tile.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wdeprecated-declarations"
+  const HandModel model = HandModel::load_default(1);
+  EXPECT_EQ(prepare_calibration_frame(f, rest_pose(), model, model.mean_shape(), 32).observed.depth,
+            tile.observed.depth);
+  LoadedFrame posed = f;
+  posed.initial_pose = rest_pose();
+  EXPECT_EQ(prepare_calibration_frame(posed, model, model.mean_shape(), 32).observed.depth,
+            tile.observed.depth);
+#pragma GCC diagnostic pop
 
   // Against resampling first and classifying the tile's pixels, with a mask that reaches the
   // image's left edge so the padded window samples outside the image (unknown there).

@@ -505,6 +505,22 @@ TEST(RenderRaster, BatchMatchesSingleRendersAndChecksArguments) {
   wrong.width = 64;
   EXPECT_THROW(r.render(meshes[0], wrong), Error);
   EXPECT_THROW(r.render_labels(meshes[0], K), Error);  // no triangle labels
+  // A null buffer is named; a renderer without triangles draws nothing from an empty mesh.
+  std::vector<float> d(128 * 128);
+  const float* v[2] = {meshes[0].data(), nullptr};
+  float* o[2] = {d.data(), d.data()};
+  try {
+    r.render(v, std::span<const Intrinsics>(&K, 1), o);
+    ADD_FAILURE() << "a null vertex buffer was rendered";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("the vertex buffer of tile 1 of 2 is a null pointer"),
+              std::string::npos)
+        << e.what();
+  }
+  const TileRenderer none(Eigen::Matrix3Xi(3, 0), {}, 128, 128);
+  const DepthImage empty = none.render(Eigen::Matrix3Xf(3, 0), K);
+  EXPECT_TRUE(std::all_of(empty.depth.begin(), empty.depth.end(),
+                          [](float z) { return z == kBackgroundDepth; }));
 }
 
 // after_tile sees each tile once, already drawn (its depth and bounds are final when the call

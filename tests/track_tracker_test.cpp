@@ -90,6 +90,16 @@ TEST(Tracker, FollowsASmoothSequenceWithTheTrueShape) {
   EXPECT_GT(r.seconds, 0);
   EXPECT_LE(r.seconds, wall);
   EXPECT_DOUBLE_EQ(r.frames_per_second(), 6 / r.seconds);
+  // The marker evaluation takes the tracked frames as they are: the same as from their poses.
+  std::vector<Pose> poses;
+  for (const TrackedFrame& f : r.frames) poses.push_back(f.pose);
+  const MarkerEvaluation from_frames =
+      evaluate_markers(model, seq.beta_gt, r.frames, seq.markers_gt, 0.5);
+  const MarkerEvaluation from_poses =
+      evaluate_markers(model, seq.beta_gt, poses, seq.markers_gt, 0.5);
+  EXPECT_EQ(from_frames.fitted_frames, from_poses.fitted_frames);
+  EXPECT_EQ(from_frames.errors.mean_m, from_poses.errors.mean_m);
+  EXPECT_GT(from_frames.errors.mean_m, 0.0);
   // Without the tiles kept: the same track, the tiles seen by the callback and dropped after.
   o.keep_tiles = false;
   int seen = 0;

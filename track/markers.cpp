@@ -8,6 +8,7 @@
 #include <Eigen/Dense>
 
 #include "common/error.h"
+#include "track/tracker.h"
 
 namespace glove {
 
@@ -182,6 +183,15 @@ MarkerEvaluation evaluate_markers(const HandModel& model, const Eigen::VectorXd&
   for (int i = 0; i < n; ++i) ev.predicted[i] = predict_markers(ev.model, posed[i]);
   ev.errors = marker_errors(ev.predicted, truth, 80, 1, ev.fitted_frames);
   return ev;
+}
+
+MarkerEvaluation evaluate_markers(const HandModel& model, const Eigen::VectorXd& beta,
+                                  std::span<const TrackedFrame> frames, const MarkerFrames& truth,
+                                  double fraction) {
+  std::vector<Pose> poses;
+  poses.reserve(frames.size());
+  for (const TrackedFrame& f : frames) poses.push_back(f.pose);
+  return evaluate_markers(model, beta, poses, truth, fraction);
 }
 
 }  // namespace glove

@@ -73,5 +73,11 @@ struct MarkerEvaluation {
 MarkerEvaluation evaluate_markers(const HandModel& model, const Eigen::VectorXd& beta,
                                   std::span<const Pose> poses, const MarkerFrames& truth,
                                   double fraction = 0.05);
+// The same for the frames a tracker returned (TrackingResult::frames, track/tracker.h): their
+// poses, without copying them out first.
+struct TrackedFrame;
+MarkerEvaluation evaluate_markers(const HandModel& model, const Eigen::VectorXd& beta,
+                                  std::span<const TrackedFrame> frames, const MarkerFrames& truth,
+                                  double fraction = 0.05);
 
 }  // namespace glove

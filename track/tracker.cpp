@@ -57,8 +57,7 @@ TrackedFrame Tracker::fit(const LoadedFrame& frame, const Pose& start) const {
   TrackedFrame out;
   out.name = frame.name;
   const Pose p0 = project_pose(start);
-  out.tile =
-      prepare_calibration_frame(frame, p0, model_, beta_, options_.tile, options_.preparation);
+  out.tile = prepare_calibration_frame(frame, p0, options_.tile, options_.preparation);
   LiftedEnergyOptions eo;
   eo.prior_weight = options_.prior_weight;
   eo.optimize_shape = false;

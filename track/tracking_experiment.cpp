@@ -75,8 +75,8 @@ Eigen::VectorXd calibrate_from_run(const HandModel& model, const TrackingRun& ru
   const std::vector<int> pick = equally_spaced_subset(n, double(o.calibration_frames) / n);
   std::vector<CalibrationFrame> frames;
   for (const int i : pick) {
-    frames.push_back(prepare_calibration_frame(seq.frames[run.frames[i]], run.poses[i], model,
-                                               model.mean_shape(), o.calibration_tile));
+    frames.push_back(
+        prepare_calibration_frame(seq.frames[run.frames[i]], run.poses[i], o.calibration_tile));
   }
   return calibrate(model, frames, prior).beta;
 }
