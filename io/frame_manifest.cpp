@@ -54,13 +54,36 @@ struct FrameSpec {
 void check_hand_distance(const LoadedFrame& f, const FrameSpec& s, const std::string& source) {
   const std::optional<double> at = hand_distance_m(f.depth, f.mask ? &*f.mask : nullptr);
   if (!at || (*at >= kNearestHandM && *at <= kFarthestHandM)) return;
-  char msg[400];
+  // The units depth files are stored in (metres, centimetres, millimetres, 0.1 mm): the advice
+  // names the one that puts this hand nearest 0.5 m. The depths alone cannot tell a wrong unit
+  // from depths that are not a hand's (or a mask on something else), so it says both.
+  const double stored = *at / s.camera.depth_unit;  // the hand's depth in stored units
+  double best = 0, best_at = 0;
+  const char* best_name = "";
+  for (const auto& [unit, name] : {std::pair{1.0, "metres"}, std::pair{0.01, "centimetres"},
+                                   std::pair{0.001, "millimetres"}, std::pair{0.0001, "0.1 mm"}}) {
+    const double z = stored * unit;
+    if (z < kNearestHandM || z > kFarthestHandM || unit == s.camera.depth_unit) continue;
+    if (best == 0 || std::abs(std::log(z / 0.5)) < std::abs(std::log(best_at / 0.5)))
+      best = unit, best_at = z, best_name = name;
+  }
+  char advice[240];
+  if (best > 0)
+    std::snprintf(advice, sizeof advice,
+                  "check depth_unit in the intrinsics (with %g, %s, the hand would lie at %.3g m); "
+                  "if it is right, these depths or this mask are not a hand's",
+                  best, best_name, best_at);
+  else
+    std::snprintf(advice, sizeof advice,
+                  "no common depth_unit (1, 0.01, 0.001, 0.0001 m) puts it within that range: "
+                  "these depths or this mask are not a hand's");
+  char msg[600];
   std::snprintf(msg, sizeof msg,
                 "the hand would lie %.4g m from the camera (%s, with depth_unit %g m per stored "
                 "unit), where no depth camera sees a hand (%.2g to %.0f m) and no command reads "
-                "one; check depth_unit in the intrinsics (millimetres: 0.001)",
+                "one; %s",
                 *at, f.mask ? "median of the mask's depths" : "nearest percent of the depths",
-                s.camera.depth_unit, kNearestHandM, kFarthestHandM);
+                s.camera.depth_unit, kNearestHandM, kFarthestHandM, advice);
   throw Error(s.depth_path, std::string(msg) + " (" + s.where + " of " + source + ")");
 }
 

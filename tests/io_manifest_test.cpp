@@ -318,7 +318,25 @@ TEST_F(IoManifest, RefusesSizeMismatchesAndEmptyFrames) {
     wrong.depth_unit = unit;
     write_intrinsics_json(path("cam.json"), wrong);
     expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("1/depth.png"),
-                 {"check depth_unit", "median of the mask's depths", "frames[0]"});
+                 {"check depth_unit", "with 0.001, millimetres, the hand would lie at",
+                  "median of the mask's depths", "frames[0]"});
+  }
+  // A hand 12 m away in millimetres: the advice names the unit that would put it in range and
+  // says that the depths may not be a hand's; millimetres read as decimetres: millimetres.
+  {
+    write_intrinsics_json(path("cam.json"), small_camera());
+    DepthImage far = rendered().a;
+    for (float& z : far.depth) z = z > 0 && z < kBackgroundDepth ? 12.0f : z;
+    write_depth_png_mm(path("1/depth.png"), far);
+    expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("1/depth.png"),
+                 {"the hand would lie 12 m", "with 0.0001, 0.1 mm, the hand would lie at 1.2 m",
+                  "if it is right, these depths or this mask are not a hand's"});
+    write_depth_png_mm(path("1/depth.png"), rendered().a);
+    Intrinsics cm = small_camera();
+    cm.depth_unit = 0.1;  // the hand at 50 m
+    write_intrinsics_json(path("cam.json"), cm);
+    expect_error([&] { load_frame_manifest(write_manifest(j)); }, path("1/depth.png"),
+                 {"with 0.001, millimetres, the hand would lie at"});
   }
   write_intrinsics_json(path("cam.json"), small_camera());
   EXPECT_NO_THROW(load_frame_manifest(write_manifest(j)));
