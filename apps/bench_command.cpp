@@ -1,7 +1,10 @@
 // glove bench: the figures behind the project's targets, measured on this machine.
 //   glove bench calibration: the synthetic experiment over seeds (accuracy targets)
 //   glove bench speed:       F = 5, 20, 40 calibration times (speed targets)
+//   glove bench init:        the initializer's time per frame and its pose error, on synthetic
+//                            frames like hadjust-user1's (no user data needed)
 #include <algorithm>
+#include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -14,7 +17,9 @@
 
 #include "apps/commands.h"
 #include "apps/output.h"
+#include "calibrate/real_eval.h"
 #include "calibrate/synthetic.h"
+#include "track/synthetic_sequence.h"
 
 namespace glove::cli {
 namespace {
@@ -32,6 +37,7 @@ struct BenchArgs {
   std::uint64_t first_seed = 1;
   bool noise = false;
   std::vector<int> frame_counts = {5, 20, 40};
+  int init_frames = 5;
   std::string out;
 };
 
@@ -166,6 +172,67 @@ void bench_speed(const BenchArgs& a) {
   }
 }
 
+// The initializer as `glove calibrate` and `glove eval real` run it (RealEvalOptions{}.init:
+// 256² scoring tiles, three restarts), on frames of a synthetic sequence at hadjust-user1's
+// camera (320 x 240, f = 287 px, sensor noise, the true silhouette as mask), each frame a new
+// articulation from the prior (key_frames = 1). The error is the mean 3D distance of the 25
+// joints from the true ones: the initializer fits the template (β_mean), the subject has its own
+// β, so a few millimetres of it are shape, not pose.
+void bench_init(const BenchArgs& a) {
+  check_seed_range(a.first_seed, 1);
+  if (!a.out.empty()) check_output_file(a.out, {}, "--json");
+  const HandModel model = HandModel::load_default(a.K);
+  const PosePrior& prior = PosePrior::default_prior();
+  SyntheticSequenceOptions so;
+  so.frames = a.init_frames;
+  so.seed = a.first_seed;
+  so.key_frames = 1;
+  const SyntheticSequence seq = make_synthetic_sequence(model, prior, so);
+  PoseInitOptions io = RealEvalOptions{}.init;
+  io.tile = a.tile;
+  std::printf(
+      "Initializer: %d synthetic frames (seed %llu) at 320x240, K = %d, %dx%d scoring tiles, %d "
+      "restarts, %d threads\n",
+      a.init_frames, (unsigned long long)a.first_seed, a.K, a.tile, a.tile, io.restarts,
+      omp_get_max_threads());
+  std::printf("%6s %10s %10s %14s %12s\n", "frame", "seconds", "tiles", "joint_err_mm", "energy");
+  std::vector<double> secs, errs;
+  nlohmann::json rows = nlohmann::json::array();
+  for (int f = 0; f < a.init_frames; ++f) {
+    PoseInitReport rep;
+    const auto t0 = std::chrono::steady_clock::now();
+    const Pose p = initialize_pose(seq.frames[f], model, model.mean_shape(), io, &rep);
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const Eigen::Matrix3Xd fit = model.posed_joints(p, model.mean_shape());
+    const Eigen::Matrix3Xd truth = model.posed_joints(seq.poses_gt[f], seq.beta_gt);
+    const double err = 1e3 * (fit - truth).colwise().norm().mean();
+    secs.push_back(s);
+    errs.push_back(err);
+    std::printf("%6d %10.2f %10d %14.1f %12.4g\n", f + 1, s, rep.hypotheses_rendered, err,
+                rep.energy);
+    std::fflush(stdout);
+    rows.push_back({{"frame", f + 1},
+                    {"seconds", s},
+                    {"tiles", rep.hypotheses_rendered},
+                    {"joint_error_mm", err},
+                    {"energy", rep.energy}});
+  }
+  std::printf("\nmedian %.2f s a frame (min %.2f, max %.2f); median joint error %.1f mm\n",
+              median(secs), *std::min_element(secs.begin(), secs.end()),
+              *std::max_element(secs.begin(), secs.end()), median(errs));
+  if (!a.out.empty()) {
+    write_json(a.out, {{"K", a.K},
+                       {"tile", a.tile},
+                       {"restarts", io.restarts},
+                       {"seed", a.first_seed},
+                       {"threads", omp_get_max_threads()},
+                       {"median_seconds", median(secs)},
+                       {"median_joint_error_mm", median(errs)},
+                       {"frames", rows}});
+    std::printf("wrote %s\n", a.out.c_str());
+  }
+}
+
 }  // namespace
 
 void add_bench_command(CLI::App& app) {
@@ -212,6 +279,24 @@ void add_bench_command(CLI::App& app) {
   speed->add_option("--json", a->out, "also write the figures to this JSON file")
       ->check(kNonEmptyPath);
   speed->callback([a] { bench_speed(*a); });
+
+  auto* init = bench->add_subcommand(
+      "init", "Initializer time per frame and pose error on synthetic 320x240 frames");
+  init->add_option("--frames", a->init_frames, "frames (each a new articulation)")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  init->add_option("--seed", a->first_seed, "seed of the synthetic frames")
+      ->check(kSeed)
+      ->capture_default_str();
+  init->add_option("--K", a->K, "shape basis size")
+      ->check(CLI::Range(1, kMaxShapeDims))
+      ->capture_default_str();
+  init->add_option("--tile", a->tile, "scoring tile size")
+      ->check(CLI::Range(16, 1024))
+      ->capture_default_str();
+  init->add_option("--json", a->out, "also write the figures to this JSON file")
+      ->check(kNonEmptyPath);
+  init->callback([a] { bench_init(*a); });
 }
 
 }  // namespace glove::cli

@@ -6,6 +6,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include "energy/golden_energy.h"
 #include "model/hand_model.h"
 #include "model/pose.h"
 #include "render/camera.h"
@@ -149,6 +150,25 @@ void BM_UpsilonJacobianBatch(benchmark::State& state) {
 }
 BENCHMARK(BM_UpsilonJacobianBatch)->UseRealTime();
 BENCHMARK(BM_UpsilonJacobianBatch)->MeasureProcessCPUTime();
+
+// The golden energy of one 256² tile (eq. 4-5), the observed tile the base pose's render and the
+// rendered one a finite-difference neighbour's: what the initializer computes for each of its
+// ~35 000 hypotheses a frame (docs/energy.md, "Summation order").
+void BM_GoldenEnergyTile(benchmark::State& state) {
+  const Setup& s = setup();
+  const TileRenderer r(s.hand.triangles());
+  const DepthImage observed = r.render(s.meshes[0], s.tile);
+  const DepthImage rendered = r.render(s.meshes[1], s.tile);
+  const int n = int(observed.depth.size());
+  double e = 0;
+  for (auto _ : state) {
+    e = golden_energy(observed.depth.data(), rendered.depth.data(), n);
+    benchmark::DoNotOptimize(e);
+  }
+  if (!(e > 0)) state.SkipWithError("the two tiles do not differ: nothing is measured");
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_GoldenEnergyTile)->UseRealTime();
 
 }  // namespace
 }  // namespace glove

@@ -465,8 +465,8 @@ TEST_F(CliCommands, AFrameSetLargerThanMemoryNamesTheFrame) {
 // negated-flag form ("!--no-x") printed "--no-oracle{false}".
 TEST_F(CliCommands, HelpOfEveryCommandIsPlain) {
   for (const char* cmd : {"demo", "synth", "render", "calibrate", "init", "track", "prior fit",
-                          "prior default", "bench calibration", "bench speed", "eval real",
-                          "eval robustness", "eval tracking", "eval markers"}) {
+                          "prior default", "bench calibration", "bench speed", "bench init",
+                          "eval real", "eval robustness", "eval tracking", "eval markers"}) {
     SCOPED_TRACE(cmd);
     const RunResult r = run(std::string(cmd) + " --help");
     EXPECT_EQ(r.exit_code, 0) << r.err;
@@ -478,6 +478,26 @@ TEST_F(CliCommands, HelpOfEveryCommandIsPlain) {
       run("eval tracking --frames 4 --calibration-frames 5 --out '" + path("trk") + "'");
   expect_failure(r, "--calibration-frames");
   EXPECT_FALSE(fs::exists(path("trk"))) << "refused only after the experiment";
+}
+
+// bench init runs the initializer as glove calibrate does (three restarts) on a synthetic frame
+// and finds that frame's hand: its joints within 25 mm of the truth (12 mm at these coarse 32²
+// tiles; the template's shape against the subject's is part of it).
+TEST_F(CliCommands, BenchInitFindsTheSyntheticHand) {
+  const RunResult r =
+      run("bench init --frames 1 --tile 32 --K 1 --json '" + path("init.json") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("median joint error"), std::string::npos) << r.out;
+  std::ifstream in(path("init.json"));
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j.at("restarts").get<int>(), 3);
+  ASSERT_EQ(j.at("frames").size(), 1u);
+  const nlohmann::json& f = j.at("frames")[0];
+  EXPECT_GT(f.at("tiles").get<int>(), 1000);
+  EXPECT_GT(f.at("seconds").get<double>(), 0.0);
+  EXPECT_LT(f.at("joint_error_mm").get<double>(), 25.0);
+  EXPECT_DOUBLE_EQ(j.at("median_joint_error_mm").get<double>(),
+                   f.at("joint_error_mm").get<double>());
 }
 
 // `glove --version` names the version CMake's project() sets and the template's package.
