@@ -17,6 +17,7 @@
 #include "calibrate/segmentation.h"
 #include "common/error.h"
 #include "common/limits.h"
+#include "common/option_checks.h"
 #include "energy/golden_energy.h"
 #include "energy/pose_corpus.h"
 
@@ -405,38 +406,28 @@ void check_search_inputs(const std::string& what, const HandModel& model,
 }  // namespace
 
 void check_options(const PoseInitOptions& o, const std::string& what) {
-  const auto count = [&](int v, int lo, int hi, const char* name) {
-    if (v < lo || v > hi)
-      throw Error(what, std::string("PoseInitOptions::") + name + " is " + std::to_string(v) +
-                            ", not in " + std::to_string(lo) + ".." + std::to_string(hi));
-  };
-  const auto finite = [&](double v, double lo, double hi, const char* name) {
-    if (std::isfinite(v) && v >= lo && v <= hi) return;
-    char range[64];
-    std::snprintf(range, sizeof range, ", not a number in [%g, %g]", lo, hi);
-    throw Error(what, std::string("PoseInitOptions::") + name + " is " + std::to_string(v) + range);
-  };
+  const OptionChecks c(what, "PoseInitOptions");
   constexpr int kMany = 1 << 16;  // beyond this a count is a mistake, not a search
-  count(o.tile, 8, kMaxImageSide, "tile");
-  count(o.hypotheses, 1, kMany, "hypotheses");
-  count(o.rounds, 0, kMany, "rounds");
-  count(o.elites, 1, kMany, "elites");
-  count(o.refine, 0, kMany, "refine");
-  count(o.digit_rounds, 0, kMany, "digit_rounds");
-  count(o.digit_prior_samples, 0, kMany, "digit_prior_samples");
-  count(o.global_rounds, 0, kMany, "global_rounds");
-  count(o.global_samples, 1, kMany, "global_samples");
-  count(o.global_branches, 0, kMany, "global_branches");
-  count(o.polish_iterations, 0, kMany, "polish_iterations");
-  count(o.lm_iterations, 0, kMany, "lm_iterations");
-  count(o.restarts, 1, kMany, "restarts");
-  finite(o.rotation_sd_deg, 0, 360, "rotation_sd_deg");
-  finite(o.translation_sd_m, 0, 1, "translation_sd_m");
-  finite(o.joint_sd_deg, 0, 360, "joint_sd_deg");
-  finite(o.depth_offset_m, -1, 1, "depth_offset_m");
-  finite(o.min_forearm_area_m2, 0, 1, "min_forearm_area_m2");
-  finite(o.prior_weight, 0, 1e30, "prior_weight");
-  finite(o.golden.truncation, 1e-6, 1e3, "golden.truncation");
+  c.count(o.tile, 8, kMaxImageSide, "tile");
+  c.count(o.hypotheses, 1, kMany, "hypotheses");
+  c.count(o.rounds, 0, kMany, "rounds");
+  c.count(o.elites, 1, kMany, "elites");
+  c.count(o.refine, 0, kMany, "refine");
+  c.count(o.digit_rounds, 0, kMany, "digit_rounds");
+  c.count(o.digit_prior_samples, 0, kMany, "digit_prior_samples");
+  c.count(o.global_rounds, 0, kMany, "global_rounds");
+  c.count(o.global_samples, 1, kMany, "global_samples");
+  c.count(o.global_branches, 0, kMany, "global_branches");
+  c.count(o.polish_iterations, 0, kMany, "polish_iterations");
+  c.count(o.lm_iterations, 0, kMany, "lm_iterations");
+  c.count(o.restarts, 1, kMany, "restarts");
+  c.number(o.rotation_sd_deg, 0, 360, "rotation_sd_deg");
+  c.number(o.translation_sd_m, 0, 1, "translation_sd_m");
+  c.number(o.joint_sd_deg, 0, 360, "joint_sd_deg");
+  c.number(o.depth_offset_m, -1, 1, "depth_offset_m");
+  c.number(o.min_forearm_area_m2, 0, 1, "min_forearm_area_m2");
+  c.number(o.prior_weight, 0, 1e30, "prior_weight");
+  c.number(o.golden.truncation, 1e-6, 1e3, "golden.truncation");
   check_options(o.preparation.segmentation, what);
 }
 

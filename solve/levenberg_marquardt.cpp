@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "common/error.h"
+#include "common/option_checks.h"
 
 namespace glove {
 namespace {
@@ -147,9 +148,32 @@ std::string LevenbergMarquardtSummary::full_report() const {
   return os.str();
 }
 
+void check_options(const LevenbergMarquardtOptions& o, const std::string& what) {
+  // Without these the solver runs and says something wrong: a NaN γ0 or tolerance ends
+  // "converged" at the start, an increase factor of 1 retries one rejected step until the
+  // iterations run out, a decrease factor of 0 makes γ 0 and JᵀJ singular.
+  const OptionChecks c(what, "LevenbergMarquardtOptions");
+  const double inf = std::numeric_limits<double>::infinity();
+  c.above(o.initial_damping, 0, 1e30, "initial_damping");
+  c.above(o.damping_decrease, 0, 1, "damping_decrease");
+  c.above(o.damping_increase, 1, 1e30, "damping_increase");
+  c.above(o.max_damping, 0, inf, "max_damping");
+  c.number(o.min_damping, 0, o.max_damping, "min_damping");
+  c.count(o.max_iterations, 0, 1 << 30, "max_iterations");
+  c.count(o.max_consecutive_rejections, 1, 1 << 30, "max_consecutive_rejections");
+  c.number(o.function_tolerance, 0, inf, "function_tolerance");
+  c.number(o.parameter_tolerance, 0, inf, "parameter_tolerance");
+  c.number(o.gradient_tolerance, 0, inf, "gradient_tolerance");
+  c.number(o.time_budget_seconds, 0, inf, "time_budget_seconds");
+  c.count(o.max_step_expansions, 0, 1000, "max_step_expansions");
+  c.above(o.damping.max_diagonal, 0, inf, "damping.max_diagonal");
+  c.number(o.damping.min_diagonal, 0, o.damping.max_diagonal, "damping.min_diagonal");
+}
+
 LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen::VectorXd& x,
                                              const LevenbergMarquardtOptions& options) {
   const Clock::time_point t0 = Clock::now();
+  check_options(options);
   const BlockArrowLayout layout = problem.layout();
   const int n = layout.size();
   if (x.size() != n) {

@@ -132,9 +132,18 @@ struct LevenbergMarquardtSummary {
   std::string full_report() const;  // multi-line table
 };
 
+// Throws glove::Error naming `what` and the field for options the solver cannot run as
+// documented: γ0 not a positive number, a decrease factor outside (0, 1], an increase factor
+// not above 1, min_damping negative or above max_damping, a tolerance or time budget negative
+// or NaN, max_iterations below 0, max_consecutive_rejections below 1, max_step_expansions
+// outside 0..1000, damping diagonal bounds negative or out of order. solve_projected_lm calls it.
+void check_options(const LevenbergMarquardtOptions& o,
+                   const std::string& what = "solve_projected_lm");
+
 // Minimizes E over the box starting from x (projected onto the box first; ±inf entries clamp to
 // the bounds); x is overwritten with the best point found (the last accepted one). Throws
-// glove::Error for an x of the wrong size, a NaN in x, or bounds that cross.
+// glove::Error for an x of the wrong size, a NaN in x, bounds that cross, or options
+// check_options refuses.
 LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen::VectorXd& x,
                                              const LevenbergMarquardtOptions& options = {});
 

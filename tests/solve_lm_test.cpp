@@ -4,11 +4,13 @@
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <string>
 #include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
 
+#include "common/error.h"
 #include "solve/levenberg_marquardt.h"
 
 namespace glove {
@@ -420,6 +422,46 @@ TEST(ProjectedLM, StartAtMinimumStopsImmediately) {
   EXPECT_TRUE(s.converged());
   EXPECT_EQ(s.iterations, 0);
   EXPECT_EQ(x, p.truth_);
+}
+
+// Options the solver cannot run as documented are refused by name before any work; each of
+// these ran before (a NaN γ0 "converged" at the start, an increase factor of 1 retried one step).
+TEST(ProjectedLM, RefusesOptionsItCannotRunAsDocumented) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const auto refused = [](auto set, const std::string& words) {
+    SCOPED_TRACE(words);
+    ExpProblem p(2);
+    Eigen::VectorXd x = p.truth_ * 0.9;
+    LevenbergMarquardtOptions o;
+    set(o);
+    try {
+      solve_projected_lm(p, x, o);
+      ADD_FAILURE() << "no glove::Error";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+    EXPECT_EQ(p.linearize_calls, 0) << "refused only after it had started";
+  };
+  refused([&](auto& o) { o.initial_damping = nan; }, "initial_damping is nan");
+  refused([](auto& o) { o.initial_damping = 0; }, "initial_damping is 0, not a number in (0,");
+  refused([](auto& o) { o.damping_decrease = 0; }, "damping_decrease is 0");
+  refused([](auto& o) { o.damping_decrease = 2; }, "damping_decrease is 2");
+  refused([](auto& o) { o.damping_increase = 1; }, "damping_increase is 1");
+  refused([](auto& o) { o.min_damping = 1e11; },
+          "min_damping is 1e+11, not a number in [0, 1e+10]");
+  refused([](auto& o) { o.max_iterations = -1; }, "max_iterations is -1");
+  refused([](auto& o) { o.max_consecutive_rejections = 0; }, "max_consecutive_rejections is 0");
+  refused([&](auto& o) { o.function_tolerance = nan; }, "function_tolerance is nan");
+  refused([](auto& o) { o.gradient_tolerance = -1; }, "gradient_tolerance is -1");
+  refused([](auto& o) { o.time_budget_seconds = -1; }, "time_budget_seconds is -1");
+  refused([](auto& o) { o.max_step_expansions = 5000; }, "max_step_expansions is 5000");
+  refused([](auto& o) { o.damping.min_diagonal = -1; }, "damping.min_diagonal is -1");
+  refused([&](auto& o) { o.damping.max_diagonal = nan; }, "damping.max_diagonal is nan");
+  // The calibration's settings and the defaults pass; a max_damping of +inf is allowed.
+  EXPECT_NO_THROW(check_options(LevenbergMarquardtOptions{}));
+  LevenbergMarquardtOptions unbounded;
+  unbounded.max_damping = std::numeric_limits<double>::infinity();
+  EXPECT_NO_THROW(check_options(unbounded));
 }
 
 TEST(LevenbergMarquardtSummary, AppendContinuesCountsAndHistory) {

@@ -114,8 +114,35 @@ TEST(Tracker, FollowsASmoothSequenceWithTheTrueShape) {
   }
 }
 
-// A frame far from the previous pose (the hand jumped): the lost test fires and the
-// initializer's fit is kept when it is better.
+// Options the tracker cannot run as documented are refused by name when it is made: a NaN
+// factor would have turned its lost and suspect tests off without a word.
+TEST(Tracker, RefusesOptionsItCannotRunAsDocumented) {
+  const HandModel model = HandModel::load_default(5);
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const auto refused = [&](auto set, std::vector<std::string> words,
+                           const std::string& subject = "tracker") {
+    TrackerOptions o;
+    set(o);
+    testing_support::expect_error(
+        [&] { Tracker(model, model.mean_shape(), PosePrior::default_prior(), o); }, subject, words);
+  };
+  refused([&](auto& o) { o.lost_factor = nan; }, {"TrackerOptions::lost_factor is nan"});
+  refused([&](auto& o) { o.refine_factor = nan; }, {"TrackerOptions::refine_factor is nan"});
+  refused([](auto& o) { o.lost_window = 0; }, {"TrackerOptions::lost_window is 0, not in 1.."});
+  refused([](auto& o) { o.tile = 4; }, {"TrackerOptions::tile is 4, not in 8..8192"});
+  refused([](auto& o) { o.max_iterations = 0; }, {"TrackerOptions::max_iterations is 0"});
+  refused([](auto& o) { o.lost_floor = -1; }, {"TrackerOptions::lost_floor is -1"});
+  refused([](auto& o) { o.refinement.restarts = 0; }, {"PoseInitOptions::restarts is 0"},
+          "tracker (TrackerOptions::refinement)");
+  refused([](auto& o) { o.init.tile = 1; }, {"PoseInitOptions::tile is 1"},
+          "tracker (TrackerOptions::init)");
+  // Off is a factor <= 0, not a NaN: these are fine.
+  TrackerOptions off;
+  off.lost_factor = 0;
+  off.refine_factor = -1;
+  EXPECT_NO_THROW(check_options(off));
+}
+
 // The tracker refuses a frame of the other hand (the mirror image would track it plausibly and
 // wrongly) and a frame check_loaded_frame refuses, naming the frame; track_sequence refuses no
 // frames.

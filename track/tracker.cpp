@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <limits>
 
 #include "calibrate/calibrator.h"
 #include "common/error.h"
+#include "common/limits.h"
+#include "common/option_checks.h"
 
 namespace glove {
 namespace {
@@ -38,13 +41,31 @@ Tracker::Tracker(const HandModel& model, const Eigen::VectorXd& beta, const Pose
     : model_(model),
       beta_(beta),
       prior_(prior),
-      options_(options),
+      options_((check_options(options), options)),  // before the renderer takes the tile
       renderer_(model.triangles(), {}, options.tile, options.tile) {
   if (beta.size() != model.num_shape_params())
     throw Error("tracker", "beta has " + std::to_string(beta.size()) + " entries, the model K = " +
                                std::to_string(model.num_shape_params()));
   if (!beta.allFinite()) throw Error("tracker", "beta has a NaN or infinite entry");
-  if (options.max_iterations < 1) throw Error("tracker", "max_iterations must be at least 1");
+}
+
+void check_options(const TrackerOptions& o, const std::string& what) {
+  // A NaN factor or floor fails every comparison: the lost and suspect tests would never fire,
+  // silently.
+  const OptionChecks c(what, "TrackerOptions");
+  const double inf = std::numeric_limits<double>::infinity();
+  c.count(o.tile, 8, kMaxImageSide, "tile");
+  c.count(o.max_iterations, 1, 1 << 16, "max_iterations");
+  c.number(o.function_tolerance, 0, inf, "function_tolerance");
+  c.number(o.prior_weight, 0, 1e30, "prior_weight");
+  c.number(o.lost_factor, -inf, inf, "lost_factor");
+  c.number(o.lost_floor, 0, inf, "lost_floor");
+  c.count(o.lost_window, 1, 1 << 20, "lost_window");
+  c.number(o.refine_factor, -inf, inf, "refine_factor");
+  c.count(o.refine_every, 0, 1 << 30, "refine_every");
+  check_options(o.refinement, what + " (TrackerOptions::refinement)");
+  check_options(o.init, what + " (TrackerOptions::init)");
+  check_options(o.preparation.segmentation, what);
 }
 
 void Tracker::reset() {

@@ -68,6 +68,13 @@ struct TrackerOptions {
   bool keep_tiles = true;
 };
 
+// Throws glove::Error naming `what` and the field for options the tracker cannot run as
+// documented: a tile outside 8..kMaxImageSide, max_iterations below 1, a NaN or negative
+// tolerance, λ or lost_floor, a NaN lost_factor or refine_factor (≤ 0 turns either off),
+// lost_window below 1, refine_every below 0, and what check_options refuses of `refinement`,
+// `init` and the preparation's segmentation. The constructor calls it.
+void check_options(const TrackerOptions& o, const std::string& what = "tracker");
+
 struct TrackedFrame {
   std::string name;
   Pose pose = Pose::Zero();
