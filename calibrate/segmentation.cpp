@@ -11,6 +11,7 @@
 #include <Eigen/Eigenvalues>
 
 #include "common/error.h"
+#include "common/option_checks.h"
 #include "io/depth_io.h"
 
 namespace glove {
@@ -66,37 +67,31 @@ double surface_median(const Eigen::VectorXd& t, const Eigen::VectorXd& z) {
 }  // namespace
 
 void check_options(const SegmentationOptions& o, const std::string& what) {
-  const auto refuse = [&](const char* name, double v, const char* wanted) {
-    throw Error(what, std::string("SegmentationOptions::") + name + " is " + std::to_string(v) +
-                          ": " + wanted);
-  };
-  const auto positive = [&](const char* name, double v) {
-    if (!(std::isfinite(v) && v > 0)) refuse(name, v, "a finite positive number is needed");
-  };
-  positive("min_depth_m", o.min_depth_m);
-  positive("max_depth_m", o.max_depth_m);
+  const OptionChecks c(what, "SegmentationOptions");
+  const double inf = std::numeric_limits<double>::infinity();
+  const auto positive = [&](double v, const char* name) { c.above(v, 0, inf, name); };
+  const auto length = [&](double v, const char* name) { c.number(v, 0, inf, name); };
+  positive(o.min_depth_m, "min_depth_m");
+  positive(o.max_depth_m, "max_depth_m");
   if (!(o.min_depth_m < o.max_depth_m))
-    refuse("min_depth_m", o.min_depth_m, "not below max_depth_m");
+    c.fail(o.min_depth_m, "min_depth_m", "not below max_depth_m");
+  // 1 would seed from the farthest pixels, and the band would take the background.
   if (!(o.seed_fraction > 0 && o.seed_fraction < 1))
-    refuse("seed_fraction", o.seed_fraction, "a fraction in (0, 1) is needed");
-  positive("depth_band_m", o.depth_band_m);
-  positive("step_m", o.step_m);
-  if (o.min_blob_pixels < 1) refuse("min_blob_pixels", o.min_blob_pixels, "at least 1");
-  if (!(std::isfinite(o.min_blob_area_m2) && o.min_blob_area_m2 >= 0))
-    refuse("min_blob_area_m2", o.min_blob_area_m2, "a finite area >= 0 is needed");
-  positive("max_hand_area_m2", o.max_hand_area_m2);
-  positive("max_hand_width_m", o.max_hand_width_m);
-  if (o.max_attempts < 1) refuse("max_attempts", o.max_attempts, "at least 1");
+    c.fail(o.seed_fraction, "seed_fraction", "a fraction in (0, 1) is needed");
+  positive(o.depth_band_m, "depth_band_m");
+  positive(o.step_m, "step_m");
+  c.count(o.min_blob_pixels, 1, 1LL << 40, "min_blob_pixels");
+  length(o.min_blob_area_m2, "min_blob_area_m2");
+  positive(o.max_hand_area_m2, "max_hand_area_m2");
+  positive(o.max_hand_width_m, "max_hand_width_m");
+  c.count(o.max_attempts, 1, 1LL << 40, "max_attempts");
   // Finer bins than 0.1 mm only cost memory: a hand is 0.2 m long.
-  if (!(std::isfinite(o.bin_m) && o.bin_m >= 1e-4 && o.bin_m <= 0.1))
-    refuse("bin_m", o.bin_m, "a bin of 0.1 mm to 10 cm is needed");
-  positive("palm_zone_m", o.palm_zone_m);
-  positive("hand_length_m", o.hand_length_m);
-  if (!(std::isfinite(o.min_forearm_m) && o.min_forearm_m >= 0))
-    refuse("min_forearm_m", o.min_forearm_m, "a finite length >= 0 is needed");
-  positive("narrow_ratio", o.narrow_ratio);
-  if (!(std::isfinite(o.wrist_offset_m) && o.wrist_offset_m >= 0))
-    refuse("wrist_offset_m", o.wrist_offset_m, "a finite length >= 0 is needed");
+  c.number(o.bin_m, 1e-4, 0.1, "bin_m");
+  positive(o.palm_zone_m, "palm_zone_m");
+  positive(o.hand_length_m, "hand_length_m");
+  length(o.min_forearm_m, "min_forearm_m");
+  positive(o.narrow_ratio, "narrow_ratio");
+  length(o.wrist_offset_m, "wrist_offset_m");
 }
 
 LabelImage segment_hand(const DepthImage& depth, const Intrinsics& K, const SegmentationOptions& o,

@@ -40,6 +40,12 @@ class OptionChecks {
                   hi);
     throw Error(what_, msg);
   }
+  // Any other requirement: "Type::name is v: <wanted>".
+  [[noreturn]] void fail(double v, const char* name, const char* wanted) const {
+    char msg[240];
+    std::snprintf(msg, sizeof msg, "%s::%s is %g: %s", type_, name, v, wanted);
+    throw Error(what_, msg);
+  }
 
  private:
   std::string what_;
