@@ -68,9 +68,8 @@ double surface_median(const Eigen::VectorXd& t, const Eigen::VectorXd& z) {
 
 void check_options(const SegmentationOptions& o, const std::string& what) {
   const OptionChecks c(what, "SegmentationOptions");
-  const double inf = std::numeric_limits<double>::infinity();
-  const auto positive = [&](double v, const char* name) { c.above(v, 0, inf, name); };
-  const auto length = [&](double v, const char* name) { c.number(v, 0, inf, name); };
+  const auto positive = [&](double v, const char* name) { c.positive(v, name); };
+  const auto length = [&](double v, const char* name) { c.nonnegative(v, name); };
   positive(o.min_depth_m, "min_depth_m");
   positive(o.max_depth_m, "max_depth_m");
   if (!(o.min_depth_m < o.max_depth_m))
@@ -80,11 +79,11 @@ void check_options(const SegmentationOptions& o, const std::string& what) {
     c.fail(o.seed_fraction, "seed_fraction", "a fraction in (0, 1) is needed");
   positive(o.depth_band_m, "depth_band_m");
   positive(o.step_m, "step_m");
-  c.count(o.min_blob_pixels, 1, 1LL << 40, "min_blob_pixels");
+  c.count(o.min_blob_pixels, 1, 1 << 30, "min_blob_pixels");
   length(o.min_blob_area_m2, "min_blob_area_m2");
   positive(o.max_hand_area_m2, "max_hand_area_m2");
   positive(o.max_hand_width_m, "max_hand_width_m");
-  c.count(o.max_attempts, 1, 1LL << 40, "max_attempts");
+  c.count(o.max_attempts, 1, 1 << 16, "max_attempts");
   // Finer bins than 0.1 mm only cost memory: a hand is 0.2 m long.
   c.number(o.bin_m, 1e-4, 0.1, "bin_m");
   positive(o.palm_zone_m, "palm_zone_m");

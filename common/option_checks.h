@@ -40,6 +40,15 @@ class OptionChecks {
                   hi);
     throw Error(what_, msg);
   }
+  // A finite number above 0 / at least 0 (a length, an area, a factor).
+  void positive(double v, const char* name) const {
+    if (std::isfinite(v) && v > 0) return;
+    fail(v, name, "a finite number above 0 is needed");
+  }
+  void nonnegative(double v, const char* name) const {
+    if (std::isfinite(v) && v >= 0) return;
+    fail(v, name, "a finite number of at least 0 is needed");
+  }
   // Any other requirement: "Type::name is v: <wanted>".
   [[noreturn]] void fail(double v, const char* name, const char* wanted) const {
     char msg[240];

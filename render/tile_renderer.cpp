@@ -446,32 +446,30 @@ void TileRenderer::render(std::span<const float* const> vertices, std::span<cons
   const bool labels = !labels_out.empty();
   const int threads = std::max(1, std::min(omp_get_max_threads(), n));
   if (int(ws.threads_.size()) < threads) ws.threads_.resize(threads);
-  std::exception_ptr failure;  // after_tile's first exception: none may leave the parallel loop
+  std::exception_ptr failure;  // the first exception caught: none may leave the parallel loop
 #pragma omp parallel for schedule(dynamic) num_threads(threads)
   for (int i = 0; i < n; ++i) {
-    auto& slot = ws.threads_[omp_get_thread_num()];
-    if (!slot) slot = std::make_unique<Workspace::Thread>();  // first use only
-    slot->ensure(width_, height_, num_vertices_, labels);
-    const Intrinsics& cam = cams.size() == 1 ? cams[0] : cams[i];
-    const TriangleSubset* sub = subsets.empty() ? nullptr : subsets[i];
-    const std::int32_t* tris = sub ? sub->tris_.data() : tris_.data();
-    const std::int32_t* tri_labels = sub ? sub->labels_.data() : labels_.data();
-    const int num_tris = sub ? sub->num_triangles() : num_triangles();
-    const std::vector<std::int32_t>* used = sub ? &sub->vertices_ : nullptr;
-    if (labels)
-      render_tile<true>(tris, tri_labels, num_tris, num_vertices_, used, near_, vertices[i], cam,
-                        *slot, depth_out[i], labels_out[i], hit_bounds_only);
-    else
-      render_tile<false>(tris, nullptr, num_tris, num_vertices_, used, near_, vertices[i], cam,
-                         *slot, depth_out[i], nullptr, hit_bounds_only);
-    if (!bounds_out.empty()) bounds_out[i] = {slot->u0, slot->u1, slot->v0, slot->v1};
-    if (after_tile) {
-      try {
-        after_tile(i);
-      } catch (...) {
+    try {
+      auto& slot = ws.threads_[omp_get_thread_num()];
+      if (!slot) slot = std::make_unique<Workspace::Thread>();  // first use only
+      slot->ensure(width_, height_, num_vertices_, labels);
+      const Intrinsics& cam = cams.size() == 1 ? cams[0] : cams[i];
+      const TriangleSubset* sub = subsets.empty() ? nullptr : subsets[i];
+      const std::int32_t* tris = sub ? sub->tris_.data() : tris_.data();
+      const std::int32_t* tri_labels = sub ? sub->labels_.data() : labels_.data();
+      const int num_tris = sub ? sub->num_triangles() : num_triangles();
+      const std::vector<std::int32_t>* used = sub ? &sub->vertices_ : nullptr;
+      if (labels)
+        render_tile<true>(tris, tri_labels, num_tris, num_vertices_, used, near_, vertices[i], cam,
+                          *slot, depth_out[i], labels_out[i], hit_bounds_only);
+      else
+        render_tile<false>(tris, nullptr, num_tris, num_vertices_, used, near_, vertices[i], cam,
+                           *slot, depth_out[i], nullptr, hit_bounds_only);
+      if (!bounds_out.empty()) bounds_out[i] = {slot->u0, slot->u1, slot->v0, slot->v1};
+      if (after_tile) after_tile(i);
+    } catch (...) {  // after_tile's, or a workspace allocation's
 #pragma omp critical(glove_tile_renderer_failure)
-        if (!failure) failure = std::current_exception();
-      }
+      if (!failure) failure = std::current_exception();
     }
   }
   if (failure) std::rethrow_exception(failure);

@@ -96,7 +96,8 @@ class TileRenderer {
   // after_tile: empty, or called with i on the thread that drew tile i, right after it (and its
   // bounds) are written: work on the tile there finds it in cache, where after the whole batch
   // it would be read back from memory. Calls for different tiles run concurrently. An exception
-  // it throws stops no other tile; the first one is rethrown once all tiles are drawn.
+  // it throws stops no other tile; once all tiles are drawn one of them (the first caught, which
+  // depends on the threads' timing when several throw) is rethrown.
   void render(std::span<const float* const> vertices, std::span<const Intrinsics> cams,
               std::span<float* const> depth_out, std::span<std::uint8_t* const> labels_out,
               Workspace& ws, std::span<Workspace::HitBounds> bounds_out = {},

@@ -151,14 +151,15 @@ std::string LevenbergMarquardtSummary::full_report() const {
 void check_options(const LevenbergMarquardtOptions& o, const std::string& what) {
   // Without these the solver runs and says something wrong: a NaN γ0 or tolerance ends
   // "converged" at the start, an increase factor of 1 retries one rejected step until the
-  // iterations run out, a decrease factor of 0 makes γ 0 and JᵀJ singular.
+  // iterations run out, a decrease factor above 1 raises γ on every accepted step.
   const OptionChecks c(what, "LevenbergMarquardtOptions");
   const double inf = std::numeric_limits<double>::infinity();
   c.above(o.initial_damping, 0, 1e30, "initial_damping");
   c.above(o.damping_decrease, 0, 1, "damping_decrease");
   c.above(o.damping_increase, 1, 1e30, "damping_increase");
   c.above(o.max_damping, 0, inf, "max_damping");
-  c.number(o.min_damping, 0, o.max_damping, "min_damping");
+  c.number(o.min_damping, 0, inf, "min_damping");
+  if (o.min_damping > o.max_damping) c.fail(o.min_damping, "min_damping", "above max_damping");
   c.count(o.max_iterations, 0, 1 << 30, "max_iterations");
   c.count(o.max_consecutive_rejections, 1, 1 << 30, "max_consecutive_rejections");
   c.number(o.function_tolerance, 0, inf, "function_tolerance");
@@ -167,7 +168,9 @@ void check_options(const LevenbergMarquardtOptions& o, const std::string& what) 
   c.number(o.time_budget_seconds, 0, inf, "time_budget_seconds");
   c.count(o.max_step_expansions, 0, 1000, "max_step_expansions");
   c.above(o.damping.max_diagonal, 0, inf, "damping.max_diagonal");
-  c.number(o.damping.min_diagonal, 0, o.damping.max_diagonal, "damping.min_diagonal");
+  c.number(o.damping.min_diagonal, 0, inf, "damping.min_diagonal");
+  if (o.damping.min_diagonal > o.damping.max_diagonal)
+    c.fail(o.damping.min_diagonal, "damping.min_diagonal", "above damping.max_diagonal");
 }
 
 LevenbergMarquardtSummary solve_projected_lm(LeastSquaresProblem& problem, Eigen::VectorXd& x,

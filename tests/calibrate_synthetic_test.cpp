@@ -307,6 +307,8 @@ TEST(InputChecks, NonsenseOptionsAndShortBuffersAreErrors) {
   std::vector<CalibrationFrame> empty = s.frames;
   std::fill(empty[1].observed.depth.begin(), empty[1].observed.depth.end(), 0.0f);
   has([&] { calibrate(model, empty, prior); }, "has no hand pixel");
+  // The solver settings the calibration uses pass the solver's own check.
+  EXPECT_NO_THROW(check_options(CalibrationOptions::default_solver_options()));
   PoseInitOptions po;
   po.depth_offset_m = std::numeric_limits<double>::quiet_NaN();
   has([&] { check_options(po, "f"); }, "PoseInitOptions::depth_offset_m is nan");
@@ -319,6 +321,9 @@ TEST(InputChecks, NonsenseOptionsAndShortBuffersAreErrors) {
   SegmentationOptions so;
   so.hand_length_m = -1;
   has([&] { segment_hand(DepthImage(320, 240, 0.5f), K, so); }, "hand_length_m is -1");
+  so = {};
+  so.min_blob_area_m2 = std::numeric_limits<double>::infinity();  // would refuse every blob
+  has([&] { check_options(so, "f"); }, "min_blob_area_m2 is inf: a finite number of at least 0");
   Eigen::VectorXd nan_beta = model.mean_shape();
   nan_beta[0] = std::numeric_limits<double>::quiet_NaN();
   has([&] { search_digits(s.frames[0], model, nan_beta, s.frames[0].initial_pose, {}); },

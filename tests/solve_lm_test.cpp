@@ -447,8 +447,7 @@ TEST(ProjectedLM, RefusesOptionsItCannotRunAsDocumented) {
   refused([](auto& o) { o.damping_decrease = 0; }, "damping_decrease is 0");
   refused([](auto& o) { o.damping_decrease = 2; }, "damping_decrease is 2");
   refused([](auto& o) { o.damping_increase = 1; }, "damping_increase is 1");
-  refused([](auto& o) { o.min_damping = 1e11; },
-          "min_damping is 1e+11, not a number in [0, 1e+10]");
+  refused([](auto& o) { o.min_damping = 1e11; }, "min_damping is 1e+11: above max_damping");
   refused([](auto& o) { o.max_iterations = -1; }, "max_iterations is -1");
   refused([](auto& o) { o.max_consecutive_rejections = 0; }, "max_consecutive_rejections is 0");
   refused([&](auto& o) { o.function_tolerance = nan; }, "function_tolerance is nan");
@@ -457,7 +456,8 @@ TEST(ProjectedLM, RefusesOptionsItCannotRunAsDocumented) {
   refused([](auto& o) { o.max_step_expansions = 5000; }, "max_step_expansions is 5000");
   refused([](auto& o) { o.damping.min_diagonal = -1; }, "damping.min_diagonal is -1");
   refused([&](auto& o) { o.damping.max_diagonal = nan; }, "damping.max_diagonal is nan");
-  // The calibration's settings and the defaults pass; a max_damping of +inf is allowed.
+  // The defaults pass (the calibration's: tests/calibrate_synthetic_test.cpp, InputChecks); a
+  // max_damping of +inf is allowed.
   EXPECT_NO_THROW(check_options(LevenbergMarquardtOptions{}));
   LevenbergMarquardtOptions unbounded;
   unbounded.max_damping = std::numeric_limits<double>::infinity();

@@ -63,8 +63,11 @@ void check_options(const TrackerOptions& o, const std::string& what) {
   c.count(o.lost_window, 1, 1 << 20, "lost_window");
   c.number(o.refine_factor, -inf, inf, "refine_factor");
   c.count(o.refine_every, 0, 1 << 30, "refine_every");
-  check_options(o.refinement, what + " (TrackerOptions::refinement)");
-  check_options(o.init, what + " (TrackerOptions::init)");
+  // Their own λ is replaced by prior_weight (checked above) when they run.
+  PoseInitOptions refinement = o.refinement, init = o.init;
+  refinement.prior_weight = init.prior_weight = o.prior_weight;
+  check_options(refinement, what + " (TrackerOptions::refinement)");
+  check_options(init, what + " (TrackerOptions::init)");
   check_options(o.preparation.segmentation, what);
 }
 

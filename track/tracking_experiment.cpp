@@ -104,6 +104,7 @@ TrackingExperimentResult run_tracking_experiment(const PosePrior& prior,
     throw Error("tracking experiment", "calibration_rounds must be at least 1");
   if (o.calibration_tile < 1)
     throw Error("tracking experiment", "calibration_tile must be positive");
+  check_options(o.tracker, "tracking experiment");  // before minutes of sequence generation
   for (size_t i = 0; i < o.part_K.size(); ++i) {
     if (o.part_K[i] < 1 || o.part_K[i] > 5)
       throw Error("tracking experiment", "part_K values must be in 1..5");
