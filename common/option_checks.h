@@ -1,7 +1,7 @@
 #pragma once
 // Range checks for the fields of an options struct. Each throws glove::Error with the caller's
 // subject, the struct and field, the value and what it must be, e.g.
-//   "tracker: TrackerOptions::lost_window is 0, not in 1..65536".
+//   "tracker: TrackerOptions::lost_window is 0, not in 1..1048576".
 // Header-only: common/ is an interface library.
 #include <cmath>
 #include <cstdio>
