@@ -74,18 +74,22 @@ LiftedEnergy::LiftedEnergy(const HandModel& model, const TileRenderer& renderer,
       throw Error(fr.name, "tile camera size differs from the observed tile");
     check_intrinsics(fr.camera, fr.name + " (tile camera)");
     check_depth_image(fr.observed, fr.camera.width, fr.camera.height, fr.name + " (observed tile)");
-    // Box of the observed hand pixels: only there can an uncovered hand cost anything.
+    // Box of the observed pixels an absent model is charged for: the hand's, and any beyond the
+    // background's depth (neither hand nor free space: golden_energy() charges them τ, so
+    // linearize(), which scores only this box and the model's, must see them too).
     TileRenderer::Workspace::HitBounds box;
     box.u0 = fr.observed.width, box.v0 = fr.observed.height;
+    bool hand = false;
     for (int v = 0; v < fr.observed.height; ++v)
       for (int u = 0; u < fr.observed.width; ++u) {
         const float z = fr.observed.at(u, v);
-        if (z > 0 && z < kBackgroundDepth) {
+        if (z > 0 && z != kBackgroundDepth) {
           box.u0 = std::min(box.u0, u), box.u1 = std::max(box.u1, u);
           box.v0 = std::min(box.v0, v), box.v1 = std::max(box.v1, v);
+          hand = hand || z < kBackgroundDepth;
         }
       }
-    if (box.empty())
+    if (!hand)
       throw Error(fr.name,
                   "the observed tile has no hand pixel (a depth > 0 in front of the "
                   "background): nothing to fit");
@@ -326,8 +330,8 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
     renderer_.render(meshes_in_, std::span(&cam, 1), depth_ptrs_, {}, render_ws_[0], hit_bounds_,
                      /*hit_bounds_only=*/true, tile_subsets_);
     tiles_rendered_ += n_stencil;
-    // Outside the observed hand's box and every tile's hit box all residuals are 0 (background
-    // against background): only this region of interest is scored.
+    // Outside the observed box (the pixels an absent model is charged for) and every tile's hit
+    // box all residuals are 0 (background against background): only this region is scored.
     roi_ = observed_bounds_[f];
     for (int i = 0; i < n_tiles; ++i) {
       const auto& h = hit_bounds_[i];

@@ -104,7 +104,7 @@ TEST(Robustness, BackgroundBlobsAddHandDepthPixelsNextToTheHand) {
         farthest = std::max(farthest, std::max(du, dv));
       }
   }
-  EXPECT_LE(farthest, 10 + 10);
+  EXPECT_LE(farthest, 10 + 9);
 }
 
 TEST(Robustness, RandomDropoutMissesAboutTheFraction) {

@@ -658,23 +658,30 @@ TEST(LiftedEnergy, RefusesAPriorWeightThatIsNoWeight) {
 }
 
 // The solver takes E(x0) from linearize() and compares it with evaluate()'s: they must agree at
-// a tile whose 1/√(WH) is not exact in float (96 x 96) as well.
+// a tile whose 1/√(WH) is not exact in float (96 x 96) as well, and with an observed pixel
+// beyond the background's depth far from the hand (charged τ by both, not skipped by one).
 TEST(LiftedEnergy, LinearizeAgreesWithEvaluateAtAnyTileSize) {
   const HandModel model = HandModel::load_default(2);
   const PosePrior& prior = PosePrior::default_prior();
-  const SyntheticSubject s = two_frame_subject(model, prior, 9, 96);
+  SyntheticSubject s = two_frame_subject(model, prior, 9, 96);
   const TileRenderer r(model.triangles(), {}, 96, 96);
-  LiftedEnergy energy(model, r, s.frames, prior);
   std::vector<Pose> init;
   for (const auto& f : s.frames) init.push_back(f.initial_pose);
   Eigen::VectorXd b = model.mean_shape();
   b[0] = 1.06;
-  const Eigen::VectorXd x = energy.pack(init, b);
-  BlockArrowNormalEquations neq(energy.layout());
-  const double e_lin = energy.linearize(x, neq);
-  const double e_eval = energy.evaluate(x);
-  ASSERT_GT(e_eval, 0.0);
-  EXPECT_NEAR(e_lin, e_eval, 1e-12 * e_eval);
+  for (const bool far_pixel : {false, true}) {
+    if (far_pixel) {
+      ASSERT_EQ(s.frames[0].observed.at(0, 0), kBackgroundDepth);  // a corner the hand is not in
+      s.frames[0].observed.at(0, 0) = 150.0f;
+    }
+    LiftedEnergy energy(model, r, s.frames, prior);
+    const Eigen::VectorXd x = energy.pack(init, b);
+    BlockArrowNormalEquations neq(energy.layout());
+    const double e_lin = energy.linearize(x, neq);
+    const double e_eval = energy.evaluate(x);
+    ASSERT_GT(e_eval, 0.0);
+    EXPECT_NEAR(e_lin, e_eval, 1e-12 * e_eval) << (far_pixel ? "with" : "without") << " it";
+  }
 }
 
 // β_1 pinned (beta1_min = beta1_max, a known hand size): its column is zero, not NaN, so the
@@ -818,6 +825,50 @@ TEST_P(BruteForceTest, NormalEquationsMatchBruteForceCentralDifferences) {
   }
 }
 INSTANTIATE_TEST_SUITE_P(LiftedEnergy, BruteForceTest, ::testing::Bool());
+
+// The pose prior's rows (eq. 9, with the Jacobian Lᵀ where Σ⁻¹ = L Lᵀ): between linearize() with
+// λ > 0 and with λ = 0 at the same x, A_f differs by exactly λΣ⁻¹ on the articulation block, g_f
+// by λΣ⁻¹(θ_a − μ), and nothing else moves. Σ⁻¹ is taken from the covariance itself, so a
+// Jacobian of L instead of Lᵀ (eq. 9's typo) or rows on the wrong columns fails here.
+TEST(LiftedEnergy, ThePosePriorAddsExactlyItsGaussNewtonBlocks) {
+  const HandModel model = HandModel::load_default(2);
+  const PosePrior& prior = PosePrior::default_prior();
+  const SyntheticSubject s = two_frame_subject(model, prior, 13);
+  const TileRenderer r(model.triangles(), {}, 64, 64);
+  constexpr double kLambda = 1e-3;
+  std::vector<Pose> init;
+  for (const auto& f : s.frames) init.push_back(f.initial_pose);
+  const ArticulationMatrix info = prior.covariance().inverse();
+  std::vector<BlockArrowNormalEquations> neq;  // [0]: λ = 0, [1]: λ = kLambda
+  std::vector<double> energies;
+  std::vector<Pose> theta;  // the poses linearized at, as the energy unpacks them
+  for (const double lambda : {0.0, kLambda}) {
+    LiftedEnergyOptions opt;
+    opt.prior_weight = lambda;
+    LiftedEnergy energy(model, r, s.frames, prior, opt);
+    const Eigen::VectorXd x = energy.pack(init, model.mean_shape());
+    neq.emplace_back(energy.layout());
+    energies.push_back(energy.linearize(x, neq.back()));
+    theta = {energy.pose(x, 0), energy.pose(x, 1)};
+  }
+  double prior_energy = 0;
+  for (int f = 0; f < 2; ++f) {
+    const ArticulationVector d = theta[f].tail<kArticulationDims>() - prior.mean();
+    Eigen::MatrixXd dA = Eigen::MatrixXd::Zero(kPoseDims, kPoseDims);
+    dA.bottomRightCorner<kArticulationDims, kArticulationDims>() = kLambda * info;
+    Eigen::VectorXd dg = Eigen::VectorXd::Zero(kPoseDims);
+    dg.tail<kArticulationDims>() = kLambda * info * d;
+    const double scale = kLambda * info.norm();
+    EXPECT_LT((neq[1].A(f) - neq[0].A(f) - dA).norm(), 1e-9 * scale) << "frame " << f;
+    EXPECT_LT((neq[1].g(f) - neq[0].g(f) - dg).norm(), 1e-9 * dg.norm()) << "frame " << f;
+    EXPECT_EQ(neq[1].B(f), neq[0].B(f)) << "frame " << f;
+    EXPECT_EQ(neq[1].frame_C(f), neq[0].frame_C(f)) << "frame " << f;
+    EXPECT_EQ(neq[1].frame_g_shape(f), neq[0].frame_g_shape(f)) << "frame " << f;
+    prior_energy += kLambda * d.dot(info * d);
+  }
+  ASSERT_GT(prior_energy, 0);
+  EXPECT_NEAR(energies[1] - energies[0], prior_energy, 1e-9 * prior_energy);
+}
 
 // The sensor model of the synthetic experiments: on a flat patch at 0.5 m inside a 0.8 m one
 // (background beyond), interior pixels get Gaussian noise of SD depth_sd_at_1m · z², only pixels

@@ -424,6 +424,81 @@ TEST(ProjectedLM, StartAtMinimumStopsImmediately) {
   EXPECT_EQ(x, p.truth_);
 }
 
+// Data no parameters fit exactly (E* > 0), so neither E = 0 nor a zero step ends the run.
+ExpProblem inconsistent_problem() {
+  ExpProblem p(3);
+  p.data_[1](7) += 0.05;
+  return p;
+}
+
+// With the other stops off, the run ends at a linearization whose projected gradient is under
+// gradient_tolerance; started again from there, it stops before any iteration.
+TEST(ProjectedLM, GradientToleranceStopsAtAFirstOrderPoint) {
+  ExpProblem p = inconsistent_problem();
+  Eigen::VectorXd x = start_point(p);
+  LevenbergMarquardtOptions o = tight();
+  o.function_tolerance = 0;  // an accepted step always lowers E: never
+  o.parameter_tolerance = 0;
+  o.gradient_tolerance = 1e-6;
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  EXPECT_EQ(s.termination, TerminationReason::kGradientTolerance) << s.full_report();
+  EXPECT_GT(s.accepted_steps, 0);
+  EXPECT_GT(s.final_energy, 0);
+  EXPECT_TRUE(s.history.back().accepted);  // the test follows a step's linearization
+  Eigen::VectorXd again = x;
+  const LevenbergMarquardtSummary s2 = solve_projected_lm(p, again, o);
+  EXPECT_EQ(s2.termination, TerminationReason::kGradientTolerance) << s2.full_report();
+  EXPECT_EQ(s2.iterations, 0);
+  EXPECT_EQ(again, x);
+  // A tolerance below what the start point has does not stop it there.
+  Eigen::VectorXd far = start_point(p);
+  o.gradient_tolerance = 1e-12;
+  o.max_iterations = 3;
+  EXPECT_EQ(solve_projected_lm(p, far, o).termination, TerminationReason::kMaxIterations);
+}
+
+// With the other stops off, the run ends on the first proposal that moves x by no more than
+// parameter_tolerance·(‖x‖ + parameter_tolerance); that proposal is not taken.
+TEST(ProjectedLM, ParameterToleranceStopsWhenTheStepVanishes) {
+  ExpProblem p = inconsistent_problem();
+  Eigen::VectorXd x = start_point(p);
+  LevenbergMarquardtOptions o = tight();
+  o.function_tolerance = 0;
+  o.gradient_tolerance = 0;
+  o.parameter_tolerance = 1e-7;
+  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  EXPECT_EQ(s.termination, TerminationReason::kParameterTolerance) << s.full_report();
+  EXPECT_GT(s.accepted_steps, 0);
+  const IterationRecord& last = s.history.back();
+  EXPECT_FALSE(last.accepted);
+  EXPECT_LE(last.step_norm, o.parameter_tolerance * (x.norm() + o.parameter_tolerance));
+  EXPECT_EQ(last.energy, s.history[s.history.size() - 2].energy);
+  EXPECT_EQ(s.accepted_steps + s.rejected_steps, s.iterations);
+}
+
+// γ is multiplied by damping_decrease after an accepted step (floored at min_damping) and by
+// damping_increase after a rejected one, whatever the factors are set to.
+TEST(ProjectedLM, DampingFollowsItsFactors) {
+  for (const double decrease : {0.1, 0.5}) {
+    ExpProblem p(3);
+    p.fail_first_evaluations = 2;  // two rejections first
+    Eigen::VectorXd x = start_point(p);
+    LevenbergMarquardtOptions o = tight();
+    o.initial_damping = 1e-2;
+    o.damping_decrease = decrease;
+    o.damping_increase = 4;
+    const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+    ASSERT_GT(s.accepted_steps, 3) << s.full_report();
+    ASSERT_GE(s.rejected_steps, 2);
+    for (size_t i = 1; i + 1 < s.history.size(); ++i) {
+      const IterationRecord& h = s.history[i];
+      const double want = h.accepted ? std::max(h.damping * decrease, o.min_damping)
+                                     : h.damping * o.damping_increase;
+      EXPECT_EQ(s.history[i + 1].damping, want) << "iteration " << h.iteration;
+    }
+  }
+}
+
 // Options the solver cannot run as documented are refused by name before any work; each of
 // these ran before (a NaN γ0 "converged" at the start, an increase factor of 1 retried one step).
 TEST(ProjectedLM, RefusesOptionsItCannotRunAsDocumented) {
