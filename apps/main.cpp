@@ -79,9 +79,7 @@ std::string unknown_option(CLI::App& app, int argc, char** argv) {
   return "";
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   CLI::App app{"glove: a hand model that fits its user (Tan et al., Fits Like a Glove, CVPR 2016)"};
   app.set_version_flag("--version", std::string("glove ") + GLOVE_VERSION +
                                         " (hand template: " GLOVE_TEMPLATE_PACKAGE ", right.glb)");
@@ -140,4 +138,19 @@ int main(int argc, char** argv) {
     return 3;
   }
   return 0;
+}
+
+}  // namespace
+
+// What run() lets out (the commands' set-up, an error handler's own failure) still ends with a
+// message and an exit status, not std::terminate.
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "glove: error: %s\n", e.what());
+  } catch (...) {
+    std::fprintf(stderr, "glove: error: an unknown failure\n");
+  }
+  return 3;
 }

@@ -778,7 +778,7 @@ Pose search_digits(const CalibrationFrame& tile, const HandModel& model,
   check_search_inputs(tile.name, model, beta, &pose, o);
   const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
   TileScorer scorer(tile, model, beta, prior, o.prior_weight, o.golden);
-  const Pose p = digit_search(scorer, pose, o, prior, score);
+  Pose p = digit_search(scorer, pose, o, prior, score);
   if (rendered) *rendered = scorer.rendered();
   return p;
 }
@@ -789,7 +789,7 @@ Pose search_global(const CalibrationFrame& tile, const HandModel& model,
   check_search_inputs(tile.name, model, beta, &pose, o);
   const PosePrior& prior = o.prior ? *o.prior : PosePrior::default_prior();
   TileScorer scorer(tile, model, beta, prior, o.prior_weight, o.golden);
-  const Pose p = global_search(scorer, model, beta, pose, o, prior, score);
+  Pose p = global_search(scorer, model, beta, pose, o, prior, score);
   if (rendered) *rendered = scorer.rendered();
   return p;
 }

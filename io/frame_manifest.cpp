@@ -212,7 +212,7 @@ std::string case_variant(const fs::path& folder, const std::string& name) {
   const std::string want = lower(name);
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator(folder, ec)) {
-    const std::string n = entry.path().filename().string();
+    std::string n = entry.path().filename().string();
     if (n != name && lower(n) == want) return n;
   }
   return {};

@@ -483,7 +483,9 @@ TEST_F(CliCalibrate, RefusesMissingIntrinsics) {
 }
 
 TEST_F(CliCalibrate, RefusesACorruptPng) {
-  write_text("2/depth.png", std::string("\x89PNG\r\n\x1a\n\0\0\0\rIHDRgarbage", 24));
+  // The signature, an IHDR chunk's length and type, then not an IHDR.
+  const char bytes[] = "\x89PNG\r\n\x1a\n\0\0\0\rIHDRgarbage";
+  write_text("2/depth.png", std::string(bytes, sizeof bytes - 1));
   expect_refused(path("2/depth.png"), "corrupt PNG");
 }
 

@@ -13,6 +13,7 @@
 #include <set>
 
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <tiny_gltf.h>
 
@@ -209,6 +210,94 @@ TEST(Skinning, JointsFollowTheirBones) {
   }
 }
 
+// The chain of docs/model.md §3, joint by joint at random poses: R_0 = Rz Ry Rx and t_0 = θ_t;
+// the palm frame R_palm = R_0 R(a_0, deviation) R(e_0, flexion) carries the wrist's children;
+// each joint's rotation is its parent's times R(a, abduction) R(e, flexion) at a digit's first
+// articulated joint, R(e, flexion) at the next two, I elsewhere; and t_j − t_p = R_p (l_j − l_p).
+TEST(Skinning, TheChainComposesAsDocumented) {
+  const HandModel& m = model5();
+  const HandTemplate& t = m.hand_template();
+  const LinearBlendSkinning lbs(t);
+  const Eigen::Matrix3Xd& L = t.joints;
+  const auto R = [](const Eigen::Vector3d& axis, double angle) {
+    return Eigen::AngleAxisd(angle, axis).toRotationMatrix();
+  };
+  std::mt19937 rng(3);
+  const Pose lo = pose_lower_bounds(), hi = pose_upper_bounds();
+  for (int trial = 0; trial < 10; ++trial) {
+    Pose th = rest_pose(0.01, -0.02, 0.4);
+    for (int i = kRotX; i < kPoseDims; ++i) {
+      const double a = i < kWristFlexion ? -3.0 : lo[i], b = i < kWristFlexion ? 3.0 : hi[i];
+      th[i] = std::uniform_real_distribution<double>(a, b)(rng);
+    }
+    JointTransforms tf;
+    lbs.joint_transforms(th, L, tf);
+    const Eigen::Matrix3d R0 = R(Eigen::Vector3d::UnitZ(), th[kRotZ]) *
+                               R(Eigen::Vector3d::UnitY(), th[kRotY]) *
+                               R(Eigen::Vector3d::UnitX(), th[kRotX]);
+    EXPECT_LT((tf.rotation[kWristJoint] - R0).norm(), 1e-12);
+    EXPECT_LT((tf.position[kWristJoint] - th.head<3>()).norm(), 1e-12);
+    const Eigen::Matrix3d palm = R0 * R(lbs.abduction_axis(kWristJoint), th[kWristDeviation]) *
+                                 R(lbs.flexion_axis(kWristJoint), th[kWristFlexion]);
+    for (int d = 0; d < kDigits; ++d) {
+      const int first = d == kThumb ? 0 : 1;  // the digit's first articulated joint
+      const int count = d == kThumb ? 4 : 5;
+      for (int k = 0; k < count; ++k) {
+        const int j = digit_joint(d, k), p = joint_parents()[j];
+        const Eigen::Matrix3d& Rp = p == kWristJoint ? palm : tf.rotation[p];
+        Eigen::Matrix3d local = Eigen::Matrix3d::Identity();
+        if (k == first)
+          local = R(lbs.abduction_axis(j), th[digit_param(d, kSlotAbduction)]) *
+                  R(lbs.flexion_axis(j), th[digit_param(d, kSlotProximalFlexion)]);
+        else if (k == first + 1)
+          local = R(lbs.flexion_axis(j), th[digit_param(d, kSlotMiddleFlexion)]);
+        else if (k == first + 2)
+          local = R(lbs.flexion_axis(j), th[digit_param(d, kSlotDistalFlexion)]);
+        EXPECT_LT((tf.rotation[j] - Rp * local).norm(), 1e-12) << joint_names()[j];
+        EXPECT_LT((tf.position[j] - tf.position[p] - Rp * (L.col(j) - L.col(p))).norm(), 1e-12)
+            << joint_names()[j];
+      }
+    }
+  }
+}
+
+// The signs docs/model.md §3 gives the wrist and the thumb, each seen at the child of the joint
+// that turns (0.3 rad): positive flexion moves it to the joint's volar side, positive wrist
+// deviation towards the thumb, positive thumb CMC abduction out of the palm's plane to the palm
+// side.
+TEST(Skinning, WristAndThumbAnglesHaveTheDocumentedSigns) {
+  const HandModel& m = model5();
+  const HandTemplate& t = m.hand_template();
+  const Eigen::Matrix3Xd& L = t.joints;
+  const auto moved = [&](int param, int joint) {
+    Pose th = rest_pose();
+    th[param] = 0.3;
+    return Eigen::Vector3d(m.posed_joints(th, m.mean_shape()).col(joint) - L.col(joint));
+  };
+  // Minus the part of a joint's dorsal direction across its bone.
+  const auto volar = [&](int j, int child) {
+    const Eigen::Vector3d bone = (L.col(child) - L.col(j)).normalized();
+    const Eigen::Vector3d n = t.dorsal.col(j);
+    return Eigen::Vector3d(-(n - n.dot(bone) * bone).normalized());
+  };
+  const int knuckle = digit_joint(kMiddle, 1);  // the wrist's bone ends here
+  EXPECT_GT(moved(kWristFlexion, knuckle).dot(volar(kWristJoint, knuckle)), 0.02);
+  const Eigen::Vector3d radial =
+      (L.col(digit_joint(kIndex, 1)) - L.col(digit_joint(kPinky, 1))).normalized();
+  EXPECT_GT(moved(kWristDeviation, knuckle).dot(radial), 0.02);
+  const int slots[3] = {kSlotProximalFlexion, kSlotMiddleFlexion, kSlotDistalFlexion};
+  for (int k = 0; k < 3; ++k) {  // CMC, MCP and IP flexion
+    const int j = digit_joint(kThumb, k), child = digit_joint(kThumb, k + 1);
+    // A turn of 0.3 rad moves the child across its bone by sin(0.3) of the bone's length.
+    const double across = std::sin(0.3) * (L.col(child) - L.col(j)).norm();
+    EXPECT_GT(moved(digit_param(kThumb, slots[k]), child).dot(volar(j, child)), 0.9 * across)
+        << joint_names()[j];
+  }
+  const int thumb_mcp = digit_joint(kThumb, 1);
+  EXPECT_GT(moved(digit_param(kThumb, kSlotAbduction), thumb_mcp).dot(-t.dorsal.col(kWristJoint)),
+            0.002);
+}
+
 TEST(Skinning, FlexionCurlsTowardsThePalm) {
   const HandModel& m = model5();
   const HandTemplate& t = m.hand_template();
@@ -250,6 +339,75 @@ TEST(ShapeBasis, NoComponentMovesTheWrist) {
   const ShapeBasis& basis = model.shape_basis();
   for (int k = 0; k < basis.num_components(); ++k)
     EXPECT_EQ(basis.joint_component(k).col(kWristJoint).norm(), 0.0) << "component " << k + 1;
+}
+
+// The fields of docs/model.md §4 where they have a closed form, on the rest template (wrist at
+// the origin, so "less the wrist's displacement" is a shift by L_k's wrist column):
+//   V_2: p ↦ s (ℓ·p) ℓ − s (b·p) b, s = 0.0232, at every vertex and joint;
+//   V_3: a vertex with one influence j follows its bone, (1 − s) L_3(j) + s L_3(child), s its
+//        clamped position along the bone (the follow-the-bones rule);
+//   V_4: a vertex with one influence moves 6 % of its offset across its bone's axis, outwards;
+//   L_5: the knuckles and metacarpal bases spread 4 % about the wrist across the hand, and flesh
+//        skinned to the wrist alone spreads linearly with them.
+TEST(ShapeBasis, FieldsFollowTheirDefinitions) {
+  const HandModel& m = model5();
+  const HandTemplate& t = m.hand_template();
+  const ShapeBasis& basis = m.shape_basis();
+  const Eigen::Matrix3Xd& L = t.joints;
+  ASSERT_EQ(L.col(kWristJoint).norm(), 0.0);
+  const Eigen::Vector3d ell = L.col(digit_joint(kMiddle, 1)).normalized();
+  Eigen::Vector3d b = L.col(digit_joint(kIndex, 1)) - L.col(digit_joint(kPinky, 1));
+  b = (b - b.dot(ell) * ell).normalized();
+  const auto single_influence = [&](int v) {
+    for (int i = 0; i < kMaxInfluences; ++i)
+      if (t.skin_weights(i, v) == 1.0) return t.skin_joints(i, v);
+    return -1;
+  };
+  // V_2 and L_2.
+  const auto elongate = [&](const Eigen::Vector3d& p) -> Eigen::Vector3d {
+    return 0.0232 * (ell.dot(p) * ell - b.dot(p) * b);
+  };
+  for (int v = 0; v < t.vertices.cols(); ++v)
+    ASSERT_LT((basis.vertex_component(1).col(v) - elongate(t.vertices.col(v))).norm(), 1e-12) << v;
+  for (int j = 0; j < kNumJoints; ++j)
+    ASSERT_LT((basis.joint_component(1).col(j) - elongate(L.col(j))).norm(), 1e-12) << j;
+  // V_3 on single-influence vertices, V_4 likewise.
+  int followed = 0, wrist_only = 0;
+  for (int v = 0; v < t.vertices.cols(); ++v) {
+    const int j = single_influence(v);
+    if (j < 0) continue;
+    const Eigen::Vector3d p = t.vertices.col(v);
+    if (j == kWristJoint) {
+      ++wrist_only;
+      const Eigen::Vector3d spread = 0.04 * b.dot(p) * b;
+      EXPECT_LT((basis.vertex_component(4).col(v) - spread).norm(), 1e-12) << v;
+      continue;
+    }
+    int a = j, c = joint_child(j);
+    if (c >= 0) {
+      const Eigen::Vector3d bone = L.col(c) - L.col(j);
+      const double s = std::clamp((p - L.col(j)).dot(bone) / bone.squaredNorm(), 0.0, 1.0);
+      const Eigen::Vector3d want =
+          (1 - s) * basis.joint_component(2).col(j) + s * basis.joint_component(2).col(c);
+      EXPECT_LT((basis.vertex_component(2).col(v) - want).norm(), 1e-12) << v;
+      ++followed;
+    } else {
+      a = joint_parents()[j], c = j;  // a tip: the bone that ends at it
+    }
+    const Eigen::Vector3d axis = (L.col(c) - L.col(a)).normalized();
+    const Eigen::Vector3d r = p - L.col(a), across = r - r.dot(axis) * axis;
+    EXPECT_LT((basis.vertex_component(3).col(v) - 0.06 * across).norm(), 1e-12) << v;
+  }
+  EXPECT_GT(followed, 100);
+  EXPECT_GT(wrist_only, 0);
+  EXPECT_EQ(basis.joint_component(3).norm(), 0.0);
+  // L_5 at the knuckles and the metacarpal bases.
+  for (int d = kIndex; d <= kPinky; ++d)
+    for (const int k : {0, 1}) {
+      const int j = digit_joint(d, k);
+      EXPECT_LT((basis.joint_component(4).col(j) - 0.04 * b.dot(L.col(j)) * b).norm(), 1e-12)
+          << joint_names()[j];
+    }
 }
 
 TEST(ShapeBasis, MeanShapeIsTheTemplateAndBeta1Scales) {
@@ -383,6 +541,42 @@ TEST(Upsilon, SubdividedCountsAndBatchAgree) {
   EXPECT_THROW(m.upsilon_batch(poses, betas, with_null, batch), Error);
 }
 
+// The batch path with a shape per pose (the calibration's shape columns) at more threads than
+// cores: each thread poses in its own workspace, so every mesh equals the serial Υ(θ_i, β_i).
+// A shared workspace races here (preempted threads overwrite each other's skinned vertices).
+TEST(Upsilon, BatchWithAShapePerPoseEqualsTheSerialPathAtAnyThreadCount) {
+  const HandModel& m = model5();
+  std::mt19937 rng(17);
+  const Pose lo = pose_lower_bounds(), hi = pose_upper_bounds();
+  constexpr int kPoses = 24;
+  std::vector<Pose> poses(kPoses, rest_pose(0, 0, 0.5));
+  std::vector<Eigen::VectorXd> betas(kPoses, m.mean_shape());
+  for (int i = 0; i < kPoses; ++i) {
+    for (int k = kRotX; k < kPoseDims; ++k)
+      poses[i][k] = std::uniform_real_distribution<double>(k < kWristFlexion ? -1.0 : lo[k],
+                                                           k < kWristFlexion ? 1.0 : hi[k])(rng);
+    betas[i][0] = std::uniform_real_distribution<double>(0.9, 1.1)(rng);
+    for (int k = 1; k < m.num_shape_params(); ++k)
+      betas[i][k] = std::uniform_real_distribution<double>(-2, 2)(rng);
+  }
+  std::vector<Eigen::Matrix3Xf> want;
+  for (int i = 0; i < kPoses; ++i) want.push_back(m.upsilon(poses[i], betas[i]));
+  const int threads_before = omp_get_max_threads();
+  for (const int threads : {1, 2, 4, 7}) {
+    omp_set_num_threads(threads);
+    for (int round = 0; round < 3; ++round) {
+      std::vector<Eigen::Matrix3Xf> out(kPoses, Eigen::Matrix3Xf(3, m.num_vertices()));
+      std::vector<float*> ptrs;
+      for (auto& o : out) ptrs.push_back(o.data());
+      HandModel::Batch batch;
+      m.upsilon_batch(poses, betas, ptrs, batch);
+      for (int i = 0; i < kPoses; ++i)
+        ASSERT_EQ(out[i], want[i]) << "pose " << i << ", " << threads << " threads";
+    }
+  }
+  omp_set_num_threads(threads_before);
+}
+
 // The split the calibration's fast Jacobian relies on: moving one digit's parameters leaves the
 // vertices of every triangle outside triangles_moved_by_digit bit-for-bit unchanged, and moves
 // some of the listed ones.
@@ -399,7 +593,7 @@ TEST(Upsilon, TrianglesMovedByDigitAreExactlyThoseThatMove) {
   EXPECT_THROW(m.triangles_moved_by_digit(5), Error);
   const Eigen::Matrix3Xi& T = m.triangles();
   for (int d = 0; d < kDigits; ++d) {
-    const std::vector<int> moved = m.triangles_moved_by_digit(d);
+    const std::vector<int>& moved = m.triangles_moved_by_digit(d);
     ASSERT_GT(moved.size(), 200u) << "digit " << d;
     ASSERT_LT(moved.size(), T.cols() / 3) << "digit " << d;
     ASSERT_TRUE(std::is_sorted(moved.begin(), moved.end()));
@@ -467,6 +661,28 @@ TEST(Subdivision, OctahedronStencilHasLoopsWeight) {
       const bool opposite = u / 2 == v / 2 && u != v;  // ±x, ±y, ±z pairs are not neighbours
       EXPECT_NEAR(S(v, u), u == v ? 1 - 4 * w : (opposite ? 0.0 : w), 1e-15) << v << "," << u;
     }
+}
+
+// Both paths of Γ are the stencil S: the double one and the float one every render takes
+// (x, y, z interleaved per fine vertex), on the posed template.
+TEST(Subdivision, BothPathsApplyTheStencil) {
+  const HandModel& m = model5();
+  const LoopSubdivision& s = m.subdivision();
+  Pose th = rest_pose(0.01, 0.02, 0.45);
+  th[kRotY] = 0.7;
+  th[digit_param(kIndex, kSlotMiddleFlexion)] = 0.9;
+  const Eigen::Matrix3Xd coarse = m.posed_coarse(th, m.mean_shape());
+  const Eigen::MatrixXd want = s.stencil() * coarse.transpose();  // fine x 3
+  ASSERT_EQ(want.rows(), m.num_vertices());
+  const Eigen::Matrix3Xd fine = s.apply(coarse);
+  EXPECT_LT((fine.transpose() - want).cwiseAbs().maxCoeff(), 1e-12);
+  std::vector<float> out(3 * size_t(want.rows()));
+  s.apply(Eigen::Matrix3Xf(coarse.cast<float>()), out.data());
+  double worst = 0;
+  for (Eigen::Index v = 0; v < want.rows(); ++v)
+    for (int c = 0; c < 3; ++c)
+      worst = std::max(worst, std::abs(out[3 * size_t(v) + c] - want(v, c)));
+  EXPECT_LT(worst, 1e-6);  // float rounding of coordinates below 0.6 m
 }
 
 TEST(ManifoldCheck, RejectsHolesFinsAndFlips) {

@@ -42,7 +42,7 @@ TEST(PosePrior, FitRecoversAKnownGaussian) {
   EXPECT_NEAR(prior.energy(t), d.dot(prior.covariance().inverse() * d), 1e-8);
   EXPECT_NEAR(prior.energy(prior.mean_pose(t)), 0.0, 1e-20);
   // Σ⁻¹ = L Lᵀ with sqrt_information() = Lᵀ.
-  const ArticulationMatrix Lt = prior.sqrt_information();
+  const ArticulationMatrix& Lt = prior.sqrt_information();
   EXPECT_LT((Lt.transpose() * Lt - prior.covariance().inverse()).cwiseAbs().maxCoeff(), 1e-6);
 }
 

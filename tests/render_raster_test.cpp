@@ -656,7 +656,7 @@ TEST(RenderRaster, ComplementarySubsetsComposeToTheFullRender) {
   for (int trial = 0; trial < 4; ++trial) {
     const Eigen::Matrix3Xf V = hand.upsilon(random_pose(rng), random_shape(rng, 5));
     const Intrinsics K = tile_around(V.rowwise().mean().cast<double>(), 0.12, 128);
-    const std::vector<int> a = hand.triangles_moved_by_digit(trial % kDigits);
+    const std::vector<int>& a = hand.triangles_moved_by_digit(trial % kDigits);
     std::vector<int> b;
     for (int t = 0, j = 0; t < r.num_triangles(); ++t)
       if (j < int(a.size()) && a[j] == t)

@@ -33,9 +33,9 @@ namespace fs = std::filesystem;
 const char* keep_dir() { return std::getenv("GLOVE_REPORT_TEST_OUT"); }
 
 fs::path temp_dir(const std::string& name) {
-  const fs::path d = keep_dir() ? fs::path(keep_dir()) / name
-                                : fs::temp_directory_path() /
-                                      ("glove_report_" + name + "_" + std::to_string(::getpid()));
+  fs::path d = keep_dir() ? fs::path(keep_dir()) / name
+                          : fs::temp_directory_path() /
+                                ("glove_report_" + name + "_" + std::to_string(::getpid()));
   fs::remove_all(d);
   return d;
 }

@@ -346,7 +346,7 @@ LevenbergMarquardtSummary run_poisoned(double poison, int max_consecutive_reject
   const Eigen::VectorXd x0 = x;
   o = tight();
   o.max_consecutive_rejections = max_consecutive_rejections;
-  const LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
+  LevenbergMarquardtSummary s = solve_projected_lm(p, x, o);
   EXPECT_EQ(x, x0);
   EXPECT_EQ(s.termination, TerminationReason::kLinearSolverFailure) << s.full_report();
   EXPECT_EQ(s.linearizations, 1);

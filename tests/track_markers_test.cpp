@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "common/error.h"
+#include "tests/test_support.h"
 #include "track/markers.h"
 #include "track/part_classification.h"
 
@@ -142,6 +143,11 @@ TEST(Markers, BadInputsAreClearErrors) {
   EXPECT_THROW(fit_marker_model(posed, truth, std::vector<int>{2}), Error);  // out of range
   truth[0].setConstant(std::numeric_limits<double>::quiet_NaN());
   EXPECT_THROW(fit_marker_model(posed, truth, std::vector<int>{0}), Error);  // never seen
+  // Fewer than the four vertices a marker is fitted to (read past the mesh before).
+  const std::vector<Eigen::Matrix3Xd> three(2, Eigen::Matrix3Xd::Zero(3, 3));
+  truth[0].setZero();
+  testing_support::expect_error([&] { fit_marker_model(three, truth, std::vector<int>{0}); },
+                                "marker fit", {"has 3 posed vertices", "its 4 nearest"});
   MarkerFrames a(2, Eigen::Matrix3Xd::Zero(3, 2)), b(3, Eigen::Matrix3Xd::Zero(3, 2));
   EXPECT_THROW(marker_errors(a, b), Error);
 }

@@ -136,6 +136,12 @@ TEST(Tracker, RefusesOptionsItCannotRunAsDocumented) {
           "tracker (TrackerOptions::refinement)");
   refused([](auto& o) { o.init.tile = 1; }, {"PoseInitOptions::tile is 1"},
           "tracker (TrackerOptions::init)");
+  refused([](auto& o) { o.init.golden.truncation = 0.05; },
+          {"TrackerOptions::init.golden.truncation is 0.05: not refinement.golden.truncation"});
+  // One truncation for all three (the fit takes the refinement's): fine.
+  TrackerOptions tau;
+  tau.init.golden.truncation = tau.refinement.golden.truncation = 0.05;
+  EXPECT_NO_THROW(check_options(tau));
   // Off is a factor <= 0, not a NaN: these are fine.
   TrackerOptions off;
   off.lost_factor = 0;
@@ -426,8 +432,10 @@ TEST(ModelFile, ParsesWhatCalibrateWritesAndRefusesBadFiles) {
       {R"({"K": 1, "beta": [1], "handednes": "left"})", "unknown field \"handednes\""}};
   for (const auto& [text, words] : bad) {
     SCOPED_TRACE(text);
-    testing_support::expect_error([&] { parse_personalized_model(text, "bad.json"); }, "bad.json",
-                                  {words});
+    // A named copy: lambdas may capture structured bindings only from C++20 on (clang 14: no).
+    const char* file_text = text;
+    testing_support::expect_error([&] { parse_personalized_model(file_text, "bad.json"); },
+                                  "bad.json", {words});
   }
   // K = 25 is the largest the model has: accepted.
   std::string k25 = R"({"K": 25, "beta": [1)";

@@ -32,6 +32,9 @@ MarkerModel fit_marker_model(std::span<const Eigen::Matrix3Xd> posed, const Mark
       throw Error("marker fit", "frame " + std::to_string(f) + " is out of range");
   const int T = static_cast<int>(truth[H[0]].cols());
   const int M = static_cast<int>(posed[H[0]].cols());
+  if (M < 4)
+    throw Error("marker fit", "frame " + std::to_string(H[0]) + " has " + std::to_string(M) +
+                                  " posed vertices; each marker is fitted to its 4 nearest");
   MarkerModel m;
   for (int t = 0; t < T; ++t) {
     // Y_t: the four vertices nearest to the marker on average over the frames that see it.

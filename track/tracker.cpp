@@ -69,6 +69,11 @@ void check_options(const TrackerOptions& o, const std::string& what) {
   check_options(refinement, what + " (TrackerOptions::refinement)");
   check_options(init, what + " (TrackerOptions::init)");
   check_options(o.preparation.segmentation, what);
+  // The fit, the refinement and the initializer are compared by their energies (keep the lower,
+  // the lost test's median): all three must truncate the residuals alike.
+  if (!(o.init.golden.truncation == o.refinement.golden.truncation))
+    c.fail(o.init.golden.truncation, "init.golden.truncation",
+           "not refinement.golden.truncation, and the tracker compares their energies");
 }
 
 void Tracker::reset() {
@@ -84,6 +89,7 @@ TrackedFrame Tracker::fit(const LoadedFrame& frame, const Pose& start) const {
   out.tile = prepare_calibration_frame(frame, p0, options_.tile, options_.preparation);
   LiftedEnergyOptions eo;
   eo.prior_weight = options_.prior_weight;
+  eo.golden = options_.refinement.golden;  // = init.golden (check_options): energies compared
   eo.optimize_shape = false;
   LiftedEnergy energy(model_, renderer_, std::span(&out.tile, 1), prior_, eo);
   energy.set_fixed_shape(beta_);
