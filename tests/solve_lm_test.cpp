@@ -223,7 +223,8 @@ TEST(ProjectedLM, ABoundIsActiveOnlyWhenTheDescentPushesOutwards) {
   }
 }
 
-// γ falls by damping_decrease on every accepted step but never below min_damping.
+// γ never drops below min_damping, however many steps are accepted (the factors themselves:
+// DampingFollowsItsFactors).
 TEST(ProjectedLM, DampingNeverDropsBelowItsFloor) {
   ExpProblem p(3);
   Eigen::VectorXd x = start_point(p);
