@@ -179,6 +179,7 @@ void run_track(const TrackArgs& a) {
                       {"initialized", f.initialized},
                       {"refined", f.refined},
                       {"lost", f.lost},
+                      {"reference_golden", f.reference_golden},
                       {"seconds", f.seconds}});
     golden.x.push_back(double(i + 1));  // frames are named from 1 ("frame 1")
     golden.y.push_back(f.golden);

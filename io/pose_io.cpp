@@ -145,8 +145,8 @@ PoseSequence read_pose_sequence(const std::string& path) {
                                             kManifestFrameFields.end());
   // glove track's per-frame figures: not used here, but held to what track writes, so that a
   // file edited by hand is not half read.
-  constexpr std::array<std::string_view, 4> kTrackNumbers = {"golden", "prior", "iterations",
-                                                             "seconds"};
+  constexpr std::array<std::string_view, 5> kTrackNumbers = {"golden", "prior", "iterations",
+                                                             "reference_golden", "seconds"};
   constexpr std::array<std::string_view, 4> kTrackFlags = {"from_manifest_pose", "initialized",
                                                            "refined", "lost"};
   known_frame.insert(known_frame.end(), kTrackNumbers.begin(), kTrackNumbers.end());

@@ -86,6 +86,19 @@ TEST_F(CliTrack, TrackThenEvalMarkers) {
   EXPECT_EQ(file["model"]["K"], 5);
   EXPECT_EQ(file["model"]["handedness"], "right");
   EXPECT_EQ(file["model"]["beta"], nlohmann::json::parse("[1.0, 0.0, 0.0, 0.0, 0.0]"));
+  // Each frame names what the lost and suspect tests compared it with: the median E_gold of the
+  // frames before it (15 at most; here fewer), 0 for the first.
+  std::vector<double> before;
+  for (const nlohmann::json& f : poses) {
+    if (before.empty() || f["initialized"].get<bool>()) {
+      EXPECT_EQ(f["reference_golden"], 0.0) << f["name"];
+    } else {
+      std::vector<double> sorted = before;
+      std::sort(sorted.begin(), sorted.end());
+      EXPECT_EQ(f["reference_golden"].get<double>(), sorted[sorted.size() / 2]) << f["name"];
+    }
+    before.push_back(f["golden"].get<double>());
+  }
   EXPECT_TRUE(fs::exists(path("trk/report.html")));
   const nlohmann::json sum = nlohmann::json::parse(slurp(path("trk/summary.json")));
   // The rate is the frames over the tracking's time, which the run's wall time bounds.

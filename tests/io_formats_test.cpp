@@ -526,14 +526,17 @@ TEST_F(IoFormats, PoseSequenceKeepsItsModelAndReadsPoseFiles) {
   expect_error([&] { read_pose_sequence(unnamed); }, unnamed + ", frame 1",
                {"'name' must be a string"});
   // glove track's per-frame figures are read as it writes them, or refused.
-  const std::string tracked = write_text(
-      "tracked.json", R"({"frames": [{"pose": "p1.json", "golden": 1.5e-4, "prior": 0, )"
-                      R"("iterations": 7, "seconds": 0.02, "from_manifest_pose": false, )"
-                      R"("initialized": true, "refined": false, "lost": false}]})");
+  const std::string tracked =
+      write_text("tracked.json", R"({"frames": [{"pose": "p1.json", "golden": 1.5e-4, "prior": 0, )"
+                                 R"("iterations": 7, "reference_golden": 1.2e-4, "seconds": 0.02, )"
+                                 R"("from_manifest_pose": false, )"
+                                 R"("initialized": true, "refined": false, "lost": false}]})");
   EXPECT_EQ(read_pose_sequence(tracked).poses.size(), 1u);
   for (const auto& [field, message] : std::vector<std::pair<std::string, std::string>>{
            {R"("golden": "low")", "'golden' must be a number, got the string \"low\""},
            {R"("seconds": -1)", "'seconds' must be a non-negative number, not -1"},
+           {R"("reference_golden": -1e-5)",
+            "'reference_golden' must be a non-negative number, not -1e-05"},
            {R"("iterations": 2.5)", "'iterations' must be a non-negative whole number, not 2.5"},
            {R"("lost": "no")", "'lost' must be true or false, not \"no\""},
            {R"("refined": 1)", "'refined' must be true or false, not 1"}}) {

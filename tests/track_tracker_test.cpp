@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <random>
 #include <utility>
 #include <vector>
 
@@ -213,6 +214,58 @@ TEST(Tracker, ReinitializesWhenTheTrackIsLost) {
   EXPECT_LT(b.golden, 0.25 * lost.golden) << "lost: " << lost.golden << ", first: " << a.golden;
   EXPECT_LT(b.golden, 4 * a.golden + 2e-5);
   EXPECT_THROW(Tracker(model, Eigen::VectorXd::Ones(3), PosePrior::default_prior(), o), Error);
+}
+
+// The suspect and lost tests compare each frame with the median E_gold of the last lost_window
+// frames: every frame's reference is that median (the upper one of an even count) of the frames
+// before it, the window trimmed to its length. The frames' depth carries noise of changing
+// amplitude so that the energies are not in order: the median differs somewhere from the
+// window's first, from the median of the untrimmed history and from that of a window one frame
+// longer (checked, so the test cannot pass vacuously).
+TEST(Tracker, JudgesEachFrameAgainstTheMedianOfItsWindow) {
+  const HandModel model = HandModel::load_default(5);
+  SyntheticSequence seq = short_sequence(model, 7, 11);
+  const double noise_mm[] = {0, 12, 9, 1, 2, 3, 6};
+  std::mt19937_64 rng(5);
+  for (size_t f = 0; f < seq.frames.size(); ++f) {
+    std::normal_distribution<float> n(0.f, float(noise_mm[f] * 1e-3));
+    LoadedFrame& fr = seq.frames[f];
+    for (size_t p = 0; p < fr.depth.depth.size(); ++p)
+      if (fr.mask->label[p] && fr.depth.depth[p] > 0) fr.depth.depth[p] += n(rng);  // not the wall
+  }
+  seq.frames[0].initial_pose = seq.poses_gt[0];
+  TrackerOptions o;
+  o.tile = 64;
+  o.max_iterations = 3;
+  o.refine_factor = 0;  // neither test acts: the track and its energies stay the plain fit's
+  o.lost_factor = 0;
+  o.refine_every = 0;
+  o.lost_window = 3;
+  const TrackingResult r =
+      track_sequence(model, seq.beta_gt, seq.frames, PosePrior::default_prior(), o);
+  ASSERT_EQ(r.frames.size(), 7u);
+  EXPECT_EQ(r.frames[0].reference_golden, 0);
+  auto upper_median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  bool median_not_first = false, trimmed_differs = false, longer_differs = false;
+  for (size_t f = 1; f < r.frames.size(); ++f) {
+    ASSERT_FALSE(r.frames[f].initialized) << f;
+    std::vector<double> before;
+    for (size_t g = 0; g < f; ++g) before.push_back(r.frames[g].golden);
+    auto last = [&](size_t n) {
+      return std::vector<double>(before.end() - std::min(n, before.size()), before.end());
+    };
+    const double m = upper_median(last(3));
+    EXPECT_EQ(r.frames[f].reference_golden, m) << "frame " << f;
+    median_not_first |= m != last(3).front();
+    trimmed_differs |= m != upper_median(before);
+    longer_differs |= m != upper_median(last(4));
+  }
+  EXPECT_TRUE(median_not_first && trimmed_differs && longer_differs)
+      << "the energies do not tell the window's median from its first, from the untrimmed "
+         "median or from a longer window's";
 }
 
 // A cheap initializer for the tests below (one restart, few rounds, no global search).

@@ -129,6 +129,7 @@ TrackedFrame Tracker::step(const LoadedFrame& frame) {
     out = initialized_fit();
   const bool have_reference = !out.initialized && !recent_golden_.empty();
   const double reference = have_reference ? median(recent_golden_) : 0;
+  out.reference_golden = reference;
   // Suspect track: worse than the frames before. A local search from the fitted pose.
   const bool suspect =
       have_reference && options_.refine_factor > 0 &&
@@ -157,6 +158,7 @@ TrackedFrame Tracker::step(const LoadedFrame& frame) {
     const bool refined = out.refined;  // the refinement ran on this frame either way
     if (again.golden + again.prior < out.golden + out.prior) out = std::move(again);
     out.refined = refined;
+    out.reference_golden = reference;
     out.lost = true;
   }
   previous_ = out.pose;

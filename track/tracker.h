@@ -79,6 +79,10 @@ struct TrackedFrame {
   std::string name;
   Pose pose = Pose::Zero();
   double golden = 0, prior = 0;  // energy parts of the kept fit (prior already × λ)
+  // What the suspect and lost tests compared the fit's E_gold against: the median of the last
+  // lost_window kept frames' E_gold (the upper one of an even count). 0 when there was none: the
+  // first frame, and a frame seeded by the initializer, which is never judged.
+  double reference_golden = 0;
   int iterations = 0;
   bool initialized = false;  // seeded by the initializer (first frame, S1/S2 or re-init)
   bool refined = false;      // the suspect-track refinement ran on this frame
