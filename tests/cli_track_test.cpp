@@ -90,7 +90,7 @@ TEST_F(CliTrack, TrackThenEvalMarkers) {
   // frames before it (15 at most; here fewer), 0 for the first.
   std::vector<double> before;
   for (const nlohmann::json& f : poses) {
-    if (before.empty() || f["initialized"].get<bool>()) {
+    if (before.empty() || (f["initialized"].get<bool>() && !f["lost"].get<bool>())) {
       EXPECT_EQ(f["reference_golden"], 0.0) << f["name"];
     } else {
       std::vector<double> sorted = before;

@@ -203,6 +203,7 @@ TEST(Tracker, ReinitializesWhenTheTrackIsLost) {
     }
   const TrackedFrame b = tracker.step(moved);
   EXPECT_TRUE(b.lost);
+  EXPECT_EQ(b.reference_golden, a.golden);  // the window holds one frame; kept after the re-init
   // Against the same two frames tracked without the re-initialization (lost_factor 0): the
   // frame-to-frame fit from the last pose stays lost, the re-initialized one finds the hand.
   TrackerOptions never = o;

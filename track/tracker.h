@@ -80,8 +80,9 @@ struct TrackedFrame {
   Pose pose = Pose::Zero();
   double golden = 0, prior = 0;  // energy parts of the kept fit (prior already × λ)
   // What the suspect and lost tests compared the fit's E_gold against: the median of the last
-  // lost_window kept frames' E_gold (the upper one of an even count). 0 when there was none: the
-  // first frame, and a frame seeded by the initializer, which is never judged.
+  // lost_window kept frames' E_gold (the upper one of an even count). 0 when the frame was not
+  // judged: the first, and one seeded by the initializer before the tests (no temporal
+  // coherence). A lost frame that the initializer re-seeded keeps the reference it failed.
   double reference_golden = 0;
   int iterations = 0;
   bool initialized = false;  // seeded by the initializer (first frame, S1/S2 or re-init)
