@@ -231,7 +231,7 @@ void add_calibrate_command(CLI::App& app) {
   add_fit_options(c, a->fit);
   c->footer(
       "The defaults run the whole pipeline (docs/calibrate.md, \"The fitting pipeline\"; about "
-      "90 s for 8 frames at 320x240 on two cores, most of it the initializer). The paper's "
+      "70 s for 8 frames at 320x240 on two cores, most of it the initializer). The paper's "
       "single LM run alone, in about a second: --step-scales 1 --no-reinit --polish-rounds 0 "
       "(and --init-restarts 1 for frames without poses).");
   c->add_option("--prior", a->prior, "pose prior JSON from `glove prior fit` (default: built in)")

@@ -274,8 +274,9 @@ void add_track_command(CLI::App& app) {
       ->check(kFiniteNumber)
       ->check(kNonNegativeNumber)
       ->capture_default_str();
-  c->add_option("--refine-every", a->tracker.refine_every,
-                "digit search + LM from the tracked pose every n-th frame (0: never)")
+  c->add_option(
+       "--refine-every", a->tracker.refine_every,
+       "digit search + LM from the tracked pose on the n-th frame since the last (0: never)")
       ->check(CLI::Range(0, 1000000))
       ->capture_default_str();
   c->add_option("--refine-factor", a->tracker.refine_factor,

@@ -1,7 +1,8 @@
 #pragma once
 // The personalized model file `glove calibrate` writes (DIR/personalized.json) and `glove track`
-// reads: {"K": 5, "beta": [K numbers], "handedness": "right"|"left", ...}. Further keys (the
-// calibration's poses, energies, summary) are kept by the writer and ignored by the reader.
+// reads: {"K": 5, "beta": [K numbers], "handedness": "right"|"left", ...}. The fit's record
+// (frames, poses, energies, summary), which calibrate writes beside them, is allowed and not read;
+// any other key is refused as a typo.
 #include <string>
 
 #include <Eigen/Core>
