@@ -1,10 +1,13 @@
 // glove track: pose tracking of a depth sequence with a template or personalized model
 // (issue 5, §1; track/tracker.h, docs/track.md).
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -34,6 +37,7 @@ std::string summary_table(const nlohmann::ordered_json& summary) {
   };
   std::string h = "<table><tbody>\n";
   for (const auto& [key, value] : summary.items()) {
+    if (key == "warnings") continue;  // the page shows them in its warning box
     std::string v;
     if (value.is_number_float()) {
       v = number(value);
@@ -46,6 +50,36 @@ std::string summary_table(const nlohmann::ordered_json& summary) {
     h += "<tr><td class=\"l\">" + html_escape(key) + "</td><td>" + html_escape(v) + "</td></tr>\n";
   }
   return h + "</tbody></table>\n";
+}
+
+// Below this IoU of two consecutive frames' hand masks the hand moved more than a frame-to-frame
+// fit follows (docs/track.md, "Frames that are not a sequence"); when most of the pairs tracked
+// from their predecessor are below it, the run warns.
+constexpr double kSequenceMaskIou = 0.5;
+
+// The warning for frames that do not look like a sequence, or "": pairs (i, i + 1) with frame
+// i + 1 started from frame i's fit, most of them overlapping less than kSequenceMaskIou.
+std::string not_a_sequence_warning(const FrameSet& set, const TrackingInputReport& input,
+                                   bool temporal_coherence) {
+  if (!temporal_coherence) return "";
+  int followed = 0, below = 0;
+  size_t lowest = 0;
+  for (size_t i = 0; i < input.consecutive_mask_iou.size(); ++i) {
+    const double v = input.consecutive_mask_iou[i];
+    if (set.frames[i + 1].initial_pose || !std::isfinite(v)) continue;
+    ++followed;
+    if (v >= kSequenceMaskIou) continue;
+    if (below++ == 0 || v < input.consecutive_mask_iou[lowest]) lowest = i;
+  }
+  if (followed == 0 || 2 * below <= followed) return "";
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "%.2f", input.consecutive_mask_iou[lowest]);
+  return std::to_string(below) + " of the " + std::to_string(followed) +
+         " frames tracked from the previous frame's pose share less than half of their hand "
+         "pixels with it (mask IoU; lowest " +
+         buf + ", " + set.frames[lowest].name + " to " + set.frames[lowest + 1].name +
+         "): the frames do not look like a sequence, and each starts far from its hand. "
+         "Unrelated frames are tracked better with --independent (docs/track.md).";
 }
 
 // One row per frame: energies, LM iterations, how it was started, time.
@@ -144,10 +178,19 @@ void run_track(const TrackArgs& a) {
                             : "temporal coherence" + but_later;
   // Every frame is prepared once before the first is tracked, so a frame without a usable hand
   // fails the run at once, not minutes in; a manifest pose must touch its frame's hand.
-  check_tracking_inputs(model, beta, set.frames, o, set.source);
+  const TrackingInputReport input = check_tracking_inputs(model, beta, set.frames, o, set.source);
   std::fprintf(stderr, "tracking %zu frames of %s with %s (K = %d), %s\n", set.frames.size(),
                set.source.c_str(), a.model == "template" ? "the template" : a.model.c_str(), K,
                mode.c_str());
+  std::vector<std::string> warnings;
+  if (std::string w = not_a_sequence_warning(set, input, o.temporal_coherence); !w.empty()) {
+    std::fprintf(stderr, "track: warning: %s\n", w.c_str());
+    warnings.push_back(std::move(w));
+  }
+  std::vector<double> overlaps;  // the finite ones, for the summary
+  for (const double v : input.consecutive_mask_iou)
+    if (std::isfinite(v)) overlaps.push_back(v);
+  std::sort(overlaps.begin(), overlaps.end());
   // Only the overlays' frames keep their tiles (each a --tile² of floats and labels).
   const std::vector<int> overlaid =
       evenly_spaced_frames(static_cast<int>(set.frames.size()), kOverlays);
@@ -195,6 +238,13 @@ void run_track(const TrackArgs& a) {
       {"prior", a.prior.empty() ? std::string("built-in") : a.prior},
       {"mode", mode},
       {"later_frames_from_manifest_pose", from_manifest},
+      // The hand masks' IoU from one frame to the next (null for one frame).
+      {"consecutive_mask_iou_min",
+       overlaps.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(overlaps.front())},
+      {"consecutive_mask_iou_median", overlaps.empty()
+                                          ? nlohmann::ordered_json()
+                                          : nlohmann::ordered_json(overlaps[overlaps.size() / 2])},
+      {"warnings", warnings},
       {"tile", o.tile},
       {"frames", r.frames.size()},
       {"reinitializations", r.reinitializations},
@@ -212,7 +262,8 @@ void run_track(const TrackArgs& a) {
   std::string body = "<h1>Tracking of " + html_escape(set.source) + "</h1>\n<p class=\"sub\">" +
                      std::to_string(r.frames.size()) + " frames, " +
                      html_escape(a.model == "template" ? "template" : a.model) + ", " +
-                     html_escape(mode) + "</p>\n" + summary_table(summary) +
+                     html_escape(mode) + "</p>\n" + warnings_html(warnings) +
+                     summary_table(summary) +
                      "<h2>Energy</h2>\n<figure><img src=\"energy.png\" alt=\"energy\">"
                      "<figcaption>Golden energy (eq. 4) of each frame's kept fit, in m² per "
                      "tile pixel (log scale): a frame far above its neighbours is one the "

@@ -95,6 +95,14 @@ void card(std::ostringstream& h, const std::string& key, const std::string& valu
 
 }  // namespace
 
+std::string warnings_html(const std::vector<std::string>& warnings) {
+  if (warnings.empty()) return "";
+  std::string h = std::string("<div class=\"warnings\"><strong class=\"warn\">Warning") +
+                  (warnings.size() == 1 ? "" : "s") + "</strong>\n<ul>\n";
+  for (const std::string& w : warnings) h += "<li>" + html_escape(w) + "</li>\n";
+  return h + "</ul></div>\n";
+}
+
 std::string html_escape(const std::string& s) {
   std::string out;
   out.reserve(s.size());
@@ -218,12 +226,7 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
               : "")
     << ", truncation \u221a\u03c4 = " << num(in.truncation * 1000, 3) << " mm"
     << (in.beta_gt ? ", ground truth known" : "") << "</p>\n";
-  if (!in.warnings.empty()) {
-    h << "<div class=\"warnings\"><strong class=\"warn\">Warning"
-      << (in.warnings.size() == 1 ? "" : "s") << "</strong>\n<ul>\n";
-    for (const std::string& w : in.warnings) h << "<li>" << html_escape(w) << "</li>\n";
-    h << "</ul></div>\n";
-  }
+  h << warnings_html(in.warnings);
 
   // Rule 5 of docs/calibrate.md, the usual end of a fit: the undamped step stopped lowering E.
   // Not a failure, so not coloured as one.

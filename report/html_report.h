@@ -68,5 +68,7 @@ std::string html_document(const std::string& title, const std::string& body);
 
 // HTML-escapes &, <, >, " and '.
 std::string html_escape(const std::string& s);
+// The report's warning box (the page's .warnings style), "" for none.
+std::string warnings_html(const std::vector<std::string>& warnings);
 
 }  // namespace glove

@@ -101,6 +101,12 @@ TEST_F(CliTrack, TrackThenEvalMarkers) {
   }
   EXPECT_TRUE(fs::exists(path("trk/report.html")));
   const nlohmann::json sum = nlohmann::json::parse(slurp(path("trk/summary.json")));
+  // A sequence: each frame shares most of its hand with the one before, and no warning.
+  EXPECT_GT(sum["consecutive_mask_iou_min"].get<double>(), 0.5);
+  EXPECT_LE(sum["consecutive_mask_iou_min"].get<double>(),
+            sum["consecutive_mask_iou_median"].get<double>());
+  EXPECT_TRUE(sum["warnings"].empty());
+  EXPECT_EQ(t.err.find("warning"), std::string::npos) << t.err;
   // The rate is the frames over the tracking's time, which the run's wall time bounds.
   const double seconds = sum["seconds"].get<double>();
   EXPECT_GT(seconds, 0);
@@ -482,6 +488,79 @@ TEST_F(CliTrack, SaysWhichFramesStartFromTheManifest) {
   const nlohmann::json man = nlohmann::json::parse(slurp(path("man/summary.json")));
   EXPECT_EQ(man["mode"], "every frame from its manifest pose (no temporal coherence)");
   EXPECT_FALSE(man["temporal_coherence"].get<bool>());
+}
+
+// Frames that do not follow one another (the hand jumps past its own width between them) are
+// tracked with a warning that says so, on stderr, in summary.json and in the report; the same
+// frames each from a manifest pose are not tracked frame to frame and get none.
+TEST_F(CliTrack, WarnsWhenTheFramesDoNotLookLikeASequence) {
+  const Intrinsics K = read_intrinsics_json(path("seq/intrinsics.json"));
+  nlohmann::json frames = nlohmann::json::array(), posed = nlohmann::json::array();
+  for (int i = 0; i < 4; ++i) {
+    // Frames 1-4 of the sequence, the second and fourth moved right past the hand's width.
+    const std::string n = std::to_string(i + 1);
+    LoadedFrame f;
+    f.camera = K;
+    f.depth = read_depth_png(path("seq/" + n + "/depth.png"), K);
+    f.mask = read_mask_png(path("seq/" + n + "/mask.png"), K.width, K.height);
+    Pose pose = poses_gt_[i];
+    if (i % 2) {
+      const auto [first, last] = testing_support::mask_columns(*f.mask);
+      std::vector<float> z;
+      for (size_t p = 0; p < f.mask->label.size(); ++p)
+        if (f.mask->label[p]) z.push_back(f.depth.depth[p]);
+      const int shift = last - first + 5;
+      ASSERT_LT(last + shift, K.width - 5) << "the moved hand must stay in the image";
+      testing_support::shift_frame_right(f, shift, 1.0f);
+      std::nth_element(z.begin(), z.begin() + z.size() / 2, z.end());
+      pose[0] += shift * z[z.size() / 2] / K.fx;  // global_tx: the same shift at the hand's depth
+    }
+    const std::string d = path("jump_" + n + ".png"), m = path("jump_mask_" + n + ".png"),
+                      q = path("jump_pose_" + n + ".json");
+    write_depth_png_mm(d, f.depth);
+    write_mask_png(m, *f.mask);
+    write_pose_json(q, pose);
+    frames.push_back({{"depth", d}, {"mask", m}});
+    posed.push_back({{"depth", d}, {"mask", m}, {"pose", q}});
+  }
+  frames[0]["pose"] = posed[0]["pose"];  // no initializer: the first frame has its pose
+  // Frame 1, frame 2, frame 2 moved: one pair of two below half, which is not most of them.
+  const nlohmann::json half = {
+      frames[0], {{"depth", path("seq/2/depth.png")}, {"mask", path("seq/2/mask.png")}}, frames[1]};
+  const auto manifest = [&](const std::string& name, const nlohmann::json& fr) {
+    std::ofstream(path(name)) << nlohmann::json{
+        {"intrinsics", path("seq/intrinsics.json")},
+        {"frames", fr}}.dump();
+    return path(name);
+  };
+  const std::string args = "' --tile 32 --max-iterations 1 --refine-every 0 --lost-factor 0 ";
+  const RunResult t = run("track --frames '" + manifest("jump.json", frames) + args + "--out '" +
+                          path("jump") + "'");
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  EXPECT_NE(t.err.find("track: warning: 3 of the 3 frames tracked from the previous frame's pose "
+                       "share less than half of their hand pixels with it (mask IoU; lowest 0.00"),
+            std::string::npos)
+      << t.err;
+  const nlohmann::json sum = nlohmann::json::parse(slurp(path("jump/summary.json")));
+  EXPECT_EQ(sum["consecutive_mask_iou_min"], 0.0);
+  EXPECT_EQ(sum["consecutive_mask_iou_median"], 0.0);
+  ASSERT_EQ(sum["warnings"].size(), 1u);
+  EXPECT_NE(sum["warnings"][0].get<std::string>().find("--independent"), std::string::npos);
+  EXPECT_NE(slurp(path("jump/report.html")).find("<div class=\"warnings\">"), std::string::npos);
+  const RunResult h =
+      run("track --frames '" + manifest("half.json", half) + args + "--out '" + path("half") + "'");
+  ASSERT_EQ(h.exit_code, 0) << h.err;
+  EXPECT_EQ(h.err.find("warning"), std::string::npos) << h.err;
+  EXPECT_EQ(nlohmann::json::parse(slurp(path("half/summary.json")))["consecutive_mask_iou_min"],
+            0.0);
+  // Each frame from its own pose: none follows another, so nothing to warn about.
+  const RunResult p = run("track --frames '" + manifest("posed.json", posed) + args + "--out '" +
+                          path("posed") + "'");
+  ASSERT_EQ(p.exit_code, 0) << p.err;
+  EXPECT_EQ(p.err.find("warning"), std::string::npos) << p.err;
+  const nlohmann::json posed_sum = nlohmann::json::parse(slurp(path("posed/summary.json")));
+  EXPECT_TRUE(posed_sum["warnings"].empty());
+  EXPECT_EQ(posed_sum["consecutive_mask_iou_min"], 0.0);
 }
 
 // `glove eval tracking` at its smallest: the personalization may use every frame of the track

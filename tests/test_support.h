@@ -3,14 +3,17 @@
 // glove::Error about the right subject with the right words.
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "common/error.h"
+#include "io/frame_manifest.h"
 
 namespace glove::testing_support {
 
@@ -37,6 +40,29 @@ class TempDirTest : public ::testing::Test {
  private:
   std::string prefix_;
 };
+
+// The first and last column that hold a non-zero label ({width, -1} for an empty image).
+inline std::pair<int, int> mask_columns(const LabelImage& m) {
+  int first = m.width, last = -1;
+  for (size_t p = 0; p < m.label.size(); ++p)
+    if (m.label[p]) {
+      first = std::min(first, int(p % m.width));
+      last = std::max(last, int(p % m.width));
+    }
+  return {first, last};
+}
+
+// The frame's depth and mask moved `shift` pixels to the right; the columns it frees show the
+// wall at `wall_m` and no hand.
+inline void shift_frame_right(LoadedFrame& f, int shift, float wall_m) {
+  const int W = f.depth.width, H = f.depth.height;
+  for (int v = 0; v < H; ++v)
+    for (int u = W - 1; u >= 0; --u) {
+      const int s = u - shift;
+      f.depth.at(u, v) = s >= 0 ? f.depth.at(s, v) : wall_m;
+      f.mask->label[size_t(v) * W + u] = s >= 0 ? f.mask->label[size_t(v) * W + s] : 0;
+    }
+}
 
 // The real frames of ../shared/data/hadjust-user1 (third-party data, never in the repository).
 inline const std::string kHadjustDir = GLOVE_SOURCE_DIR "/../shared/data/hadjust-user1";

@@ -194,13 +194,7 @@ TEST(Tracker, ReinitializesWhenTheTrackIsLost) {
   EXPECT_FALSE(a.lost);
   // The same frame shifted 12 cm sideways in the image: far outside the last pose's reach.
   LoadedFrame moved = seq.frames[0];
-  const int W = moved.depth.width, H = moved.depth.height, shift = 70;
-  for (int v = 0; v < H; ++v)
-    for (int u = W - 1; u >= 0; --u) {
-      const int s = u - shift;
-      moved.depth.at(u, v) = s >= 0 ? moved.depth.at(s, v) : 1.0f;
-      moved.mask->label[size_t(v) * W + u] = s >= 0 ? moved.mask->label[size_t(v) * W + s] : 0;
-    }
+  testing_support::shift_frame_right(moved, 70, 1.0f);
   const TrackedFrame b = tracker.step(moved);
   EXPECT_TRUE(b.lost);
   EXPECT_EQ(b.reference_golden, a.golden);  // the window holds one frame; kept after the re-init
@@ -267,6 +261,39 @@ TEST(Tracker, JudgesEachFrameAgainstTheMedianOfItsWindow) {
   EXPECT_TRUE(median_not_first && trimmed_differs && longer_differs)
       << "the energies do not tell the window's median from its first, from the untrimmed "
          "median or from a longer window's";
+}
+
+// Before tracking, check_tracking_inputs reports how much of the hand consecutive frames share:
+// most of it along a sequence, all of it for a repeated frame, none for a frame moved past the
+// hand's width, and NaN for frames of another size.
+TEST(Tracker, InputCheckReportsHowMuchOfTheHandConsecutiveFramesShare) {
+  const HandModel model = HandModel::load_default(5);
+  const SyntheticSequence seq = short_sequence(model, 2, 12);
+  LoadedFrame moved = seq.frames[1];
+  const auto [first, last] = testing_support::mask_columns(*moved.mask);
+  const int shift = last - first + 5;
+  ASSERT_LT(last + shift, moved.depth.width - 5) << "the moved hand must stay in the image";
+  testing_support::shift_frame_right(moved, shift, 1.0f);
+  SyntheticSequenceOptions small_o;
+  small_o.frames = 1;
+  small_o.seed = 12;
+  small_o.sensor = {160, 120, 143.63, 143.63, 79.5, 59.5, 0.001, Handedness::kRight};
+  const LoadedFrame small =
+      make_synthetic_sequence(model, PosePrior::default_prior(), small_o).frames[0];
+  const std::vector<LoadedFrame> frames = {seq.frames[0], seq.frames[1], seq.frames[1], moved,
+                                           small};
+  TrackerOptions o;
+  o.tile = 32;
+  const TrackingInputReport r =
+      check_tracking_inputs(model, seq.beta_gt, frames, o, "a test's frames");
+  ASSERT_EQ(r.consecutive_mask_iou.size(), 4u);
+  EXPECT_GT(r.consecutive_mask_iou[0], 0.5);
+  EXPECT_LT(r.consecutive_mask_iou[0], 1.0);
+  EXPECT_EQ(r.consecutive_mask_iou[1], 1.0);
+  EXPECT_EQ(r.consecutive_mask_iou[2], 0.0);
+  EXPECT_TRUE(std::isnan(r.consecutive_mask_iou[3]));
+  EXPECT_TRUE(check_tracking_inputs(model, seq.beta_gt, std::span(frames.data(), 1), o, "one")
+                  .consecutive_mask_iou.empty());
 }
 
 // A cheap initializer for the tests below (one restart, few rounds, no global search).

@@ -169,15 +169,26 @@ TrackedFrame Tracker::step(const LoadedFrame& frame) {
   return out;
 }
 
-void check_tracking_inputs(const HandModel& model, const Eigen::VectorXd& beta,
-                           std::span<const LoadedFrame> frames, const TrackerOptions& options,
-                           const std::string& source) {
-  for (const LoadedFrame& f : frames) {
+TrackingInputReport check_tracking_inputs(const HandModel& model, const Eigen::VectorXd& beta,
+                                          std::span<const LoadedFrame> frames,
+                                          const TrackerOptions& options,
+                                          const std::string& source) {
+  TrackingInputReport report;
+  LabelImage previous;  // one mask held at a time, not the sequence's
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const LoadedFrame& f = frames[i];
+    PreparedImage image = prepare_image(f, options.preparation);
+    if (i > 0)  // frames of other sizes are not compared (per-frame intrinsics)
+      report.consecutive_mask_iou.push_back(previous.width == image.mask.width &&
+                                                    previous.height == image.mask.height
+                                                ? mask_iou(previous, image.mask)
+                                                : std::numeric_limits<double>::quiet_NaN());
     const CalibrationFrame tile =
-        prepare_calibration_frame(f, prepare_image(f, options.preparation),
-                                  f.initial_pose.value_or(rest_pose()), options.tile);
+        prepare_calibration_frame(f, image, f.initial_pose.value_or(rest_pose()), options.tile);
     if (f.initial_pose) check_pose_sees_hand(f, tile, model, beta, *f.initial_pose, source);
+    previous = std::move(image.mask);
   }
+  return report;
 }
 
 TrackingResult track_sequence(const HandModel& model, const Eigen::VectorXd& beta,

@@ -136,10 +136,19 @@ class Tracker {
 // What track_sequence would fail on minutes in, found before the first frame: prepares every
 // frame as the tracker does (mask or segmentation, crop; throws glove::Error naming the frame
 // without a usable hand) and checks that every given pose sees its frame's hand
-// (check_pose_sees_hand; `source` names the manifest of inline poses).
-void check_tracking_inputs(const HandModel& model, const Eigen::VectorXd& beta,
-                           std::span<const LoadedFrame> frames, const TrackerOptions& options,
-                           const std::string& source);
+// (check_pose_sees_hand; `source` names the manifest of inline poses). Returns what it saw that
+// is not an error.
+struct TrackingInputReport {
+  // Entry i: the IoU of the hand masks (given or segmented) of frames i and i + 1, NaN where the
+  // two differ in size. Frame-to-frame tracking assumes the hand moved little: a sequence at a
+  // sensor's rate shares most of its hand pixels from one frame to the next (`glove
+  // synth-sequence`: 0.86-0.98), unrelated frames do not (hadjust-user1's eight calibration
+  // poses: 0.27-0.67). docs/track.md, "Frames that are not a sequence".
+  std::vector<double> consecutive_mask_iou;
+};
+TrackingInputReport check_tracking_inputs(const HandModel& model, const Eigen::VectorXd& beta,
+                                          std::span<const LoadedFrame> frames,
+                                          const TrackerOptions& options, const std::string& source);
 
 // Tracks a sequence with one Tracker. progress (optional) is called after every frame, with its
 // tile whatever options.keep_tiles says. Throws glove::Error for no frames, and as
