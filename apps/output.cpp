@@ -200,9 +200,11 @@ FrameSet load_frames_with_warnings(const std::string& path, const char* command)
 }
 
 std::vector<std::string> warn_about_frames(const FrameSet& set, const char* command) {
-  std::vector<std::string> warnings = check_frames(set.frames);
-  for (const std::string& w : warnings)
+  std::vector<std::string> warnings = set.notices;
+  for (std::string& w : check_frames(set.frames)) {
     std::fprintf(stderr, "%s: warning: %s\n", command, w.c_str());
+    warnings.push_back(std::move(w));
+  }
   return warnings;
 }
 

@@ -41,7 +41,8 @@ std::vector<std::string> frame_set_files(const FrameSet& set);
 FrameSet load_frames_with_warnings(const std::string& path, const char* command);
 // What the frames alone show (check_frames, calibrate/fit_checks.h: a mask over pixels without
 // depth, an inverted one), printed as "<command>: warning: ..." before the work; returned for
-// the report and metrics.json.
+// the report and metrics.json after the loader's notices (a copied frame), which
+// load_frames_with_warnings has printed already.
 std::vector<std::string> warn_about_frames(const FrameSet& set, const char* command);
 // The overlay files (`overlay_<f>.png`) write_report draws for a fit of `frames` frames: those of
 // the frames it picks (evenly_spaced_frames, CalibrationReportInputs::max_overlays).

@@ -45,41 +45,16 @@ std::string summary_table(const nlohmann::ordered_json& summary) {
       for (const auto& x : value)
         v += (v.empty() ? "" : ", ") + (x.is_number() ? number(x) : x.dump());
     } else {
-      v = value.is_string() ? value.get<std::string>() : value.dump();
+      v = value.is_string() ? value.get<std::string>() : value.is_null() ? "—" : value.dump();
     }
     h += "<tr><td class=\"l\">" + html_escape(key) + "</td><td>" + html_escape(v) + "</td></tr>\n";
   }
   return h + "</tbody></table>\n";
 }
 
-// Below this IoU of two consecutive frames' hand masks the hand moved more than a frame-to-frame
-// fit follows (docs/track.md, "Frames that are not a sequence"); when most of the pairs tracked
-// from their predecessor are below it, the run warns.
-constexpr double kSequenceMaskIou = 0.5;
-
-// The warning for frames that do not look like a sequence, or "": pairs (i, i + 1) with frame
-// i + 1 started from frame i's fit, most of them overlapping less than kSequenceMaskIou.
-std::string not_a_sequence_warning(const FrameSet& set, const TrackingInputReport& input,
-                                   bool temporal_coherence) {
-  if (!temporal_coherence) return "";
-  int followed = 0, below = 0;
-  size_t lowest = 0;
-  for (size_t i = 0; i < input.consecutive_mask_iou.size(); ++i) {
-    const double v = input.consecutive_mask_iou[i];
-    if (set.frames[i + 1].initial_pose || !std::isfinite(v)) continue;
-    ++followed;
-    if (v >= kSequenceMaskIou) continue;
-    if (below++ == 0 || v < input.consecutive_mask_iou[lowest]) lowest = i;
-  }
-  if (followed == 0 || 2 * below <= followed) return "";
-  char buf[96];
-  std::snprintf(buf, sizeof buf, "%.2f", input.consecutive_mask_iou[lowest]);
-  return std::to_string(below) + " of the " + std::to_string(followed) +
-         " frames tracked from the previous frame's pose share less than half of their hand "
-         "pixels with it (mask IoU; lowest " +
-         buf + ", " + set.frames[lowest].name + " to " + set.frames[lowest + 1].name +
-         "): the frames do not look like a sequence, and each starts far from its hand. "
-         "Unrelated frames are tracked better with --independent (docs/track.md).";
+// JSON has no NaN: null for "none".
+nlohmann::ordered_json finite_or_null(double v) {
+  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json();
 }
 
 // One row per frame: energies, LM iterations, how it was started, time.
@@ -87,7 +62,8 @@ std::string frame_table(const TrackingResult& r, const FrameSet& set) {
   std::string h =
       "<table><thead><tr><th class=\"l\">frame</th><th>E<sub>gold</sub> [m²]</th>"
       "<th>λ E<sub>prior</sub></th><th>iterations</th><th class=\"l\">start</th>"
-      "<th class=\"l\">events</th><th>seconds</th></tr></thead><tbody>\n";
+      "<th>judged against</th><th class=\"l\">events</th><th>seconds</th></tr></thead>"
+      "<tbody>\n";
   char buf[160];
   for (size_t i = 0; i < r.frames.size(); ++i) {
     const TrackedFrame& f = r.frames[i];
@@ -101,16 +77,22 @@ std::string frame_table(const TrackingResult& r, const FrameSet& set) {
     std::snprintf(buf, sizeof buf, "<td>%.4g</td><td>%.3g</td><td>%d</td>", f.golden, f.prior,
                   f.iterations);
     h += "<tr><td class=\"l\">" + html_escape(f.name) + "</td>" + buf + "<td class=\"l\">" + start +
-         "</td><td class=\"l\">" + events + "</td>";
+         "</td>";
+    if (f.reference_golden > 0)
+      std::snprintf(buf, sizeof buf, "<td>%.4g</td>", f.reference_golden);
+    else
+      std::snprintf(buf, sizeof buf, "<td>—</td>");
+    h += buf + std::string("<td class=\"l\">") + events + "</td>";
     std::snprintf(buf, sizeof buf, "<td>%.3f</td></tr>\n", f.seconds);
     h += buf;
   }
   return h +
          "</tbody></table>\n<p class=\"sub\">Start: where the frame's LM began (its pose "
          "in the manifest, the initializer, or the previous frame's fit). Refined: the "
-         "digit-search refinement ran (every --refine-every frames, and when E_gold passed "
-         "--refine-factor times the median of the last frames); lost: E_gold still passed "
-         "--lost-factor times that median, and the initializer re-seeded the frame.</p>\n";
+         "digit-search refinement ran (on the --refine-every-th frame since the last one, and "
+         "when E_gold passed --refine-factor times the median of the last frames, the "
+         "\u201cjudged against\u201d column); lost: E_gold still passed --lost-factor times "
+         "that median, and the initializer re-seeded the frame.</p>\n";
 }
 
 // Frames of the sequence drawn as overlays in the report.
@@ -134,7 +116,7 @@ void run_track(const TrackArgs& a) {
                    {"poses.json", "summary.json", "energy.png", "report.html"});
   const PosePrior prior = a.prior.empty() ? PosePrior::default_prior() : read_prior_json(a.prior);
   const FrameSet set = load_frames_with_warnings(a.frames, "track");
-  (void)warn_about_frames(set, "track");
+  std::vector<std::string> warnings = warn_about_frames(set, "track");
   // Now that the frames are known: none of their files, nor the model, is an output.
   std::vector<std::string> inputs = frame_set_files(set);
   inputs.push_back(a.model == "template" ? "" : a.model);
@@ -182,15 +164,10 @@ void run_track(const TrackArgs& a) {
   std::fprintf(stderr, "tracking %zu frames of %s with %s (K = %d), %s\n", set.frames.size(),
                set.source.c_str(), a.model == "template" ? "the template" : a.model.c_str(), K,
                mode.c_str());
-  std::vector<std::string> warnings;
-  if (std::string w = not_a_sequence_warning(set, input, o.temporal_coherence); !w.empty()) {
+  if (std::string w = not_a_sequence_warning(set.frames, input, o.temporal_coherence); !w.empty()) {
     std::fprintf(stderr, "track: warning: %s\n", w.c_str());
     warnings.push_back(std::move(w));
   }
-  std::vector<double> overlaps;  // the finite ones, for the summary
-  for (const double v : input.consecutive_mask_iou)
-    if (std::isfinite(v)) overlaps.push_back(v);
-  std::sort(overlaps.begin(), overlaps.end());
   // Only the overlays' frames keep their tiles (each a --tile² of floats and labels).
   const std::vector<int> overlaid =
       evenly_spaced_frames(static_cast<int>(set.frames.size()), kOverlays);
@@ -238,12 +215,10 @@ void run_track(const TrackArgs& a) {
       {"prior", a.prior.empty() ? std::string("built-in") : a.prior},
       {"mode", mode},
       {"later_frames_from_manifest_pose", from_manifest},
-      // The hand masks' IoU from one frame to the next (null for one frame).
-      {"consecutive_mask_iou_min",
-       overlaps.empty() ? nlohmann::ordered_json() : nlohmann::ordered_json(overlaps.front())},
-      {"consecutive_mask_iou_median", overlaps.empty()
-                                          ? nlohmann::ordered_json()
-                                          : nlohmann::ordered_json(overlaps[overlaps.size() / 2])},
+      // The hand masks' IoU from one frame to the next, over every pair of one size (null for
+      // none); the warning counts only the pairs tracked frame to frame.
+      {"consecutive_mask_iou_min", finite_or_null(input.min_iou())},
+      {"consecutive_mask_iou_median", finite_or_null(input.median_iou())},
       {"warnings", warnings},
       {"tile", o.tile},
       {"frames", r.frames.size()},

@@ -553,6 +553,18 @@ TEST_F(CliTrack, WarnsWhenTheFramesDoNotLookLikeASequence) {
   EXPECT_EQ(h.err.find("warning"), std::string::npos) << h.err;
   EXPECT_EQ(nlohmann::json::parse(slurp(path("half/summary.json")))["consecutive_mask_iou_min"],
             0.0);
+  // The frame checks' warnings (here a frame given twice) join the list and the report's box.
+  fs::copy_file(path("jump_1.png"), path("copy_1.png"));
+  fs::copy_file(path("jump_mask_1.png"), path("copy_mask_1.png"));
+  const nlohmann::json copy = {{"depth", path("copy_1.png")}, {"mask", path("copy_mask_1.png")}};
+  const RunResult c = run("track --frames '" + manifest("copied.json", {frames[0], copy}) + args +
+                          "--out '" + path("copied") + "'");
+  ASSERT_EQ(c.exit_code, 0) << c.err;
+  const nlohmann::json copied = nlohmann::json::parse(slurp(path("copied/summary.json")));
+  ASSERT_EQ(copied["warnings"].size(), 1u) << copied.dump();
+  EXPECT_NE(copied["warnings"][0].get<std::string>().find("a copied frame?"), std::string::npos);
+  EXPECT_EQ(copied["consecutive_mask_iou_min"], 1.0);
+  EXPECT_NE(slurp(path("copied/report.html")).find("a copied frame?"), std::string::npos);
   // Each frame from its own pose: none follows another, so nothing to warn about.
   const RunResult p = run("track --frames '" + manifest("posed.json", posed) + args + "--out '" +
                           path("posed") + "'");

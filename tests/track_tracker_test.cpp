@@ -296,6 +296,95 @@ TEST(Tracker, InputCheckReportsHowMuchOfTheHandConsecutiveFramesShare) {
                   .consecutive_mask_iou.empty());
 }
 
+// The not-a-sequence rule on made-up overlaps: it counts the pairs tracked frame to frame (not
+// into a frame with a manifest pose, not of two sizes, not without temporal coherence), warns
+// when more than half of them are below kSequenceMaskIou, and names the lowest.
+TEST(Tracker, NotASequenceWarningCountsThePairsTrackedFrameToFrame) {
+  std::vector<LoadedFrame> frames(5);
+  for (size_t i = 0; i < frames.size(); ++i) frames[i].name = std::string(1, char('a' + i));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  auto warning = [&](std::vector<double> iou, bool temporal = true) {
+    TrackingInputReport r;
+    r.consecutive_mask_iou = std::move(iou);
+    return not_a_sequence_warning(frames, r, temporal);
+  };
+  EXPECT_EQ(warning({0.9, 0.3, 0.2, 0.8}), "");  // 2 of 4: half is not most
+  const std::string w = warning({0.9, 0.3, 0.1, 0.2});
+  EXPECT_EQ(w.rfind("3 of the 4 frames tracked from the previous frame's pose share less than "
+                    "half of their hand pixels with it (mask IoU; lowest 0.10, c to d)",
+                    0),
+            0u)
+      << w;
+  EXPECT_NE(w.find("--independent"), std::string::npos);
+  EXPECT_EQ(warning({0.9, 0.3, 0.1, 0.2}, false), "");  // --independent: nothing follows
+  EXPECT_EQ(warning({0.9, 0.5, 0.5, 0.1}), "");         // 0.5 is not below
+  // A pair of two sizes is not compared: 2 of 3, the lowest after it.
+  EXPECT_EQ(warning({0.3, nan, 0.05, 0.7}).rfind("2 of the 3 frames", 0), 0u);
+  EXPECT_NE(warning({0.3, nan, 0.05, 0.7}).find("lowest 0.05, c to d"), std::string::npos);
+  // Frames c and d start from their manifest poses: the pairs into them do not count.
+  frames[2].initial_pose = frames[3].initial_pose = rest_pose();
+  EXPECT_EQ(warning({0.1, 0.2, 0.3, 0.9}), "");  // 1 of 2
+  frames[2].initial_pose.reset();
+  EXPECT_NE(warning({0.1, 0.2, 0.3, 0.9}).find("2 of the 3 frames"), std::string::npos);
+  // Two frames: one pair, said in the singular.
+  const std::vector<LoadedFrame> two(frames.begin(), frames.begin() + 2);
+  TrackingInputReport one;
+  one.consecutive_mask_iou = {0.2};
+  EXPECT_EQ(not_a_sequence_warning(two, one, true)
+                .rfind("1 of the 1 frame tracked from the previous frame's pose shares less than "
+                       "half of its hand pixels",
+                       0),
+            0u);
+  EXPECT_THROW(not_a_sequence_warning(frames, one, true), Error);  // 1 pair for 5 frames
+  // The summary's figures: over the compared pairs, the upper median of an even count.
+  TrackingInputReport r;
+  r.consecutive_mask_iou = {0.9, 0.3, nan, 0.2, 0.8};
+  EXPECT_EQ(r.min_iou(), 0.2);
+  EXPECT_EQ(r.median_iou(), 0.8);
+  r.consecutive_mask_iou = {nan};
+  EXPECT_TRUE(std::isnan(r.min_iou()) && std::isnan(r.median_iou()));
+}
+
+// The suspect test's decision uses the reported median, not the last frame's energy: with a
+// refinement that cannot move the pose (no digit search, no LM), a frame is refined exactly when
+// its E_gold exceeds refine_factor × reference_golden, on the same noisy frames as above.
+TEST(Tracker, TheSuspectTestComparesWithTheReportedMedian) {
+  const HandModel model = HandModel::load_default(5);
+  SyntheticSequence seq = short_sequence(model, 7, 11);
+  const double noise_mm[] = {0, 12, 9, 1, 2, 3, 6};
+  std::mt19937_64 rng(5);
+  for (size_t f = 0; f < seq.frames.size(); ++f) {
+    std::normal_distribution<float> n(0.f, float(noise_mm[f] * 1e-3));
+    LoadedFrame& fr = seq.frames[f];
+    for (size_t p = 0; p < fr.depth.depth.size(); ++p)
+      if (fr.mask->label[p] && fr.depth.depth[p] > 0) fr.depth.depth[p] += n(rng);
+  }
+  seq.frames[0].initial_pose = seq.poses_gt[0];
+  TrackerOptions o;
+  o.tile = 64;
+  o.max_iterations = 3;
+  o.lost_factor = 0;
+  o.refine_every = 0;
+  o.lost_window = 3;
+  o.lost_floor = 0;
+  o.refine_factor = 1.0;  // refined when worse than the window's median
+  o.refinement.digit_rounds = 0;
+  o.refinement.lm_iterations = 0;
+  const TrackingResult r =
+      track_sequence(model, seq.beta_gt, seq.frames, PosePrior::default_prior(), o);
+  bool median_differs_from_last = false, some_refined = false, some_not = false;
+  for (size_t f = 1; f < r.frames.size(); ++f) {
+    const TrackedFrame& t = r.frames[f];
+    ASSERT_GT(t.reference_golden, 0) << f;
+    EXPECT_EQ(t.refined, t.golden > t.reference_golden) << "frame " << f;
+    median_differs_from_last |=
+        (t.golden > t.reference_golden) != (t.golden > r.frames[f - 1].golden);
+    (t.refined ? some_refined : some_not) = true;
+  }
+  EXPECT_TRUE(median_differs_from_last && some_refined && some_not)
+      << "the energies do not tell the median from the last frame's";
+}
+
 // A cheap initializer for the tests below (one restart, few rounds, no global search).
 PoseInitOptions cheap_init() {
   PoseInitOptions o;

@@ -2,7 +2,10 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <limits>
+#include <string>
 
 #include "calibrate/calibrator.h"
 #include "common/error.h"
@@ -189,6 +192,54 @@ TrackingInputReport check_tracking_inputs(const HandModel& model, const Eigen::V
     previous = std::move(image.mask);
   }
   return report;
+}
+
+namespace {
+std::vector<double> compared(const std::vector<double>& v) {
+  std::vector<double> c;
+  for (const double x : v)
+    if (std::isfinite(x)) c.push_back(x);
+  return c;
+}
+}  // namespace
+
+double TrackingInputReport::min_iou() const {
+  const std::vector<double> c = compared(consecutive_mask_iou);
+  return c.empty() ? std::numeric_limits<double>::quiet_NaN()
+                   : *std::min_element(c.begin(), c.end());
+}
+
+double TrackingInputReport::median_iou() const {
+  const std::vector<double> c = compared(consecutive_mask_iou);
+  return c.empty() ? std::numeric_limits<double>::quiet_NaN() : median(c);
+}
+
+std::string not_a_sequence_warning(std::span<const LoadedFrame> frames,
+                                   const TrackingInputReport& input, bool temporal_coherence) {
+  if (input.consecutive_mask_iou.size() + 1 != frames.size() && !frames.empty())
+    throw Error("not_a_sequence_warning",
+                "the report has " + std::to_string(input.consecutive_mask_iou.size()) +
+                    " pairs for " + std::to_string(frames.size()) + " frames");
+  if (!temporal_coherence) return "";
+  int followed = 0, below = 0;
+  size_t lowest = 0;
+  for (size_t i = 0; i < input.consecutive_mask_iou.size(); ++i) {
+    const double v = input.consecutive_mask_iou[i];
+    if (frames[i + 1].initial_pose || !std::isfinite(v)) continue;
+    ++followed;
+    if (v >= kSequenceMaskIou) continue;
+    if (below++ == 0 || v < input.consecutive_mask_iou[lowest]) lowest = i;
+  }
+  if (followed == 0 || 2 * below <= followed) return "";
+  char iou[32];
+  std::snprintf(iou, sizeof iou, "%.2f", input.consecutive_mask_iou[lowest]);
+  return std::to_string(below) + " of the " + std::to_string(followed) +
+         (followed == 1 ? " frame" : " frames") + " tracked from the previous frame's pose " +
+         (below == 1 ? "shares less than half of its" : "share less than half of their") +
+         " hand pixels with it (mask IoU; lowest " + iou + ", " + frames[lowest].name + " to " +
+         frames[lowest + 1].name +
+         "): the frames do not look like a sequence, and most start far from their hand. "
+         "Unrelated frames are tracked better with --independent (docs/track.md).";
 }
 
 TrackingResult track_sequence(const HandModel& model, const Eigen::VectorXd& beta,

@@ -79,10 +79,12 @@ struct TrackedFrame {
   std::string name;
   Pose pose = Pose::Zero();
   double golden = 0, prior = 0;  // energy parts of the kept fit (prior already × λ)
-  // What the suspect and lost tests compared the fit's E_gold against: the median of the last
-  // lost_window kept frames' E_gold (the upper one of an even count). 0 when the frame was not
-  // judged: the first, and one seeded by the initializer before the tests (no temporal
-  // coherence). A lost frame that the initializer re-seeded keeps the reference it failed.
+  // What the suspect and lost tests compare the fit's E_gold with: the median of the last
+  // lost_window kept frames' E_gold (the upper one of an even count); each test's threshold is
+  // max(lost_floor, its factor × this). Reported also when both tests are off. 0 when there was
+  // none: the first frame, and a frame the initializer seeded before the tests (without temporal
+  // coherence or a manifest pose). A lost frame that the initializer re-seeded keeps the
+  // reference it failed.
   double reference_golden = 0;
   int iterations = 0;
   bool initialized = false;  // seeded by the initializer (first frame, S1/S2 or re-init)
@@ -145,7 +147,21 @@ struct TrackingInputReport {
   // synth-sequence`: 0.86-0.98), unrelated frames do not (hadjust-user1's eight calibration
   // poses: 0.27-0.67). docs/track.md, "Frames that are not a sequence".
   std::vector<double> consecutive_mask_iou;
+  // Over the pairs compared (the finite entries): the lowest IoU and the median (the upper one
+  // of an even count); NaN when no pair was compared (one frame, or every pair of two sizes).
+  double min_iou() const;
+  double median_iou() const;
 };
+// Below this IoU of two consecutive frames' hand masks the hand moved more than a frame-to-frame
+// fit follows (docs/track.md, "Frames that are not a sequence").
+inline constexpr double kSequenceMaskIou = 0.5;
+// The warning that the frames do not look like a sequence, or "" when they do. It counts the
+// pairs (i, i + 1) whose frame i + 1 starts from frame i's fit: temporal coherence on, no manifest
+// pose on frame i + 1, both frames of one size. It warns when more than half of them overlap less
+// than kSequenceMaskIou, and names the lowest pair. input comes from check_tracking_inputs on
+// the same frames.
+std::string not_a_sequence_warning(std::span<const LoadedFrame> frames,
+                                   const TrackingInputReport& input, bool temporal_coherence);
 TrackingInputReport check_tracking_inputs(const HandModel& model, const Eigen::VectorXd& beta,
                                           std::span<const LoadedFrame> frames,
                                           const TrackerOptions& options, const std::string& source);
