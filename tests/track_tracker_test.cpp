@@ -211,14 +211,9 @@ TEST(Tracker, ReinitializesWhenTheTrackIsLost) {
   EXPECT_THROW(Tracker(model, Eigen::VectorXd::Ones(3), PosePrior::default_prior(), o), Error);
 }
 
-// The suspect and lost tests compare each frame with the median E_gold of the last lost_window
-// frames: every frame's reference is that median (the upper one of an even count) of the frames
-// before it, the window trimmed to its length. The frames' depth carries noise of changing
-// amplitude so that the energies are not in order: the median differs somewhere from the
-// window's first, from the median of the untrimmed history and from that of a window one frame
-// longer (checked, so the test cannot pass vacuously).
-TEST(Tracker, JudgesEachFrameAgainstTheMedianOfItsWindow) {
-  const HandModel model = HandModel::load_default(5);
+// Seven frames whose hand depth carries noise of 0-12 mm in no order, so that their energies are
+// not in order either; the first frame starts from its true pose.
+SyntheticSequence noisy_sequence(const HandModel& model) {
   SyntheticSequence seq = short_sequence(model, 7, 11);
   const double noise_mm[] = {0, 12, 9, 1, 2, 3, 6};
   std::mt19937_64 rng(5);
@@ -229,6 +224,18 @@ TEST(Tracker, JudgesEachFrameAgainstTheMedianOfItsWindow) {
       if (fr.mask->label[p] && fr.depth.depth[p] > 0) fr.depth.depth[p] += n(rng);  // not the wall
   }
   seq.frames[0].initial_pose = seq.poses_gt[0];
+  return seq;
+}
+
+// The suspect and lost tests compare each frame with the median E_gold of the last lost_window
+// frames: every frame's reference is that median (the upper one of an even count) of the frames
+// before it, the window trimmed to its length. The frames' depth carries noise of changing
+// amplitude so that the energies are not in order: the median differs somewhere from the
+// window's first, from the median of the untrimmed history and from that of a window one frame
+// longer (checked, so the test cannot pass vacuously).
+TEST(Tracker, JudgesEachFrameAgainstTheMedianOfItsWindow) {
+  const HandModel model = HandModel::load_default(5);
+  const SyntheticSequence seq = noisy_sequence(model);
   TrackerOptions o;
   o.tile = 64;
   o.max_iterations = 3;
@@ -350,16 +357,7 @@ TEST(Tracker, NotASequenceWarningCountsThePairsTrackedFrameToFrame) {
 // its E_gold exceeds refine_factor × reference_golden, on the same noisy frames as above.
 TEST(Tracker, TheSuspectTestComparesWithTheReportedMedian) {
   const HandModel model = HandModel::load_default(5);
-  SyntheticSequence seq = short_sequence(model, 7, 11);
-  const double noise_mm[] = {0, 12, 9, 1, 2, 3, 6};
-  std::mt19937_64 rng(5);
-  for (size_t f = 0; f < seq.frames.size(); ++f) {
-    std::normal_distribution<float> n(0.f, float(noise_mm[f] * 1e-3));
-    LoadedFrame& fr = seq.frames[f];
-    for (size_t p = 0; p < fr.depth.depth.size(); ++p)
-      if (fr.mask->label[p] && fr.depth.depth[p] > 0) fr.depth.depth[p] += n(rng);
-  }
-  seq.frames[0].initial_pose = seq.poses_gt[0];
+  const SyntheticSequence seq = noisy_sequence(model);
   TrackerOptions o;
   o.tile = 64;
   o.max_iterations = 3;
