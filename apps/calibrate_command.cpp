@@ -18,6 +18,7 @@
 #include "common/error.h"
 #include "io/file.h"
 #include "io/frame_manifest.h"
+#include "io/hand_glb.h"
 #include "io/mesh_io.h"
 #include "io/pose_io.h"
 #include "report/html_report.h"
@@ -59,9 +60,9 @@ void run_calibrate(const CalibrateArgs& a) {
   const PosePrior prior = a.prior.empty() ? PosePrior::default_prior() : read_prior_json(a.prior);
   const Handedness hand = frame_set_handedness(set, "calibrate one hand at a time");
   std::vector<std::string> inputs = frame_set_files(set);
-  std::vector<std::string> outputs = {"personalized.json",  "metrics.json",     "report.html",
-                                      "rest.ply",           "rest.obj",         "convergence.png",
-                                      "heatmap_signed.png", "heatmap_final.png"};
+  std::vector<std::string> outputs = {
+      "personalized.json", "personalized.glb", "metrics.json",       "report.html",      "rest.ply",
+      "rest.obj",          "convergence.png",  "heatmap_signed.png", "heatmap_final.png"};
   inputs.push_back(a.prior);
   const int F = static_cast<int>(set.frames.size());
   for (const char* ext : {".ply", ".obj"})
@@ -187,6 +188,7 @@ void run_calibrate(const CalibrateArgs& a) {
   const Eigen::Matrix3Xf rest = model.upsilon(rest_pose(), r.beta);
   write_ply(dir + "/rest.ply", rest, model.triangles());
   write_obj(dir + "/rest.obj", rest, model.triangles());
+  write_hand_glb(dir + "/personalized.glb", model, r.beta);
   for (size_t f = 0; f < frames.size(); ++f) {
     const Eigen::Matrix3Xf mesh = model.upsilon(r.poses[f], r.beta);
     const std::string stem = dir + "/frame_" + std::to_string(f);
@@ -210,8 +212,10 @@ void run_calibrate(const CalibrateArgs& a) {
       frames.size() == 1
           ? "frame_0.ply/.obj"
           : "frame_0.ply/.obj .. frame_" + std::to_string(frames.size() - 1) + ".ply/.obj";
-  std::printf("wrote %s/personalized.json, rest.ply/.obj, %s, metrics.json and report.html\n",
-              dir.c_str(), meshes.c_str());
+  std::printf(
+      "wrote %s/personalized.json, personalized.glb (the rigged hand), rest.ply/.obj, %s, "
+      "metrics.json and report.html\n",
+      dir.c_str(), meshes.c_str());
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 #include "common/error.h"
 #include "io/file.h"
 #include "io/frame_manifest.h"
+#include "io/hand_glb.h"
 #include "report/html_report.h"
 #include "report/silhouette.h"
 
@@ -115,9 +116,9 @@ void run_eval_real(const EvalRealArgs& a) {
       throw Error(set.source, f.name +
                                   " has no mask; `glove eval real` measures the fit against "
                                   "the mask, so every frame needs one");
-  std::vector<std::string> outputs = {"metrics.json",      "report.html",
-                                      "convergence.png",   "heatmap_signed.png",
-                                      "heatmap_final.png", "personalized.json"};
+  std::vector<std::string> outputs = {
+      "metrics.json",      "report.html",       "convergence.png", "heatmap_signed.png",
+      "heatmap_final.png", "personalized.json", "personalized.glb"};
   for (const char* stem : {"overlay_", "silhouette_"})
     for (std::string& n : numbered_names(stem, static_cast<int>(set.frames.size()), ".png"))
       outputs.push_back(std::move(n));
@@ -202,6 +203,7 @@ void run_eval_real(const EvalRealArgs& a) {
                              inputs, {"heatmap_initial.png"});
   const std::string dir = a.out;
   write_ordered_json(dir + "/metrics.json", m);
+  const HandModel model = HandModel::load_default(a.K, set.frames.front().camera.handedness);
   {
     // The personalized fit as a model file, for `glove track --model` (the same format as
     // `glove calibrate`'s).
@@ -212,6 +214,7 @@ void run_eval_real(const EvalRealArgs& a) {
                                               r.names, depth_paths, "", P.seconds)
                               .dump(2) +
                           "\n");
+    write_hand_glb(dir + "/personalized.glb", model, P.result.beta);
   }
   // The report's "before" is the template fit (β_mean, poses fitted alone) and its "after" the
   // personalized one, so every overlay compares the two on the same data.
@@ -243,7 +246,6 @@ void run_eval_real(const EvalRealArgs& a) {
     flat["held-out personalized IoU min"] = r.holdout.iou_min;
     flat["held-out personalized depth MAE (mm)"] = r.holdout.depth_mae_mm;
   }
-  const HandModel model = HandModel::load_default(a.K, set.frames.front().camera.handedness);
   CalibrationReportInputs in;
   in.title = "Real-data evaluation of " + set.source;
   in.model = &model;
@@ -370,7 +372,8 @@ void run_eval_real(const EvalRealArgs& a) {
   for (const std::string& w : fit_warnings)
     std::fprintf(stderr, "eval real: warning: personalized fit: %s\n", w.c_str());
   std::printf(
-      "wrote %s/metrics.json, personalized.json (for glove track --model) and report.html\n",
+      "wrote %s/metrics.json, personalized.json (for glove track --model), personalized.glb (the "
+      "rigged hand) and report.html\n",
       dir.c_str());
 }
 

@@ -298,7 +298,8 @@ HandTemplate parse_hand_glb(std::span<const unsigned char> glb, const std::strin
     const auto& q = model.nodes[node_of[j]].rotation;  // x, y, z, w
     const Eigen::Quaterniond rot =
         q.size() == 4 ? Eigen::Quaterniond(q[3], q[0], q[1], q[2]) : Eigen::Quaterniond::Identity();
-    t.dorsal.col(j) = rot.normalized().toRotationMatrix().col(1);
+    t.rest_frame[j] = rot.normalized().toRotationMatrix();
+    t.dorsal.col(j) = t.rest_frame[j].col(1);
   }
 
   // Merge UV-seam duplicates: vertices at the same position are one surface point.
@@ -387,6 +388,9 @@ HandTemplate mirror_hand(const HandTemplate& right) {
   left.vertices.row(0) *= -1;
   left.joints.row(0) *= -1;
   left.dorsal.row(0) *= -1;
+  // M R M with M = diag(-1, 1, 1): the mirrored y and z axes, and x = y × z, a proper rotation.
+  const Eigen::Matrix3d m = Eigen::Vector3d(-1, 1, 1).asDiagonal();
+  for (Eigen::Matrix3d& r : left.rest_frame) r = m * r * m;
   left.triangles.row(1).swap(left.triangles.row(2));  // a reflection flips the winding
   return left;
 }

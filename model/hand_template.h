@@ -53,6 +53,10 @@ struct HandTemplate {
   // Unit dorsal direction of each joint's rest frame (the WebXR joint frame's +Y: out of the
   // back of the hand or the nail), used to orient flexion and abduction axes.
   Eigen::Matrix<double, 3, kNumJoints> dorsal;
+  // Each joint's rest frame from the glb (columns: its x, y, z axes; y is `dorsal`, and -z points
+  // along the bone, within 6° in the WebXR template), kept so that an exported hand
+  // (io/hand_glb.h) has the template's joint frames.
+  std::array<Eigen::Matrix3d, kNumJoints> rest_frame;
   std::vector<std::uint8_t> vertex_parts;  // HandPart of each vertex (largest skin weight)
 };
 

@@ -113,12 +113,19 @@ TEST_F(CliCalibrate, CalibratesATinyManifest) {
   const std::string out = path("out");
   const RunResult r = run(calibrate_args(path("manifest.json"), out, true));
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  for (const char* f : {"personalized.json", "rest.ply", "rest.obj", "frame_0.ply", "frame_1.obj",
-                        "metrics.json", "report.html"})
+  for (const char* f : {"personalized.json", "personalized.glb", "rest.ply", "rest.obj",
+                        "frame_0.ply", "frame_1.obj", "metrics.json", "report.html"})
     EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
   const json p = json::parse(slurp(out + "/personalized.json"));
   EXPECT_EQ(p.at("K"), 2);
   ASSERT_EQ(p.at("beta").size(), 2u);
+  // The rigged hand holds the fitted shape: its joints are L(β) (docs/io.md, "Rigged hand").
+  const Eigen::VectorXd beta{{p.at("beta")[0].get<double>(), p.at("beta")[1].get<double>()}};
+  EXPECT_LT((load_hand_glb(out + "/personalized.glb").joints -
+             HandModel::load_default(2).shape_basis().joints(beta))
+                .cwiseAbs()
+                .maxCoeff(),
+            1e-9);
   ASSERT_EQ(p.at("poses").size(), 2u);
   ASSERT_EQ(p.at("energies").size(), 2u);
   // The whole pipeline ran (calibrate/personalize.h): three step scales of at most three

@@ -214,6 +214,13 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
   EXPECT_EQ(pm.at("beta"), m.at("personalized").at("beta"));
   EXPECT_EQ(pm.at("poses").size(), 1u);
   EXPECT_EQ(parse_personalized_model(pm.dump(), "personalized.json").K, 2);
+  // And as the rigged hand: joints at L(β) of that β.
+  const Eigen::VectorXd beta{{pm.at("beta")[0].get<double>(), pm.at("beta")[1].get<double>()}};
+  EXPECT_LT((load_hand_glb(path("eval/personalized.glb")).joints -
+             HandModel::load_default(2).shape_basis().joints(beta))
+                .cwiseAbs()
+                .maxCoeff(),
+            1e-9);
   // The report shows the per-frame figures and the targets, with the values metrics.json has.
   const std::string html = slurp(path("eval/report.html"));
   EXPECT_NE(html.find("Template and personalized fit, per frame"), std::string::npos);

@@ -1,0 +1,268 @@
+// The rigged glb export: read back by tinygltf and by Glove's own template loader, and skinned
+// with glTF's formula against Υ(θ, β).
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include <tiny_gltf.h>
+#include <Eigen/Geometry>
+
+#include "common/error.h"
+#include "io/file.h"
+#include "io/hand_glb.h"
+#include "model/hand_model.h"
+#include "model/skinning.h"
+#include "tests/test_support.h"
+
+namespace glove {
+namespace {
+
+using testing_support::expect_error;
+
+class HandGlb : public testing_support::TempDirTest {
+ protected:
+  HandGlb() : TempDirTest("glove_hand_glb_") {}
+};
+
+Eigen::VectorXd some_beta() {
+  Eigen::VectorXd b(5);
+  b << 1.06, 1.2, -0.8, 0.9, -1.1;
+  return b;
+}
+
+tinygltf::Model load(const std::string& bytes) {
+  tinygltf::Model m;
+  tinygltf::TinyGLTF loader;
+  std::string err, warn;
+  const bool ok = loader.LoadBinaryFromMemory(&m, &err, &warn,
+                                              reinterpret_cast<const unsigned char*>(bytes.data()),
+                                              static_cast<unsigned>(bytes.size()));
+  EXPECT_TRUE(ok) << err;
+  EXPECT_TRUE(warn.empty()) << warn;
+  return m;
+}
+
+// Accessor `index` as floats (tightly packed, as the export writes them).
+template <typename T>
+std::vector<T> read(const tinygltf::Model& m, int index) {
+  const tinygltf::Accessor& a = m.accessors.at(index);
+  const tinygltf::BufferView& v = m.bufferViews.at(a.bufferView);
+  const size_t n = a.count * tinygltf::GetNumComponentsInType(a.type);
+  EXPECT_EQ(size_t(tinygltf::GetComponentSizeInBytes(a.componentType)), sizeof(T));
+  EXPECT_EQ(v.byteLength, n * sizeof(T));
+  std::vector<T> out(n);
+  std::memcpy(out.data(), m.buffers.at(v.buffer).data.data() + v.byteOffset + a.byteOffset,
+              n * sizeof(T));
+  return out;
+}
+
+Eigen::Matrix3d node_rotation(const tinygltf::Node& n) {
+  EXPECT_EQ(n.rotation.size(), 4u);
+  return Eigen::Quaterniond(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2])
+      .toRotationMatrix();
+}
+
+TEST_F(HandGlb, HoldsTheShapedRestSurfaceAndJointsAndReadsBackAsATemplate) {
+  const HandModel model = HandModel::load_default(5);
+  const Eigen::VectorXd beta = some_beta();
+  const std::string bytes = hand_glb(model, beta);
+  const Eigen::Matrix3Xf rest = model.upsilon(rest_pose(), beta);
+  const Eigen::Matrix3Xd joints = model.shape_basis().joints(beta);
+
+  // Glove's own loader: the same surface (no seam duplicates to merge), joints and triangles.
+  const HandTemplate t = parse_hand_glb(
+      std::span(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size()), "export");
+  ASSERT_EQ(t.vertices.cols(), model.num_vertices());
+  EXPECT_LT((t.vertices.cast<float>() - rest).cwiseAbs().maxCoeff(), 1e-6f);
+  EXPECT_LT((t.joints - joints).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_EQ(t.triangles, model.triangles());
+  for (int v = 0; v < t.vertices.cols(); ++v) EXPECT_NEAR(t.skin_weights.col(v).sum(), 1.0, 1e-12);
+  // And it builds a model: the loader subdivides once more.
+  const std::string path = write_text("hand.glb", bytes);
+  EXPECT_GT(HandModel::load_glb(path).num_vertices(), model.num_vertices());
+
+  // What tinygltf reads: the provenance, the bounds glTF requires, outward unit normals.
+  const tinygltf::Model m = load(bytes);
+  const tinygltf::Value& glove = m.asset.extras.Get("glove");
+  EXPECT_EQ(glove.Get("K").GetNumberAsInt(), 5);
+  ASSERT_EQ(glove.Get("beta").ArrayLen(), 5u);
+  for (int k = 0; k < 5; ++k)
+    EXPECT_DOUBLE_EQ(glove.Get("beta").Get(k).GetNumberAsDouble(), beta[k]);
+  EXPECT_EQ(glove.Get("handedness").Get<std::string>(), "right");
+  const tinygltf::Primitive& prim = m.meshes.at(0).primitives.at(0);
+  const tinygltf::Accessor& pos = m.accessors.at(prim.attributes.at("POSITION"));
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_FLOAT_EQ(float(pos.minValues.at(k)), rest.row(k).minCoeff());
+    EXPECT_FLOAT_EQ(float(pos.maxValues.at(k)), rest.row(k).maxCoeff());
+  }
+  const std::vector<float> normals = read<float>(m, prim.attributes.at("NORMAL"));
+  const Eigen::Vector3f centroid = rest.rowwise().mean();
+  int outward = 0;
+  for (int v = 0; v < rest.cols(); ++v) {
+    const Eigen::Vector3f nv(normals[3 * v], normals[3 * v + 1], normals[3 * v + 2]);
+    EXPECT_NEAR(nv.norm(), 1.0f, 1e-5f);
+    outward += nv.dot(rest.col(v) - centroid) > 0;
+  }
+  EXPECT_GT(outward, 0.8 * rest.cols());  // a hand is not convex, but mostly faces outward
+}
+
+TEST_F(HandGlb, AtTheMeanShapeTheJointsHaveTheTemplatesFrames) {
+  const HandModel model = HandModel::load_default(5);
+  const HandTemplate& t = model.hand_template();
+  const tinygltf::Model m = load(hand_glb(model, model.mean_shape()));
+  const tinygltf::Skin& skin = m.skins.at(0);
+  ASSERT_EQ(skin.joints.size(), size_t(kNumJoints));
+  const std::vector<float> ibm = read<float>(m, skin.inverseBindMatrices);
+  for (int j = 0; j < kNumJoints; ++j) {
+    const tinygltf::Node& n = m.nodes.at(skin.joints[j]);
+    EXPECT_EQ(n.name, joint_names()[j]);
+    const Eigen::Matrix3d r = node_rotation(n);
+    EXPECT_LT((r - t.rest_frame[j]).cwiseAbs().maxCoeff(), 1e-9) << n.name;
+    // The inverse bind matrix undoes the joint's node transform.
+    Eigen::Matrix4d world = Eigen::Matrix4d::Identity();
+    world.topLeftCorner<3, 3>() = r;
+    world.topRightCorner<3, 1>() =
+        Eigen::Vector3d(n.translation[0], n.translation[1], n.translation[2]);
+    const Eigen::Matrix4d inv =
+        Eigen::Map<const Eigen::Matrix4f>(ibm.data() + 16 * j).cast<double>();
+    EXPECT_LT((inv * world - Eigen::Matrix4d::Identity()).cwiseAbs().maxCoeff(), 1e-6) << n.name;
+    // The WebXR joint frame: -z along the bone (a tip continues its last one), within 6° in
+    // the template (the metacarpals' frames lean most).
+    const int child = joint_child(j);
+    if (j == kWristJoint) continue;
+    const Eigen::Vector3d bone = child >= 0 ? t.joints.col(child) - t.joints.col(j)
+                                            : t.joints.col(j) - t.joints.col(joint_parents()[j]);
+    EXPECT_GT(-r.col(2).dot(bone.normalized()), std::cos(6.0 * std::numbers::pi / 180)) << n.name;
+  }
+}
+
+TEST_F(HandGlb, TurnsEachJointFrameWithItsBone) {
+  const HandModel model = HandModel::load_default(5);
+  Eigen::VectorXd beta = model.mean_shape();
+  beta[1] = 3;   // elongation: longer and narrower, which turns each bone by its own direction
+  beta[2] = 3;   // finger/palm ratio: the palm's joints move along the hand, the bones turn
+  beta[4] = -3;  // palm breadth: the metacarpals fan in
+  const tinygltf::Model m = load(hand_glb(model, beta));
+  const Eigen::Matrix3Xd base = model.shape_basis().joints(model.mean_shape());
+  const Eigen::Matrix3Xd shaped = model.shape_basis().joints(beta);
+  // A joint's bone: to its child; a tip's continues the last bone; the wrist's runs to the
+  // middle finger's MCP.
+  const auto bone = [](const Eigen::Matrix3Xd& l, int j) -> Eigen::Vector3d {
+    const int to = j == kWristJoint ? digit_joint(kMiddle, 1) : joint_child(j);
+    return (to >= 0 ? l.col(to) - l.col(j) : l.col(j) - l.col(joint_parents()[j])).normalized();
+  };
+  double largest_turn = 0;
+  for (int j = 0; j < kNumJoints; ++j) {
+    const Eigen::Vector3d before = bone(base, j), after = bone(shaped, j);
+    const Eigen::Matrix3d r = node_rotation(m.nodes.at(m.skins[0].joints[j]));
+    const Eigen::Matrix3d r0 = model.hand_template().rest_frame[j];
+    // The bone's direction in the joint's own frame is the template's: the frame turned with it.
+    EXPECT_LT((r.transpose() * after - r0.transpose() * before).norm(), 1e-9) << joint_names()[j];
+    EXPECT_NEAR(r.determinant(), 1.0, 1e-9);
+    largest_turn = std::max(largest_turn, std::acos(std::clamp(before.dot(after), -1.0, 1.0)));
+  }
+  EXPECT_GT(largest_turn, 0.01);  // this β turns some bone, so the check above is not idle
+}
+
+TEST_F(HandGlb, SkinnedWithGltfsFormulaItFollowsThePosedModel) {
+  const HandModel model = HandModel::load_default(5);
+  const Eigen::VectorXd beta = some_beta();
+  const tinygltf::Model m = load(hand_glb(model, beta));
+  const tinygltf::Primitive& prim = m.meshes.at(0).primitives.at(0);
+  const std::vector<float> pos = read<float>(m, prim.attributes.at("POSITION"));
+  const std::vector<std::uint8_t> ids = read<std::uint8_t>(m, prim.attributes.at("JOINTS_0"));
+  const std::vector<float> w = read<float>(m, prim.attributes.at("WEIGHTS_0"));
+  const std::vector<float> ibm = read<float>(m, m.skins.at(0).inverseBindMatrices);
+
+  Pose theta = rest_pose(0.02, -0.01, 0.4);
+  theta[kRotX] = 0.4, theta[kWristFlexion] = 0.3;
+  for (int d = 0; d < kDigits; ++d) {
+    theta[digit_param(d, kSlotProximalFlexion)] = 0.5 + 0.1 * d;
+    theta[digit_param(d, kSlotMiddleFlexion)] = 0.7;
+    theta[digit_param(d, kSlotDistalFlexion)] = 0.4;
+  }
+  // The joint transforms Glove poses with, x ↦ R_j (x − l_j) + t_j, as glTF node transforms:
+  // a joint's world matrix is [R_j · frame_j, t_j], and skinning applies world · inverse bind.
+  const LinearBlendSkinning lbs(model.hand_template());
+  JointTransforms tf;
+  lbs.joint_transforms(theta, model.shape_basis().joints(beta), tf);
+  std::vector<Eigen::Matrix4d> skin_matrix(kNumJoints);
+  for (int j = 0; j < kNumJoints; ++j) {
+    Eigen::Matrix4d world = Eigen::Matrix4d::Identity();
+    world.topLeftCorner<3, 3>() = tf.rotation[j] * node_rotation(m.nodes.at(m.skins[0].joints[j]));
+    world.topRightCorner<3, 1>() = tf.position[j];
+    skin_matrix[j] = world * Eigen::Map<const Eigen::Matrix4f>(ibm.data() + 16 * j).cast<double>();
+  }
+  const Eigen::Matrix3Xf want = model.upsilon(theta, beta);
+  double sum = 0, worst = 0;
+  const int n = static_cast<int>(want.cols());
+  for (int v = 0; v < n; ++v) {
+    const Eigen::Vector4d x(pos[3 * v], pos[3 * v + 1], pos[3 * v + 2], 1);
+    Eigen::Vector4d y = Eigen::Vector4d::Zero();
+    double wsum = 0;
+    for (int c = 0; c < 4; ++c) {
+      ASSERT_LT(ids[4 * v + c], kNumJoints);
+      y += w[4 * v + c] * (skin_matrix[ids[4 * v + c]] * x);
+      wsum += w[4 * v + c];
+    }
+    EXPECT_NEAR(wsum, 1.0, 1e-6);
+    const double e = (y.head<3>() - want.col(v).cast<double>()).norm();
+    sum += e, worst = std::max(worst, e);
+  }
+  // Skinning the subdivided surface is not subdividing the skinned one, and four weights are
+  // kept of up to twelve: a fraction of a millimetre on average. A joint mapped wrongly is
+  // centimetres off.
+  EXPECT_LT(sum / n, 0.5e-3);
+  EXPECT_LT(worst, 4e-3);
+  RecordProperty("mean_mm", std::to_string(1e3 * sum / n));
+  RecordProperty("worst_mm", std::to_string(1e3 * worst));
+}
+
+TEST_F(HandGlb, TheLeftHandIsTheMirrorImage) {
+  const Eigen::VectorXd beta = some_beta();
+  const HandModel left_model = HandModel::load_default(5, Handedness::kLeft);
+  const tinygltf::Model right = load(hand_glb(HandModel::load_default(5), beta));
+  const tinygltf::Model left = load(hand_glb(left_model, beta));
+  EXPECT_EQ(left.asset.extras.Get("glove").Get("handedness").Get<std::string>(), "left");
+  const auto pr = read<float>(right, right.meshes[0].primitives[0].attributes.at("POSITION"));
+  const auto pl = read<float>(left, left.meshes[0].primitives[0].attributes.at("POSITION"));
+  // The left model's own surface (its flipped winding orders the subdivision's new vertices
+  // differently), and as a whole the right one's mirror image.
+  const Eigen::Matrix3Xf rest = left_model.upsilon(rest_pose(), beta);
+  ASSERT_EQ(pl.size(), size_t(rest.size()));
+  for (size_t i = 0; i < pl.size(); ++i) EXPECT_NEAR(pl[i], rest.data()[i], 1e-6f);
+  const Eigen::Map<const Eigen::Matrix3Xf> r(pr.data(), 3, pr.size() / 3);
+  const Eigen::Map<const Eigen::Matrix3Xf> l(pl.data(), 3, pl.size() / 3);
+  EXPECT_FLOAT_EQ(l.row(0).minCoeff(), -r.row(0).maxCoeff());
+  EXPECT_NEAR(l.row(0).mean(), -r.row(0).mean(), 1e-6);
+  EXPECT_NEAR(l.row(1).mean(), r.row(1).mean(), 1e-6);
+  const Eigen::Matrix3d mirror = Eigen::Vector3d(-1, 1, 1).asDiagonal();
+  for (int j = 0; j < kNumJoints; ++j) {
+    const Eigen::Matrix3d rr = node_rotation(right.nodes.at(right.skins[0].joints[j]));
+    const Eigen::Matrix3d rl = node_rotation(left.nodes.at(left.skins[0].joints[j]));
+    EXPECT_LT((rl - mirror * rr * mirror).cwiseAbs().maxCoeff(), 1e-9);
+  }
+}
+
+TEST_F(HandGlb, RefusesABadShapeAndLeavesNoFileWhenTheWriteFails) {
+  const HandModel model = HandModel::load_default(5);
+  expect_error([&] { hand_glb(model, Eigen::VectorXd::Ones(4)); }, "hand glb export",
+               {"beta has 4 entries", "K = 5"});
+  Eigen::VectorXd nan = some_beta();
+  nan[3] = std::nan("");
+  expect_error([&] { hand_glb(model, nan); }, "hand glb export", {"non-finite"});
+  const std::string missing = path("no/such/folder/hand.glb");
+  EXPECT_THROW(write_hand_glb(missing, model, some_beta()), Error);
+  EXPECT_FALSE(std::filesystem::exists(path("no")));
+  write_hand_glb(path("hand.glb"), model, some_beta());
+  EXPECT_EQ(read_file(path("hand.glb")), hand_glb(model, some_beta()));  // and deterministic
+}
+
+}  // namespace
+}  // namespace glove
