@@ -10,6 +10,7 @@
 #include "apps/fit_args.h"
 #include "apps/output.h"
 #include "calibrate/synthetic.h"
+#include "io/hand_glb.h"
 #include "report/html_report.h"
 
 namespace glove::cli {
@@ -32,9 +33,9 @@ nlohmann::json vec(const Eigen::VectorXd& v) {
 
 int run_synth(const SynthArgs& a, bool is_demo) {
   {
-    std::vector<std::string> outputs = {"metrics.json",      "report.html",
-                                        "convergence.png",   "heatmap_initial.png",
-                                        "heatmap_final.png", "heatmap_signed.png"};
+    std::vector<std::string> outputs = {
+        "metrics.json",        "report.html",       "personalized.glb",  "convergence.png",
+        "heatmap_initial.png", "heatmap_final.png", "heatmap_signed.png"};
     for (std::string& n : report_overlay_names(a.frames)) outputs.push_back(std::move(n));
     check_output_dir(a.out, {}, outputs);
   }
@@ -123,6 +124,7 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   remove_stale_frame_outputs(a.out, {{"overlay_", ".png"}},
                              report_overlay_names(static_cast<int>(r.energies_final.size())), {});
   write_json(a.out + "/metrics.json", m);
+  write_hand_glb(a.out + "/personalized.glb", model, r.beta);
   write_report(a.out, is_demo ? "Glove demo: synthetic calibration" : "Synthetic calibration",
                model, run.subject.frames, r, run.subject.beta_gt, m,
                run.pipeline_run ? run.seconds : 0);
@@ -135,7 +137,9 @@ int run_synth(const SynthArgs& a, bool is_demo) {
       1e3 * run.vertex_err_final_mean, 1e3 * run.vertex_err_initial_mean,
       1e3 * run.vertex_err_final_max, run.seconds, mean_mm(run.posed_err_final),
       mean_mm(run.posed_err_initial), max_mm(run.posed_err_final));
-  std::printf("wrote %s/metrics.json and %s/report.html\n", a.out.c_str(), a.out.c_str());
+  std::printf(
+      "wrote %s/metrics.json, personalized.glb (the calibrated hand, rigged) and report.html\n",
+      a.out.c_str());
   return 0;
 }
 

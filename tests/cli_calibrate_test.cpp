@@ -250,6 +250,12 @@ TEST_F(CliCalibrate, SynthIsDeterministicForASeed) {
   }
   const json other = metrics("--seed 6", "c");
   EXPECT_NE(other["beta_gt"], a["beta_gt"]);
+  // The rigged hand of the calibrated β too, byte for byte; another subject's differs.
+  const std::string glb = slurp(path("syn_a/personalized.glb"));
+  EXPECT_GT(glb.size(), 100000u);
+  for (const char* run : {"b", "threads1", "threads3"})
+    EXPECT_TRUE(slurp(path(std::string("syn_") + run + "/personalized.glb")) == glb) << run;
+  EXPECT_FALSE(slurp(path("syn_c/personalized.glb")) == glb);
 }
 
 // `glove synth --pipeline` (what `glove demo` runs): calibrate's pipeline on the same subject,
