@@ -197,7 +197,11 @@ void run_calibrate(const CalibrateArgs& a) {
   }
   write_json(dir + "/metrics.json", m);
   write_report(dir, "Calibration of " + set.source, model, frames, r, Eigen::VectorXd(), m, seconds,
-               warnings);
+               warnings,
+               {{"personalized.glb", kRiggedHandFileWhat},
+                {"personalized.json",
+                 "Glove's model file: K, \u03b2 and the poses, for glove track --model"},
+                {"rest.ply", "the rest-pose mesh; also rest.obj"}});
   // Last, so that its presence means the run finished.
   write_file_atomic(dir + "/personalized.json", personalized.dump(2) + "\n");
 

@@ -257,6 +257,10 @@ void run_eval_real(const EvalRealArgs& a) {
   in.overlay_labels = {"template", "personalized"};
   const std::string hand_warning = handedness_warning(r.handedness);
   in.warnings = frame_warnings;
+  in.result_files = {{"personalized.glb", kRiggedHandFileWhat},
+                     {"personalized.json",
+                      "the personalized fit as Glove's model file, for glove "
+                      "track --model"}};
   if (!hand_warning.empty()) in.warnings.push_back(hand_warning);
   // What calibrate says of its fit, said of the personalized one.
   std::vector<std::string> fit_warnings = check_fit(P.result, r.names);

@@ -11,6 +11,7 @@
 #include "calibrate/calibrator.h"
 #include "common/handedness.h"
 #include "io/frame_manifest.h"
+#include "report/html_report.h"
 
 namespace glove::cli {
 
@@ -90,6 +91,11 @@ nlohmann::ordered_json personalized_model_json(const CalibrationResult& r, int K
 void write_report(const std::string& dir, const std::string& title, const HandModel& model,
                   std::span<const CalibrationFrame> frames, const CalibrationResult& result,
                   const Eigen::VectorXd& beta_gt, const nlohmann::json& metrics,
-                  double fit_seconds = 0, const std::vector<std::string>& warnings = {});
+                  double fit_seconds = 0, const std::vector<std::string>& warnings = {},
+                  const std::vector<CalibrationReportInputs::ResultFile>& result_files = {});
+// How the reports describe the rigged hand file, personalized.glb.
+inline constexpr const char* kRiggedHandFileWhat =
+    "the hand rigged and skinned, glTF 2.0 with the WebXR hand skeleton: open it in a glTF viewer "
+    "or an engine, or use it in place of the generic WebXR hand";
 
 }  // namespace glove::cli

@@ -7,7 +7,8 @@ namespace glove::cli {
 void write_report(const std::string& dir, const std::string& title, const HandModel& model,
                   std::span<const CalibrationFrame> frames, const CalibrationResult& result,
                   const Eigen::VectorXd& beta_gt, const nlohmann::json& metrics, double fit_seconds,
-                  const std::vector<std::string>& warnings) {
+                  const std::vector<std::string>& warnings,
+                  const std::vector<CalibrationReportInputs::ResultFile>& result_files) {
   CalibrationReportInputs in;
   in.title = title;
   in.model = &model;
@@ -17,6 +18,7 @@ void write_report(const std::string& dir, const std::string& title, const HandMo
   in.metrics = metrics;
   in.fit_seconds = fit_seconds;
   in.warnings = warnings;
+  in.result_files = result_files;
   write_calibration_report(dir, in);
 }
 

@@ -127,7 +127,7 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   write_hand_glb(a.out + "/personalized.glb", model, r.beta);
   write_report(a.out, is_demo ? "Glove demo: synthetic calibration" : "Synthetic calibration",
                model, run.subject.frames, r, run.subject.beta_gt, m,
-               run.pipeline_run ? run.seconds : 0);
+               run.pipeline_run ? run.seconds : 0, {}, {{"personalized.glb", kRiggedHandFileWhat}});
   std::printf("%s\n", r.summary.brief_report().c_str());
   std::printf(
       "beta_gt   %s\nbeta_est  %s\n|beta1 - gt| = %.4f, rest-pose vertex error mean %.2f mm "

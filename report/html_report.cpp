@@ -315,6 +315,14 @@ std::vector<std::string> write_calibration_report(const std::string& dir,
          "along the template's outward normal, red where the calibrated surface lies outside "
          "the template's (a larger or thicker hand there), blue where inside, grey where they "
          "agree; both on one scale in mm.</p>\n";
+  if (!in.result_files.empty()) {
+    h << "<p>The calibrated hand as files: ";
+    for (size_t i = 0; i < in.result_files.size(); ++i)
+      h << (i ? "; " : "") << "<a href=\"" << html_escape(in.result_files[i].file) << "\">"
+        << html_escape(in.result_files[i].file) << "</a> (" << html_escape(in.result_files[i].what)
+        << ")";
+    h << ".</p>\n";
+  }
 
   h << "<h2>Solver</h2>\n<table><tbody>\n";
   row(h, {"termination", html_escape(to_string(s.termination))});

@@ -47,6 +47,12 @@ struct CalibrationReportInputs {
   std::string extra_title;  // that section's heading
   std::string extra_text;   // and its paragraph (plain text, escaped)
   std::vector<Figure> extra_figures;
+  // Files the caller wrote into dir that hold the result, listed with links under the shape
+  // table (file relative to dir; what it is, plain text, escaped).
+  struct ResultFile {
+    std::string file, what;
+  };
+  std::vector<ResultFile> result_files;
 };
 
 // Writes into `dir` (created if missing): convergence.png, two heat maps, overlay_<f>.png for

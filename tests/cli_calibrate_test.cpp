@@ -119,6 +119,8 @@ TEST_F(CliCalibrate, CalibratesATinyManifest) {
   const json p = json::parse(slurp(out + "/personalized.json"));
   EXPECT_EQ(p.at("K"), 2);
   ASSERT_EQ(p.at("beta").size(), 2u);
+  // The report links it.
+  EXPECT_NE(slurp(out + "/report.html").find("<a href=\"personalized.glb\">"), std::string::npos);
   // The rigged hand holds the fitted shape: its joints are L(β) (docs/io.md, "Rigged hand").
   const Eigen::VectorXd beta{{p.at("beta")[0].get<double>(), p.at("beta")[1].get<double>()}};
   EXPECT_LT((load_hand_glb(out + "/personalized.glb").joints -

@@ -214,7 +214,9 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
   EXPECT_EQ(pm.at("beta"), m.at("personalized").at("beta"));
   EXPECT_EQ(pm.at("poses").size(), 1u);
   EXPECT_EQ(parse_personalized_model(pm.dump(), "personalized.json").K, 2);
-  // And as the rigged hand: joints at L(β) of that β.
+  // And as the rigged hand, which the report links: joints at L(β) of that β.
+  EXPECT_NE(slurp(path("eval/report.html")).find("<a href=\"personalized.glb\">"),
+            std::string::npos);
   const Eigen::VectorXd beta{{pm.at("beta")[0].get<double>(), pm.at("beta")[1].get<double>()}};
   EXPECT_LT((load_hand_glb(path("eval/personalized.glb")).joints -
              HandModel::load_default(2).shape_basis().joints(beta))
