@@ -86,9 +86,10 @@ std::string hand_glb(const HandModel& model, const Eigen::VectorXd& beta) {
   const ShapeBasis& basis = model.shape_basis();
   const LoopSubdivision& sub = model.subdivision();
 
-  // The bind pose: the subdivided rest surface and the shaped rest joints.
-  const Eigen::Matrix3Xd rest = sub.apply(basis.vertices(beta));
-  const Eigen::Matrix3Xd joints = basis.joints(beta);
+  // The bind pose: the subdivided rest surface and the shaped rest joints, placed where the
+  // template's glb has its hand (the shape basis keeps the wrist put).
+  const Eigen::Matrix3Xd rest = sub.apply(basis.vertices(beta)).colwise() + t.glb_wrist;
+  const Eigen::Matrix3Xd joints = basis.joints(beta).colwise() + t.glb_wrist;
   const Eigen::Matrix3Xi& tris = model.triangles();
   const int n = static_cast<int>(rest.cols());
 

@@ -22,7 +22,7 @@ namespace glove {
 //    that takes the template's bone direction to the shaped one (identity at β_mean);
 //  - inverse bind matrices: the inverses of those joint frames;
 //  - asset.extras.glove: K, β, handedness and the template's source.
-// Metres, the wrist joint at the origin. Throws glove::Error for a β of the wrong length or with
+// Metres, the wrist joint where the template's glb has it. Throws glove::Error for a β of the wrong length or with
 // a non-finite entry.
 std::string hand_glb(const HandModel& model, const Eigen::VectorXd& beta);
 

@@ -343,6 +343,7 @@ HandTemplate parse_hand_glb(std::span<const unsigned char> glb, const std::strin
     t.vertex_parts[v] = static_cast<std::uint8_t>(part_of_joint(best_joint));
   }
   t.joints.colwise() -= wrist;
+  t.glb_wrist = wrist;
 
   // Triangles; one that collapsed in the merge is refused below as degenerate.
   std::vector<Eigen::Vector3i> tris;
@@ -388,6 +389,7 @@ HandTemplate mirror_hand(const HandTemplate& right) {
   left.vertices.row(0) *= -1;
   left.joints.row(0) *= -1;
   left.dorsal.row(0) *= -1;
+  left.glb_wrist.x() *= -1;
   // M R M with M = diag(-1, 1, 1): the mirrored y and z axes, and x = y × z, a proper rotation.
   const Eigen::Matrix3d m = Eigen::Vector3d(-1, 1, 1).asDiagonal();
   for (Eigen::Matrix3d& r : left.rest_frame) r = m * r * m;

@@ -57,6 +57,9 @@ struct HandTemplate {
   // along the bone, within 6° in the WebXR template), kept so that an exported hand
   // (io/hand_glb.h) has the template's joint frames.
   std::array<Eigen::Matrix3d, kNumJoints> rest_frame;
+  // Where the glb has the wrist joint (metres; mirrored with the hand): the vertices and joints
+  // above are relative to it, and an exported hand puts it back.
+  Eigen::Vector3d glb_wrist = Eigen::Vector3d::Zero();
   std::vector<std::uint8_t> vertex_parts;  // HandPart of each vertex (largest skin weight)
 };
 

@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <numbers>
@@ -64,7 +65,9 @@ std::vector<T> read(const tinygltf::Model& m, int index) {
 
 Eigen::Matrix3d node_rotation(const tinygltf::Node& n) {
   EXPECT_EQ(n.rotation.size(), 4u);
+  // Normalized: the template's quaternions are floats, unit only to float precision.
   return Eigen::Quaterniond(n.rotation[3], n.rotation[0], n.rotation[1], n.rotation[2])
+      .normalized()
       .toRotationMatrix();
 }
 
@@ -72,15 +75,20 @@ TEST_F(HandGlb, HoldsTheShapedRestSurfaceAndJointsAndReadsBackAsATemplate) {
   const HandModel model = HandModel::load_default(5);
   const Eigen::VectorXd beta = some_beta();
   const std::string bytes = hand_glb(model, beta);
-  const Eigen::Matrix3Xf rest = model.upsilon(rest_pose(), beta);
   const Eigen::Matrix3Xd joints = model.shape_basis().joints(beta);
 
-  // Glove's own loader: the same surface (no seam duplicates to merge), joints and triangles.
+  // Glove's own loader (which recentres on the wrist): the same surface (no seam duplicates to
+  // merge), joints and triangles, the wrist where the template has it.
   const HandTemplate t = parse_hand_glb(
       std::span(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size()), "export");
   ASSERT_EQ(t.vertices.cols(), model.num_vertices());
-  EXPECT_LT((t.vertices.cast<float>() - rest).cwiseAbs().maxCoeff(), 1e-6f);
+  EXPECT_LT((t.vertices.cast<float>() - model.upsilon(rest_pose(), beta)).cwiseAbs().maxCoeff(),
+            1e-6f);
   EXPECT_LT((t.joints - joints).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((t.glb_wrist - model.hand_template().glb_wrist).norm(), 1e-12);
+  EXPECT_GT(t.glb_wrist.norm(), 0.01);  // the template's wrist is not at the origin
+  // The file's own coordinates, which the bounds below are in.
+  const Eigen::Matrix3Xf rest = (t.vertices.colwise() + t.glb_wrist).cast<float>();
   EXPECT_EQ(t.triangles, model.triangles());
   for (int v = 0; v < t.vertices.cols(); ++v) EXPECT_NEAR(t.skin_weights.col(v).sum(), 1.0, 1e-12);
   // And it builds a model: the loader subdivides once more.
@@ -112,10 +120,14 @@ TEST_F(HandGlb, HoldsTheShapedRestSurfaceAndJointsAndReadsBackAsATemplate) {
   EXPECT_GT(outward, 0.8 * rest.cols());  // a hand is not convex, but mostly faces outward
 }
 
-TEST_F(HandGlb, AtTheMeanShapeTheJointsHaveTheTemplatesFrames) {
+TEST_F(HandGlb, AtTheMeanShapeTheJointsAreTheTemplates) {
   const HandModel model = HandModel::load_default(5);
   const HandTemplate& t = model.hand_template();
   const tinygltf::Model m = load(hand_glb(model, model.mean_shape()));
+  // The template's own glb, node by node: the same joint positions and frames.
+  const std::span<const unsigned char> source = embedded_template_glb();
+  const tinygltf::Model webxr =
+      load(std::string(reinterpret_cast<const char*>(source.data()), source.size()));
   const tinygltf::Skin& skin = m.skins.at(0);
   ASSERT_EQ(skin.joints.size(), size_t(kNumJoints));
   const std::vector<float> ibm = read<float>(m, skin.inverseBindMatrices);
@@ -124,6 +136,11 @@ TEST_F(HandGlb, AtTheMeanShapeTheJointsHaveTheTemplatesFrames) {
     EXPECT_EQ(n.name, joint_names()[j]);
     const Eigen::Matrix3d r = node_rotation(n);
     EXPECT_LT((r - t.rest_frame[j]).cwiseAbs().maxCoeff(), 1e-9) << n.name;
+    const auto it = std::find_if(webxr.nodes.begin(), webxr.nodes.end(),
+                                 [&](const tinygltf::Node& w) { return w.name == n.name; });
+    ASSERT_NE(it, webxr.nodes.end()) << n.name;
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(n.translation[k], it->translation[k], 1e-12) << n.name;
+    EXPECT_LT((r - node_rotation(*it)).cwiseAbs().maxCoeff(), 1e-9) << n.name;
     // The inverse bind matrix undoes the joint's node transform.
     Eigen::Matrix4d world = Eigen::Matrix4d::Identity();
     world.topLeftCorner<3, 3>() = r;
@@ -234,7 +251,9 @@ TEST_F(HandGlb, TheLeftHandIsTheMirrorImage) {
   const auto pl = read<float>(left, left.meshes[0].primitives[0].attributes.at("POSITION"));
   // The left model's own surface (its flipped winding orders the subdivision's new vertices
   // differently), and as a whole the right one's mirror image.
-  const Eigen::Matrix3Xf rest = left_model.upsilon(rest_pose(), beta);
+  const Eigen::Matrix3Xf rest = (left_model.upsilon(rest_pose(), beta).cast<double>().colwise() +
+                                 left_model.hand_template().glb_wrist)
+                                    .cast<float>();
   ASSERT_EQ(pl.size(), size_t(rest.size()));
   for (size_t i = 0; i < pl.size(); ++i) EXPECT_NEAR(pl[i], rest.data()[i], 1e-6f);
   const Eigen::Map<const Eigen::Matrix3Xf> r(pr.data(), 3, pr.size() / 3);
