@@ -79,6 +79,7 @@ inline const CLI::Validator kNonNegativeNumber = number_at_least(0, false, "NONN
 inline const CLI::Validator kPositiveNumber = number_at_least(0, true, "POSITIVE");
 
 void add_render_command(CLI::App& app);
+void add_export_command(CLI::App& app);  // glove export: a model as the rigged hand glb
 void add_synth_command(CLI::App& app);
 void add_sequence_command(CLI::App& app);  // glove synth-sequence
 void add_demo_command(CLI::App& app);

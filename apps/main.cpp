@@ -94,6 +94,7 @@ int run(int argc, char** argv) {
   glove::cli::add_init_command(app);
   glove::cli::add_track_command(app);
   glove::cli::add_eval_command(app);
+  glove::cli::add_export_command(app);
   if (const std::string unknown = unknown_command(app, argc, argv); !unknown.empty()) {
     std::fprintf(stderr, "glove: error: %s; see glove --help\n", unknown.c_str());
     return static_cast<int>(CLI::ExitCodes::ExtrasError);

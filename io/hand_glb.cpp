@@ -133,9 +133,8 @@ std::string hand_glb(const HandModel& model, const Eigen::VectorXd& beta) {
   glove["K"] = tinygltf::Value(model.num_shape_params());
   glove["beta"] = number_array(beta);
   glove["handedness"] = tinygltf::Value(std::string(handedness_name(model.handedness())));
-  glove["template"] = tinygltf::Value(
-      std::string("@webxr-input-profiles/assets@1.0.20 dist/profiles/generic-hand/right.glb") +
-      (model.handedness() == Handedness::kLeft ? ", mirrored" : ""));
+  glove["template"] =
+      tinygltf::Value(t.source + (model.handedness() == Handedness::kLeft ? ", mirrored" : ""));
   tinygltf::Value::Object extras;
   extras["glove"] = tinygltf::Value(std::move(glove));
   m.asset.extras = tinygltf::Value(std::move(extras));
@@ -217,6 +216,13 @@ std::string hand_glb(const HandModel& model, const Eigen::VectorXd& beta) {
   scene.nodes = {0};
   m.scenes.push_back(scene);
   m.defaultScene = 0;
+
+  // A degenerate shape (a bone of no length, a collapsed fan) would give NaN, which the JSON
+  // writer turns into null: an invalid file. A β within the prior's box never does.
+  bool finite = positions.allFinite() && normals.allFinite();
+  for (const Eigen::Matrix3d& r : frame) finite = finite && r.allFinite();
+  if (!finite)
+    throw Error(what, "the shape is degenerate (a non-finite vertex, normal or joint frame)");
 
   std::ostringstream out;
   tinygltf::TinyGLTF writer;

@@ -5,7 +5,7 @@
 // The layout is the template's own (the WebXR generic-hand layout): one skinned mesh and the 25
 // joints as untransformed-parent, childless nodes named as in the WebXR Hand Input spec. So a
 // renderer that drives the generic hand with XRJointPose's drives this one too, and
-// HandModel::load_glb reads it back.
+// HandModel::load_glb reads it back (as a right hand, as it reads any glb).
 #include <string>
 
 #include <Eigen/Core>

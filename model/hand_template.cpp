@@ -344,6 +344,7 @@ HandTemplate parse_hand_glb(std::span<const unsigned char> glb, const std::strin
   }
   t.joints.colwise() -= wrist;
   t.glb_wrist = wrist;
+  t.source = what;
 
   // Triangles; one that collapsed in the merge is refused below as degenerate.
   std::vector<Eigen::Vector3i> tris;

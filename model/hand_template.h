@@ -60,6 +60,8 @@ struct HandTemplate {
   // Where the glb has the wrist joint (metres; mirrored with the hand): the vertices and joints
   // above are relative to it, and an exported hand puts it back.
   Eigen::Vector3d glb_wrist = Eigen::Vector3d::Zero();
+  // What it was read from (the embedded package's file or a glb's path), for an export's record.
+  std::string source;
   std::vector<std::uint8_t> vertex_parts;  // HandPart of each vertex (largest skin weight)
 };
 

@@ -443,8 +443,8 @@ TEST_F(CliCalibrate, RefusesAnOutputFolderWithAFolderInTheWay) {
 // A rerun that fails while writing (a full disk, here a file-size limit) leaves the previous run's
 // files as they were, byte for byte, and no temporary: the outputs are put in place together
 // when the command succeeds (io/file.h, OutputBatch). The failure exits 3, not 2: the input was
-// fine. `glove synth` writes metrics.json first and larger figures after it, so the limit lets
-// the first writes through and stops a later one.
+// fine. `glove synth` writes metrics.json first and larger files after it (personalized.glb,
+// then the figures), so the limit lets the first write through and stops a later one.
 TEST_F(CliCalibrate, AFailedWriteLeavesThePreviousResultAsItWas) {
   const std::string out = path("out");
   const auto synth = [&](int seed) {

@@ -18,7 +18,9 @@
 #include <nlohmann/json.hpp>
 
 #include "io/depth_io.h"
+#include "io/hand_glb.h"
 #include "io/intrinsics_io.h"
+#include "io/model_file.h"
 #include "io/pose_io.h"
 #include "model/hand_model.h"
 #include "model/pose.h"
@@ -115,6 +117,53 @@ TEST_F(CliCommands, RenderWritesTheShapedHand) {
 
 // Output problems that would only show at the first write are found before any work: a name
 // longer than the file system allows, and an output that is one of the inputs.
+// glove export: a model file's β as the rigged hand, for its own hand or the other one, and the
+// template; bad input names the file and writes nothing.
+TEST_F(CliCommands, ExportWritesTheRiggedHandOfAModelForEitherHand) {
+  PersonalizedModel m;
+  m.K = 3;
+  m.beta = Eigen::Vector3d(1.03, -0.7, 1.4);
+  write_personalized_model(path("model.json"), m);
+  const auto glb_joints = [&](const std::string& file) { return load_hand_glb(path(file)).joints; };
+  RunResult r =
+      run("export --model '" + path("model.json") + "' --out '" + path("right.glb") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("the right hand of"), std::string::npos) << r.out;
+  EXPECT_TRUE(slurp(path("right.glb")) ==
+              hand_glb(HandModel::load_default(3, Handedness::kRight), m.beta));
+  // The left hand: the mirror image of the same shape (the loader reads any glb as a right hand,
+  // so its joints come back mirrored).
+  r = run("export --model '" + path("model.json") + "' --hand left --out '" + path("left.glb") +
+          "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(slurp(path("left.glb")) ==
+              hand_glb(HandModel::load_default(3, Handedness::kLeft), m.beta));
+  Eigen::Matrix3Xd mirrored = glb_joints("right.glb");
+  mirrored.row(0) *= -1;
+  EXPECT_LT((glb_joints("left.glb") - mirrored).cwiseAbs().maxCoeff(), 1e-9);
+  // The template, at K = 7: β_mean, whose joints are the template's.
+  r = run("export --model template --K 7 --out '" + path("template.glb") + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const HandModel t = HandModel::load_default(7);
+  EXPECT_LT((glb_joints("template.glb") - t.hand_template().joints).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_FALSE(glb_joints("template.glb").isApprox(glb_joints("right.glb")));
+
+  // Refused, naming what is wrong, with nothing written.
+  write_text("bad.json", R"({"K": 2, "beta": [1.0, NaN], "handedness": "right"})");
+  expect_failure(run("export --model '" + path("bad.json") + "' --out '" + path("x.glb") + "'"),
+                 path("bad.json"));
+  expect_failure(
+      run("export --model '" + path("model.json") + "' --K 4 --out '" + path("x.glb") + "'"),
+      "--K: the model file");
+  expect_failure(
+      run("export --model '" + path("model.json") + "' --out '" + path("no/x.glb") + "'"),
+      path("no"));
+  expect_failure(run("export --hand both --out '" + path("x.glb") + "'"), "--hand",
+                 testing_cli::kExitOptionValue);
+  EXPECT_FALSE(fs::exists(path("x.glb")));
+  EXPECT_FALSE(fs::exists(path("no")));
+}
+
 TEST_F(CliCommands, RenderRefusesAnUnwritableOrOverwritingOutput) {
   RunResult r = run("render --pose '" + path("pose.json") + "' --intrinsics '" + path("cam.json") +
                     "' --out '" + path(std::string(300, 'o')) + "'");
@@ -464,9 +513,10 @@ TEST_F(CliCommands, AFrameSetLargerThanMemoryNamesTheFrame) {
 // Every command's help shows each flag as it is typed and each default as a value: CLI11's
 // negated-flag form ("!--no-x") printed "--no-oracle{false}".
 TEST_F(CliCommands, HelpOfEveryCommandIsPlain) {
-  for (const char* cmd : {"demo", "synth", "render", "calibrate", "init", "track", "prior fit",
-                          "prior default", "bench calibration", "bench speed", "bench init",
-                          "eval real", "eval robustness", "eval tracking", "eval markers"}) {
+  for (const char* cmd :
+       {"demo", "synth", "render", "calibrate", "init", "track", "prior fit", "prior default",
+        "bench calibration", "bench speed", "bench init", "eval real", "eval robustness",
+        "eval tracking", "eval markers", "export"}) {
     SCOPED_TRACE(cmd);
     const RunResult r = run(std::string(cmd) + " --help");
     EXPECT_EQ(r.exit_code, 0) << r.err;

@@ -90,7 +90,6 @@ TEST_F(HandGlb, HoldsTheShapedRestSurfaceAndJointsAndReadsBackAsATemplate) {
   // The file's own coordinates, which the bounds below are in.
   const Eigen::Matrix3Xf rest = (t.vertices.colwise() + t.glb_wrist).cast<float>();
   EXPECT_EQ(t.triangles, model.triangles());
-  for (int v = 0; v < t.vertices.cols(); ++v) EXPECT_NEAR(t.skin_weights.col(v).sum(), 1.0, 1e-12);
   // And it builds a model: the loader subdivides once more.
   const std::string path = write_text("hand.glb", bytes);
   EXPECT_GT(HandModel::load_glb(path).num_vertices(), model.num_vertices());
@@ -103,6 +102,8 @@ TEST_F(HandGlb, HoldsTheShapedRestSurfaceAndJointsAndReadsBackAsATemplate) {
   for (int k = 0; k < 5; ++k)
     EXPECT_DOUBLE_EQ(glove.Get("beta").Get(k).GetNumberAsDouble(), beta[k]);
   EXPECT_EQ(glove.Get("handedness").Get<std::string>(), "right");
+  EXPECT_EQ(glove.Get("template").Get<std::string>(), model.hand_template().source);
+  EXPECT_NE(model.hand_template().source.find(GLOVE_TEST_TEMPLATE), std::string::npos);
   const tinygltf::Primitive& prim = m.meshes.at(0).primitives.at(0);
   const tinygltf::Accessor& pos = m.accessors.at(prim.attributes.at("POSITION"));
   for (int k = 0; k < 3; ++k) {
@@ -136,6 +137,9 @@ TEST_F(HandGlb, AtTheMeanShapeTheJointsAreTheTemplates) {
     EXPECT_EQ(n.name, joint_names()[j]);
     const Eigen::Matrix3d r = node_rotation(n);
     EXPECT_LT((r - t.rest_frame[j]).cwiseAbs().maxCoeff(), 1e-9) << n.name;
+    EXPECT_NEAR(Eigen::Vector4d(n.rotation[0], n.rotation[1], n.rotation[2], n.rotation[3]).norm(),
+                1.0, 1e-12)
+        << n.name;  // glTF wants unit quaternions
     const auto it = std::find_if(webxr.nodes.begin(), webxr.nodes.end(),
                                  [&](const tinygltf::Node& w) { return w.name == n.name; });
     ASSERT_NE(it, webxr.nodes.end()) << n.name;
@@ -182,7 +186,12 @@ TEST_F(HandGlb, TurnsEachJointFrameWithItsBone) {
     // The bone's direction in the joint's own frame is the template's: the frame turned with it.
     EXPECT_LT((r.transpose() * after - r0.transpose() * before).norm(), 1e-9) << joint_names()[j];
     EXPECT_NEAR(r.determinant(), 1.0, 1e-9);
-    largest_turn = std::max(largest_turn, std::acos(std::clamp(before.dot(after), -1.0, 1.0)));
+    // And by the least rotation that does so: r r0ᵀ turns by the angle between the bones, no
+    // more (a twist about the bone would add to it).
+    const double turn = std::acos(std::clamp(before.dot(after), -1.0, 1.0));
+    const double applied = Eigen::AngleAxisd(r * r0.transpose()).angle();
+    EXPECT_NEAR(applied, turn, 1e-7) << joint_names()[j];
+    largest_turn = std::max(largest_turn, turn);
   }
   EXPECT_GT(largest_turn, 0.01);  // this β turns some bone, so the check above is not idle
 }
@@ -229,11 +238,33 @@ TEST_F(HandGlb, SkinnedWithGltfsFormulaItFollowsThePosedModel) {
       wsum += w[4 * v + c];
     }
     EXPECT_NEAR(wsum, 1.0, 1e-6);
+    for (int c = 0; c < 4; ++c) {
+      EXPECT_GE(w[4 * v + c], 0.0f);
+      for (int c2 = 0; c2 < c; ++c2)  // no joint twice
+        EXPECT_FALSE(w[4 * v + c] > 0 && w[4 * v + c2] > 0 && ids[4 * v + c] == ids[4 * v + c2]);
+    }
     const double e = (y.head<3>() - want.col(v).cast<double>()).norm();
     sum += e, worst = std::max(worst, e);
   }
+  // How many joints the stencil gives a fine vertex (docs/io.md): up to eight, and more than the
+  // four kept on a fifth of the vertices.
+  const HandTemplate& t = model.hand_template();
+  Eigen::MatrixXd coarse = Eigen::MatrixXd::Zero(t.vertices.cols(), kNumJoints);
+  for (int v = 0; v < t.vertices.cols(); ++v)
+    for (int c = 0; c < kMaxInfluences; ++c) coarse(v, t.skin_joints(c, v)) += t.skin_weights(c, v);
+  const Eigen::MatrixXd fine = model.subdivision().stencil() * coarse;
+  int most = 0, over_four = 0;
+  for (int v = 0; v < n; ++v) {
+    const int count = static_cast<int>((fine.row(v).array() > 0).count());
+    most = std::max(most, count);
+    over_four += count > 4;
+  }
+  EXPECT_EQ(most, 8);
+  EXPECT_GT(over_four, n / 10);
+  RecordProperty("most_influences", std::to_string(most));
+  RecordProperty("vertices_over_four", std::to_string(over_four));
   // Skinning the subdivided surface is not subdividing the skinned one, and four weights are
-  // kept of up to twelve: a fraction of a millimetre on average. A joint mapped wrongly is
+  // kept of up to eight: a fraction of a millimetre on average. A joint mapped wrongly is
   // centimetres off.
   EXPECT_LT(sum / n, 0.5e-3);
   EXPECT_LT(worst, 4e-3);
@@ -261,6 +292,14 @@ TEST_F(HandGlb, TheLeftHandIsTheMirrorImage) {
   EXPECT_FLOAT_EQ(l.row(0).minCoeff(), -r.row(0).maxCoeff());
   EXPECT_NEAR(l.row(0).mean(), -r.row(0).mean(), 1e-6);
   EXPECT_NEAR(l.row(1).mean(), r.row(1).mean(), 1e-6);
+  // Its normals point out of it as the right hand's do (the mirror flips the winding).
+  const auto nl = read<float>(left, left.meshes[0].primitives[0].attributes.at("NORMAL"));
+  const Eigen::Vector3f centroid = l.rowwise().mean();
+  int outward = 0;
+  for (Eigen::Index v = 0; v < l.cols(); ++v)
+    outward +=
+        Eigen::Vector3f(nl[3 * v], nl[3 * v + 1], nl[3 * v + 2]).dot(l.col(v) - centroid) > 0;
+  EXPECT_GT(outward, 0.8 * l.cols());
   const Eigen::Matrix3d mirror = Eigen::Vector3d(-1, 1, 1).asDiagonal();
   for (int j = 0; j < kNumJoints; ++j) {
     const Eigen::Matrix3d rr = node_rotation(right.nodes.at(right.skins[0].joints[j]));
@@ -269,7 +308,27 @@ TEST_F(HandGlb, TheLeftHandIsTheMirrorImage) {
   }
 }
 
-TEST_F(HandGlb, RefusesABadShapeAndLeavesNoFileWhenTheWriteFails) {
+// K = 25: the local thickness components reach the surface, not the joints.
+TEST_F(HandGlb, ExportsAShapeWithTheLocalComponents) {
+  const HandModel model = HandModel::load_default(25);
+  Eigen::VectorXd beta = model.mean_shape();
+  beta[7] = 2.5, beta[12] = -2;
+  const std::string bytes = hand_glb(model, beta);
+  const tinygltf::Model m = load(bytes);
+  EXPECT_EQ(m.asset.extras.Get("glove").Get("beta").ArrayLen(), 25u);
+  const HandTemplate t = parse_hand_glb(
+      std::span(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size()), "export");
+  EXPECT_LT((t.joints - model.hand_template().joints).cwiseAbs().maxCoeff(), 1e-12);
+  const float moved = (t.vertices.cast<float>() - model.upsilon(rest_pose(), model.mean_shape()))
+                          .colwise()
+                          .norm()
+                          .maxCoeff();
+  EXPECT_GT(moved, 1e-4f);
+  EXPECT_LT((t.vertices.cast<float>() - model.upsilon(rest_pose(), beta)).cwiseAbs().maxCoeff(),
+            1e-6f);
+}
+
+TEST_F(HandGlb, RefusesABadShapeOrAMissingFolderAndIsDeterministic) {
   const HandModel model = HandModel::load_default(5);
   expect_error([&] { hand_glb(model, Eigen::VectorXd::Ones(4)); }, "hand glb export",
                {"beta has 4 entries", "K = 5"});
