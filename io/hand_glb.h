@@ -22,8 +22,8 @@ namespace glove {
 //    that takes the template's bone direction to the shaped one (identity at β_mean);
 //  - inverse bind matrices: the inverses of those joint frames;
 //  - asset.extras.glove: K, β, handedness and the template's source.
-// Metres, the wrist joint where the template's glb has it. Throws glove::Error for a β of the wrong length or with
-// a non-finite entry.
+// Metres, the wrist joint where the template's glb has it. Throws glove::Error for a β of the wrong
+// length or with a non-finite entry, and for a shape so degenerate that the file would hold NaN.
 std::string hand_glb(const HandModel& model, const Eigen::VectorXd& beta);
 
 // hand_glb written to `path` atomically (io/file.h: a failed write leaves no file behind).
