@@ -22,7 +22,7 @@ namespace {
 // the wrist points along the hand, to the middle finger's MCP.
 Eigen::Vector3d bone_direction(const Eigen::Matrix3Xd& joints, int j) {
   const int child = joint_child(j);
-  if (j == kWristJoint) return joints.col(digit_joint(2, 1)) - joints.col(j);
+  if (j == kWristJoint) return joints.col(digit_joint(kMiddle, 1)) - joints.col(j);
   if (child >= 0) return joints.col(child) - joints.col(j);
   return joints.col(j) - joints.col(joint_parents()[j]);
 }
@@ -218,7 +218,7 @@ std::string hand_glb(const HandModel& model, const Eigen::VectorXd& beta) {
   m.defaultScene = 0;
 
   // A degenerate shape (a bone of no length, a collapsed fan) would give NaN, which the JSON
-  // writer turns into null: an invalid file. A β within the prior's box never does.
+  // writer turns into null: an invalid file, refused here instead.
   bool finite = positions.allFinite() && normals.allFinite();
   for (const Eigen::Matrix3d& r : frame) finite = finite && r.allFinite();
   if (!finite)
