@@ -14,6 +14,7 @@
 
 #include "common/error.h"
 #include "io/file.h"
+#include "model/mesh_normals.h"
 
 namespace glove {
 namespace {
@@ -54,18 +55,6 @@ int add_accessor(tinygltf::Model& m, int view, int component, int type, size_t c
   a.maxValues = std::move(max);
   m.accessors.push_back(a);
   return static_cast<int>(m.accessors.size()) - 1;
-}
-
-// Area-weighted vertex normals of a closed, outward-oriented mesh.
-Eigen::Matrix3Xf vertex_normals(const Eigen::Matrix3Xd& v, const Eigen::Matrix3Xi& tris) {
-  Eigen::Matrix3Xd n = Eigen::Matrix3Xd::Zero(3, v.cols());
-  for (int f = 0; f < tris.cols(); ++f) {
-    const Eigen::Vector3d a = v.col(tris(0, f)), b = v.col(tris(1, f)), c = v.col(tris(2, f));
-    const Eigen::Vector3d area2 = (b - a).cross(c - a);
-    for (int k = 0; k < 3; ++k) n.col(tris(k, f)) += area2;
-  }
-  n.colwise().normalize();
-  return n.cast<float>();
 }
 
 tinygltf::Value number_array(const Eigen::VectorXd& x) {
@@ -141,7 +130,7 @@ std::string hand_glb(const HandModel& model, const Eigen::VectorXd& beta) {
   m.buffers.resize(1);
 
   const Eigen::Matrix3Xf positions = rest.cast<float>();
-  const Eigen::Matrix3Xf normals = vertex_normals(rest, tris);
+  const Eigen::Matrix3Xf normals = vertex_normals(rest, tris).cast<float>();
   std::vector<double> lo(3), hi(3);
   for (int k = 0; k < 3; ++k)
     lo[k] = positions.row(k).minCoeff(), hi[k] = positions.row(k).maxCoeff();

@@ -8,6 +8,7 @@
 
 #include "common/error.h"
 #include "io/colormap.h"
+#include "model/mesh_normals.h"
 #include "report/canvas.h"
 
 namespace glove {
@@ -128,14 +129,7 @@ void write_vertex_heatmap_png(const std::string& path, const HandModel& model,
   const Eigen::Matrix3Xd verts = model.subdivision().apply(coarse);
   const Eigen::VectorXd value = model.subdivision().stencil() * per_vertex_error_m;
   const Eigen::Matrix3Xi& tris = model.triangles();
-  Eigen::Matrix3Xd normals = Eigen::Matrix3Xd::Zero(3, verts.cols());
-  for (int t = 0; t < tris.cols(); ++t) {
-    const Eigen::Vector3d a = verts.col(tris(0, t)), b = verts.col(tris(1, t)),
-                          c = verts.col(tris(2, t));
-    const Eigen::Vector3d nrm = (b - a).cross(c - a);  // area-weighted, outward (CCW outside)
-    for (int k = 0; k < 3; ++k) normals.col(tris(k, t)) += nrm;
-  }
-  normals.colwise().normalize();
+  const Eigen::Matrix3Xd normals = vertex_normals(verts, tris);
 
   // Camera axes from the hand itself: up = wrist to middle fingertip, the back of the hand
   // along the wrist's dorsal direction, so the views do not depend on the template's frame.
