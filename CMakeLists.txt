@@ -6,7 +6,7 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
-option(GLOVE_NATIVE "Optimize for the building machine's CPU (-march=native)" ON)
+include(cmake/GloveArch.cmake)
 option(GLOVE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(GLOVE_SANITIZE_THREAD "Build with ThreadSanitizer (not with GLOVE_SANITIZE)" OFF)
 option(GLOVE_BUILD_TESTS "Build the GoogleTest suite" ON)

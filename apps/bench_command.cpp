@@ -19,6 +19,7 @@
 #include "apps/output.h"
 #include "calibrate/real_eval.h"
 #include "calibrate/synthetic.h"
+#include "model/build_info.h"
 #include "track/synthetic_sequence.h"
 
 namespace glove::cli {
@@ -166,6 +167,7 @@ void bench_speed(const BenchArgs& a) {
                        {"repeats", a.repeats},
                        {"first_seed", a.first_seed},
                        {"threads", omp_get_max_threads()},
+                       {"instruction_set", library_instruction_set()},
                        {"target_seconds_f5", kSpeedTargetSeconds},
                        {"rows", rows}});
     std::printf("wrote %s\n", a.out.c_str());
@@ -226,6 +228,7 @@ void bench_init(const BenchArgs& a) {
                        {"restarts", io.restarts},
                        {"seed", a.first_seed},
                        {"threads", omp_get_max_threads()},
+                       {"instruction_set", library_instruction_set()},
                        {"median_seconds", median(secs)},
                        {"median_joint_error_mm", median(errs)},
                        {"frames", rows}});

@@ -21,6 +21,7 @@
 #include "io/hand_glb.h"
 #include "io/mesh_io.h"
 #include "io/pose_io.h"
+#include "model/build_info.h"
 #include "report/html_report.h"
 
 namespace glove::cli {
@@ -143,6 +144,7 @@ void run_calibrate(const CalibrateArgs& a) {
   m["frames"] = frames.size();
   m["K"] = a.K;
   m["tile_size"] = a.fit.tile;
+  m["instruction_set"] = library_instruction_set();
   m["prior"] = a.prior.empty() ? std::string("built-in") : a.prior;
   m["prior_weight"] = a.lambda;
   m["beta_init"] =
@@ -168,6 +170,7 @@ void run_calibrate(const CalibrateArgs& a) {
                {"seconds", init_seconds}};
   m["handedness_check"] = handedness_check_json(hand_check);
   m["step_scales"] = po.calibration.step_scales;
+  m["shape_starts"] = shape_starts_json(pr);
   m["reinit"] = reinit_json(pr);
   m["polish_rounds"] = po.polish_rounds;
   m["polished_frames"] = pr.polished_frames;

@@ -16,6 +16,7 @@
 #include "io/file.h"
 #include "io/frame_manifest.h"
 #include "io/hand_glb.h"
+#include "model/build_info.h"
 #include "report/html_report.h"
 #include "report/silhouette.h"
 
@@ -153,6 +154,8 @@ void run_eval_real(const EvalRealArgs& a) {
   m["frames"] = set.frames.size();
   m["K"] = a.K;
   m["tile_size"] = a.fit.tile;
+  // The figures below are reproducible to the bit by a build of the same instruction set.
+  m["instruction_set"] = library_instruction_set();
   m["init"] = {
       {"seconds", r.init_seconds}, {"seed", a.fit.seed}, {"restarts", a.fit.init_restarts}};
   m["polish_rounds"] = o.fit.polish_rounds;
@@ -168,6 +171,7 @@ void run_eval_real(const EvalRealArgs& a) {
   m["personalized"] = model_json(P, r);
   m["template"]["reinit"] = reinit_json(r.template_steps);
   m["template"]["reinit"]["polished_frames"] = r.template_steps.polished_frames;
+  m["personalized"]["shape_starts"] = shape_starts_json(r.personalized_steps);
   m["personalized"]["reinit"] = reinit_json(r.personalized_steps);
   m["personalized"]["reinit"]["polished_frames"] = r.personalized_steps.polished_frames;
   if (r.holdout_run) {

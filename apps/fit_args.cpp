@@ -24,6 +24,7 @@ PersonalizationOptions FitArgs::fit() const {
   o.calibration.step_scales = step_scales();
   o.reinit = !no_reinit;
   o.polish_rounds = polish_rounds;
+  o.shape_start_sd = shape_start_sd;
   o.search = init();
   return o;
 }
@@ -91,6 +92,11 @@ void add_fit_options(CLI::App* c, FitArgs& a) {
           },
           ""))
       ->capture_default_str();
+  c->add_option("--shape-starts", a.shape_start_sd,
+                "the first fit also from beta_2..beta_5 moved by -/+ this many SDs, one at a time, "
+                "the lowest energy kept (0: from the mean shape alone)")
+      ->check(CLI::Range(0.0, 4.0))
+      ->capture_default_str();
   c->add_option("--polish-rounds", a.polish_rounds,
                 "rounds of the derivative-free pose polish after the fit (0: off)")
       ->check(CLI::Range(0, 1000))
@@ -132,6 +138,18 @@ nlohmann::ordered_json reinit_json(const PersonalizationResult& p) {
           {"reinit_energy", p.reinit_energy},
           {"first_iterations", p.first_iterations},
           {"reinit_iterations", p.reinit_iterations}};
+}
+
+nlohmann::ordered_json shape_starts_json(const PersonalizationResult& p) {
+  nlohmann::ordered_json starts = nlohmann::ordered_json::array();
+  for (size_t s = 0; s < p.shape_starts.size(); ++s) {
+    const Eigen::VectorXd& b = p.shape_starts[s];
+    nlohmann::ordered_json one = {{"beta", std::vector<double>(b.data(), b.data() + b.size())}};
+    // A start the time budget left out has no energy.
+    if (s < p.shape_start_energies.size()) one["energy"] = p.shape_start_energies[s];
+    starts.push_back(std::move(one));
+  }
+  return {{"kept", p.shape_start_kept}, {"starts", std::move(starts)}};
 }
 
 }  // namespace glove::cli

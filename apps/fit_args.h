@@ -25,7 +25,8 @@ struct FitArgs {
   std::string step_scales_text =
       format_number_list(PersonalizationOptions{}.calibration.step_scales);
   int polish_rounds = PersonalizationOptions{}.polish_rounds;
-  int handedness_frames = HandednessCheckOptions{}.max_frames;  // --handedness-check
+  double shape_start_sd = PersonalizationOptions{}.shape_start_sd;  // --shape-starts
+  int handedness_frames = HandednessCheckOptions{}.max_frames;      // --handedness-check
 
   // The initializer's settings: RealEvalOptions' (three restarts), scoring at the fit's tile.
   PoseInitOptions init() const;
@@ -35,8 +36,8 @@ struct FitArgs {
   HandednessCheckOptions handedness_check() const;
 };
 
-// Adds --tile, --max-iterations, --seed, --init-restarts, --step-scales, --polish-rounds,
-// --no-reinit and --handedness-check to `c`.
+// Adds --tile, --max-iterations, --seed, --init-restarts, --step-scales, --shape-starts,
+// --polish-rounds, --no-reinit and --handedness-check to `c`.
 void add_fit_options(CLI::App* c, FitArgs& a);
 
 // Adds --handedness-check (frames the initializer runs on again with the other hand) to `c`;
@@ -55,5 +56,9 @@ void print_pipeline_progress(PersonalizationOptions& po);
 // The re-initialization of a personalize() run as metrics.json records it: run, kept, the
 // lifted energy and LM iterations of each calibration.
 nlohmann::ordered_json reinit_json(const PersonalizationResult& p);
+
+// Step 1's shape starts as metrics.json records them: each start's β and the lifted energy its
+// LM run ended at, and which one was kept.
+nlohmann::ordered_json shape_starts_json(const PersonalizationResult& p);
 
 }  // namespace glove::cli

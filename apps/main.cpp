@@ -13,6 +13,7 @@
 #include "apps/commands.h"
 #include "common/error.h"
 #include "io/file.h"
+#include "model/build_info.h"
 
 namespace {
 
@@ -82,7 +83,9 @@ std::string unknown_option(CLI::App& app, int argc, char** argv) {
 int run(int argc, char** argv) {
   CLI::App app{"glove: a hand model that fits its user (Tan et al., Fits Like a Glove, CVPR 2016)"};
   app.set_version_flag("--version", std::string("glove ") + GLOVE_VERSION +
-                                        " (hand template: " GLOVE_TEMPLATE_PACKAGE ", right.glb)");
+                                        " (hand template: " GLOVE_TEMPLATE_PACKAGE
+                                        ", right.glb; instruction set: " +
+                                        glove::library_instruction_set() + ")");
   app.require_subcommand(1);
   glove::cli::add_demo_command(app);
   glove::cli::add_render_command(app);

@@ -95,7 +95,10 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   m["posed_err_mm"] = {{"initial_mean", mean_mm(run.posed_err_initial)},
                        {"final_mean", mean_mm(run.posed_err_final)},
                        {"final_worst_frame", max_mm(run.posed_err_final)}};
-  if (run.pipeline_run) m["reinit"] = reinit_json(run.pipeline);
+  if (run.pipeline_run) {
+    m["shape_starts"] = shape_starts_json(run.pipeline);
+    m["reinit"] = reinit_json(run.pipeline);
+  }
   m["energy_initial"] = r.summary.initial_energy;
   m["energy_final"] = r.summary.final_energy;
   m["iterations"] = r.summary.iterations;

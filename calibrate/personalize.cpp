@@ -1,7 +1,9 @@
 #include "calibrate/personalize.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <optional>
 
 namespace glove {
 namespace {
@@ -67,6 +69,20 @@ int polish_poses(CalibrationResult& fit, const HandModel& model,
   return changed;
 }
 
+std::vector<Eigen::VectorXd> shape_starts(const HandModel& model, const Eigen::VectorXd& beta_init,
+                                          double sd) {
+  const Eigen::VectorXd b0 = beta_init.size() ? beta_init : model.mean_shape();
+  std::vector<Eigen::VectorXd> starts = {b0};
+  if (!(sd > 0)) return starts;
+  const int global = std::min<int>(static_cast<int>(b0.size()), 5);
+  for (int k = 1; k < global; ++k)
+    for (const double s : {-sd, sd}) {
+      starts.push_back(b0);
+      starts.back()[k] += s;
+    }
+  return starts;
+}
+
 PersonalizationResult personalize(const HandModel& model, std::span<const CalibrationFrame> frames,
                                   const PosePrior& prior, const PersonalizationOptions& o,
                                   const Eigen::VectorXd& beta_init,
@@ -75,14 +91,67 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
     if (o.log) o.log(s);
   };
   PersonalizationResult r;
-  r.fit = calibrate(model, frames, prior, o.calibration, beta_init);
-  r.lm_energy = r.fit.summary.final_energy;
   // A start with no finite energy, a user abort or a spent time budget ends the pipeline there,
   // as it ends calibrate().
-  const TerminationReason t = r.fit.summary.termination;
-  if (t == TerminationReason::kNonFiniteEnergy || t == TerminationReason::kUserAbort ||
-      t == TerminationReason::kTimeBudget)
-    return r;
+  const auto ends_pipeline = [](const CalibrationResult& c) {
+    const TerminationReason t = c.summary.termination;
+    return t == TerminationReason::kNonFiniteEnergy || t == TerminationReason::kUserAbort ||
+           t == TerminationReason::kTimeBudget;
+  };
+  const auto t0 = std::chrono::steady_clock::now();
+  r.shape_starts =
+      shape_starts(model, beta_init, o.calibration.energy.optimize_shape ? o.shape_start_sd : 0.0);
+  r.fit = calibrate(model, frames, prior, o.calibration, beta_init);
+  std::optional<CalibrationResult> first_start;  // start 1's fit, set aside once another wins
+  bool halted = false;                           // an abort or the time budget ended the starts
+  r.lm_energy = r.fit.summary.final_energy;
+  r.shape_start_energies = {r.lm_energy};
+  if (ends_pipeline(r.fit)) return r;
+  if (r.shape_starts.size() > 1)
+    log("shape start 1 of " + std::to_string(r.shape_starts.size()) +
+        " (beta_init): " + r.fit.summary.brief_report());
+  for (size_t s = 1; s < r.shape_starts.size(); ++s) {
+    // The starts share the time budget: each gets what the ones before left.
+    CalibrationOptions co = o.calibration;
+    if (co.solver.time_budget_seconds > 0) {
+      co.solver.time_budget_seconds -=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (co.solver.time_budget_seconds <= 0) {
+        halted = true;
+        break;
+      }
+    }
+    CalibrationResult c = calibrate(model, frames, prior, co, r.shape_starts[s]);
+    const double e = c.summary.final_energy;
+    r.shape_start_energies.push_back(e);
+    char line[160];
+    std::snprintf(line, sizeof line, "shape start %zu of %zu (beta_%d %+g SD): energy %.6g%s",
+                  s + 1, r.shape_starts.size(), static_cast<int>((s + 1) / 2) + 1,
+                  r.shape_starts[s][(s + 1) / 2] - r.shape_starts[0][(s + 1) / 2], e,
+                  e < r.fit.summary.final_energy ? ", lowest so far" : "");
+    log(line);
+    halted = ends_pipeline(c) && c.summary.termination != TerminationReason::kNonFiniteEnergy;
+    if (e < r.fit.summary.final_energy) {
+      if (!first_start) first_start = std::move(r.fit);
+      r.fit = std::move(c);
+      r.shape_start_kept = static_cast<int>(s);
+      r.lm_energy = e;
+    }
+    if (halted) break;
+  }
+  if (first_start) {
+    // The result starts where the pipeline did (β_init, the frames' poses: a report's "before"
+    // is the template), and its summary is start 1's run followed by the kept one's, as step 2
+    // appends its run; the other starts' runs are in shape_start_energies alone.
+    LevenbergMarquardtSummary both = first_start->summary;
+    both.append(r.fit.summary);
+    r.fit.summary = std::move(both);
+    r.fit.beta_initial = first_start->beta_initial;
+    r.fit.poses_initial = first_start->poses_initial;
+    r.fit.energies_initial = first_start->energies_initial;
+    r.fit.tiles_rendered += first_start->tiles_rendered;
+  }
+  if (halted || ends_pipeline(r.fit)) return r;
   if (o.reinit) {
     log("first fit: " + r.fit.summary.brief_report());
     const CalibrationResult& first = r.fit;

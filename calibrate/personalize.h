@@ -1,7 +1,8 @@
 #pragma once
 // The whole fit of prepared frames, as `glove calibrate` and `glove eval real` run it
 // (docs/calibrate.md, "The fitting pipeline"):
-//   1. calibrate() from the frames' initial poses (coarse-to-fine steps by default);
+//   1. calibrate() from the frames' initial poses (coarse-to-fine steps by default), from
+//      several shapes, the lowest lifted energy kept;
 //   2. re-search every frame's pose with the fitted β (refine_pose: the global and the digit
 //      search and a pose-only LM, from the fitted pose), calibrate() again from there, and keep
 //      that fit when its lifted energy is lower: the initializer chose the fingers for β_mean;
@@ -30,6 +31,13 @@ struct PersonalizationOptions {
     c.step_scales = {1.0, 0.5, 0.25};
     return c;
   }();
+  // Step 1 from several shapes, the lowest lifted energy kept: beta_init, then beta_init ± this
+  // many SDs on each global component β_2..β_5 the model has (K = 5: 9 starts), each projected
+  // onto the box. 0: beta_init alone, the paper's one start. The LM ends where the pixel-step
+  // energy rejects its steps, and from β_mean it ends early: on hadjust-user1 each of the eight
+  // other starts ended lower (1.745e-3 to 1.787e-3 against 1.813e-3), and their shapes lie up
+  // to 0.6 SD apart (docs/calibrate.md, "Shape starts").
+  double shape_start_sd = 1.0;
   // Step 2 (false: the first calibration is the result).
   bool reinit = true;
   // Rounds of polish_pose per frame in step 3 (0: off).
@@ -43,11 +51,19 @@ struct PersonalizationOptions {
 };
 
 struct PersonalizationResult {
-  // The fit kept. When the re-initialized run is kept, its summary (iterations, steps, history)
-  // and its start are the first run's followed by the second's, so a report shows the whole LM
-  // effort. energies_final and summary.final_energy are the result's, after the polish (the
-  // LM's own last energies are first_energy and reinit_energy).
+  // The fit kept. When a shape start other than the first is kept, its summary (iterations,
+  // steps, history) is start 1's run followed by the kept one's, and its start (beta_initial,
+  // poses_initial, energies_initial) start 1's: β_init and the frames' poses. When the
+  // re-initialized run is kept, its summary and its start are likewise step 1's followed by
+  // step 2's, so a report shows the LM effort from the pipeline's start. energies_final and
+  // summary.final_energy are the result's, after the polish (the LM's own last energies are
+  // first_energy and reinit_energy).
   CalibrationResult fit;
+  // Step 1's starts (before the projection), the lifted energy each one's calibrate() ended at,
+  // and the index of the one kept (0: beta_init; ties keep the earlier).
+  std::vector<Eigen::VectorXd> shape_starts;
+  std::vector<double> shape_start_energies;
+  int shape_start_kept = 0;
   // Step 2: whether it ran, whether its fit was kept, the lifted energy at the end of each
   // calibration (before the polish) and each one's LM iterations.
   bool reinit_run = false, reinit_kept = false;
@@ -59,9 +75,9 @@ struct PersonalizationResult {
 };
 
 // Runs steps 1-3 on `frames` (tiles of one size with initial poses), from β = beta_init (β_mean
-// when empty). `names` name the frames in the log lines (frame numbers from 1 when empty). When
-// step 1 ends on a non-finite start energy, a user abort or the time budget, that fit is the
-// result. Throws glove::Error as calibrate() does.
+// when empty) and the shape starts around it. `names` name the frames in the log lines (frame
+// numbers from 1 when empty). When step 1 ends on a non-finite start energy, a user abort or the
+// time budget, that fit is the result. Throws glove::Error as calibrate() does.
 //
 // `glove calibrate`'s result from a program (apps/fit_args.cpp does this; the calibrate and
 // eval real settings are RealEvalOptions{}'s): for each loaded frame, pose = initialize_pose(
@@ -74,6 +90,11 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
                                   const PosePrior& prior, const PersonalizationOptions& options,
                                   const Eigen::VectorXd& beta_init = {},
                                   std::span<const std::string> names = {});
+
+// Step 1's starts: beta_init (β_mean when empty), then beta_init - sd e_k and + sd e_k for
+// k = 2..min(K, 5) (β_1 is the size, which the LM finds from any start). sd = 0: beta_init alone.
+std::vector<Eigen::VectorXd> shape_starts(const HandModel& model, const Eigen::VectorXd& beta_init,
+                                          double sd);
 
 // Step 3 alone: polish_pose on every pose of `fit` with its β; energies_final follows. Logs a
 // line per frame through options.log (named by `names` as in personalize()). Returns the number

@@ -30,9 +30,11 @@ struct Small {
     so.seed = 5;
     return make_synthetic_subject(model, PosePrior::default_prior(), so);
   }();
-  // λ ten times the default: the searches must score with the calibration's, not their own.
+  // λ ten times the default: the searches must score with the calibration's, not their own. One
+  // shape start: the tests below but the last ones are about steps 2 and 3.
   PersonalizationOptions options() const {
     PersonalizationOptions o;
+    o.shape_start_sd = 0;
     o.calibration.solver.max_iterations = 6;
     o.calibration.energy.prior_weight = 1e-6;
     o.polish_rounds = 3;
@@ -191,9 +193,84 @@ TEST(Personalize, AFixedShapeStaysFixedThroughEveryStep) {
   PersonalizationOptions o = t.options();
   o.calibration.energy.optimize_shape = false;
   const Eigen::VectorXd beta = Eigen::Vector2d(1.03, 0.4);
+  o.shape_start_sd = 1;  // no shape to start elsewhere: one start
   const PersonalizationResult r = personalize(t.model, t.s.frames, prior, o, beta);
   EXPECT_EQ(r.fit.beta, beta);
   EXPECT_LT(r.fit.summary.final_energy, r.fit.summary.initial_energy);
+  ASSERT_EQ(r.shape_starts.size(), 1u);
+  EXPECT_EQ(r.shape_starts[0], beta);
+}
+
+TEST(Personalize, ShapeStartsMoveEachGlobalComponentBothWays) {
+  const HandModel k5 = HandModel::load_default(5), k25 = HandModel::load_default(25);
+  const std::vector<Eigen::VectorXd> s = shape_starts(k5, {}, 1.5);
+  ASSERT_EQ(s.size(), 9u);
+  EXPECT_EQ(s[0], k5.mean_shape());
+  for (int k = 1; k < 5; ++k)
+    for (int side = 0; side < 2; ++side) {
+      Eigen::VectorXd want = k5.mean_shape();
+      want[k] += side == 0 ? -1.5 : 1.5;
+      EXPECT_EQ(s[size_t(2 * k - 1 + side)], want) << k << " " << side;
+    }
+  // The local components (K > 5) keep the start's value: 9 starts at K = 25 too.
+  const Eigen::VectorXd b = Eigen::VectorXd::Constant(25, 0.25);
+  const std::vector<Eigen::VectorXd> l = shape_starts(k25, b, 1);
+  ASSERT_EQ(l.size(), 9u);
+  for (const Eigen::VectorXd& x : l) EXPECT_EQ(x.tail(20), b.tail(20));
+  EXPECT_EQ(l[8][4], 1.25);
+  EXPECT_EQ(shape_starts(k5, {}, 0).size(), 1u);
+  EXPECT_EQ(shape_starts(HandModel::load_default(1), {}, 1).size(), 1u);
+}
+
+// Step 1 from β_mean and from β_2 -/+ 1 SD: each start's energy is what calibrate() from it
+// gives, and the lowest one's fit is kept.
+TEST(Personalize, ShapeStartsKeepTheLowestEnergy) {
+  const Small t;
+  const PosePrior& prior = PosePrior::default_prior();
+  PersonalizationOptions o = t.options();
+  o.shape_start_sd = 1;
+  o.reinit = false;
+  o.polish_rounds = 0;
+  std::vector<std::string> lines;
+  o.log = [&](const std::string& s) { lines.push_back(s); };
+  const PersonalizationResult r = personalize(t.model, t.s.frames, prior, o);
+  ASSERT_EQ(r.shape_starts.size(), 3u);
+  ASSERT_EQ(r.shape_start_energies.size(), 3u);
+  size_t lowest = 0;
+  for (size_t s = 0; s < 3; ++s) {
+    const CalibrationResult c =
+        calibrate(t.model, t.s.frames, prior, o.calibration, r.shape_starts[s]);
+    EXPECT_EQ(r.shape_start_energies[s], c.summary.final_energy) << s;
+    if (c.summary.final_energy < r.shape_start_energies[lowest]) lowest = s;
+  }
+  std::printf("shape starts: %.6e %.6e %.6e, kept %d\n", r.shape_start_energies[0],
+              r.shape_start_energies[1], r.shape_start_energies[2], r.shape_start_kept);
+  // The starts end apart here, so which is kept is a real choice.
+  EXPECT_NE(r.shape_start_energies[0], r.shape_start_energies[1]);
+  EXPECT_EQ(r.shape_start_kept, static_cast<int>(lowest));
+  EXPECT_EQ(r.fit.summary.final_energy, r.shape_start_energies[lowest]);
+  EXPECT_EQ(r.lm_energy, r.shape_start_energies[lowest]);
+  const CalibrationResult kept =
+      calibrate(t.model, t.s.frames, prior, o.calibration, r.shape_starts[lowest]);
+  EXPECT_EQ(r.fit.beta, kept.beta);
+  for (size_t f = 0; f < 2; ++f) EXPECT_EQ(r.fit.poses[f], kept.poses[f]);
+  // The result starts where the pipeline did, and its summary is start 1's run and the kept one.
+  ASSERT_NE(lowest, 0u) << "on this subject a moved start ends lower (measured)";
+  const CalibrationResult one = calibrate(t.model, t.s.frames, prior, o.calibration);
+  EXPECT_EQ(r.fit.beta_initial, t.model.mean_shape());
+  EXPECT_EQ(r.fit.summary.initial_energy, one.summary.initial_energy);
+  EXPECT_EQ(r.fit.summary.iterations, one.summary.iterations + kept.summary.iterations);
+  EXPECT_EQ(r.fit.tiles_rendered, one.tiles_rendered + kept.tiles_rendered);
+  for (size_t f = 0; f < 2; ++f) {
+    EXPECT_EQ(r.fit.poses_initial[f], t.s.frames[f].initial_pose);
+    EXPECT_EQ(r.fit.energies_initial[f].golden, one.energies_initial[f].golden);
+  }
+  EXPECT_EQ(r.shape_starts[1][1], t.model.mean_shape()[1] - 1);
+  EXPECT_EQ(r.shape_starts[2][1], t.model.mean_shape()[1] + 1);
+  // A line per start.
+  int start_lines = 0;
+  for (const std::string& s : lines) start_lines += s.rfind("shape start ", 0) == 0;
+  EXPECT_EQ(start_lines, 3);
 }
 
 }  // namespace

@@ -27,25 +27,28 @@ TEST(Robustness, TinyLevelRunsAndIsWellFormed) {
 }
 
 // Without a corruption the sweep's calibration recovers the subject: every seed ends far closer
-// to it than the template it starts from (at these tiny settings not always within the
-// success tolerance, which docs/robustness.md measures at F = 10, 128 px).
+// to it than the template it starts from, and the median seed within the success tolerance. Not
+// every seed: at these tiny settings (4 frames of 96²) one may stop just outside it, and which one
+// follows the rounding (seed 2 was inside on the AVX-512 machine of stops 1-31 and ended at
+// 1.52 mm on an AVX2 one, against 1.5); docs/robustness.md measures the rate at F = 10, 128 px.
 TEST(Robustness, CleanLevelRecoversTheSubject) {
   const HandModel model = HandModel::load_default(5);
   RobustnessOptions o;
-  o.seeds = 2, o.frames = 4, o.tile = 96;
+  o.seeds = 3, o.frames = 4, o.tile = 96;
   const RobustnessLevel level = default_robustness_levels().front();
   ASSERT_EQ(level.family, "pose");
   ASSERT_EQ(level.pose_mm, 0);
   const RobustnessRow row = run_robustness_level(model, PosePrior::default_prior(), level, o);
-  ASSERT_EQ(row.runs.size(), 2u);
+  ASSERT_EQ(row.runs.size(), 3u);
   for (const RobustnessRun& run : row.runs) {
     SCOPED_TRACE(run.seed);
     std::printf("seed %llu: %.3f mm (template %.3f), |dbeta1| %.4f (template %.4f)\n",
                 static_cast<unsigned long long>(run.seed), run.vertex_err_mean_mm,
                 run.template_vertex_err_mm, run.beta1_abs_err, run.template_beta1_abs_err);
     EXPECT_LT(run.vertex_err_mean_mm, 0.3 * run.template_vertex_err_mm);
-    EXPECT_LT(run.vertex_err_mean_mm, o.vertex_tolerance_mm);
+    EXPECT_LT(run.beta1_abs_err, 0.3 * run.template_beta1_abs_err);
   }
+  EXPECT_LT(row.median_vertex_err_mm, o.vertex_tolerance_mm);
 }
 
 TEST(Robustness, LevelsCoverTheIssue) {

@@ -93,7 +93,9 @@ class CliCalibrate : public testing_support::TempDirTest {
                              bool pipeline = false) const {
     return "calibrate --frames '" + frames + "' --K 2 --tile 64 --max-iterations 3 --out '" + out +
            "'" +
-           (pipeline ? "" : " --step-scales 1 --no-reinit --polish-rounds 0 --init-restarts 1");
+           (pipeline ? ""
+                     : " --step-scales 1 --shape-starts 0 --no-reinit --polish-rounds 0 "
+                       "--init-restarts 1");
   }
   // Runs a calibration that must fail naming `subject`, and must leave no result behind.
   void expect_refused(const std::string& subject, const std::string& problem) const {
@@ -131,9 +133,22 @@ TEST_F(CliCalibrate, CalibratesATinyManifest) {
   ASSERT_EQ(p.at("poses").size(), 2u);
   ASSERT_EQ(p.at("energies").size(), 2u);
   // The whole pipeline ran (calibrate/personalize.h): three step scales of at most three
-  // iterations each, twice (the re-initialized fit continues the first when it is kept).
-  EXPECT_LE(p.at("summary").at("iterations").get<int>(), 2 * 3 * 3);
+  // iterations each, up to three times (the first shape start's run, the kept one's, and the
+  // re-initialized fit, each continuing the last when kept).
+  EXPECT_LE(p.at("summary").at("iterations").get<int>(), 3 * 3 * 3);
   const json m = json::parse(slurp(out + "/metrics.json"));
+  // Shape starts at K = 2: β_mean and β_2 -/+ 1 SD, the lowest kept.
+  const json& starts = m.at("shape_starts").at("starts");
+  ASSERT_EQ(starts.size(), 3u);
+  EXPECT_EQ(starts[0].at("beta"), json::array({1.0, 0.0}));
+  EXPECT_EQ(starts[1].at("beta"), json::array({1.0, -1.0}));
+  EXPECT_EQ(starts[2].at("beta"), json::array({1.0, 1.0}));
+  const int kept = m.at("shape_starts").at("kept").get<int>();
+  ASSERT_TRUE(kept >= 0 && kept < 3) << kept;
+  for (const json& s : starts)
+    EXPECT_LE(starts[kept].at("energy").get<double>(), s.at("energy").get<double>());
+  EXPECT_EQ(m.at("reinit").at("first_energy").get<double>(),
+            starts[kept].at("energy").get<double>());
   EXPECT_TRUE(m.at("reinit").at("run").get<bool>());
   EXPECT_EQ(m.at("step_scales").size(), 3u);
   // Every pose was given: nothing initialized, so no handedness check.
