@@ -23,6 +23,7 @@ struct SynthArgs {
   int tile = 256;
   bool noise = false;
   bool pipeline = false;  // personalize() instead of the paper's single LM run
+  double shape_start_sd = PersonalizationOptions{}.shape_start_sd;  // with pipeline
   int max_iterations = CalibrationOptions::default_solver_options().max_iterations;
   std::string out = "synth-out";
 };
@@ -56,6 +57,7 @@ int run_synth(const SynthArgs& a, bool is_demo) {
   if (a.pipeline) {
     PersonalizationOptions po;
     po.calibration.solver.max_iterations = a.max_iterations;
+    po.shape_start_sd = a.shape_start_sd;
     po.search.tile = a.tile;
     po.search.seed = a.seed;
     print_pipeline_progress(po);
@@ -167,6 +169,11 @@ void add_synth_command(CLI::App& app) {
   c->add_flag("--pipeline", a->pipeline,
               "fit with glove calibrate's pipeline (coarse-to-fine LM, pose re-search with the "
               "fitted shape, pose polish) instead of the paper's single LM run");
+  c->add_option("--shape-starts", a->shape_start_sd,
+                "with --pipeline: the first fit also from beta_2..beta_5 moved by -/+ this many "
+                "SDs, one at a time, the lowest energy kept (0: from the mean shape alone)")
+      ->check(CLI::Range(0.0, 4.0))
+      ->capture_default_str();
   c->add_option("--max-iterations", a->max_iterations, "LM iteration cap")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();

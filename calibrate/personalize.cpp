@@ -152,9 +152,10 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
     r.fit.tiles_rendered += first_start->tiles_rendered;
   }
   if (halted || ends_pipeline(r.fit)) return r;
-  if (o.reinit) {
-    log("first fit: " + r.fit.summary.brief_report());
-    const CalibrationResult& first = r.fit;
+  // Step 2 on x.fit, the step-1 fit of one start: x's reinit fields and lm_energy follow.
+  const auto reinit = [&](PersonalizationResult& x) {
+    log("first fit: " + x.fit.summary.brief_report());
+    const CalibrationResult& first = x.fit;
     const PoseInitOptions so = search_options(prior, o);
     std::vector<CalibrationFrame> re(frames.begin(), frames.end());
     for (size_t f = 0; f < re.size(); ++f) {
@@ -164,15 +165,15 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
                       seconds_text(rep.seconds)));
     }
     CalibrationResult second = calibrate(model, re, prior, o.calibration, first.beta);
-    r.reinit_run = true;
-    r.first_energy = first.summary.final_energy;
-    r.reinit_energy = second.summary.final_energy;
-    r.first_iterations = first.summary.iterations;
-    r.reinit_iterations = second.summary.iterations;
-    r.reinit_kept = r.reinit_energy < r.first_energy;
+    x.reinit_run = true;
+    x.first_energy = first.summary.final_energy;
+    x.reinit_energy = second.summary.final_energy;
+    x.first_iterations = first.summary.iterations;
+    x.reinit_iterations = second.summary.iterations;
+    x.reinit_kept = x.reinit_energy < x.first_energy;
     log("re-initialized fit: " + second.summary.brief_report() +
-        (r.reinit_kept ? "; kept" : "; the first kept"));
-    if (r.reinit_kept) {
+        (x.reinit_kept ? "; kept" : "; the first kept"));
+    if (x.reinit_kept) {
       LevenbergMarquardtSummary both = first.summary;
       both.append(second.summary);
       second.summary = std::move(both);
@@ -180,8 +181,36 @@ PersonalizationResult personalize(const HandModel& model, std::span<const Calibr
       second.poses_initial = first.poses_initial;
       second.energies_initial = first.energies_initial;
       second.tiles_rendered += first.tiles_rendered;
-      r.fit = std::move(second);
-      r.lm_energy = r.reinit_energy;
+      x.fit = std::move(second);
+      x.lm_energy = x.reinit_energy;
+    }
+  };
+  if (o.reinit) {
+    reinit(r);
+    if (first_start) {
+      // The re-search can move the energy more than the shape starts did (on the demo's frames
+      // it takes E' from 4.7e-4 to 5e-5), so step 1's lowest is no promise of the lowest after
+      // step 2: step 2 runs from start 1's fit too, and the lower of the two is kept (a tie keeps
+      // start 1's). The pipeline so never ends above its one-start path before the polish.
+      PersonalizationResult one;
+      one.fit = std::move(*first_start);
+      one.lm_energy = one.fit.summary.final_energy;
+      log("step 2 again, from shape start 1's fit:");
+      reinit(one);
+      const bool keep_one = one.lm_energy <= r.lm_energy;
+      char line[160];
+      std::snprintf(
+          line, sizeof line,
+          "after step 2: shape start %d's path %.6g, shape start 1's %.6g; shape start %d's kept",
+          r.shape_start_kept + 1, r.lm_energy, one.lm_energy,
+          keep_one ? 1 : r.shape_start_kept + 1);
+      log(line);
+      if (keep_one) {
+        one.shape_starts = std::move(r.shape_starts);
+        one.shape_start_energies = std::move(r.shape_start_energies);
+        one.shape_start_kept = 0;
+        r = std::move(one);
+      }
     }
   }
   r.polished_frames = polish_poses(r.fit, model, frames, prior, o, names);

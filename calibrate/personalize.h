@@ -33,10 +33,12 @@ struct PersonalizationOptions {
   }();
   // Step 1 from several shapes, the lowest lifted energy kept: beta_init, then beta_init ± this
   // many SDs on each global component β_2..β_5 the model has (K = 5: 9 starts), each projected
-  // onto the box. 0: beta_init alone, the paper's one start. The LM ends where the pixel-step
-  // energy rejects its steps, and from β_mean it ends early: on hadjust-user1 each of the eight
-  // other starts ended lower (1.745e-3 to 1.787e-3 against 1.813e-3), and their shapes lie up
-  // to 0.6 SD apart (docs/calibrate.md, "Shape starts").
+  // onto the box. When a start other than the first is kept, step 2 runs from both it and start
+  // 1's fit, and the lower LM energy after step 2 is kept (a tie keeps start 1's), so the result
+  // is never above the one-start pipeline's before the polish. 0: beta_init alone, the paper's
+  // one start. The LM ends where the pixel-step energy rejects its steps, and from β_mean it
+  // ends early: on hadjust-user1 each of the eight other starts ended lower (1.745e-3 to
+  // 1.787e-3 against 1.813e-3), their shapes up to 0.6 SD apart (docs/calibrate.md).
   double shape_start_sd = 1.0;
   // Step 2 (false: the first calibration is the result).
   bool reinit = true;
@@ -60,7 +62,7 @@ struct PersonalizationResult {
   // first_energy and reinit_energy).
   CalibrationResult fit;
   // Step 1's starts (before the projection), the lifted energy each one's calibrate() ended at,
-  // and the index of the one kept (0: beta_init; ties keep the earlier).
+  // and the index of the one whose path is the result (0: beta_init; ties keep the earlier).
   std::vector<Eigen::VectorXd> shape_starts;
   std::vector<double> shape_start_energies;
   int shape_start_kept = 0;

@@ -201,6 +201,37 @@ TEST(Personalize, AFixedShapeStaysFixedThroughEveryStep) {
   EXPECT_EQ(r.shape_starts[0], beta);
 }
 
+// With step 2, the path from the lowest step-1 start competes with start 1's own: the result is
+// never above the one-start pipeline's LM energy, and equals it when start 1's path is kept.
+TEST(Personalize, ShapeStartsNeverEndAboveTheOneStartPipeline) {
+  const Small t;
+  const PosePrior& prior = PosePrior::default_prior();
+  PersonalizationOptions o = t.options();
+  o.polish_rounds = 0;
+  const PersonalizationResult one = personalize(t.model, t.s.frames, prior, o);
+  o.shape_start_sd = 1;
+  std::vector<std::string> lines;
+  o.log = [&](const std::string& s) { lines.push_back(s); };
+  const PersonalizationResult r = personalize(t.model, t.s.frames, prior, o);
+  ASSERT_EQ(r.shape_start_energies.size(), 3u);
+  std::printf("one start %.6e; shape starts %.6e %.6e %.6e -> %.6e, kept %d\n", one.lm_energy,
+              r.shape_start_energies[0], r.shape_start_energies[1], r.shape_start_energies[2],
+              r.lm_energy, r.shape_start_kept);
+  EXPECT_LE(r.lm_energy, one.lm_energy);
+  EXPECT_TRUE(r.reinit_run);
+  if (r.shape_start_kept == 0) {
+    EXPECT_EQ(r.fit.beta, one.fit.beta);
+    EXPECT_EQ(r.lm_energy, one.lm_energy);
+  } else {
+    EXPECT_LT(r.lm_energy, one.lm_energy);
+  }
+  // Step 1's lowest is a moved start here, so step 2 ran twice and said which path won (start
+  // 1's, measured: its re-search ends lower).
+  bool both = false;
+  for (const std::string& s : lines) both = both || s.rfind("after step 2: ", 0) == 0;
+  EXPECT_TRUE(both);
+}
+
 TEST(Personalize, ShapeStartsMoveEachGlobalComponentBothWays) {
   const HandModel k5 = HandModel::load_default(5), k25 = HandModel::load_default(25);
   const std::vector<Eigen::VectorXd> s = shape_starts(k5, {}, 1.5);

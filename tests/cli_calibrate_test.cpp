@@ -143,10 +143,13 @@ TEST_F(CliCalibrate, CalibratesATinyManifest) {
   EXPECT_EQ(starts[0].at("beta"), json::array({1.0, 0.0}));
   EXPECT_EQ(starts[1].at("beta"), json::array({1.0, -1.0}));
   EXPECT_EQ(starts[2].at("beta"), json::array({1.0, 1.0}));
+  // The kept path is start 1's or the lowest start's (step 2 runs from both when they differ).
   const int kept = m.at("shape_starts").at("kept").get<int>();
   ASSERT_TRUE(kept >= 0 && kept < 3) << kept;
-  for (const json& s : starts)
-    EXPECT_LE(starts[kept].at("energy").get<double>(), s.at("energy").get<double>());
+  if (kept != 0) {
+    for (const json& s : starts)
+      EXPECT_LE(starts[kept].at("energy").get<double>(), s.at("energy").get<double>());
+  }
   EXPECT_EQ(m.at("reinit").at("first_energy").get<double>(),
             starts[kept].at("energy").get<double>());
   EXPECT_TRUE(m.at("reinit").at("run").get<bool>());

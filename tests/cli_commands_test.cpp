@@ -399,9 +399,11 @@ TEST_F(CliCommands, PriorFitRefusesABinaryFile) {
 TEST_F(CliCommands, PriorFitChecksTheHeaderAndWhatItWrites) {
   std::string header = "global_tx", swapped = "global_tx";
   for (int i = 1; i < 28; ++i) {
-    header += std::string(",") + std::string(pose_params()[i].name);
+    // Appended piecewise: GCC 12 at -O3 -march=x86-64-v3 warns (-Wrestrict, a false positive)
+    // about "," + name.
+    header.append(",").append(pose_params()[i].name);
     const int j = i == 10 ? 11 : i == 11 ? 10 : i;  // two articulation columns swapped
-    swapped += std::string(",") + std::string(pose_params()[j].name);
+    swapped.append(",").append(pose_params()[j].name);
   }
   std::string a = "0", b = "0";
   for (int i = 1; i < 28; ++i) a.append(i < 3 ? ",0" : ",10"), b.append(i < 3 ? ",0" : ",12");
