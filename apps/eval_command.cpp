@@ -154,7 +154,8 @@ void run_eval_real(const EvalRealArgs& a) {
   m["frames"] = set.frames.size();
   m["K"] = a.K;
   m["tile_size"] = a.fit.tile;
-  // The figures below are reproducible to the bit by a build of the same instruction set.
+  // The figures below are reproducible to the bit by the same binary (a build of the same
+  // compiler and instruction set; docs/architecture.md).
   m["instruction_set"] = library_instruction_set();
   m["init"] = {
       {"seconds", r.init_seconds}, {"seed", a.fit.seed}, {"restarts", a.fit.init_restarts}};

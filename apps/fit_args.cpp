@@ -92,9 +92,7 @@ void add_fit_options(CLI::App* c, FitArgs& a) {
           },
           ""))
       ->capture_default_str();
-  c->add_option("--shape-starts", a.shape_start_sd,
-                "the first fit also from beta_2..beta_5 moved by -/+ this many SDs, one at a time, "
-                "the lowest energy kept (0: from the mean shape alone)")
+  c->add_option("--shape-starts", a.shape_start_sd, kShapeStartsHelp)
       ->check(CLI::Range(0.0, 4.0))
       ->capture_default_str();
   c->add_option("--polish-rounds", a.polish_rounds,

@@ -36,6 +36,11 @@ struct FitArgs {
   HandednessCheckOptions handedness_check() const;
 };
 
+// The help of --shape-starts, which `glove synth --pipeline` has too.
+inline constexpr const char* kShapeStartsHelp =
+    "the first fit also from beta_2..beta_5 moved by -/+ this many SDs, one at a time, the lowest "
+    "energy kept (0: from the mean shape alone)";
+
 // Adds --tile, --max-iterations, --seed, --init-restarts, --step-scales, --shape-starts,
 // --polish-rounds, --no-reinit and --handedness-check to `c`.
 void add_fit_options(CLI::App* c, FitArgs& a);

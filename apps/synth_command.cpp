@@ -170,8 +170,7 @@ void add_synth_command(CLI::App& app) {
               "fit with glove calibrate's pipeline (coarse-to-fine LM, pose re-search with the "
               "fitted shape, pose polish) instead of the paper's single LM run");
   c->add_option("--shape-starts", a->shape_start_sd,
-                "with --pipeline: the first fit also from beta_2..beta_5 moved by -/+ this many "
-                "SDs, one at a time, the lowest energy kept (0: from the mean shape alone)")
+                std::string("with --pipeline: ") + kShapeStartsHelp)
       ->check(CLI::Range(0.0, 4.0))
       ->capture_default_str();
   c->add_option("--max-iterations", a->max_iterations, "LM iteration cap")
