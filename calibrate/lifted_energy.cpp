@@ -304,12 +304,14 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
   meshes_in_.resize(n_tiles);
   tile_subsets_.assign(n_tiles, nullptr);
   base_tile_.assign(n_stencil, -1);
+  stencil_digits_.assign(n_stencil, -1);
   for (int k = 0; k < cols; ++k) {
     const int d = column_digit(k);
     if (d < 0) continue;
     for (int side = 1; side <= 2; ++side) {
       tile_subsets_[side + 2 * k] = &moving_triangles_[d];
       base_tile_[side + 2 * k] = n_stencil + d;
+      stencil_digits_[side + 2 * k] = d;
     }
   }
   for (int d = 0; d < kDigits; ++d) tile_subsets_[n_stencil + d] = &still_triangles_[d];
@@ -322,10 +324,11 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
     const float* obs = frames_[f].observed.depth.data();
     // All 2(P + K) + 1 meshes of the frame posed in parallel, then drawn by one tiled render
     // call (parallel over tiles).
-    model_.upsilon_batch(
-        thetas_,
+    // A digit column's meshes are needed only where its tile draws them: the moving triangles.
+    model_.upsilon_stencil(
+        theta, b, thetas_,
         K > 0 ? std::span<const Eigen::VectorXd>(betas_) : std::span<const Eigen::VectorXd>(&b, 1),
-        mesh_ptrs_, upsilon_batch_);
+        stencil_digits_, mesh_ptrs_, upsilon_batch_);
     for (int i = 0; i < n_tiles; ++i) meshes_in_[i] = mesh_ptrs_[i < n_stencil ? i : 0];
     renderer_.render(meshes_in_, std::span(&cam, 1), depth_ptrs_, {}, render_ws_[0], hit_bounds_,
                      /*hit_bounds_only=*/true, tile_subsets_);
@@ -343,6 +346,25 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
       roi_.u0 = std::min(roi_.u0, h.u0), roi_.u1 = std::max(roi_.u1, h.u1);
       roi_.v0 = std::min(roi_.v0, h.v0), roi_.v1 = std::max(roi_.v1, h.v1);
     }
+    // Where a column's two ends can differ: a digit column's ends are the same still part under
+    // their own moving triangles, so outside the union of those two hit boxes they are equal to
+    // the bit and the difference is exactly 0; any other column draws the whole hand.
+    column_box_.assign(cols, roi_);
+    for (int k = 0; k < cols; ++k) {
+      if (column_digit(k) < 0) continue;
+      const auto &lo = hit_bounds_[1 + 2 * k], &hi = hit_bounds_[2 + 2 * k];
+      auto& box = column_box_[k];
+      box = {};  // empty
+      for (const auto* h : {&lo, &hi}) {
+        if (h->empty()) continue;
+        if (box.empty()) {
+          box = *h;
+          continue;
+        }
+        box.u0 = std::min(box.u0, h->u0), box.u1 = std::max(box.u1, h->u1);
+        box.v0 = std::min(box.v0, h->v0), box.v1 = std::max(box.v1, h->v1);
+      }
+    }
     rows_.clear();
     if (!roi_.empty()) {
       const int u0 = roi_.u0, len = roi_.u1 - roi_.u0 + 1, height = roi_.v1 - roi_.v0 + 1;
@@ -350,7 +372,7 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
       roi_residual_.resize(n_roi);
       roi_active_.resize(n_roi);
       roi_difference_.resize(n_roi * cols);
-      // One pass over the region, row by row: each tile's depth row (its drawn box, background
+      // One pass over the region: each tile's depth row (its drawn box, background
       // elsewhere, the digit's still part under it), the signed truncated residuals (the same
       // energy as eq. (5), r² = min(τ, e²), but a central difference across the fit keeps its
       // slope), the central differences of eq. (12) per column, and whether the pixel carries
@@ -365,37 +387,59 @@ double LiftedEnergy::linearize(const Eigen::VectorXd& x, BlockArrowNormalEquatio
         float* d_hi = d_lo + len;
         float* r_lo = d_hi + len;
         float* r_hi = r_lo + len;
-        auto tile_row = [&](int i, int v, float* out) {
-          std::fill(out, out + len, kBackgroundDepth);
-          overlay_row(depth_ptrs_[i], hit_bounds_[i], W, v, u0, len, out);
+        // Tile i's depth on row v, columns [ua, ua + n).
+        auto tile_row = [&](int i, int v, int ua, int n, float* out) {
+          std::fill(out, out + n, kBackgroundDepth);
+          overlay_row(depth_ptrs_[i], hit_bounds_[i], W, v, ua, n, out);
           if (i < n_stencil && base_tile_[i] >= 0)
-            overlay_row(depth_ptrs_[base_tile_[i]], hit_bounds_[base_tile_[i]], W, v, u0, len, out);
+            overlay_row(depth_ptrs_[base_tile_[i]], hit_bounds_[base_tile_[i]], W, v, ua, n, out);
         };
-#pragma omp for schedule(static)
-        for (int v = roi_.v0; v <= roi_.v1; ++v) {
+        // Each thread takes a block of rows and goes through it tile by tile: a tile's rows are
+        // then read one after another at a fixed stride (a few tiles in cache at a time), where
+        // a row-by-row pass reads a row of every tile, some hundred streams. The order changes
+        // no value: each pixel's residuals and differences are its own.
+        const int threads = omp_get_num_threads(), t = omp_get_thread_num();
+        const int block_rows = roi_.v1 - roi_.v0 + 1;
+        const int va = roi_.v0 + block_rows * t / threads;
+        const int vb = roi_.v0 + block_rows * (t + 1) / threads;  // rows [va, vb)
+        for (int v = va; v < vb; ++v) {
           const size_t idx = size_t(v - roi_.v0) * len;
           const float* o = obs + size_t(v) * W + u0;
           float* r0 = roi_residual_.data() + idx;
           std::uint8_t* act = roi_active_.data() + idx;
-          tile_row(0, v, d_lo);
+          tile_row(0, v, u0, len, d_lo);
           golden_residuals_signed(o, d_lo, len, trunc, r0);
           for (int p = 0; p < len; ++p) act[p] = r0[p] != 0.0f;
-          for (int k = 0; k < cols; ++k) {
-            tile_row(1 + 2 * k, v, d_lo);
-            tile_row(2 + 2 * k, v, d_hi);
-            golden_residuals_signed(o, d_lo, len, trunc, r_lo);
-            golden_residuals_signed(o, d_hi, len, trunc, r_hi);
-            // A parameter whose box has no width (β_1 pinned by beta1_min = beta1_max) has no
-            // derivative: a zero column, not 0 · ∞.
-            const float s = widths_[k] > 0 ? scale / static_cast<float>(widths_[k]) : 0.0f;
+        }
+        for (int k = 0; k < cols; ++k) {
+          // A parameter whose box has no width (β_1 pinned by beta1_min = beta1_max) has no
+          // derivative: a zero column, not 0 · ∞.
+          const float s = widths_[k] > 0 ? scale / static_cast<float>(widths_[k]) : 0.0f;
+          const auto& box = column_box_[k];
+          const int a = std::max(box.u0, u0), c = std::min(box.u1, u0 + len - 1);
+          for (int v = va; v < vb; ++v) {
+            const size_t idx = size_t(v - roi_.v0) * len;
             float* dk = roi_difference_.data() + size_t(k) * n_roi + idx;
-            for (int p = 0; p < len; ++p) {
+            if (box.empty() || v < box.v0 || v > box.v1 || a > c) {
+              std::fill(dk, dk + len, 0.0f);
+              continue;
+            }
+            const float* o = obs + size_t(v) * W + u0;
+            std::uint8_t* act = roi_active_.data() + idx;
+            const int n = c - a + 1, off = a - u0;
+            std::fill(dk, dk + off, 0.0f);
+            std::fill(dk + off + n, dk + len, 0.0f);
+            tile_row(1 + 2 * k, v, a, n, d_lo);
+            tile_row(2 + 2 * k, v, a, n, d_hi);
+            golden_residuals_signed(o + off, d_lo, n, trunc, r_lo);
+            golden_residuals_signed(o + off, d_hi, n, trunc, r_hi);
+            for (int p = 0; p < n; ++p) {
               // The signed difference, also where both ends are saturated from opposite sides
               // (the model > √τ in front at one, missing at the other) and ρ has no slope: see
               // docs/calibrate.md for why (measured).
               const float d = r_hi[p] - r_lo[p];
-              dk[p] = d * s;
-              act[p] |= d != 0.0f;
+              dk[off + p] = d * s;
+              act[off + p] |= d != 0.0f;
             }
           }
         }

@@ -140,7 +140,10 @@ class LiftedEnergy : public LeastSquaresProblem {
   // Per digit: the triangles its parameters move, and the rest.
   std::array<TileRenderer::TriangleSubset, kDigits> moving_triangles_, still_triangles_;
   std::vector<const TileRenderer::TriangleSubset*> tile_subsets_;  // per tile, nullptr = all
-  std::vector<int> base_tile_;  // per stencil tile: the still-part tile under it, or -1
+  std::vector<int> base_tile_;       // per stencil tile: the still-part tile under it, or -1
+  std::vector<int> stencil_digits_;  // per stencil tile: the digit its mesh moves alone, or -1
+  // Per column: the box outside which its two ends are the same tile (the difference is 0).
+  std::vector<TileRenderer::Workspace::HitBounds> column_box_;
   // Over the region of interest (row-major, compact): centre residuals, whether a pixel is
   // informative, and per column the scaled central differences.
   std::vector<float> roi_residual_;

@@ -68,9 +68,25 @@ class HandModel {
   // Batch must not be shared by two concurrent calls.
   struct Batch {
     std::vector<UpsilonWorkspace> workspaces;
+    UpsilonWorkspace centre;  // upsilon_stencil()'s (θ, β)
   };
   void upsilon_batch(std::span<const Pose> thetas, std::span<const Eigen::VectorXd> betas,
                      std::span<float* const> out, Batch& batch) const;
+
+  // Υ(θ_i, β_i) for the meshes of a central-difference stencil about (θ, β), in parallel, doing
+  // only the work each needs. digits[i] = d >= 0 says that θ_i differs from θ only in digit d's
+  // four parameters and β_i is β: then only the vertices of triangles_moved_by_digit(d) are
+  // written (the rest of out[i] is left as it was), from θ's posed coarse mesh with the coarse
+  // vertices d moves re-skinned. digits[i] = -1: the whole mesh, V(β) reused when β_i is β.
+  // Every vertex written is bit-for-bit upsilon(θ_i, β_i)'s. Throws (before any work) when an
+  // entry breaks its promise.
+  void upsilon_stencil(const Pose& theta, const Eigen::VectorXd& beta, std::span<const Pose> thetas,
+                       std::span<const Eigen::VectorXd> betas, std::span<const int> digits,
+                       std::span<float* const> out, Batch& batch) const;
+  // The subdivided vertices the triangles of triangles_moved_by_digit(d) use (sorted), and the
+  // coarse vertices digit d's parameters move (sorted).
+  const std::vector<int>& fine_vertices_of_digit(int digit) const;
+  const std::vector<int>& coarse_vertices_moved_by_digit(int digit) const;
 
   // The coarse posed mesh P(θ; V(β), L(β)) (M = 1159 vertices), and posed joint positions.
   Eigen::Matrix3Xd posed_coarse(const Pose& theta, const Eigen::VectorXd& beta) const;
@@ -84,7 +100,11 @@ class HandModel {
   LoopSubdivision subdivision_;
   std::vector<std::uint8_t> triangle_parts_;
   std::array<std::vector<int>, kDigits> moved_by_digit_;
+  std::array<std::vector<int>, kDigits> fine_of_digit_, coarse_moved_by_digit_;
+  std::vector<bool> find_coarse_moved_by_digit(int digit) const;
   std::vector<int> find_triangles_moved_by_digit(int digit) const;
+  void check_batch(std::span<const Pose> thetas, std::span<const Eigen::VectorXd> betas,
+                   std::span<float* const> out) const;
 };
 
 // Throws glove::Error naming `what` unless `model` is the hand the frames show (their

@@ -1,6 +1,9 @@
 #include "model/skinning.h"
 
 #include <cmath>
+#include <string>
+
+#include "common/error.h"
 
 namespace glove {
 namespace {
@@ -85,24 +88,55 @@ void LinearBlendSkinning::joint_transforms(const Pose& theta, const Eigen::Matri
   }
 }
 
+namespace {
+
+// x' = Σ_i w_i (R_j (x - l_j) + t_j) = (Σ w_i R_j) x + Σ w_i (t_j - R_j l_j): the offsets
+// t_j - R_j l_j, once per pose.
+using JointOffsets = std::array<Eigen::Vector3d, kNumJoints>;
+
+void joint_offsets(const JointTransforms& tf, const Eigen::Matrix3Xd& L, JointOffsets& offset) {
+  for (int j = 0; j < kNumJoints; ++j) offset[j] = tf.position[j] - tf.rotation[j] * L.col(j);
+}
+
+// One vertex, the one expression both skin() and skin_vertices() use, so they agree bit for bit.
+inline void skin_vertex(const Eigen::Matrix<int, kMaxInfluences, Eigen::Dynamic>& joints,
+                        const Eigen::Matrix<double, kMaxInfluences, Eigen::Dynamic>& weights,
+                        const JointTransforms& tf, const JointOffsets& offset,
+                        const Eigen::Matrix3Xd& V, int v, Eigen::Matrix3Xf& out) {
+  Eigen::Matrix3d R = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d t = Eigen::Vector3d::Zero();
+  for (int i = 0; i < kMaxInfluences; ++i) {
+    const double w = weights(i, v);
+    if (w == 0) continue;
+    const int j = joints(i, v);
+    R.noalias() += w * tf.rotation[j];
+    t.noalias() += w * offset[j];
+  }
+  out.col(v) = (R * V.col(v) + t).cast<float>();
+}
+
+}  // namespace
+
 void LinearBlendSkinning::skin(const JointTransforms& tf, const Eigen::Matrix3Xd& V,
                                const Eigen::Matrix3Xd& L, Eigen::Matrix3Xf& out) const {
-  // x' = Σ_i w_i (R_j (x - l_j) + t_j) = (Σ w_i R_j) x + Σ w_i (t_j - R_j l_j).
-  std::array<Eigen::Vector3d, kNumJoints> offset;
-  for (int j = 0; j < kNumJoints; ++j) offset[j] = tf.position[j] - tf.rotation[j] * L.col(j);
+  JointOffsets offset;
+  joint_offsets(tf, L, offset);
   const int m = static_cast<int>(V.cols());
   out.resize(3, m);
-  for (int v = 0; v < m; ++v) {
-    Eigen::Matrix3d R = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d t = Eigen::Vector3d::Zero();
-    for (int i = 0; i < kMaxInfluences; ++i) {
-      const double w = skin_weights_(i, v);
-      if (w == 0) continue;
-      const int j = skin_joints_(i, v);
-      R.noalias() += w * tf.rotation[j];
-      t.noalias() += w * offset[j];
-    }
-    out.col(v) = (R * V.col(v) + t).cast<float>();
+  for (int v = 0; v < m; ++v) skin_vertex(skin_joints_, skin_weights_, tf, offset, V, v, out);
+}
+
+void LinearBlendSkinning::skin_vertices(const JointTransforms& tf, const Eigen::Matrix3Xd& V,
+                                        const Eigen::Matrix3Xd& L, std::span<const int> vertices,
+                                        Eigen::Matrix3Xf& out) const {
+  if (out.cols() != V.cols()) throw Error("skinning", "the output is not 3 x M");
+  JointOffsets offset;
+  joint_offsets(tf, L, offset);
+  for (const int v : vertices) {
+    if (v < 0 || v >= V.cols())
+      throw Error("skinning",
+                  "vertex " + std::to_string(v) + " is not in 0.." + std::to_string(V.cols() - 1));
+    skin_vertex(skin_joints_, skin_weights_, tf, offset, V, v, out);
   }
 }
 

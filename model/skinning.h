@@ -2,6 +2,7 @@
 // Linear blend skinning P(θ; V, L) (paper Sec. 3): each joint's rigid transform from the pose,
 // applied to the rest vertices with their skin weights.
 #include <array>
+#include <span>
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
@@ -35,6 +36,11 @@ class LinearBlendSkinning {
   // P(θ; V, L) into out (3 x M floats).
   void skin(const JointTransforms& tf, const Eigen::Matrix3Xd& rest_vertices,
             const Eigen::Matrix3Xd& rest_joints, Eigen::Matrix3Xf& out) const;
+  // The same for the listed vertices only, into out (3 x M, already that size): each listed
+  // column is bit-for-bit what skin() writes there, the others are left as they are.
+  void skin_vertices(const JointTransforms& tf, const Eigen::Matrix3Xd& rest_vertices,
+                     const Eigen::Matrix3Xd& rest_joints, std::span<const int> vertices,
+                     Eigen::Matrix3Xf& out) const;
 
   // Rest-frame axes of each joint: rotation axes used by its pose parameters.
   const Eigen::Vector3d& flexion_axis(int joint) const { return flex_axis_[joint]; }

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <map>
 #include <numbers>
+#include <string>
 
 #include "common/error.h"
 
@@ -77,21 +78,43 @@ LoopSubdivision::LoopSubdivision(const Eigen::Matrix3Xi& tris, int num_coarse)
   }
 }
 
+namespace {
+
+// Fine vertex r = Σ_k w_k coarse[col_k] over row r of the stencil; apply() and apply_rows() share
+// it so that they agree bit for bit.
+inline void stencil_row(const int* row_start, const int* col, const float* weight, const float* src,
+                        int r, float* fine) {
+  float x = 0, y = 0, z = 0;
+  for (int k = row_start[r]; k < row_start[r + 1]; ++k) {
+    const float w = weight[k];
+    const float* p = src + 3 * col[k];
+    x += w * p[0];
+    y += w * p[1];
+    z += w * p[2];
+  }
+  fine[3 * r] = x;
+  fine[3 * r + 1] = y;
+  fine[3 * r + 2] = z;
+}
+
+}  // namespace
+
 void LoopSubdivision::apply(const Eigen::Matrix3Xf& coarse, float* fine) const {
-  const float* src = coarse.data();
+  if (coarse.cols() != num_coarse_) throw Error("Loop subdivision", "the coarse mesh is not 3 x M");
   const int rows = num_fine_vertices();
-  for (int r = 0; r < rows; ++r) {
-    float x = 0, y = 0, z = 0;
-    for (int k = row_start_[r]; k < row_start_[r + 1]; ++k) {
-      const float w = weight_[k];
-      const float* p = src + 3 * col_[k];
-      x += w * p[0];
-      y += w * p[1];
-      z += w * p[2];
-    }
-    fine[3 * r] = x;
-    fine[3 * r + 1] = y;
-    fine[3 * r + 2] = z;
+  for (int r = 0; r < rows; ++r)
+    stencil_row(row_start_.data(), col_.data(), weight_.data(), coarse.data(), r, fine);
+}
+
+void LoopSubdivision::apply_rows(const Eigen::Matrix3Xf& coarse, std::span<const int> rows,
+                                 float* fine) const {
+  if (coarse.cols() != num_coarse_) throw Error("Loop subdivision", "the coarse mesh is not 3 x M");
+  const int n = num_fine_vertices();
+  for (const int r : rows) {
+    if (r < 0 || r >= n)
+      throw Error("Loop subdivision",
+                  "fine vertex " + std::to_string(r) + " is not in 0.." + std::to_string(n - 1));
+    stencil_row(row_start_.data(), col_.data(), weight_.data(), coarse.data(), r, fine);
   }
 }
 

@@ -1,6 +1,7 @@
 #pragma once
 // One step of Loop subdivision Γ (Loop 1987) as a precomputed sparse stencil matrix S:
 // fine vertices = S * coarse vertices, M' = M + #edges; each triangle splits into four.
+#include <span>
 #include <vector>
 
 #include <Eigen/Core>
@@ -24,6 +25,9 @@ class LoopSubdivision {
   // fine (3 x M') = coarse (3 x M) * Sᵀ, for float and double.
   void apply(const Eigen::Matrix3Xf& coarse, float* fine) const;
   Eigen::Matrix3Xd apply(const Eigen::Matrix3Xd& coarse) const;
+  // Only the listed fine vertices (rows of S), each bit-for-bit what apply() writes there; the
+  // other columns of fine are left as they are.
+  void apply_rows(const Eigen::Matrix3Xf& coarse, std::span<const int> rows, float* fine) const;
 
  private:
   int num_coarse_ = 0;

@@ -819,6 +819,11 @@ TEST_P(BruteForceTest, NormalEquationsMatchBruteForceCentralDifferences) {
     EXPECT_LT((neq.g(f) - Jtr.head(kPoseDims)).norm(), 1e-5 * Jtr.norm()) << "frame " << f;
     EXPECT_LT((neq.frame_g_shape(f) - Jtr.tail(K)).norm(), 1e-5 * Jtr.norm()) << "frame " << f;
     EXPECT_NEAR(neq.frame_energy(f), rv.squaredNorm(), 1e-5 * rv.squaredNorm());
+    // Column by column too: a digit's column is small beside the global ones, and pixels it
+    // loses (a box too small for where its two ends differ) would hide in the norms above.
+    for (int k = 0; k < kPoseDims; ++k)
+      EXPECT_NEAR(neq.A(f)(k, k), JtJ(k, k), 1e-5 * JtJ(k, k) + 1e-12 * JtJ.norm())
+          << "frame " << f << ", column " << k;
   }
   if (GetParam()) {
     EXPECT_NEAR(hi[2 * kPoseDims] - lo[2 * kPoseDims], 0.02, 1e-12);

@@ -621,6 +621,170 @@ TEST(Upsilon, TrianglesMovedByDigitAreExactlyThoseThatMove) {
   }
 }
 
+// The calibration's stencil of meshes, each posed with only the work it needs: a digit entry's
+// written vertices, and every vertex of a whole entry, are bit-for-bit upsilon()'s, at any
+// thread count; a digit entry leaves the vertices outside its digit's triangles as they were.
+TEST(Upsilon, StencilWritesWhatUpsilonWritesBitForBit) {
+  const HandModel& m = model5();
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> U(0, 1);
+  const Pose lo = pose_lower_bounds(), hi = pose_upper_bounds();
+  Pose centre = rest_pose(0.01, -0.02, 0.45);
+  for (int k = kRotX; k < kPoseDims; ++k) centre[k] = lo[k] + (hi[k] - lo[k]) * U(rng);
+  Eigen::VectorXd beta = m.mean_shape();
+  beta << 1.04, 0.7, -0.4, 0.2, -1.1;
+  std::vector<Pose> thetas = {centre};
+  std::vector<Eigen::VectorXd> betas = {beta};
+  std::vector<int> digits = {-1};
+  // A global turn and a translation (whole meshes, V(β) reused), a shape change (a new V(β)).
+  thetas.push_back(centre), thetas.back()[kRotY] += 0.05, betas.push_back(beta),
+      digits.push_back(-1);
+  thetas.push_back(centre), thetas.back()[0] += 0.003, betas.push_back(beta), digits.push_back(-1);
+  thetas.push_back(centre), betas.push_back(beta), betas.back()[2] += 0.25, digits.push_back(-1);
+  for (int d = 0; d < kDigits; ++d)
+    for (int slot = 0; slot < 4; ++slot) {
+      Pose p = centre;
+      const int k = digit_param(d, slot);
+      p[k] = lo[k] + (hi[k] - lo[k]) * U(rng);
+      thetas.push_back(p), betas.push_back(beta), digits.push_back(d);
+    }
+  const int n = static_cast<int>(thetas.size());
+  std::vector<Eigen::Matrix3Xf> want;
+  for (int i = 0; i < n; ++i) want.push_back(m.upsilon(thetas[i], betas[i]));
+  const float sentinel = -12345.0f;
+  const int threads_before = omp_get_max_threads();
+  for (const int threads : {1, 2, 3}) {
+    omp_set_num_threads(threads);
+    std::vector<Eigen::Matrix3Xf> out(n, Eigen::Matrix3Xf::Constant(3, m.num_vertices(), sentinel));
+    std::vector<float*> ptrs;
+    for (auto& o : out) ptrs.push_back(o.data());
+    HandModel::Batch batch;
+    m.upsilon_stencil(centre, beta, thetas, betas, digits, ptrs, batch);
+    for (int i = 0; i < n; ++i) {
+      if (digits[i] < 0) {
+        ASSERT_EQ(out[i], want[i]) << "entry " << i << ", " << threads << " threads";
+        continue;
+      }
+      const std::vector<int>& written = m.fine_vertices_of_digit(digits[i]);
+      std::vector<bool> is_written(m.num_vertices(), false);
+      for (const int v : written) is_written[v] = true;
+      int moved = 0;
+      for (int v = 0; v < m.num_vertices(); ++v) {
+        if (is_written[v]) {
+          ASSERT_TRUE((out[i].col(v).array() == want[i].col(v).array()).all())
+              << "entry " << i << " vertex " << v << ", " << threads << " threads";
+          moved += (want[i].col(v).array() != want[0].col(v).array()).any();
+        } else {
+          ASSERT_TRUE((out[i].col(v).array() == sentinel).all())
+              << "entry " << i << " vertex " << v;
+        }
+      }
+      EXPECT_GT(moved, 0) << "entry " << i << " moves nothing: the test would prove nothing";
+    }
+  }
+  omp_set_num_threads(threads_before);
+  // The written vertices are exactly those of the digit's triangles, and the re-skinned coarse
+  // vertices a part of the coarse mesh.
+  for (int d = 0; d < kDigits; ++d) {
+    std::set<int> of_triangles;
+    for (const int t : m.triangles_moved_by_digit(d))
+      for (int c = 0; c < 3; ++c) of_triangles.insert(m.triangles()(c, t));
+    const std::vector<int>& fine = m.fine_vertices_of_digit(d);
+    EXPECT_EQ(std::vector<int>(of_triangles.begin(), of_triangles.end()), fine) << "digit " << d;
+    const std::vector<int>& coarse = m.coarse_vertices_moved_by_digit(d);
+    EXPECT_GT(coarse.size(), 20u) << "digit " << d;
+    EXPECT_LT(coarse.size(), m.hand_template().vertices.cols() / 3) << "digit " << d;
+    EXPECT_TRUE(std::is_sorted(coarse.begin(), coarse.end()));
+  }
+  EXPECT_THROW(m.fine_vertices_of_digit(5), Error);
+  EXPECT_THROW(m.coarse_vertices_moved_by_digit(-1), Error);
+}
+
+// An entry that breaks its promise is refused before any work, naming what is wrong.
+TEST(Upsilon, StencilRefusesAnEntryThatBreaksItsPromise) {
+  const HandModel& m = model5();
+  const Pose centre = rest_pose(0, 0, 0.5);
+  const Eigen::VectorXd beta = m.mean_shape();
+  Eigen::Matrix3Xf buffer(3, m.num_vertices());
+  std::vector<float*> out = {buffer.data()};
+  std::vector<Eigen::VectorXd> betas = {beta};
+  HandModel::Batch batch;
+  const auto message = [&](std::vector<Pose> thetas, std::vector<Eigen::VectorXd> b,
+                           std::vector<int> digits, Eigen::VectorXd c_beta) {
+    try {
+      m.upsilon_stencil(centre, c_beta, thetas, b, digits, out, batch);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  Pose wrist = centre;
+  wrist[kWristFlexion] += 0.1;  // not the index finger's
+  EXPECT_NE(message({wrist}, betas, {kIndex}, beta).find("outside digit 1"), std::string::npos);
+  Pose index = centre;
+  index[digit_param(kIndex, kSlotMiddleFlexion)] += 0.1;
+  EXPECT_EQ(message({index}, betas, {kIndex}, beta), "");
+  EXPECT_NE(message({index}, betas, {kMiddle}, beta).find("outside digit 2"), std::string::npos);
+  Eigen::VectorXd other = beta;
+  other[1] = 0.5;
+  EXPECT_NE(message({index}, {other}, {kIndex}, beta).find("beta is not the centre's"),
+            std::string::npos);
+  EXPECT_NE(message({index}, betas, {5}, beta).find("not in -1..4"), std::string::npos);
+  EXPECT_NE(message({index}, betas, {}, beta).find("one digit entry"), std::string::npos);
+  EXPECT_NE(message({index}, betas, {-1}, Eigen::VectorXd::Ones(3)).find("centre's beta"),
+            std::string::npos);
+  // -0.0 is not 0.0 to the bit: V(β) is not reused, and a digit entry may not claim it.
+  Eigen::VectorXd negative_zero = beta;
+  negative_zero[1] = -0.0;
+  EXPECT_NE(message({index}, {negative_zero}, {kIndex}, beta).find("beta is not the centre's"),
+            std::string::npos);
+}
+
+// The partial skinning and subdivision: each listed column is what the whole pass writes, the
+// others are untouched, and an index outside the mesh is an error rather than a stray write.
+TEST(Skinning, ListedVerticesAreTheWholePassesAndNoOthers) {
+  const HandModel& m = model5();
+  const HandTemplate& t = m.hand_template();
+  const LinearBlendSkinning skinning(t);
+  Pose theta = rest_pose(0.01, 0.0, 0.5);
+  theta[digit_param(kThumb, kSlotProximalFlexion)] = 0.4;
+  theta[kWristDeviation] = 0.1;
+  JointTransforms tf;
+  skinning.joint_transforms(theta, t.joints, tf);
+  Eigen::Matrix3Xf whole;
+  skinning.skin(tf, t.vertices, t.joints, whole);
+  const int M = static_cast<int>(t.vertices.cols());
+  Eigen::Matrix3Xf part = Eigen::Matrix3Xf::Zero(3, M);
+  const std::vector<int> listed = {0, 7, 300, M - 1};
+  skinning.skin_vertices(tf, t.vertices, t.joints, listed, part);
+  for (int v = 0; v < M; ++v) {
+    const bool is_listed = std::find(listed.begin(), listed.end(), v) != listed.end();
+    ASSERT_TRUE(is_listed ? (part.col(v).array() == whole.col(v).array()).all()
+                          : (part.col(v).array() == 0.0f).all())
+        << "vertex " << v;
+  }
+  const std::vector<int> outside = {M};
+  EXPECT_THROW(skinning.skin_vertices(tf, t.vertices, t.joints, outside, part), Error);
+  Eigen::Matrix3Xf short_out = Eigen::Matrix3Xf::Zero(3, M - 1);
+  EXPECT_THROW(skinning.skin_vertices(tf, t.vertices, t.joints, listed, short_out), Error);
+
+  const LoopSubdivision& sub = m.subdivision();
+  Eigen::Matrix3Xf fine_whole(3, sub.num_fine_vertices());
+  sub.apply(whole, fine_whole.data());
+  Eigen::Matrix3Xf fine_part = Eigen::Matrix3Xf::Zero(3, sub.num_fine_vertices());
+  const std::vector<int> rows = {1, M, sub.num_fine_vertices() - 1};  // an old and edge vertices
+  sub.apply_rows(whole, rows, fine_part.data());
+  for (int r = 0; r < sub.num_fine_vertices(); ++r) {
+    const bool is_listed = std::find(rows.begin(), rows.end(), r) != rows.end();
+    ASSERT_TRUE(is_listed ? (fine_part.col(r).array() == fine_whole.col(r).array()).all()
+                          : (fine_part.col(r).array() == 0.0f).all())
+        << "fine vertex " << r;
+  }
+  const std::vector<int> past_end = {sub.num_fine_vertices()};
+  EXPECT_THROW(sub.apply_rows(whole, past_end, fine_part.data()), Error);
+  EXPECT_THROW(sub.apply_rows(short_out, rows, fine_part.data()), Error);
+}
+
 TEST(Subdivision, TetrahedronStencil) {
   Eigen::Matrix3Xi T(3, 4);
   T << 0, 0, 0, 1,  //
