@@ -321,7 +321,22 @@ void render_tile(const std::int32_t* tris, const std::int32_t* tri_labels, int n
       std::fill(out + du1 + 1, out + W, kBackgroundDepth);
     }
     float* zp = zbuf + size_t(v) * stride;
-    for (int u = du0; u <= du1; ++u) {
+    int u = du0;
+#if defined(__AVX2__)
+    // Eight pixels a divide: the scalar loop, a divide and a branch per pixel, was a seventh of
+    // the render (GCC does not vectorize a conditional division). Pixels nothing was drawn into
+    // are divided by 1 and then replaced; a drawn one's 1/iz is the same correctly rounded
+    // quotient as the scalar one's.
+    const __m256 one = _mm256_set1_ps(1.0f), none = _mm256_setzero_ps();
+    const __m256 background = _mm256_set1_ps(kBackgroundDepth);
+    for (; u + kLanes <= du1 + 1; u += kLanes) {
+      const __m256 iz = _mm256_loadu_ps(zp + u);
+      const __m256 hit = _mm256_cmp_ps(iz, none, _CMP_GT_OQ);
+      const __m256 depth = _mm256_div_ps(one, _mm256_blendv_ps(one, iz, hit));
+      _mm256_storeu_ps(out + u, _mm256_blendv_ps(background, depth, hit));
+    }
+#endif
+    for (; u <= du1; ++u) {
       const float iz = zp[u];
       out[u] = iz > 0 ? 1.0f / iz : kBackgroundDepth;
     }
