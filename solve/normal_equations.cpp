@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <vector>
 
 #include <Eigen/Cholesky>
 
@@ -122,22 +123,33 @@ void BlockArrowNormalEquations::add_rows(int f, const Eigen::Ref<const Eigen::Ma
   const Eigen::Index rows = J.rows();
   if (rows == 0) return;
   // [J r]ᵀ[J r] would need a copy to append r; two products on a cache-resident chunk are
-  // cheaper than that copy.
-  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(N, N);
-  Eigen::VectorXd h = Eigen::VectorXd::Zero(N);
-  Eigen::MatrixXf Gc(N, N);
-  Eigen::VectorXf hc(N);
-  double e = 0;
-  for (Eigen::Index s = 0; s < rows; s += kFloatChunkRows) {
+  // cheaper than that copy. The chunks' float products are formed in parallel, each exactly as
+  // a serial loop forms it (its own rows, its own buffers), then summed in double in chunk
+  // order: the result does not depend on the thread count, to the bit.
+  // The buffers are the call's own: calls naming different frames may run concurrently.
+  const Eigen::Index chunks = (rows + kFloatChunkRows - 1) / kFloatChunkRows;
+  std::vector<Eigen::MatrixXf> chunk_gram(chunks);
+  std::vector<Eigen::VectorXf> chunk_jtr(chunks);
+  std::vector<double> chunk_energy(chunks);
+#pragma omp parallel for schedule(dynamic) if (chunks > 1)
+  for (Eigen::Index c = 0; c < chunks; ++c) {
+    const Eigen::Index s = c * kFloatChunkRows;
     const Eigen::Index n = std::min<Eigen::Index>(kFloatChunkRows, rows - s);
     const auto Jc = J.middleRows(s, n);
     const auto rc = r.segment(s, n);
-    Gc.setZero();
+    Eigen::MatrixXf& Gc = chunk_gram[c];
+    Gc.setZero(N, N);
     Gc.selfadjointView<Eigen::Lower>().rankUpdate(Jc.transpose());
-    hc.noalias() = Jc.transpose() * rc;
-    G.triangularView<Eigen::Lower>() += Gc.cast<double>();
-    h += hc.cast<double>();
-    e += rc.cast<double>().squaredNorm();
+    chunk_jtr[c].noalias() = Jc.transpose() * rc;
+    chunk_energy[c] = rc.cast<double>().squaredNorm();
+  }
+  Eigen::MatrixXd G = Eigen::MatrixXd::Zero(N, N);
+  Eigen::VectorXd h = Eigen::VectorXd::Zero(N);
+  double e = 0;
+  for (Eigen::Index c = 0; c < chunks; ++c) {
+    G.triangularView<Eigen::Lower>() += chunk_gram[c].cast<double>();
+    h += chunk_jtr[c].cast<double>();
+    e += chunk_energy[c];
   }
   mirror_lower(G);
   FrameBlock& b = frames_[f];

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <omp.h>
 #include <Eigen/Cholesky>
 
 #include "common/error.h"
@@ -125,6 +126,32 @@ TEST(BlockArrow, FloatRowsMatchDouble) {
   EXPECT_LE((c.dense() - d.dense()).norm(), 1e-6 * d.dense().norm());
   EXPECT_LE((e.dense() - d.dense()).norm(), 1e-6 * d.dense().norm());
   EXPECT_LE((c.dense_rhs() - d.dense_rhs()).norm(), 1e-5 * d.dense_rhs().norm());
+}
+
+// The float rows' chunks are formed in parallel and summed in chunk order: the same bits at any
+// thread count, and a frame's sums do not depend on another frame's call.
+TEST(BlockArrow, FloatRowsAreTheSameBitsAtAnyThreadCount) {
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<float> U(-1, 1);
+  const int P = 28, K = 5, rows = 5 * BlockArrowNormalEquations::kFloatChunkRows + 3;
+  const Eigen::MatrixXf J = Eigen::MatrixXf::NullaryExpr(rows, P + K, [&] { return U(rng); });
+  const Eigen::VectorXf r = Eigen::VectorXf::NullaryExpr(rows, [&] { return U(rng); });
+  const int threads_before = omp_get_max_threads();
+  omp_set_num_threads(1);
+  BlockArrowNormalEquations one(2, P, K);
+  one.add_rows(1, J, r);
+  for (const int threads : {2, 3, 7}) {
+    omp_set_num_threads(threads);
+    BlockArrowNormalEquations many(2, P, K);
+    many.add_rows(1, J, r);
+    EXPECT_EQ(many.dense(), one.dense()) << threads << " threads";
+    EXPECT_EQ(many.dense_rhs(), one.dense_rhs()) << threads << " threads";
+    EXPECT_EQ(many.energy(), one.energy()) << threads << " threads";
+  }
+  omp_set_num_threads(threads_before);
+  // Frame 0 got no rows: all of it is still zero.
+  EXPECT_EQ(one.A(0).norm(), 0.0);
+  EXPECT_GT(one.A(1).norm(), 0.0);
 }
 
 TEST(BlockArrow, ParallelFramesAndMergeMatchSerial) {
