@@ -2,7 +2,8 @@
 
 #include <omp.h>
 
-#include <cstring>
+#include <bit>
+#include <cstdint>
 #include <string>
 
 #include "common/error.h"
@@ -100,9 +101,15 @@ void HandModel::upsilon_batch(std::span<const Pose> thetas, std::span<const Eige
 namespace {
 
 // Bitwise: V(β) is reused only for the very same numbers (0.0 and -0.0 are not the same here).
+bool same_bits(double a, double b) {
+  return std::bit_cast<std::uint64_t>(a) == std::bit_cast<std::uint64_t>(b);
+}
+
 bool same_bits(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
-  return a.size() == b.size() &&
-         std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<size_t>(a.size())) == 0;
+  if (a.size() != b.size()) return false;
+  for (Eigen::Index i = 0; i < a.size(); ++i)
+    if (!same_bits(a[i], b[i])) return false;
+  return true;
 }
 
 }  // namespace
@@ -134,7 +141,7 @@ void HandModel::upsilon_stencil(const Pose& theta, const Eigen::VectorXd& beta,
                   "pose " + std::to_string(i) + " names a digit but its beta is not the centre's");
     for (int k = 0; k < kPoseDims; ++k) {
       const bool in_digit = k >= digit_param(d, 0) && k < digit_param(d, 0) + 4;
-      if (!in_digit && std::memcmp(&thetas[i][k], &theta[k], sizeof(double)) != 0)
+      if (!in_digit && !same_bits(thetas[i][k], theta[k]))
         throw Error("upsilon_stencil",
                     "pose " + std::to_string(i) + " differs from the centre in " + "parameter " +
                         std::to_string(k) + ", outside digit " + std::to_string(d));
