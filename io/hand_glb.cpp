@@ -129,12 +129,53 @@ std::string hand_glb(const HandModel& model, const Eigen::VectorXd& beta) {
   m.asset.extras = tinygltf::Value(std::move(extras));
   m.buffers.resize(1);
 
-  const Eigen::Matrix3Xf positions = rest.cast<float>();
-  const Eigen::Matrix3Xf normals = vertex_normals(rest, tris).cast<float>();
+  // glTF keeps one texture coordinate per vertex, the template one per triangle corner
+  // (HandTemplate::corner_uv). So the fine corners' UVs (subdivided linearly, face-varying) are
+  // gathered per vertex, and a vertex whose corners disagree, on a UV seam, is written once per
+  // distinct UV. The first n vertices are the fine ones in order, each with its first corner's
+  // UV, and the seam copies follow: HandModel::load_glb, which merges vertices by position,
+  // reads back the same surface, vertex for vertex.
+  std::vector<int> fine_vertex(n);  // the fine vertex each written vertex copies
+  std::iota(fine_vertex.begin(), fine_vertex.end(), 0);
+  std::vector<std::uint32_t> indices(tris.data(), tris.data() + tris.size());
+  std::vector<float> uv;
+  if (t.corner_uv.cols() > 0) {
+    const Eigen::MatrixXd corner_uv = sub.face_varying_linear(t.corner_uv);
+    std::vector<std::vector<std::pair<Eigen::Vector2f, std::uint32_t>>> written(n);
+    for (Eigen::Index c = 0; c < tris.size(); ++c) {
+      const int v = tris.data()[c];
+      const Eigen::Vector2f u = corner_uv.col(c).cast<float>();
+      const auto same = std::find_if(written[v].begin(), written[v].end(),
+                                     [&](const auto& w) { return w.first == u; });
+      if (same != written[v].end()) {
+        indices[c] = same->second;
+        continue;
+      }
+      const auto index = static_cast<std::uint32_t>(written[v].empty() ? v : fine_vertex.size());
+      if (!written[v].empty()) fine_vertex.push_back(v);
+      written[v].emplace_back(u, index);
+      indices[c] = index;
+    }
+    uv.resize(2 * fine_vertex.size());
+    for (int v = 0; v < n; ++v)
+      for (const auto& [u, index] : written[v]) uv[2 * index] = u.x(), uv[2 * index + 1] = u.y();
+  }
+  const int count = static_cast<int>(fine_vertex.size());
+  const Eigen::Matrix3Xf fine_positions = rest.cast<float>();
+  const Eigen::Matrix3Xf fine_normals = vertex_normals(rest, tris).cast<float>();
+  Eigen::Matrix3Xf positions(3, count), normals(3, count);
+  std::vector<std::uint8_t> out_joint_ids(size_t(4) * count);
+  std::vector<float> out_weights(size_t(4) * count);
+  for (int i = 0; i < count; ++i) {
+    const int v = fine_vertex[i];
+    positions.col(i) = fine_positions.col(v);
+    normals.col(i) = fine_normals.col(v);
+    std::copy_n(joint_ids.begin() + 4 * v, 4, out_joint_ids.begin() + 4 * i);
+    std::copy_n(weights.begin() + 4 * v, 4, out_weights.begin() + 4 * i);
+  }
   std::vector<double> lo(3), hi(3);
   for (int k = 0; k < 3; ++k)
     lo[k] = positions.row(k).minCoeff(), hi[k] = positions.row(k).maxCoeff();
-  const std::vector<std::uint32_t> indices(tris.data(), tris.data() + tris.size());
   std::vector<float> inverse_bind;
   inverse_bind.reserve(size_t(16) * kNumJoints);
   for (int j = 0; j < kNumJoints; ++j) {
@@ -147,17 +188,21 @@ std::string hand_glb(const HandModel& model, const Eigen::VectorXd& beta) {
   tinygltf::Primitive prim;
   prim.mode = TINYGLTF_MODE_TRIANGLES;
   prim.attributes["POSITION"] =
-      add_accessor(m, add_view(m, positions.data(), 3 * f4 * n, TINYGLTF_TARGET_ARRAY_BUFFER),
-                   TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, n, lo, hi);
+      add_accessor(m, add_view(m, positions.data(), 3 * f4 * count, TINYGLTF_TARGET_ARRAY_BUFFER),
+                   TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, count, lo, hi);
   prim.attributes["NORMAL"] =
-      add_accessor(m, add_view(m, normals.data(), 3 * f4 * n, TINYGLTF_TARGET_ARRAY_BUFFER),
-                   TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, n);
-  prim.attributes["JOINTS_0"] =
-      add_accessor(m, add_view(m, joint_ids.data(), joint_ids.size(), TINYGLTF_TARGET_ARRAY_BUFFER),
-                   TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, n);
+      add_accessor(m, add_view(m, normals.data(), 3 * f4 * count, TINYGLTF_TARGET_ARRAY_BUFFER),
+                   TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, count);
+  if (!uv.empty())
+    prim.attributes["TEXCOORD_0"] =
+        add_accessor(m, add_view(m, uv.data(), uv.size() * f4, TINYGLTF_TARGET_ARRAY_BUFFER),
+                     TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC2, count);
+  prim.attributes["JOINTS_0"] = add_accessor(
+      m, add_view(m, out_joint_ids.data(), out_joint_ids.size(), TINYGLTF_TARGET_ARRAY_BUFFER),
+      TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4, count);
   prim.attributes["WEIGHTS_0"] = add_accessor(
-      m, add_view(m, weights.data(), weights.size() * f4, TINYGLTF_TARGET_ARRAY_BUFFER),
-      TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, n);
+      m, add_view(m, out_weights.data(), out_weights.size() * f4, TINYGLTF_TARGET_ARRAY_BUFFER),
+      TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, count);
   prim.indices = add_accessor(
       m, add_view(m, indices.data(), indices.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER),
       TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, indices.size());

@@ -16,8 +16,11 @@ namespace glove {
 
 // The glb's bytes for shape β (K entries) of `model`, in the bind (rest) pose:
 //  - mesh: Υ(rest, β), the subdivided surface Glove fits (4630 vertices for the right hand), with
-//    outward normals; skin weights are the subdivision stencil applied to the template's, cut to
-//    the four largest per vertex and renormalized (glTF's JOINTS_0 / WEIGHTS_0);
+//    outward normals and, when the template has them, its texture coordinates (TEXCOORD_0:
+//    its per-corner UVs subdivided linearly, a vertex written once more for each further UV it
+//    has on a seam, after the 4630 in order); skin weights are the subdivision stencil applied to
+//    the template's, cut to the four largest per vertex and renormalized (glTF's JOINTS_0 /
+//    WEIGHTS_0);
 //  - joints: at L(β), each oriented as the template's joint frame turned by the least rotation
 //    that takes the template's bone direction to the shaped one (identity at β_mean);
 //  - inverse bind matrices: the inverses of those joint frames;

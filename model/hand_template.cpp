@@ -235,6 +235,14 @@ HandTemplate parse_hand_glb(std::span<const unsigned char> glb, const std::strin
   const size_t n = pos.size() / 3;
   if (joints.size() / 4 != n || weights.size() / 4 != n)
     throw Error(what, "POSITION, JOINTS_0 and WEIGHTS_0 have different vertex counts");
+  // Texture coordinates are optional: a hand without them loads, and exports none.
+  std::vector<double> uv;
+  if (attr("TEXCOORD_0") >= 0) {
+    uv = read_accessor(model, attr("TEXCOORD_0"), 2, what, "TEXCOORD_0");
+    if (uv.size() / 2 != n)
+      throw Error(what, "TEXCOORD_0 has " + std::to_string(uv.size() / 2) + " entries, POSITION " +
+                            std::to_string(n));
+  }
   if (idx.size() % 3 != 0) throw Error(what, "index count is not a multiple of 3");
 
   // Skeleton: map skin joint slots to our joint order by name.
@@ -355,6 +363,13 @@ HandTemplate parse_hand_glb(std::span<const unsigned char> glb, const std::strin
   }
   t.triangles.resize(3, static_cast<int>(tris.size()));
   for (size_t f = 0; f < tris.size(); ++f) t.triangles.col(f) = tris[f];
+  if (!uv.empty()) {
+    t.corner_uv.resize(2, static_cast<Eigen::Index>(idx.size()));
+    for (size_t c = 0; c < idx.size(); ++c) {
+      const size_t i = size_t(idx[c]);
+      t.corner_uv.col(static_cast<Eigen::Index>(c)) = Eigen::Vector2d(uv[2 * i], uv[2 * i + 1]);
+    }
+  }
   if (const std::string bad = check_closed_manifold(t.triangles, m); !bad.empty())
     throw Error(what,
                 "the hand mesh is not a closed, consistently oriented 2-manifold after "
@@ -366,8 +381,16 @@ HandTemplate parse_hand_glb(std::span<const unsigned char> glb, const std::strin
   for (int f = 0; f < t.triangles.cols(); ++f)
     volume += t.vertices.col(t.triangles(0, f))
                   .dot(t.vertices.col(t.triangles(1, f)).cross(t.vertices.col(t.triangles(2, f))));
-  if (volume < 0) t.triangles.row(1).swap(t.triangles.row(2));
+  if (volume < 0) {
+    t.triangles.row(1).swap(t.triangles.row(2));
+    swap_corners_1_2(t.corner_uv);
+  }
   return t;
+}
+
+void swap_corners_1_2(Eigen::Matrix2Xd& per_corner) {
+  for (Eigen::Index c = 0; c + 2 < per_corner.cols(); c += 3)
+    per_corner.col(c + 1).swap(per_corner.col(c + 2));
 }
 
 HandTemplate load_hand_glb(const std::string& path) {
@@ -395,6 +418,7 @@ HandTemplate mirror_hand(const HandTemplate& right) {
   const Eigen::Matrix3d m = Eigen::Vector3d(-1, 1, 1).asDiagonal();
   for (Eigen::Matrix3d& r : left.rest_frame) r = m * r * m;
   left.triangles.row(1).swap(left.triangles.row(2));  // a reflection flips the winding
+  swap_corners_1_2(left.corner_uv);                   // each corner keeps its texture coordinate
   return left;
 }
 

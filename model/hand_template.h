@@ -63,7 +63,15 @@ struct HandTemplate {
   // What it was read from (the embedded package's file or a glb's path), for an export's record.
   std::string source;
   std::vector<std::uint8_t> vertex_parts;  // HandPart of each vertex (largest skin weight)
+  // The glb's TEXCOORD_0 at each triangle corner: column 3t + k is corner k of triangle t. Kept
+  // per corner, not per vertex, because the merge makes one vertex of a UV seam's duplicates,
+  // which differ only here. Empty when the glb has no TEXCOORD_0.
+  Eigen::Matrix2Xd corner_uv;
 };
+
+// Swaps corners 1 and 2 of every triangle in a per-corner attribute laid out as
+// HandTemplate::corner_uv, as turning every triangle's winding with rows 1 and 2 does.
+void swap_corners_1_2(Eigen::Matrix2Xd& per_corner);
 
 // Parses a glb (file contents) into a template: merges UV-seam duplicates by position, recentres
 // on the wrist, checks it is a closed, consistently oriented 2-manifold. `what` names the source

@@ -1,5 +1,6 @@
 #include "model/subdivision.h"
 
+#include <array>
 #include <cmath>
 #include <map>
 #include <numbers>
@@ -76,6 +77,25 @@ LoopSubdivision::LoopSubdivision(const Eigen::Matrix3Xi& tris, int num_coarse)
     fine_triangles_.col(4 * t + 3) << ab, bc, ca;
     for (int k = 0; k < 4; ++k) fine_parent_[4 * t + k] = t;
   }
+}
+
+Eigen::MatrixXd LoopSubdivision::face_varying_linear(const Eigen::MatrixXd& coarse) const {
+  const Eigen::Index num_tris = fine_triangles_.cols() / 4;
+  if (coarse.cols() != 3 * num_tris)
+    throw Error("face_varying_linear", "expected 3 corners for each of the " +
+                                           std::to_string(num_tris) + " coarse triangles, got " +
+                                           std::to_string(coarse.cols()) + " columns");
+  Eigen::MatrixXd fine(coarse.rows(), 4 * coarse.cols());
+  for (Eigen::Index t = 0; t < num_tris; ++t) {
+    const Eigen::VectorXd a = coarse.col(3 * t), b = coarse.col(3 * t + 1),
+                          c = coarse.col(3 * t + 2);
+    const Eigen::VectorXd ab = 0.5 * (a + b), bc = 0.5 * (b + c), ca = 0.5 * (c + a);
+    // The four children of t in fine_triangles_' order, corner by corner.
+    const std::array<const Eigen::VectorXd*, 12> corners = {&a,  &ab, &ca, &ab, &b,  &bc,
+                                                            &ca, &bc, &c,  &ab, &bc, &ca};
+    for (int k = 0; k < 12; ++k) fine.col(12 * t + k) = *corners[k];
+  }
+  return fine;
 }
 
 namespace {

@@ -28,6 +28,13 @@ class LoopSubdivision {
   // Only the listed fine vertices (rows of S), each bit-for-bit what apply() writes there; the
   // other columns of fine are left as they are.
   void apply_rows(const Eigen::Matrix3Xf& coarse, std::span<const int> rows, float* fine) const;
+  // A per-corner (face-varying) attribute such as texture coordinates, subdivided linearly
+  // within each triangle: column 3t + k holds corner k of coarse triangle t (r rows, any r); the
+  // result holds corner k of fine triangle f in column 3f + k. A fine corner on a coarse corner
+  // keeps its value and one on an edge's midpoint takes the mean of the edge's two corners in
+  // that triangle, so a seam (an edge whose two triangles disagree) stays a seam. Throws
+  // glove::Error unless there are 3 columns per coarse triangle.
+  Eigen::MatrixXd face_varying_linear(const Eigen::MatrixXd& coarse_corners) const;
 
  private:
   int num_coarse_ = 0;

@@ -8,7 +8,10 @@
 #include <cmath>
 #include <filesystem>
 #include <numbers>
+#include <set>
+#include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include <tiny_gltf.h>
@@ -285,8 +288,10 @@ TEST_F(HandGlb, TheLeftHandIsTheMirrorImage) {
   const Eigen::Matrix3Xf rest = (left_model.upsilon(rest_pose(), beta).cast<double>().colwise() +
                                  left_model.hand_template().glb_wrist)
                                     .cast<float>();
-  ASSERT_EQ(pl.size(), size_t(rest.size()));
-  for (size_t i = 0; i < pl.size(); ++i) EXPECT_NEAR(pl[i], rest.data()[i], 1e-6f);
+  // The fine vertices first, then the copies on UV seams: as many as the right hand's.
+  ASSERT_GT(pl.size(), size_t(rest.size()));
+  ASSERT_EQ(pl.size(), pr.size());
+  for (Eigen::Index i = 0; i < rest.size(); ++i) EXPECT_NEAR(pl[i], rest.data()[i], 1e-6f);
   const Eigen::Map<const Eigen::Matrix3Xf> r(pr.data(), 3, pr.size() / 3);
   const Eigen::Map<const Eigen::Matrix3Xf> l(pl.data(), 3, pl.size() / 3);
   EXPECT_FLOAT_EQ(l.row(0).minCoeff(), -r.row(0).maxCoeff());
@@ -306,6 +311,105 @@ TEST_F(HandGlb, TheLeftHandIsTheMirrorImage) {
     const Eigen::Matrix3d rl = node_rotation(left.nodes.at(left.skins[0].joints[j]));
     EXPECT_LT((rl - mirror * rr * mirror).cwiseAbs().maxCoeff(), 1e-9);
   }
+}
+
+// The template's UV layout survives: each corner's texture coordinate is the template's,
+// subdivided linearly within its triangle, and a vertex on a seam is written once per UV.
+// Checks one export of `model` and returns its UVs, sorted.
+std::vector<std::pair<float, float>> expect_template_uvs(const HandModel& model,
+                                                         const std::string& bytes) {
+  const tinygltf::Model m = load(bytes);
+  const tinygltf::Primitive& prim = m.meshes.at(0).primitives.at(0);
+  EXPECT_EQ(prim.attributes.count("TEXCOORD_0"), 1u);
+  if (!prim.attributes.count("TEXCOORD_0")) return {};
+  const auto pos = read<float>(m, prim.attributes.at("POSITION"));
+  const auto nrm = read<float>(m, prim.attributes.at("NORMAL"));
+  const auto ids = read<std::uint8_t>(m, prim.attributes.at("JOINTS_0"));
+  const auto w = read<float>(m, prim.attributes.at("WEIGHTS_0"));
+  const auto uv = read<float>(m, prim.attributes.at("TEXCOORD_0"));
+  const auto idx = read<std::uint32_t>(m, prim.indices);
+  const Eigen::Matrix3Xi& tris = model.triangles();
+  const int n = model.num_vertices();
+  const size_t count = pos.size() / 3;
+  EXPECT_EQ(uv.size(), 2 * count);
+  EXPECT_EQ(idx.size(), size_t(tris.size()));
+  EXPECT_GT(count, size_t(n));  // the template has seams
+  EXPECT_EQ(model.hand_template().corner_uv.cols(), 3 * model.hand_template().triangles.cols());
+  const Eigen::MatrixXd want =
+      model.subdivision().face_varying_linear(model.hand_template().corner_uv);
+  std::vector<int> copies_of(count, -1);  // the fine vertex each written vertex is
+  for (Eigen::Index c = 0; c < tris.size(); ++c) {
+    const std::uint32_t i = idx[c];
+    const int v = tris.data()[c];
+    if (i >= count) {
+      ADD_FAILURE() << "corner " << c << " names vertex " << i << " of " << count;
+      return {};
+    }
+    EXPECT_EQ(uv[2 * i], float(want(0, c))) << "corner " << c;
+    EXPECT_EQ(uv[2 * i + 1], float(want(1, c))) << "corner " << c;
+    if (i < std::uint32_t(n)) {
+      EXPECT_EQ(int(i), v) << "the first n are the fine vertices";
+    }
+    EXPECT_TRUE(copies_of[i] == -1 || copies_of[i] == v) << "vertex " << i << " is two";
+    copies_of[i] = v;
+  }
+  // Every written vertex is used; a seam copy is its fine vertex but for the UV, which differs.
+  std::set<std::tuple<int, float, float>> distinct;
+  std::vector<std::pair<float, float>> uvs;
+  for (size_t i = 0; i < count; ++i) {
+    if (copies_of[i] < 0) {
+      ADD_FAILURE() << "vertex " << i << " is in no triangle";
+      return {};
+    }
+    const size_t v = size_t(copies_of[i]);
+    EXPECT_TRUE(distinct.insert({copies_of[i], uv[2 * i], uv[2 * i + 1]}).second)
+        << "vertex " << i << " repeats another's UV";
+    uvs.emplace_back(uv[2 * i], uv[2 * i + 1]);
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_EQ(pos[3 * i + k], pos[3 * v + k]);
+      EXPECT_EQ(nrm[3 * i + k], nrm[3 * v + k]);
+    }
+    for (int k = 0; k < 4; ++k) {
+      EXPECT_EQ(ids[4 * i + k], ids[4 * v + k]);
+      EXPECT_EQ(w[4 * i + k], w[4 * v + k]);
+    }
+  }
+  // Read back, the copies merge into their vertices and every corner keeps its UV.
+  const HandTemplate back = parse_hand_glb(
+      std::span(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size()), "export");
+  EXPECT_EQ(back.triangles, tris);
+  EXPECT_EQ(back.corner_uv.cols(), want.cols());
+  if (back.corner_uv.cols() == want.cols()) {
+    EXPECT_EQ(back.corner_uv, want.cast<float>().cast<double>().eval());
+  }
+  std::sort(uvs.begin(), uvs.end());
+  return uvs;
+}
+
+TEST_F(HandGlb, KeepsTheTemplatesTextureCoordinatesWithAVertexPerSeamSide) {
+  const HandModel right = HandModel::load_default(5);
+  const HandModel left = HandModel::load_default(5, Handedness::kLeft);
+  const auto right_uvs = expect_template_uvs(right, hand_glb(right, some_beta()));
+  // The left hand, the mirror image, has the same UVs on as many vertices.
+  const auto left_uvs = expect_template_uvs(left, hand_glb(left, some_beta()));
+  EXPECT_FALSE(right_uvs.empty());
+  EXPECT_EQ(left_uvs, right_uvs);
+}
+
+// A hand without texture coordinates loads, and exports none: the fine vertices only.
+TEST_F(HandGlb, AHandWithoutTextureCoordinatesExportsNone) {
+  tinygltf::Model m = load(hand_glb(HandModel::load_default(5), some_beta()));
+  m.meshes[0].primitives[0].attributes.erase("TEXCOORD_0");
+  std::ostringstream out;
+  tinygltf::TinyGLTF io;
+  ASSERT_TRUE(io.WriteGltfSceneToStream(&m, out, false, true));
+  const std::string glb = write_text("no_uv.glb", out.str());
+  const HandModel model = HandModel::load_glb(glb);
+  EXPECT_EQ(model.hand_template().corner_uv.cols(), 0);
+  const tinygltf::Model again = load(hand_glb(model, model.mean_shape()));
+  const tinygltf::Primitive& prim = again.meshes.at(0).primitives.at(0);
+  EXPECT_EQ(prim.attributes.count("TEXCOORD_0"), 0u);
+  EXPECT_EQ(again.accessors.at(prim.attributes.at("POSITION")).count, size_t(model.num_vertices()));
 }
 
 // K = 25: the local thickness components reach the surface, not the joints.

@@ -11,6 +11,7 @@
 #include <numbers>
 #include <random>
 #include <set>
+#include <tuple>
 
 #include <gtest/gtest.h>
 #include <omp.h>
@@ -710,7 +711,7 @@ TEST(Upsilon, StencilRefusesAnEntryThatBreaksItsPromise) {
   std::vector<Eigen::VectorXd> betas = {beta};
   HandModel::Batch batch;
   const auto message = [&](std::vector<Pose> thetas, std::vector<Eigen::VectorXd> b,
-                           std::vector<int> digits, Eigen::VectorXd c_beta) {
+                           std::vector<int> digits, const Eigen::VectorXd& c_beta) {
     try {
       m.upsilon_stencil(centre, c_beta, thetas, b, digits, out, batch);
     } catch (const Error& e) {
@@ -1056,6 +1057,143 @@ TEST(HandTemplateErrors, ScaledJointIsRefused) {
         gm.nodes[gm.skins[0].joints[3]].scale = {2, 2, 2};
       },
       "scaled_joint.glb", "a matrix or a scale");
+}
+
+// Accessor `index` of a glb as doubles (float, or unsigned integer indices), tightly packed or not.
+std::vector<double> accessor_values(const tinygltf::Model& gm, int index) {
+  const tinygltf::Accessor& a = gm.accessors.at(index);
+  const tinygltf::BufferView& v = gm.bufferViews.at(a.bufferView);
+  const int comps = tinygltf::GetNumComponentsInType(a.type);
+  const int size = tinygltf::GetComponentSizeInBytes(a.componentType);
+  const size_t stride = v.byteStride ? v.byteStride : size_t(size) * comps;
+  std::vector<double> out;
+  for (size_t i = 0; i < a.count; ++i)
+    for (int c = 0; c < comps; ++c) {
+      const unsigned char* p =
+          gm.buffers.at(v.buffer).data.data() + v.byteOffset + a.byteOffset + i * stride + c * size;
+      if (a.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT) {
+        float f;
+        std::memcpy(&f, p, 4);
+        out.push_back(f);
+      } else if (a.componentType == TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT) {
+        std::uint16_t u;
+        std::memcpy(&u, p, 2);
+        out.push_back(u);
+      } else {
+        EXPECT_EQ(a.componentType, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT);
+        std::uint32_t u;
+        std::memcpy(&u, p, 4);
+        out.push_back(u);
+      }
+    }
+  return out;
+}
+
+// The merge keeps one vertex per position, but each triangle corner keeps the file's UV, so the
+// seams between UV islands survive (and reach the exported glb, io/hand_glb.h).
+TEST(HandTemplate, KeepsEveryCornersTextureCoordinate) {
+  tinygltf::Model gm;
+  tinygltf::TinyGLTF io;
+  std::string err, warn;
+  const auto glb = embedded_template_glb();
+  ASSERT_TRUE(
+      io.LoadBinaryFromMemory(&gm, &err, &warn, glb.data(), static_cast<unsigned>(glb.size())));
+  const tinygltf::Primitive& prim = gm.meshes.at(0).primitives.at(0);
+  const std::vector<double> pos = accessor_values(gm, prim.attributes.at("POSITION"));
+  const std::vector<double> uv = accessor_values(gm, prim.attributes.at("TEXCOORD_0"));
+  const std::vector<double> idx = accessor_values(gm, prim.indices);
+  const HandTemplate& t = model5().hand_template();
+  ASSERT_EQ(idx.size(), size_t(3 * t.triangles.cols()));
+  ASSERT_EQ(t.corner_uv.cols(), t.triangles.cols() * 3);
+  // Corner k of triangle f is the file's corner of triangle f at the same place (the loader may
+  // have turned the winding), and has that corner's UV.
+  std::set<std::tuple<int, double, double>> distinct;
+  for (Eigen::Index f = 0; f < t.triangles.cols(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d p = t.vertices.col(t.triangles(k, f)) + t.glb_wrist;
+      int found = -1;
+      for (int q = 0; q < 3; ++q) {
+        const size_t i = size_t(idx[3 * f + q]);
+        if ((Eigen::Vector3d(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]) - p).norm() < 1e-12)
+          found = static_cast<int>(i);
+      }
+      ASSERT_GE(found, 0) << "triangle " << f << " corner " << k;
+      EXPECT_EQ(t.corner_uv(0, 3 * f + k), uv[2 * size_t(found)]);
+      EXPECT_EQ(t.corner_uv(1, 3 * f + k), uv[2 * size_t(found) + 1]);
+      distinct.insert({t.triangles(k, f), t.corner_uv(0, 3 * f + k), t.corner_uv(1, 3 * f + k)});
+    }
+  // The 1159 merged vertices carry 1360 (vertex, UV) pairs: as many as the file has vertices,
+  // so every duplicate the merge removed lay on a UV seam.
+  EXPECT_EQ(distinct.size(), pos.size() / 3);
+  EXPECT_EQ(distinct.size(), 1360u);
+  EXPECT_GE(t.corner_uv.minCoeff(), 0.0);
+  EXPECT_LE(t.corner_uv.maxCoeff(), 1.0);
+
+  // The mirror image turns every winding and keeps each corner's UV with its vertex.
+  const HandTemplate left = mirror_hand(t);
+  ASSERT_EQ(left.corner_uv.cols(), t.corner_uv.cols());
+  for (Eigen::Index f = 0; f < left.triangles.cols(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int right_corner = k == 0 ? 0 : 3 - k;
+      EXPECT_EQ(left.triangles(k, f), t.triangles(right_corner, f));
+      EXPECT_EQ(left.corner_uv.col(3 * f + k), t.corner_uv.col(3 * f + right_corner));
+    }
+}
+
+TEST(HandTemplateErrors, TextureCoordinatesOfAnotherCountAreRefused) {
+  expect_edited_template_refused(
+      [](tinygltf::Model& gm) {
+        gm.accessors[gm.meshes[0].primitives[0].attributes.at("TEXCOORD_0")].count -= 1;
+      },
+      "short_uv.glb", "TEXCOORD_0 has 1359 entries, POSITION 1360");
+}
+
+// Face-varying values split linearly inside each triangle: a fine corner on a coarse corner
+// keeps that corner's value, one on an edge takes the mean of the edge's two corners in the
+// same triangle. So a seam stays a seam and a per-vertex attribute stays one.
+TEST(Subdivision, FaceVaryingValuesSplitLinearlyWithinEachTriangle) {
+  Eigen::Matrix3Xi T(3, 4);
+  T << 0, 0, 0, 1,  //
+      1, 2, 3, 3,   //
+      2, 3, 1, 2;
+  const LoopSubdivision s(T, 4);
+  const auto S = Eigen::MatrixXd(s.stencil());
+  // A seam everywhere: each corner's value names its triangle and its vertex.
+  Eigen::MatrixXd corners(2, 12);
+  for (int t = 0; t < 4; ++t)
+    for (int k = 0; k < 3; ++k) corners.col(3 * t + k) << 10.0 * t, T(k, t);
+  const Eigen::MatrixXd fine = s.face_varying_linear(corners);
+  ASSERT_EQ(fine.rows(), 2);
+  ASSERT_EQ(fine.cols(), 48);
+  auto corner_of = [&](int t, int v) -> Eigen::Vector2d {
+    for (int k = 0; k < 3; ++k)
+      if (T(k, t) == v) return corners.col(3 * t + k);
+    ADD_FAILURE() << "vertex " << v << " is not in triangle " << t;
+    return Eigen::Vector2d::Zero();
+  };
+  for (int f = 0; f < 16; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int t = s.fine_triangle_parent()[f], v = s.fine_triangles()(k, f);
+      Eigen::Vector2d want = Eigen::Vector2d::Zero();
+      if (v < 4) {
+        want = corner_of(t, v);
+      } else {  // an edge vertex: its ends carry Loop's 3/8
+        for (int u = 0; u < 4; ++u)
+          if (S(v, u) == 3.0 / 8) want += 0.5 * corner_of(t, u);
+      }
+      EXPECT_EQ(Eigen::Vector2d(fine.col(3 * f + k)), want) << "fine triangle " << f << ", " << k;
+    }
+  // No seam: a value per vertex gives every corner of a fine vertex the same value.
+  Eigen::MatrixXd per_vertex(1, 12);
+  for (int c = 0; c < 12; ++c) per_vertex(0, c) = 1.0 + T.data()[c] * T.data()[c];
+  const Eigen::MatrixXd smooth = s.face_varying_linear(per_vertex);
+  std::vector<double> at(10, -1);
+  for (int c = 0; c < 48; ++c) {
+    const int v = s.fine_triangles().data()[c];
+    if (at[v] < 0) at[v] = smooth(0, c);
+    EXPECT_EQ(smooth(0, c), at[v]) << "fine vertex " << v;
+  }
+  EXPECT_THROW(s.face_varying_linear(Eigen::MatrixXd(2, 11)), Error);
 }
 
 }  // namespace
