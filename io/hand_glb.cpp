@@ -139,8 +139,8 @@ std::string hand_glb(const HandModel& model, const Eigen::VectorXd& beta) {
   std::iota(fine_vertex.begin(), fine_vertex.end(), 0);
   std::vector<std::uint32_t> indices(tris.data(), tris.data() + tris.size());
   std::vector<float> uv;
-  if (t.corner_uv.cols() > 0) {
-    const Eigen::MatrixXd corner_uv = sub.face_varying_linear(t.corner_uv);
+  if (model.corner_uv().cols() > 0) {
+    const Eigen::Matrix2Xd& corner_uv = model.corner_uv();
     std::vector<std::vector<std::pair<Eigen::Vector2f, std::uint32_t>>> written(n);
     for (Eigen::Index c = 0; c < tris.size(); ++c) {
       const int v = tris.data()[c];

@@ -1,7 +1,10 @@
 #include "io/mesh_io.h"
 
 #include <charconv>
+#include <map>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 #include "common/error.h"
 #include "io/file.h"
@@ -60,9 +63,14 @@ void write_ply_impl(const std::string& path,
 template <typename Scalar>
 void write_obj_impl(const std::string& path,
                     const Eigen::Matrix<Scalar, 3, Eigen::Dynamic>& vertices,
-                    const Eigen::Matrix3Xi& triangles) {
+                    const Eigen::Matrix3Xi& triangles, const Eigen::Matrix2Xd& corner_uv) {
   check_mesh(path, vertices.cols(), triangles, 0);
   if (!vertices.allFinite()) throw Error(path, "the mesh has non-finite vertex coordinates");
+  const bool uv = corner_uv.cols() > 0;
+  if (uv && corner_uv.cols() != 3 * triangles.cols())
+    throw Error(path, "the texture coordinates have " + std::to_string(corner_uv.cols()) +
+                          " corners for " + std::to_string(triangles.cols()) + " triangles");
+  if (!corner_uv.allFinite()) throw Error(path, "the texture coordinates are not finite");
   std::string s = "# glove hand mesh, metres\n";
   for (Eigen::Index i = 0; i < vertices.cols(); ++i) {
     s += 'v';
@@ -72,9 +80,29 @@ void write_obj_impl(const std::string& path,
     }
     s += '\n';
   }
-  for (Eigen::Index t = 0; t < triangles.cols(); ++t)  // OBJ indices are 1-based
-    s += "f " + std::to_string(triangles(0, t) + 1) + ' ' + std::to_string(triangles(1, t) + 1) +
-         ' ' + std::to_string(triangles(2, t) + 1) + '\n';
+  // One vt per distinct UV, numbered in order of first use.
+  std::vector<int> vt(corner_uv.cols());
+  std::map<std::pair<double, double>, int> number;
+  for (Eigen::Index c = 0; c < corner_uv.cols(); ++c) {
+    const auto [it, fresh] =
+        number.try_emplace({corner_uv(0, c), corner_uv(1, c)}, static_cast<int>(number.size()) + 1);
+    vt[c] = it->second;
+    if (fresh) {
+      s += "vt ";
+      append_number(s, corner_uv(0, c));
+      s += ' ';
+      append_number(s, 1.0 - corner_uv(1, c));
+      s += '\n';
+    }
+  }
+  for (Eigen::Index t = 0; t < triangles.cols(); ++t) {  // OBJ indices are 1-based
+    s += 'f';
+    for (int k = 0; k < 3; ++k) {
+      s += ' ' + std::to_string(triangles(k, t) + 1);
+      if (uv) s += '/' + std::to_string(vt[3 * t + k]);
+    }
+    s += '\n';
+  }
   write_file_atomic(path, s);
 }
 
@@ -89,12 +117,12 @@ void write_ply(const std::string& path, const Eigen::Matrix3Xf& vertices,
   write_ply_impl(path, vertices, triangles, rgb);
 }
 void write_obj(const std::string& path, const Eigen::Matrix3Xd& vertices,
-               const Eigen::Matrix3Xi& triangles) {
-  write_obj_impl(path, vertices, triangles);
+               const Eigen::Matrix3Xi& triangles, const Eigen::Matrix2Xd& corner_uv) {
+  write_obj_impl(path, vertices, triangles, corner_uv);
 }
 void write_obj(const std::string& path, const Eigen::Matrix3Xf& vertices,
-               const Eigen::Matrix3Xi& triangles) {
-  write_obj_impl(path, vertices, triangles);
+               const Eigen::Matrix3Xi& triangles, const Eigen::Matrix2Xd& corner_uv) {
+  write_obj_impl(path, vertices, triangles, corner_uv);
 }
 
 PlyMesh read_ply(const std::string& path) {

@@ -16,10 +16,14 @@ void write_ply(const std::string& path, const Eigen::Matrix3Xd& vertices,
                const Eigen::Matrix3Xi& triangles, std::span<const std::uint8_t> rgb = {});
 void write_ply(const std::string& path, const Eigen::Matrix3Xf& vertices,
                const Eigen::Matrix3Xi& triangles, std::span<const std::uint8_t> rgb = {});
+// With `corner_uv` (glTF's convention, v down from the image's top; column 3t + k is corner k
+// of triangle t, as HandModel::corner_uv() holds them), each distinct UV is one `vt u 1-v` line
+// (OBJ's v points up) and faces are `f v/vt ...`. Throws glove::Error(path, ...) also for a
+// corner_uv that is not 3 columns per triangle or not finite.
 void write_obj(const std::string& path, const Eigen::Matrix3Xd& vertices,
-               const Eigen::Matrix3Xi& triangles);
+               const Eigen::Matrix3Xi& triangles, const Eigen::Matrix2Xd& corner_uv = {});
 void write_obj(const std::string& path, const Eigen::Matrix3Xf& vertices,
-               const Eigen::Matrix3Xi& triangles);
+               const Eigen::Matrix3Xi& triangles, const Eigen::Matrix2Xd& corner_uv = {});
 
 // Reads back the ASCII PLY files write_ply makes (vertex x y z [red green blue], triangle faces);
 // not a general PLY reader.

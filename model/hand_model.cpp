@@ -15,6 +15,8 @@ HandModel::HandModel(HandTemplate t, int num_shape)
       basis_(template_, num_shape),
       skinning_(template_),
       subdivision_(template_.triangles, static_cast<int>(template_.vertices.cols())) {
+  if (template_.corner_uv.cols() > 0)
+    corner_uv_ = subdivision_.face_varying_linear(template_.corner_uv);
   // A fine triangle shows the part most of its coarse parent's corners belong to.
   const auto& parent = subdivision_.fine_triangle_parent();
   triangle_parts_.resize(parent.size());
@@ -128,7 +130,8 @@ void HandModel::upsilon_stencil(const Pose& theta, const Eigen::VectorXd& beta,
   const auto beta_of = [&](int i) -> const Eigen::VectorXd& {
     return betas.size() == 1 ? betas[0] : betas[i];
   };
-  std::vector<std::uint8_t> same_shape(n);
+  std::vector<std::uint8_t>& same_shape = batch.same_shape;
+  same_shape.assign(n, 0);  // no allocation once sized
   for (int i = 0; i < n; ++i) {
     same_shape[i] = same_bits(beta_of(i), beta);
     const int d = digits[i];

@@ -50,6 +50,10 @@ class HandModel {
   const Eigen::Matrix3Xi& triangles() const { return subdivision_.fine_triangles(); }
   // Part label (HandPart) of every subdivided triangle, for part-label renders.
   const std::vector<std::uint8_t>& triangle_parts() const { return triangle_parts_; }
+  // The template's texture coordinates at every subdivided triangle's corners (column 3f + k:
+  // corner k of triangle f), carried by LoopSubdivision::face_varying_linear; empty when the
+  // template has none. For exports (io/hand_glb.h, io/mesh_io.h).
+  const Eigen::Matrix2Xd& corner_uv() const { return corner_uv_; }
 
   // Indices of the subdivided triangles that digit d's four pose parameters move: a corner
   // depends, through the subdivision stencil and the skin weights, on a joint they rotate. All
@@ -68,7 +72,8 @@ class HandModel {
   // Batch must not be shared by two concurrent calls.
   struct Batch {
     std::vector<UpsilonWorkspace> workspaces;
-    UpsilonWorkspace centre;  // upsilon_stencil()'s (θ, β)
+    UpsilonWorkspace centre;               // upsilon_stencil()'s (θ, β)
+    std::vector<std::uint8_t> same_shape;  // upsilon_stencil(): β_i is β, bit for bit
   };
   void upsilon_batch(std::span<const Pose> thetas, std::span<const Eigen::VectorXd> betas,
                      std::span<float* const> out, Batch& batch) const;
@@ -98,6 +103,7 @@ class HandModel {
   ShapeBasis basis_;
   LinearBlendSkinning skinning_;
   LoopSubdivision subdivision_;
+  Eigen::Matrix2Xd corner_uv_;
   std::vector<std::uint8_t> triangle_parts_;
   std::array<std::vector<int>, kDigits> moved_by_digit_;
   std::array<std::vector<int>, kDigits> fine_of_digit_, coarse_moved_by_digit_;

@@ -118,6 +118,10 @@ TEST_F(CliCalibrate, CalibratesATinyManifest) {
   for (const char* f : {"personalized.json", "personalized.glb", "rest.ply", "rest.obj",
                         "frame_0.ply", "frame_1.obj", "metrics.json", "report.html"})
     EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
+  // The meshes carry the template's UV layout: OBJ's `f v/vt` faces over one vt per UV.
+  const std::string obj = slurp(out + "/rest.obj");
+  EXPECT_NE(obj.find("\nvt "), std::string::npos);
+  EXPECT_NE(obj.find("\nf 1/1 "), std::string::npos) << obj.substr(0, 200);
   const json p = json::parse(slurp(out + "/personalized.json"));
   EXPECT_EQ(p.at("K"), 2);
   ASSERT_EQ(p.at("beta").size(), 2u);

@@ -399,6 +399,21 @@ TEST_F(IoFormats, PlyAndObj) {
   const std::string obj = read_file(path("m.obj"));
   EXPECT_NE(obj.find("\nf 1 2 3\n"), std::string::npos) << obj;  // 1-based indices
   EXPECT_NE(obj.find("\nv 1 0 0\n"), std::string::npos) << obj;
+  // Texture coordinates per corner: one vt per distinct UV, v turned up, faces v/vt.
+  Eigen::Matrix2Xd uv(2, 6);
+  uv << 0, 1, 0, 1, 0.25, 0.5,  //
+      0, 0, 1, 0, 0.75, 1;
+  write_obj(path("uv.obj"), V, F, uv);
+  const std::string with_uv = read_file(path("uv.obj"));
+  EXPECT_NE(with_uv.find("\nvt 0 1\nvt 1 1\nvt 0 0\nvt 0.25 0.25\nvt 0.5 0\n"), std::string::npos)
+      << with_uv;
+  EXPECT_NE(with_uv.find("\nf 1/1 2/2 3/3\nf 1/2 2/4 4/5\n"), std::string::npos) << with_uv;
+  expect_error([&] { write_obj(path("uv_bad.obj"), V, F, uv.leftCols(5)); }, path("uv_bad.obj"),
+               {"5 corners for 2 triangles"});
+  uv(1, 2) = std::nan("");
+  expect_error([&] { write_obj(path("uv_bad.obj"), V, F, uv); }, path("uv_bad.obj"),
+               {"not finite"});
+  EXPECT_FALSE(fs::exists(path("uv_bad.obj")));
   Eigen::Matrix3Xi bad = F;
   bad(2, 1) = 4;
   expect_error([&] { write_ply(path("bad.ply"), V, bad); }, path("bad.ply"),
