@@ -133,8 +133,8 @@ std::string hand_glb(const HandModel& model, const Eigen::VectorXd& beta) {
   // (HandTemplate::corner_uv). So the fine corners' UVs (subdivided linearly, face-varying) are
   // gathered per vertex, and a vertex whose corners disagree, on a UV seam, is written once per
   // distinct UV. The first n vertices are the fine ones in order, each with its first corner's
-  // UV, and the seam copies follow: HandModel::load_glb, which merges vertices by position,
-  // reads back the same surface, vertex for vertex.
+  // UV, and the seam copies follow: parse_hand_glb (under HandModel::load_glb), which merges
+  // vertices by position, reads back the same surface, vertex for vertex.
   std::vector<int> fine_vertex(n);  // the fine vertex each written vertex copies
   std::iota(fine_vertex.begin(), fine_vertex.end(), 0);
   std::vector<std::uint32_t> indices(tris.data(), tris.data() + tris.size());

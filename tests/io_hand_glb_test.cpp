@@ -80,8 +80,8 @@ TEST_F(HandGlb, HoldsTheShapedRestSurfaceAndJointsAndReadsBackAsATemplate) {
   const std::string bytes = hand_glb(model, beta);
   const Eigen::Matrix3Xd joints = model.shape_basis().joints(beta);
 
-  // Glove's own loader (which recentres on the wrist): the same surface (no seam duplicates to
-  // merge), joints and triangles, the wrist where the template has it.
+  // Glove's own loader (which recentres on the wrist): the same surface (the seam copies merge
+  // back into the fine vertices), joints and triangles, the wrist where the template has it.
   const HandTemplate t = parse_hand_glb(
       std::span(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size()), "export");
   ASSERT_EQ(t.vertices.cols(), model.num_vertices());

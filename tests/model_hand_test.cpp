@@ -2,6 +2,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -1091,23 +1092,22 @@ std::vector<double> accessor_values(const tinygltf::Model& gm, int index) {
 
 // The merge keeps one vertex per position, but each triangle corner keeps the file's UV, so the
 // seams between UV islands survive (and reach the exported glb, io/hand_glb.h).
-TEST(HandTemplate, KeepsEveryCornersTextureCoordinate) {
-  tinygltf::Model gm;
-  tinygltf::TinyGLTF io;
-  std::string err, warn;
-  const auto glb = embedded_template_glb();
-  ASSERT_TRUE(
-      io.LoadBinaryFromMemory(&gm, &err, &warn, glb.data(), static_cast<unsigned>(glb.size())));
+// Checks that corner k of t's triangle f is the corner of the file's triangle f at the same place
+// (the loader may have turned the winding) and has that corner's UV; returns the distinct
+// (vertex, UV) pairs.
+std::set<std::tuple<int, double, double>> expect_corner_uvs_of_file(const HandTemplate& t,
+                                                                    const tinygltf::Model& gm) {
   const tinygltf::Primitive& prim = gm.meshes.at(0).primitives.at(0);
   const std::vector<double> pos = accessor_values(gm, prim.attributes.at("POSITION"));
   const std::vector<double> uv = accessor_values(gm, prim.attributes.at("TEXCOORD_0"));
   const std::vector<double> idx = accessor_values(gm, prim.indices);
-  const HandTemplate& t = model5().hand_template();
-  ASSERT_EQ(idx.size(), size_t(3 * t.triangles.cols()));
-  ASSERT_EQ(t.corner_uv.cols(), t.triangles.cols() * 3);
-  // Corner k of triangle f is the file's corner of triangle f at the same place (the loader may
-  // have turned the winding), and has that corner's UV.
   std::set<std::tuple<int, double, double>> distinct;
+  if (idx.size() != size_t(3 * t.triangles.cols()) ||
+      t.corner_uv.cols() != 3 * t.triangles.cols()) {
+    ADD_FAILURE() << idx.size() << " indices, " << t.corner_uv.cols() << " corner UVs, "
+                  << t.triangles.cols() << " triangles";
+    return distinct;
+  }
   for (Eigen::Index f = 0; f < t.triangles.cols(); ++f)
     for (int k = 0; k < 3; ++k) {
       const Eigen::Vector3d p = t.vertices.col(t.triangles(k, f)) + t.glb_wrist;
@@ -1117,11 +1117,34 @@ TEST(HandTemplate, KeepsEveryCornersTextureCoordinate) {
         if ((Eigen::Vector3d(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]) - p).norm() < 1e-12)
           found = static_cast<int>(i);
       }
-      ASSERT_GE(found, 0) << "triangle " << f << " corner " << k;
+      if (found < 0) {
+        ADD_FAILURE() << "triangle " << f << " corner " << k << " is not in the file's triangle";
+        return distinct;
+      }
       EXPECT_EQ(t.corner_uv(0, 3 * f + k), uv[2 * size_t(found)]);
       EXPECT_EQ(t.corner_uv(1, 3 * f + k), uv[2 * size_t(found) + 1]);
       distinct.insert({t.triangles(k, f), t.corner_uv(0, 3 * f + k), t.corner_uv(1, 3 * f + k)});
     }
+  return distinct;
+}
+
+tinygltf::Model embedded_template_gltf() {
+  tinygltf::Model gm;
+  tinygltf::TinyGLTF io;
+  std::string err, warn;
+  const auto glb = embedded_template_glb();
+  EXPECT_TRUE(
+      io.LoadBinaryFromMemory(&gm, &err, &warn, glb.data(), static_cast<unsigned>(glb.size())))
+      << err;
+  return gm;
+}
+
+TEST(HandTemplate, KeepsEveryCornersTextureCoordinate) {
+  const tinygltf::Model gm = embedded_template_gltf();
+  const HandTemplate& t = model5().hand_template();
+  const auto distinct = expect_corner_uvs_of_file(t, gm);
+  const std::vector<double> pos =
+      accessor_values(gm, gm.meshes.at(0).primitives.at(0).attributes.at("POSITION"));
   // The 1159 merged vertices carry 1360 (vertex, UV) pairs: as many as the file has vertices,
   // so every duplicate the merge removed lay on a UV seam.
   EXPECT_EQ(distinct.size(), pos.size() / 3);
@@ -1138,6 +1161,33 @@ TEST(HandTemplate, KeepsEveryCornersTextureCoordinate) {
       EXPECT_EQ(left.triangles(k, f), t.triangles(right_corner, f));
       EXPECT_EQ(left.corner_uv.col(3 * f + k), t.corner_uv.col(3 * f + right_corner));
     }
+}
+
+// A file wound inwards: the loader turns every triangle, and every corner's UV with it.
+TEST(HandTemplate, TurningAnInwardWindingKeepsEachCornersTextureCoordinate) {
+  tinygltf::Model gm = embedded_template_gltf();
+  const tinygltf::Accessor& acc = gm.accessors.at(gm.meshes.at(0).primitives.at(0).indices);
+  const tinygltf::BufferView& view = gm.bufferViews.at(acc.bufferView);
+  const int size = tinygltf::GetComponentSizeInBytes(acc.componentType);
+  ASSERT_TRUE(size == 2 || size == 4);
+  const size_t stride = view.byteStride ? view.byteStride : size_t(size);
+  unsigned char* base = gm.buffers.at(view.buffer).data.data() + view.byteOffset + acc.byteOffset;
+  for (size_t f = 0; f < acc.count / 3; ++f) {  // corners 1 and 2 of every triangle swapped
+    std::array<unsigned char, 4> tmp{};
+    unsigned char* b = base + (3 * f + 1) * stride;
+    unsigned char* c = base + (3 * f + 2) * stride;
+    std::memcpy(tmp.data(), b, size);
+    std::memcpy(b, c, size);
+    std::memcpy(c, tmp.data(), size);
+  }
+  const std::string path = temp_path("inward.glb");
+  tinygltf::TinyGLTF io;
+  ASSERT_TRUE(io.WriteGltfSceneToFile(&gm, path, true, true, false, true));
+  const HandTemplate inward = load_hand_glb(path);
+  const HandTemplate& t = model5().hand_template();
+  EXPECT_EQ(inward.triangles, t.triangles);  // turned back outwards
+  EXPECT_EQ(inward.corner_uv, t.corner_uv);
+  EXPECT_EQ(expect_corner_uvs_of_file(inward, gm).size(), 1360u);
 }
 
 TEST(HandTemplateErrors, TextureCoordinatesOfAnotherCountAreRefused) {
