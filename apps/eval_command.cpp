@@ -57,6 +57,32 @@ nlohmann::ordered_json error_parts_json(const SilhouetteErrorParts& e) {
           {"at_mask_edge", e.at_mask_edge}};
 }
 
+// "frame 1: 65 px model over free space at x 138-146, y 132-154 (IoU 0.929 -> 0.937); ...".
+std::string largest_patch_list(const std::vector<std::string>& names,
+                               const std::vector<SilhouetteErrorParts>& parts) {
+  std::string s;
+  for (size_t f = 0; f < parts.size() && f < names.size(); ++f) {
+    const SilhouetteErrorParts::Patch& p = parts[f].largest_patch;
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "%s%s: %ld px %s at x %d-%d, y %d-%d (IoU without it %.3f)",
+                  f ? "; " : "", names[f].c_str(), p.pixels, patch_kind_name(p.kind), p.x0, p.x1,
+                  p.y0, p.y1, parts[f].iou_without_largest_patch);
+    s += buf;
+  }
+  return s;
+}
+
+// A frame's errors with its largest patch, which a sum over frames has not.
+nlohmann::ordered_json frame_error_parts_json(const SilhouetteErrorParts& e) {
+  nlohmann::ordered_json j = error_parts_json(e);
+  const SilhouetteErrorParts::Patch& p = e.largest_patch;
+  j["largest_patch"] = {{"pixels", p.pixels},
+                        {"kind", patch_kind_name(p.kind)},
+                        {"box_x0_y0_x1_y1", {p.x0, p.y0, p.x1, p.y1}}};
+  j["iou_without_largest_patch"] = e.iou_without_largest_patch;
+  return j;
+}
+
 // The share of the silhouette error pixels in `t` that touch the mask's edge, as "82 %".
 std::string edge_percent(const SilhouetteErrorParts& t) {
   long all = t.model_over_unknown;
@@ -93,7 +119,7 @@ nlohmann::ordered_json model_json(const ModelEval& m, const RealEvalResult& r) {
                       {"energy", m.frames[f].energy()},
                       {"golden", m.frames[f].golden},
                       {"prior", m.frames[f].prior},
-                      {"silhouette_errors", error_parts_json(m.error_parts[f])}});
+                      {"silhouette_errors", frame_error_parts_json(m.error_parts[f])}});
   return {{"total",
            {{"iou", m.iou_mean},
             {"iou_min", m.iou_min},
@@ -321,7 +347,10 @@ void run_eval_real(const EvalRealArgs& a) {
       part_list(Pe.mask_only, true) + ". Of all its red, amber and blue pixels, " +
       edge_percent(Pe) +
       " touch the mask's edge (a pixel across it among their 8 neighbours): a contour off by "
-      "one pixel rather than a misplaced part (metrics.json: silhouette_errors, per frame).";
+      "one pixel rather than a misplaced part (metrics.json: silhouette_errors, per frame). "
+      "The largest 8-connected patch of one kind in each frame, and the frame's IoU without "
+      "it (a part out of place, or a flaw of the mask such as a crack of missing depth): " +
+      largest_patch_list(r.names, P.error_parts) + ".";
   for (size_t f = 0; f < r.frames.size(); ++f) {
     const std::string file = "silhouette_" + std::to_string(f) + ".png";
     write_silhouette_png(dir + "/" + file, r.names[f], r.images[f].mask, r.images[f].observed,
@@ -358,6 +387,14 @@ void run_eval_real(const EvalRealArgs& a) {
               Pe.model_over_unknown);
   std::printf("  of all these, touching the mask's edge: %ld / %ld (%s / %s)\n", Te.at_mask_edge,
               Pe.at_mask_edge, edge_percent(Te).c_str(), edge_percent(Pe).c_str());
+  std::printf("largest error patch of the personalized fit per frame (8-connected, one kind):\n");
+  for (size_t f = 0; f < r.frames.size(); ++f) {
+    const SilhouetteErrorParts& e = P.error_parts[f];
+    const SilhouetteErrorParts::Patch& p = e.largest_patch;
+    std::printf("  %-10s %5ld px %-22s x %d-%d, y %d-%d; IoU without it %.3f\n", r.names[f].c_str(),
+                p.pixels, patch_kind_name(p.kind), p.x0, p.x1, p.y0, p.y1,
+                e.iou_without_largest_patch);
+  }
   std::printf("beta  %s; init %.1f s, template %.1f s, personalized %.1f s\n",
               format_vector(P.result.beta).c_str(), r.init_seconds, T.seconds, P.seconds);
   for (const auto& [label, p] :

@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <span>
+#include <vector>
 
 #include "common/error.h"
 
@@ -152,6 +154,20 @@ FitMetrics fit_metrics(const std::string& name, const DepthImage& obs, const Lab
   return m;
 }
 
+const char* patch_kind_name(SilhouetteErrorParts::Kind kind) {
+  switch (kind) {
+    case SilhouetteErrorParts::Kind::kModelOverFree:
+      return "model over free space";
+    case SilhouetteErrorParts::Kind::kMaskMissed:
+      return "mask missed";
+    case SilhouetteErrorParts::Kind::kModelOverUnknown:
+      return "model over unknown";
+    case SilhouetteErrorParts::Kind::kNone:
+      break;
+  }
+  return "none";
+}
+
 SilhouetteErrorParts silhouette_error_parts(const std::string& name, const DepthImage& obs,
                                             const LabelImage& mask, const DepthImage& rendered,
                                             const LabelImage& labels, int radius) {
@@ -197,6 +213,45 @@ SilhouetteErrorParts silhouette_error_parts(const std::string& name, const Depth
         ++out.mask_only[best];
       }
     }
+
+  // The error pixels by kind, and their largest 8-connected patch of one kind.
+  using Kind = SilhouetteErrorParts::Kind;
+  std::vector<Kind> kind(size_t(W) * H, Kind::kNone);
+  long inter = 0, uni = 0;
+  for (int i = 0; i < W * H; ++i) {
+    const bool hit = rendered.depth[i] < kBackgroundDepth, hand = mask.label[i] != 0;
+    inter += hit && hand;
+    uni += hit || hand;
+    if (hit && !hand) kind[i] = obs.depth[i] == 0 ? Kind::kModelOverUnknown : Kind::kModelOverFree;
+    if (hand && !hit) kind[i] = Kind::kMaskMissed;
+  }
+  std::vector<char> seen(kind.size(), 0);
+  std::vector<int> stack;
+  for (int s = 0; s < W * H; ++s) {
+    if (kind[s] == Kind::kNone || seen[s]) continue;
+    SilhouetteErrorParts::Patch p;
+    p.kind = kind[s];
+    p.x0 = W, p.y0 = H;
+    seen[s] = 1, stack.push_back(s);
+    while (!stack.empty()) {
+      const int i = stack.back(), x = i % W, y = i / W;
+      stack.pop_back();
+      ++p.pixels;
+      p.x0 = std::min(p.x0, x), p.x1 = std::max(p.x1, x);
+      p.y0 = std::min(p.y0, y), p.y1 = std::max(p.y1, y);
+      for (int v = std::max(0, y - 1); v <= std::min(H - 1, y + 1); ++v)
+        for (int u = std::max(0, x - 1); u <= std::min(W - 1, x + 1); ++u) {
+          const int k = v * W + u;
+          if (kind[k] == kind[s] && !seen[k]) seen[k] = 1, stack.push_back(k);
+        }
+    }
+    if (p.pixels > out.largest_patch.pixels) out.largest_patch = p;
+  }
+  // Missed mask pixels would join the intersection; model pixels would leave the union.
+  const long n = out.largest_patch.pixels;
+  const bool missed = out.largest_patch.kind == Kind::kMaskMissed;
+  const long inter_without = inter + (missed ? n : 0), uni_without = uni - (missed ? 0 : n);
+  out.iou_without_largest_patch = uni_without ? double(inter_without) / uni_without : 0;
   return out;
 }
 

@@ -5,6 +5,7 @@
 // measured on what a real frame offers without ground truth: silhouette overlap with the mask
 // and the depth residual on mask pixels. See docs/init.md.
 #include <array>
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -86,7 +87,21 @@ struct SilhouetteErrorParts {
   std::array<long, kNumHandParts> mask_only{};
   long model_over_unknown = 0;
   long at_mask_edge = 0;
+  // The largest 8-connected patch of error pixels of one kind: a part out of place, or a flaw of
+  // the mask that no hand outline follows (a crack of missing depth along an occlusion edge, a
+  // straight cut). Box in pixels, inclusive; empty (pixels 0) when the fit has no error.
+  enum class Kind : std::uint8_t { kNone, kModelOverFree, kMaskMissed, kModelOverUnknown };
+  struct Patch {
+    long pixels = 0;
+    Kind kind = Kind::kNone;
+    int x0 = 0, y0 = 0, x1 = -1, y1 = -1;
+  };
+  Patch largest_patch;
+  // The frame's IoU were that patch's pixels not errors: what one flaw costs the per-frame IoU.
+  double iou_without_largest_patch = 0;
 };
+// "model over free space", "mask missed", "model over unknown" or "none".
+const char* patch_kind_name(SilhouetteErrorParts::Kind kind);
 // `labels` is the model's part render of `rendered` (TileRenderer::render_labels); `observed`
 // classified as for fit_metrics. Throws glove::Error naming `name` if the sizes differ.
 SilhouetteErrorParts silhouette_error_parts(const std::string& name, const DepthImage& observed,

@@ -663,8 +663,71 @@ TEST(RealEval, SilhouetteErrorPartsNameTheParts) {
   // The counts are exactly the pixels the IoU holds against the model.
   const FitMetrics m = fit_metrics("hand-drawn", obs, mask, rendered);
   EXPECT_NEAR(m.iou, 5.0 / (5 + 5 + 1), 1e-12);
+  // The largest patch of one kind: the two palm pixels over free space (the unknown pixel
+  // diagonally below them is another kind); without them the union loses two.
+  EXPECT_EQ(e.largest_patch.pixels, 2);
+  EXPECT_EQ(e.largest_patch.kind, SilhouetteErrorParts::Kind::kModelOverFree);
+  EXPECT_EQ(e.largest_patch.x0, 1);
+  EXPECT_EQ(e.largest_patch.x1, 1);
+  EXPECT_EQ(e.largest_patch.y0, 2);
+  EXPECT_EQ(e.largest_patch.y1, 3);
+  EXPECT_NEAR(e.iou_without_largest_patch, 5.0 / 9, 1e-12);
   labels.width = 5;
   EXPECT_THROW(silhouette_error_parts("hand-drawn", obs, mask, rendered, labels), Error);
+}
+
+// A crack of missing depth across the mask (an occlusion edge's dropout, open to the outside) is
+// one patch however thin; a block the model misses is another kind, and would join the
+// intersection.
+TEST(RealEval, TheLargestErrorPatchIsFoundWhateverItsShape) {
+  const int W = 20, H = 12;
+  DepthImage obs(W, H), rendered(W, H);
+  LabelImage mask(W, H), labels(W, H);
+  std::fill(obs.depth.begin(), obs.depth.end(), kBackgroundDepth);
+  std::fill(rendered.depth.begin(), rendered.depth.end(), kBackgroundDepth);
+  auto at = [&](int x, int y) { return y * W + x; };
+  for (int y = 1; y < 11; ++y)
+    for (int x = 1; x < 19; ++x) {
+      mask.label[at(x, y)] = 255, obs.depth[at(x, y)] = 0.5f;
+      rendered.depth[at(x, y)] = 0.5f, labels.label[at(x, y)] = std::uint8_t(HandPart::kPalm);
+    }
+  // The crack: a diagonal line of 9 pixels from the mask's top edge, 8-connected only.
+  for (int k = 0; k < 9; ++k)
+    mask.label[at(4 + k, 1 + k)] = 0, obs.depth[at(4 + k, 1 + k)] = kBackgroundDepth;
+  // A 2 x 3 block the model misses, smaller than the crack.
+  for (int y = 2; y < 4; ++y)
+    for (int x = 15; x < 18; ++x) rendered.depth[at(x, y)] = kBackgroundDepth;
+  SilhouetteErrorParts e = silhouette_error_parts("crack", obs, mask, rendered, labels);
+  const long inter = 18 * 10 - 9 - 6, uni = 18 * 10;
+  EXPECT_NEAR(fit_metrics("crack", obs, mask, rendered).iou, double(inter) / uni, 1e-12);
+  EXPECT_EQ(e.largest_patch.pixels, 9);
+  EXPECT_EQ(e.largest_patch.kind, SilhouetteErrorParts::Kind::kModelOverFree);
+  EXPECT_EQ(e.largest_patch.x0, 4);
+  EXPECT_EQ(e.largest_patch.x1, 12);
+  EXPECT_EQ(e.largest_patch.y0, 1);
+  EXPECT_EQ(e.largest_patch.y1, 9);
+  EXPECT_NEAR(e.iou_without_largest_patch, double(inter) / (uni - 9), 1e-12);
+  EXPECT_STREQ(patch_kind_name(e.largest_patch.kind), "model over free space");
+  // A larger missed block (4 x 3) wins, and would count as covered.
+  for (int y = 6; y < 10; ++y)
+    for (int x = 14; x < 17; ++x) rendered.depth[at(x, y)] = kBackgroundDepth;
+  e = silhouette_error_parts("crack", obs, mask, rendered, labels);
+  EXPECT_EQ(e.largest_patch.pixels, 12);
+  EXPECT_EQ(e.largest_patch.kind, SilhouetteErrorParts::Kind::kMaskMissed);
+  EXPECT_NEAR(e.iou_without_largest_patch, double(inter - 12 + 12) / uni, 1e-12);
+  EXPECT_STREQ(patch_kind_name(e.largest_patch.kind), "mask missed");
+  // No error at all: no patch.
+  const SilhouetteErrorParts none = silhouette_error_parts(
+      "same", obs, mask,
+      [&] {
+        DepthImage same = rendered;
+        for (int i = 0; i < W * H; ++i) same.depth[i] = mask.label[i] ? 0.5f : kBackgroundDepth;
+        return same;
+      }(),
+      labels);
+  EXPECT_EQ(none.largest_patch.pixels, 0);
+  EXPECT_STREQ(patch_kind_name(none.largest_patch.kind), "none");
+  EXPECT_NEAR(none.iou_without_largest_patch, 1.0, 1e-12);
 }
 
 }  // namespace

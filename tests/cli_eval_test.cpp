@@ -206,7 +206,28 @@ TEST_F(CliEval, EvalRealWritesMetrics) {
       for (const auto& [part, n] : e.at(k).items()) errors += n.get<long>();
     EXPECT_GT(e.at("at_mask_edge").get<long>(), 0) << model;
     EXPECT_LE(e.at("at_mask_edge").get<long>(), errors) << model;
-    EXPECT_EQ(t.at("silhouette_errors"), e) << model;
+    // The frame's largest patch of one kind: some of its errors, inside the frame, and the IoU
+    // without it no lower than the IoU.
+    const json& p = e.at("largest_patch");
+    EXPECT_GT(p.at("pixels").get<long>(), 0) << model;
+    EXPECT_LE(p.at("pixels").get<long>(), errors) << model;
+    EXPECT_TRUE(p.at("kind") == "model over free space" || p.at("kind") == "mask missed" ||
+                p.at("kind") == "model over unknown")
+        << p.at("kind");
+    const std::vector<int> box = p.at("box_x0_y0_x1_y1").get<std::vector<int>>();
+    ASSERT_EQ(box.size(), 4u);
+    EXPECT_LE(0, box[0]);
+    EXPECT_LE(box[0], box[2]);
+    EXPECT_LE(0, box[1]);
+    EXPECT_LE(box[1], box[3]);
+    EXPECT_GE(e.at("iou_without_largest_patch").get<double>(),
+              m.at(model).at("frames").at(0).at("iou").get<double>())
+        << model;
+    // The total has the per-frame counts, summed (here: one frame), and no patch.
+    json counts = e;
+    counts.erase("largest_patch");
+    counts.erase("iou_without_largest_patch");
+    EXPECT_EQ(t.at("silhouette_errors"), counts) << model;
   }
   // The personalized fit as a model file that `glove track --model` reads: metrics.json's β.
   const json pm = json::parse(slurp(path("eval/personalized.json")));
