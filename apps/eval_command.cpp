@@ -57,7 +57,7 @@ nlohmann::ordered_json error_parts_json(const SilhouetteErrorParts& e) {
           {"at_mask_edge", e.at_mask_edge}};
 }
 
-// "frame 1: 65 px model over free space at x 138-146, y 132-154 (IoU 0.929 -> 0.937); ...".
+// "frame 1: 65 px model over free space at x 138-146, y 132-154 (IoU without it 0.937); ...".
 std::string largest_patch_list(const std::vector<std::string>& names,
                                const std::vector<SilhouetteErrorParts>& parts) {
   std::string s;

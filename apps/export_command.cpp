@@ -35,11 +35,10 @@ void run_export(const ExportArgs& a) {
   const Handedness hand = a.hand == "model" ? m.handedness : *parse_handedness(a.hand);
   const HandModel model = HandModel::load_default(m.K, hand);
   write_hand_glb(a.out, model, m.beta);
-  std::printf(
-      "wrote %s: the %s hand of %s (K = %d, beta %s), %d surface vertices, %d joints%s\n",
-      a.out.c_str(), handedness_name(hand), from_file ? a.model.c_str() : "the template", m.K,
-      format_vector(m.beta).c_str(), model.num_vertices(), kNumJoints,
-      model.hand_template().corner_uv.cols() > 0 ? ", the template's texture coordinates" : "");
+  std::printf("wrote %s: the %s hand of %s (K = %d, beta %s), %d surface vertices, %d joints%s\n",
+              a.out.c_str(), handedness_name(hand), from_file ? a.model.c_str() : "the template",
+              m.K, format_vector(m.beta).c_str(), model.num_vertices(), kNumJoints,
+              model.corner_uv().cols() > 0 ? ", the template's texture coordinates" : "");
 }
 
 }  // namespace

@@ -191,17 +191,27 @@ SilhouetteErrorParts silhouette_error_parts(const std::string& name, const Depth
       }
     return false;
   };
+  // Each error pixel's kind, for the patches below.
+  using Kind = SilhouetteErrorParts::Kind;
+  std::vector<Kind> kind(size_t(W) * H, Kind::kNone);
+  long inter = 0, uni = 0;
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x) {
       const int i = y * W + x;
       const bool hit = rendered.depth[i] < kBackgroundDepth, hand = mask.label[i] != 0;
+      inter += hit && hand;
+      uni += hit || hand;
       if (hit != hand && at_edge(x, y, hand)) ++out.at_mask_edge;
       if (hit && !hand) {
-        if (obs.depth[i] == 0)
+        if (obs.depth[i] == 0) {
           ++out.model_over_unknown;
-        else
+          kind[i] = Kind::kModelOverUnknown;
+        } else {
           ++out.model_only[part_at(i)];
+          kind[i] = Kind::kModelOverFree;
+        }
       } else if (hand && !hit) {
+        kind[i] = Kind::kMaskMissed;
         // The nearest model pixel (Euclidean, within the radius) names the part that falls short.
         int best = 0, best_d2 = radius * radius + 1;
         for (int v = std::max(0, y - radius); v <= std::min(H - 1, y + radius); ++v)
@@ -214,17 +224,7 @@ SilhouetteErrorParts silhouette_error_parts(const std::string& name, const Depth
       }
     }
 
-  // The error pixels by kind, and their largest 8-connected patch of one kind.
-  using Kind = SilhouetteErrorParts::Kind;
-  std::vector<Kind> kind(size_t(W) * H, Kind::kNone);
-  long inter = 0, uni = 0;
-  for (int i = 0; i < W * H; ++i) {
-    const bool hit = rendered.depth[i] < kBackgroundDepth, hand = mask.label[i] != 0;
-    inter += hit && hand;
-    uni += hit || hand;
-    if (hit && !hand) kind[i] = obs.depth[i] == 0 ? Kind::kModelOverUnknown : Kind::kModelOverFree;
-    if (hand && !hit) kind[i] = Kind::kMaskMissed;
-  }
+  // The largest 8-connected patch of error pixels of one kind.
   std::vector<char> seen(kind.size(), 0);
   std::vector<int> stack;
   for (int s = 0; s < W * H; ++s) {
