@@ -189,13 +189,13 @@ void run_calibrate(const CalibrateArgs& a) {
                              outputs, inputs, {"heatmap_initial.png"});
   const std::string dir = a.out;
   const Eigen::Matrix3Xf rest = model.upsilon(rest_pose(), r.beta);
-  write_ply(dir + "/rest.ply", rest, model.triangles());
+  write_ply(dir + "/rest.ply", rest, model.triangles(), {}, model.corner_uv());
   write_obj(dir + "/rest.obj", rest, model.triangles(), model.corner_uv());
   write_hand_glb(dir + "/personalized.glb", model, r.beta);
   for (size_t f = 0; f < frames.size(); ++f) {
     const Eigen::Matrix3Xf mesh = model.upsilon(r.poses[f], r.beta);
     const std::string stem = dir + "/frame_" + std::to_string(f);
-    write_ply(stem + ".ply", mesh, model.triangles());
+    write_ply(stem + ".ply", mesh, model.triangles(), {}, model.corner_uv());
     write_obj(stem + ".obj", mesh, model.triangles(), model.corner_uv());
   }
   write_json(dir + "/metrics.json", m);

@@ -82,7 +82,7 @@ void run_render(const RenderArgs& a) {
   begin_output_dir(a.out);
   // In the camera's own depth unit, so the same intrinsics file reads it back.
   write_depth_png(a.out + "/depth.png", depth, K.depth_unit);
-  write_ply(a.out + "/mesh.ply", mesh, model.triangles());
+  write_ply(a.out + "/mesh.ply", mesh, model.triangles(), {}, model.corner_uv());
   std::printf(
       "rendered %dx%d, %d hand pixels; wrote %s/depth.png (16-bit, units of %g m) and %s/mesh.ply "
       "(%d vertices, %d triangles)\n",

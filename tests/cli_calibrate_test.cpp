@@ -22,6 +22,7 @@
 
 #include "io/depth_io.h"
 #include "io/intrinsics_io.h"
+#include "io/mesh_io.h"
 #include "io/pose_io.h"
 #include "model/hand_model.h"
 #include "render/tile_renderer.h"
@@ -122,6 +123,15 @@ TEST_F(CliCalibrate, CalibratesATinyManifest) {
   const std::string obj = slurp(out + "/rest.obj");
   EXPECT_NE(obj.find("\nvt "), std::string::npos);
   EXPECT_NE(obj.find("\nf 1/1 "), std::string::npos) << obj.substr(0, 200);
+  // The PLY meshes hold the same UVs per face corner, over the model's own vertices.
+  const HandModel model = HandModel::load_default(2);
+  const Eigen::Matrix2Xd& uv = model.corner_uv();
+  for (const char* f : {"rest.ply", "frame_0.ply"}) {
+    const PlyMesh ply = read_ply(out + "/" + f);
+    EXPECT_EQ(ply.vertices.cols(), model.num_vertices()) << f;
+    ASSERT_EQ(ply.corner_uv.cols(), uv.cols()) << f;
+    EXPECT_LT((ply.corner_uv - uv).cwiseAbs().maxCoeff(), 1e-6) << f;
+  }
   const json p = json::parse(slurp(out + "/personalized.json"));
   EXPECT_EQ(p.at("K"), 2);
   ASSERT_EQ(p.at("beta").size(), 2u);

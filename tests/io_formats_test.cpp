@@ -7,6 +7,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -414,6 +415,43 @@ TEST_F(IoFormats, PlyAndObj) {
   expect_error([&] { write_obj(path("uv_bad.obj"), V, F, uv); }, path("uv_bad.obj"),
                {"not finite"});
   EXPECT_FALSE(fs::exists(path("uv_bad.obj")));
+  // PLY keeps the vertices and gives each face its corners' UVs (MeshLab's `texcoord`, v up).
+  uv(1, 2) = 1;
+  write_ply(path("uv.ply"), V, F, rgb, uv);
+  const std::string ply_uv = read_file(path("uv.ply"));
+  EXPECT_NE(ply_uv.find("property list uchar int vertex_indices\nproperty list uchar float "
+                        "texcoord\nend_header\n"),
+            std::string::npos)
+      << ply_uv;
+  EXPECT_NE(ply_uv.find("\n3 0 1 2 6 0 1 1 1 0 0\n3 0 1 3 6 1 1 0.25 0.25 0.5 0\n"),
+            std::string::npos)
+      << ply_uv;
+  const PlyMesh back = read_ply(path("uv.ply"));
+  EXPECT_EQ(back.triangles, F);
+  EXPECT_EQ(back.rgb, rgb);
+  EXPECT_EQ(back.corner_uv, uv);  // these UVs are exact in float and in 1 - v
+  EXPECT_EQ(m.corner_uv.cols(), 0);
+  expect_error([&] { write_ply(path("uv_bad.ply"), V, F, {}, uv.leftCols(5)); }, path("uv_bad.ply"),
+               {"5 corners for 2 triangles"});
+  uv(0, 4) = std::numeric_limits<double>::infinity();
+  expect_error([&] { write_ply(path("uv_bad.ply"), V, F, {}, uv); }, path("uv_bad.ply"),
+               {"not finite"});
+  EXPECT_FALSE(fs::exists(path("uv_bad.ply")));
+  const std::string header =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\n";
+  const std::string verts = "0 0 0\n1 0 0\n0 1 0\n";
+  write_text("uv4.ply", header + "property list uchar float texcoord\nend_header\n" + verts +
+                            "3 0 1 2 4 0 0 1 0\n");
+  expect_error([&] { read_ply(path("uv4.ply")); }, path("uv4.ply"),
+               {"face 0 has 4 texture coordinates, expected 6"});
+  write_text("uvnan.ply", header + "property list uchar float texcoord\nend_header\n" + verts +
+                              "3 0 1 2 6 0 0 1 0 nan 1\n");
+  expect_error([&] { read_ply(path("uvnan.ply")); }, path("uvnan.ply"), {"truncated or malformed"});
+  write_text("normals.ply",
+             header + "property list uchar float normal\nend_header\n" + verts + "3 0 1 2 1 0\n");
+  expect_error([&] { read_ply(path("normals.ply")); }, path("normals.ply"),
+               {"face properties are not those write_ply makes"});
   Eigen::Matrix3Xi bad = F;
   bad(2, 1) = 4;
   expect_error([&] { write_ply(path("bad.ply"), V, bad); }, path("bad.ply"),
