@@ -348,15 +348,18 @@ void run_eval_real(const EvalRealArgs& a) {
       edge_percent(Pe) +
       " touch the mask's edge (a pixel across it among their 8 neighbours): a contour off by "
       "one pixel rather than a misplaced part (metrics.json: silhouette_errors, per frame). "
-      "The largest 8-connected patch of one kind in each frame, and the frame's IoU without "
-      "it (a part out of place, or a flaw of the mask such as a crack of missing depth): " +
+      "The largest 8-connected patch of one kind in each frame (outlined in black on the "
+      "personalized panel), and the frame's IoU without it (a part out of place, or a flaw of "
+      "the mask such as a crack of missing depth): " +
       largest_patch_list(r.names, P.error_parts) + ".";
   for (size_t f = 0; f < r.frames.size(); ++f) {
     const std::string file = "silhouette_" + std::to_string(f) + ".png";
-    write_silhouette_png(dir + "/" + file, r.names[f], r.images[f].mask, r.images[f].observed,
-                         {{"template", T.image_renders[f], T.frames[f].iou},
-                          {"personalized", P.image_renders[f], P.frames[f].iou}},
-                         r.images[f].window);
+    const SilhouetteErrorParts::Patch& lp = P.error_parts[f].largest_patch;
+    write_silhouette_png(
+        dir + "/" + file, r.names[f], r.images[f].mask, r.images[f].observed,
+        {{"template", T.image_renders[f], T.frames[f].iou},
+         {"personalized", P.image_renders[f], P.frames[f].iou, lp.x0, lp.y0, lp.x1, lp.y1}},
+        r.images[f].window);
     in.extra_figures.push_back({file, r.names[f] + " (" + file + ")"});
   }
   in.fit_seconds = P.seconds;

@@ -77,6 +77,20 @@ void write_silhouette_png(const std::string& path, const std::string& title, con
     set_colour(cr, {0.6, 0.6, 0.6});
     cairo_rectangle(cr, x - 0.5, y + label_h - 0.5, pw + 1, ph + 1);
     cairo_stroke(cr);
+    const SilhouettePanel& p = panels[k];
+    if (p.outline_x1 >= p.outline_x0 && p.outline_y1 >= p.outline_y0) {
+      // One pixel of margin so the line covers none of the patch; clipped to the panel.
+      cairo_save(cr);
+      cairo_rectangle(cr, x, y + label_h, pw, ph);
+      cairo_clip(cr);
+      cairo_set_line_width(cr, 2);
+      set_colour(cr, kTextColour);
+      cairo_rectangle(cr, x + (p.outline_x0 - 1 - u0) * s,
+                      y + label_h + (p.outline_y0 - 1 - v0) * s,
+                      (p.outline_x1 - p.outline_x0 + 3) * s, (p.outline_y1 - p.outline_y0 + 3) * s);
+      cairo_stroke(cr);
+      cairo_restore(cr);
+    }
     set_colour(cr, kTextColour);
     draw_text(cr, format("IoU %.3f", panels[k].iou), x + 0.5 * pw, y + label_h + ph + 12, 12, 0.5,
               0.5);

@@ -14,6 +14,9 @@ struct SilhouettePanel {
   std::string label;    // e.g. "template"
   DepthImage rendered;  // the model rendered with the mask's camera (kBackgroundDepth = miss)
   double iou = 0;       // shown under the panel
+  // Mask-image pixels (inclusive) to outline in black, a pixel outside them: the frame's largest
+  // error patch. None when x1 < x0.
+  int outline_x0 = 0, outline_y0 = 0, outline_x1 = -1, outline_y1 = -1;
 };
 
 // Per-pixel classes of one panel: 0 neither, 1 both (hit and mask), 2 mask only (the model

@@ -16,6 +16,7 @@
 #include "calibrate/synthetic.h"
 #include "common/error.h"
 #include "io/file.h"
+#include "io/png.h"
 #include "report/canvas.h"
 #include "report/heatmap.h"
 #include "report/html_report.h"
@@ -424,6 +425,34 @@ TEST(Report, SilhouetteAgreement) {
                        {{"template", model, 0.8}, {"personalized", obs, 1.0}},
                        CropWindow{10, 5, 40, 30});
   expect_png(dir / "s.png", 300, 200);
+  // An outlined patch (pixels u 20-24, v 12-14) darkens only a ring around it on its own panel.
+  SilhouettePanel outlined{"personalized", obs, 1.0, 20, 12, 24, 14};
+  write_silhouette_png((dir / "o.png").string(), "frame 1", m, obs,
+                       {{"template", model, 0.8}, outlined}, CropWindow{10, 5, 40, 30});
+  const Png8 plain = read_png_rgb8((dir / "s.png").string());
+  const Png8 ring = read_png_rgb8((dir / "o.png").string());
+  ASSERT_EQ(ring.width, plain.width);
+  ASSERT_EQ(ring.height, plain.height);
+  // The figure's scale: 8 figure pixels per image pixel (300 / 40, rounded); panels 14 apart
+  // after a 14-pixel margin, images 62 pixels from the top.
+  const int s = 8, x1 = 14 + 40 * s + 14, y = 62;
+  long changed = 0;
+  for (int py = 0; py < ring.height; ++py)
+    for (int px = 0; px < ring.width; ++px) {
+      const std::uint8_t* a = &plain.pixels[(size_t(py) * plain.width + px) * 3];
+      const std::uint8_t* b = &ring.pixels[(size_t(py) * ring.width + px) * 3];
+      if (a[0] == b[0] && a[1] == b[1] && a[2] == b[2]) continue;
+      ++changed;
+      EXPECT_LT(b[0] + b[1] + b[2], a[0] + a[1] + a[2]) << px << "," << py;
+      // Within a pixel of the box's edge, one image pixel (8 figure pixels) out from the patch.
+      const int bx0 = x1 + (19 - 10) * s, bx1 = x1 + (25 - 10 + 1) * s;
+      const int by0 = y + (11 - 5) * s, by1 = y + (15 - 5 + 1) * s;
+      const bool near_edge = (std::abs(px - bx0) <= 1 || std::abs(px - bx1) <= 1 ||
+                              std::abs(py - by0) <= 1 || std::abs(py - by1) <= 1) &&
+                             px >= bx0 - 1 && px <= bx1 + 1 && py >= by0 - 1 && py <= by1 + 1;
+      EXPECT_TRUE(near_edge) << px << "," << py;
+    }
+  EXPECT_GT(changed, 2 * (7 + 5) * s);  // the ring's four sides, 2 pixels wide
   EXPECT_THROW(write_silhouette_png((dir / "t.png").string(), "frame 1", m, obs, {},
                                     CropWindow{10, 5, 40, 30}),
                Error);
